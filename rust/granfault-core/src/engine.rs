@@ -16,7 +16,8 @@
 //! `FRICTION` (tangential history exists at all) and `ROTATION` (grains spin).
 
 use crate::body::Dof;
-use crate::contact::{hooke_silbert, ContactConsts, PairGeom, PairOut};
+use crate::contact::{ContactConsts, Simd};
+use crate::forces::{force_pass, partition_rows, row_cuts, ForceBuffers, PairConsts, PassInput};
 use crate::error::{Error, Instability, Result};
 use crate::math::{min_image, rotate_z, wrap, wrap_far, Vec3};
 use crate::neighbor::{BuildInput, NeighborList};
@@ -27,8 +28,7 @@ use rayon::prelude::*;
 use std::sync::Arc;
 
 const NO_PAIR: u32 = u32::MAX;
-/// Pairs per parallel work item of the force pass, spheres per item of the other passes.
-const PAIR_CHUNK: usize = 1024;
+/// Spheres per parallel work item of the drift pass.
 const SPHERE_CHUNK: usize = 256;
 
 /// A body's coordinates and forces at the start of a step (energy books).
@@ -53,7 +53,7 @@ pub struct StepStats {
 }
 
 impl StepStats {
-    fn merge(a: StepStats, b: StepStats) -> StepStats {
+    pub(crate) fn merge(a: StepStats, b: StepStats) -> StepStats {
         let (max_overlap, max_pair) = if b.max_overlap > a.max_overlap
             || (b.max_overlap == a.max_overlap && b.max_pair < a.max_pair)
         {
@@ -69,10 +69,19 @@ impl StepStats {
             max_pair,
         }
     }
-    fn empty() -> StepStats {
+    pub(crate) fn empty() -> StepStats {
         StepStats {
             max_pair: NO_PAIR,
             ..Default::default()
+        }
+    }
+    /// Keep the largest overlap, and among equal ones the smallest pair id (so the result does
+    /// not depend on the order pairs are seen in).
+    #[inline(always)]
+    pub(crate) fn offer_overlap(&mut self, ov: f64, p: u32) {
+        if self.max_pair == NO_PAIR || ov > self.max_overlap || (ov == self.max_overlap && p < self.max_pair) {
+            self.max_overlap = ov;
+            self.max_pair = p;
         }
     }
 }
@@ -89,12 +98,12 @@ struct Work {
     gb: ContactConsts,
     friction: bool,
     rotation: bool,
-    out: Vec<PairOut>,
+    forces: ForceBuffers,
+    /// Instruction set of the batched contact kernel (the widest this CPU has).
+    simd: Simd,
     /// When all grains have one mass: (m_eff, dashpot) of grain–grain pairs, and of a grain with
     /// each body sphere (index j − n_grains). Saves a division and a square root per pair.
     uniform: Option<((f64, f64), Vec<(f64, f64)>)>,
-    /// Per-chunk results of the force reduction (dissipation, first bad grain), in order.
-    chunk_scratch: Vec<(f64, (usize, u8))>,
     stats: StepStats,
     /// First grain found non-finite (kind 0) or out of bounds (kind 1) by the final kick.
     bad_grain: (usize, u8),
@@ -175,9 +184,9 @@ impl Engine {
             gb: ContactConsts::from(&cfg.grain_body),
             friction,
             rotation,
-            out: Vec::new(),
+            forces: ForceBuffers::default(),
+            simd: Simd::detect(),
             uniform: None,
-            chunk_scratch: Vec::new(),
             stats: StepStats::empty(),
             bad_grain: (usize::MAX, 0),
             pool,
@@ -310,6 +319,7 @@ impl Engine {
         let threads = threads.max(1);
         self.work.pool = make_pool(threads)?;
         self.work.threads = threads;
+        self.partition();
         Ok(())
     }
 
@@ -395,17 +405,20 @@ impl Engine {
             .collect()
     }
 
-    /// Touching pairs: (i, j, overlap δ, force on i) from the last force evaluation. After a
+    /// Touching pairs: (i, j, overlap δ, force on i) of the last force evaluation. After a
     /// restore the forces of this list are re-evaluated with the restored (synchronised)
     /// velocities; the dynamics uses the saved forces and is unaffected.
     pub fn contacts(&self) -> Vec<(u32, u32, f64, Vec3)> {
         let nl = &self.work.nl;
+        let s = &self.state;
         (0..nl.n_pairs())
             .filter_map(|p| {
                 let (i, j) = (nl.first[p] as usize, nl.nbr[p] as usize);
                 let d = self.separation(i, j);
-                let delta = self.state.radius[i] + self.state.radius[j] - d.length();
-                (delta > 0.0).then(|| (i as u32, j as u32, delta, self.work.out[p].force))
+                let rs = s.radius[i] + s.radius[j];
+                // the force pass's own test: touching when |d|² < (R_i + R_j)²
+                (d.length_squared() < rs * rs)
+                    .then(|| (i as u32, j as u32, rs - d.length(), self.work.forces.pair_force[p]))
             })
             .collect()
     }
@@ -681,6 +694,16 @@ impl Engine {
         let mut nl = std::mem::take(&mut self.work.nl);
         nl.rebuild(&inp);
         self.work.nl = nl;
+        self.partition();
+    }
+
+    /// Row ranges of the force pass, one per thread (results do not depend on them).
+    fn partition(&mut self) {
+        let ng = self.state.n_grains;
+        let nl = &self.work.nl;
+        let ranges = partition_rows(&nl.start, ng, self.work.threads);
+        self.work.forces.cuts = row_cuts(&nl.start, &nl.nbr, ng, &ranges);
+        self.work.forces.ranges = ranges;
     }
 
     #[inline(always)]
@@ -707,48 +730,44 @@ impl Engine {
     /// gives the grains their final half kick and screens them for the guard (fewer parallel
     /// sections per step: what limits scaling on small systems is synchronisation).
     fn forces_generic<const F: bool, const R: bool, const E: bool>(&mut self, kick: Option<f64>) {
-        let npairs = self.work.nl.n_pairs();
-        let mut out = std::mem::take(&mut self.work.out);
-        out.resize(npairs, PairOut::default());
-        let mut xi = std::mem::take(&mut self.work.nl.xi);
-        let stats = {
-            let ctx = PairCtx::new(self);
-            // fixed chunks with a plain loop inside: the accumulator stays in registers and the
-            // kernel inlines into the loop (the chunking does not affect any result)
-            if F {
-                out.par_chunks_mut(PAIR_CHUNK)
-                    .zip(xi.par_chunks_mut(PAIR_CHUNK))
-                    .enumerate()
-                    .map(|(c, (o, x))| {
-                        let mut acc = StepStats::empty();
-                        let base = c * PAIR_CHUNK;
-                        for (k, (o, x)) in o.iter_mut().zip(x.iter_mut()).enumerate() {
-                            ctx.pair::<F, R, E>(base + k, o, x, &mut acc);
-                        }
-                        acc
-                    })
-                    .reduce(StepStats::empty, StepStats::merge)
-            } else {
-                out.par_chunks_mut(PAIR_CHUNK)
-                    .enumerate()
-                    .map(|(c, o)| {
-                        let mut acc = StepStats::empty();
-                        let base = c * PAIR_CHUNK;
-                        let mut unused = Vec3::ZERO;
-                        for (k, o) in o.iter_mut().enumerate() {
-                            ctx.pair::<F, R, E>(base + k, o, &mut unused, &mut acc);
-                        }
-                        acc
-                    })
-                    .reduce(StepStats::empty, StepStats::merge)
-            }
+        let w = &mut self.work;
+        let s = &mut self.state;
+        let inp = PassInput {
+            k: PairConsts {
+                lx: s.config.lx,
+                ly: s.config.ly,
+                dt: s.config.dt,
+                n_grains: s.n_grains,
+                gg: w.gg,
+                gb: w.gb,
+                uniform: w.uniform.as_ref(),
+                inv_m: &w.inv_mass_contact,
+                simd: w.simd,
+            },
+            inv_mass: &w.inv_mass,
+            inv_inertia: &w.inv_inertia,
+            kick,
+            z_bounds: s.z_bounds(),
+            gravity: s.config.gravity,
         };
-        self.work.nl.xi = xi;
-        self.work.out = out;
-        self.work.stats = stats;
-        let dissipated = self.reduce_forces::<F, R, E>(kick);
+        let out = force_pass::<F, R, E>(&inp, s, &mut w.nl, &mut w.forces);
+        w.stats = out.stats;
+        w.bad_grain = out.bad;
         if E {
-            self.state.dissipated += dissipated;
+            s.dissipated += out.dissipated;
+        }
+        // body totals: fixed sphere order, sequential
+        for b in s.bodies.iter_mut() {
+            let mut fsum = Vec3::ZERO;
+            let mut tz = 0.0;
+            for (k, off) in b.offsets.iter().enumerate() {
+                let i = b.first + k;
+                let arm = rotate_z(*off, b.angle);
+                fsum += s.force[i];
+                tz += arm.cross(s.force[i]).z + s.torque[i].z;
+            }
+            b.contact_force = fsum;
+            b.contact_torque_z = tz;
         }
     }
 
@@ -830,111 +849,6 @@ impl Engine {
     pub fn energy_scale(&self) -> f64 {
         let s = &self.state;
         s.work_in.abs().max(s.dissipated).max(s.energy_start.abs())
-    }
-
-    /// Sum each sphere's pair contributions in a fixed order (row, then reverse index).
-    /// Sum each sphere's pair contributions in a fixed order (row, then reverse index); with
-    /// `kick` also the grains' final half kick and the guard's screen. Returns the energy
-    /// dissipated by the pairs this step (summed chunk by chunk in a fixed order) when `E`.
-    fn reduce_forces<const F: bool, const R: bool, const E: bool>(&mut self, kick: Option<f64>) -> f64 {
-        let mut chunks = std::mem::take(&mut self.work.chunk_scratch);
-        let s = &mut self.state;
-        let w = &self.work;
-        let nl = &w.nl;
-        let out = &w.out;
-        let g = s.config.gravity;
-        let ng = s.n_grains;
-        let (zlo, zhi) = s.z_bounds();
-        let (radius, mass, pos) = (&s.radius, &s.mass, &s.pos);
-        // one sphere: forces, torques, then (grains) the kick and the screen; returns the
-        // dissipation of its row and whether it is bad (0 non-finite, 1 escaped, 2 fine)
-        let one = |i: usize, f: &mut Vec3, t: &mut Vec3, v: &mut Vec3, o: &mut Vec3| -> (f64, u8) {
-            let mut fs = Vec3::ZERO;
-            let mut ts = Vec3::ZERO;
-            let mut th = Vec3::ZERO;
-            let mut diss = 0.0;
-            for o in &out[nl.start[i] as usize..nl.start[i + 1] as usize] {
-                fs += o.force;
-                if F {
-                    ts += o.torque_arm;
-                    th += o.torque_arm * o.half_delta;
-                }
-                if E {
-                    diss += o.dissipated;
-                }
-            }
-            for &p in &nl.rev_pair[nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize] {
-                let o = &out[p as usize];
-                fs -= o.force;
-                if F {
-                    ts += o.torque_arm;
-                    th += o.torque_arm * o.half_delta;
-                }
-            }
-            if i >= ng {
-                *f = fs;
-                *t = if F { ts * radius[i] - th } else { Vec3::ZERO };
-                return (diss, 2);
-            }
-            fs += g * mass[i];
-            *f = fs;
-            // Σ (R_i − δ/2) t over the sphere's contacts
-            *t = if F { ts * radius[i] - th } else { Vec3::ZERO };
-            let Some(h) = kick else { return (diss, 2) };
-            *v += fs * (h * w.inv_mass[i]);
-            if R {
-                *o += *t * (h * w.inv_inertia[i]);
-            }
-            // x·0 is 0 for finite x and NaN otherwise: one test for all nine components
-            let x = pos[i];
-            let probe = (x.element_sum() + v.element_sum() + fs.element_sum()) * 0.0;
-            let bad = if probe != 0.0 {
-                0
-            } else if x.z < zlo || x.z > zhi {
-                1
-            } else {
-                2
-            };
-            (diss, bad)
-        };
-        s.force
-            .par_chunks_mut(SPHERE_CHUNK)
-            .zip(s.torque.par_chunks_mut(SPHERE_CHUNK))
-            .zip(s.vel.par_chunks_mut(SPHERE_CHUNK))
-            .zip(s.omega.par_chunks_mut(SPHERE_CHUNK))
-            .enumerate()
-            .map(|(c, (((f, t), v), o))| {
-                let base = c * SPHERE_CHUNK;
-                let mut diss = 0.0;
-                let mut bad = (usize::MAX, 0u8);
-                for k in 0..f.len() {
-                    let (d, b) = one(base + k, &mut f[k], &mut t[k], &mut v[k], &mut o[k]);
-                    diss += d;
-                    if b < 2 && bad.0 == usize::MAX {
-                        bad = (base + k, b);
-                    }
-                }
-                (diss, bad)
-            })
-            .collect_into_vec(&mut chunks);
-        let dissipated = chunks.iter().map(|c| c.0).sum();
-        self.work.bad_grain = chunks.iter().map(|c| c.1).find(|b| b.0 != usize::MAX).unwrap_or((usize::MAX, 0));
-        self.work.chunk_scratch = chunks;
-        let s = &mut self.state;
-        // body totals: fixed sphere order, sequential
-        for b in s.bodies.iter_mut() {
-            let mut fsum = Vec3::ZERO;
-            let mut tz = 0.0;
-            for (k, off) in b.offsets.iter().enumerate() {
-                let i = b.first + k;
-                let arm = rotate_z(*off, b.angle);
-                fsum += s.force[i];
-                tz += arm.cross(s.force[i]).z + s.torque[i].z;
-            }
-            b.contact_force = fsum;
-            b.contact_torque_z = tz;
-        }
-        dissipated
     }
 
     fn guard(&self) -> Result<()> {
@@ -1094,117 +1008,6 @@ impl Engine {
         let rec = self.recorder.as_mut().expect("recorder");
         for (c, v) in rec.columns.iter_mut().zip(values) {
             c.push(v);
-        }
-    }
-}
-
-/// Read-only view of what the pair kernel needs, shared by the worker threads.
-struct PairCtx<'a> {
-    pos: &'a [Vec3],
-    vel: &'a [Vec3],
-    omega: &'a [Vec3],
-    radius: &'a [f64],
-    inv_m: &'a [f64],
-    first: &'a [u32],
-    nbr: &'a [u32],
-    n_grains: usize,
-    lx: f64,
-    ly: f64,
-    dt: f64,
-    gg: ContactConsts,
-    gb: ContactConsts,
-    uniform: Option<&'a ((f64, f64), Vec<(f64, f64)>)>,
-}
-
-impl<'a> PairCtx<'a> {
-    fn new(e: &'a Engine) -> PairCtx<'a> {
-        let s = &e.state;
-        PairCtx {
-            pos: &s.pos,
-            vel: &s.vel,
-            omega: &s.omega,
-            radius: &s.radius,
-            inv_m: &e.work.inv_mass_contact,
-            first: &e.work.nl.first,
-            nbr: &e.work.nl.nbr,
-            n_grains: s.n_grains,
-            lx: s.config.lx,
-            ly: s.config.ly,
-            dt: s.config.dt,
-            gg: e.work.gg,
-            gb: e.work.gb,
-            uniform: e.work.uniform.as_ref(),
-        }
-    }
-
-    /// Evaluate pair p and add it to `acc` (pairs arrive in ascending p within one fold, so a
-    /// strict `>` keeps the smallest pair id among equal overlaps, as `StepStats::merge`).
-    #[inline(always)]
-    fn pair<const F: bool, const R: bool, const E: bool>(
-        &self,
-        p: usize,
-        out: &mut PairOut,
-        xi: &mut Vec3,
-        acc: &mut StepStats,
-    ) {
-        let (i, j) = (self.first[p] as usize, self.nbr[p] as usize);
-        let (pi, pj) = (self.pos[i], self.pos[j]);
-        let d = Vec3::new(
-            min_image(pi.x - pj.x, self.lx),
-            min_image(pi.y - pj.y, self.ly),
-            pi.z - pj.z,
-        );
-        let (ri, rj) = (self.radius[i], self.radius[j]);
-        let rs = ri + rj;
-        let r2 = d.length_squared();
-        if r2 >= rs * rs {
-            *out = PairOut::default();
-            if F {
-                *xi = Vec3::ZERO;
-            }
-            return;
-        }
-        let r = r2.sqrt();
-        let n = d / r;
-        let delta = rs - r;
-        let h = 0.5 * delta;
-        let spin = if R {
-            self.omega[i] * (ri - h) + self.omega[j] * (rj - h)
-        } else {
-            Vec3::ZERO
-        };
-        let body = j >= self.n_grains;
-        let c = if body { &self.gb } else { &self.gg };
-        let (meff, dashpot) = match self.uniform {
-            Some((gg, gb)) => {
-                if body {
-                    gb[j - self.n_grains]
-                } else {
-                    *gg
-                }
-            }
-            None => {
-                let meff = 1.0 / (self.inv_m[i] + self.inv_m[j]);
-                (meff, c.damp * (c.kn * meff).sqrt())
-            }
-        };
-        let geom = PairGeom {
-            n,
-            delta,
-            vr: self.vel[i] - self.vel[j],
-            spin,
-            meff,
-            dashpot,
-        };
-        let (o, sliding) = hooke_silbert::<F, E>(c, &geom, xi, self.dt);
-        *out = o;
-        acc.contacts_gg += (!body) as u64;
-        acc.contacts_gb += body as u64;
-        acc.sliding += sliding as u64;
-        let ov = delta / (2.0 * ri.min(rj));
-        if ov > acc.max_overlap || acc.max_pair == NO_PAIR {
-            acc.max_overlap = ov;
-            acc.max_pair = p as u32;
         }
     }
 }

@@ -14,6 +14,7 @@ pub mod body;
 pub mod builder;
 pub mod contact;
 pub mod engine;
+mod forces;
 pub mod error;
 pub mod math;
 pub mod neighbor;
