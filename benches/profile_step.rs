@@ -4,7 +4,8 @@
 //! neighbour rebuilds of the prepared packing instead of steps; GRANFAULT_PROFILE_LAMMPS=dir:
 //! write the prepared packing as a LAMMPS data file + `gran/hooke/history` input running
 //! `steps` steps (the script of python/granfault/lammps.py `fault_input_script`), to time
-//! LAMMPS on the same system and the same (loaded) machine.
+//! LAMMPS on the same system and the same (loaded) machine. GRANFAULT_PROFILE_STATE=file starts
+//! from a saved state instead (a fault run's `state.gfs`); GRANFAULT_PROFILE_SKIN sets the skin.
 
 mod common;
 
@@ -20,8 +21,14 @@ fn main() {
     let threads: usize = f.get(2).map_or(1, |s| s.parse().unwrap());
     let v = Variant::parse(f.get(3).copied().unwrap_or("frictional"));
     let settle: u64 = std::env::var("GRANFAULT_PROFILE_SETTLE").map_or(2000, |s| s.parse().unwrap());
-    let prepared = settled_fault(l, settle / 200, settle / 2, threads);
-    let s = variant_of(&prepared, v);
+    // GRANFAULT_PROFILE_STATE=file: start from a saved state (e.g. a fault run's state.gfs)
+    let mut s = match std::env::var("GRANFAULT_PROFILE_STATE") {
+        Ok(path) => granfault_core::snapshot::from_bytes(&std::fs::read(path).unwrap()).unwrap(),
+        Err(_) => variant_of(&settled_fault(l, settle / 200, settle / 2, threads), v),
+    };
+    if let Ok(skin) = std::env::var("GRANFAULT_PROFILE_SKIN") {
+        s.config.skin = skin.parse().unwrap();
+    }
     let ns = s.n_spheres();
     let mut e = Engine::new(s, threads).unwrap();
     e.steps(300).unwrap();

@@ -14,15 +14,16 @@ from granfault.errors import InvalidParameterError
 from granfault.fault import TOP
 from conftest import TINY_FAULT
 
-#: The tiny fault, loaded near its threshold and driven fast: one complete slip at t_s ≈ 25.7.
-SLIPPY = dict(TINY_FAULT, seed=6, prestretch=1.05, v_drive=0.05)
+#: The tiny fault, loaded near its threshold and driven fast: one complete slip, t_s ≈ 15.8 to
+#: 25.8 (the seed is picked for that; the trajectory, and so the slip, depends on every bit).
+SLIPPY = dict(TINY_FAULT, seed=7, prestretch=1.05, v_drive=0.05)
 
 
 @pytest.fixture(scope="module")
 def loaded():
-    """The slippy tiny fault at t = 20, a few time units before its first slip."""
+    """The slippy tiny fault at t = 8, some time units before its first slip."""
     f = gf.Fault(**SLIPPY)
-    f.run(until=20.0)
+    f.run(until=8.0)
     return f
 
 
@@ -51,7 +52,7 @@ def test_unperturbed_replica_reproduces_its_original_bitwise(loaded):
     _same_state(direct, ref)
     r = R.response(loaded, R.periodic("P-", alpha=0.01, omega=2 * math.pi, tau=2.0), threads=2)
     assert r["x_ref"] == direct.body(TOP)["pos"][0]
-    assert abs(loaded.time - 20.0) < loaded.dt  # the source did not move
+    assert abs(loaded.time - 8.0) < loaded.dt  # the source did not move
 
 
 @pytest.mark.parametrize("kind", R.PERIODIC_KINDS)
@@ -95,15 +96,15 @@ def test_pulse_forces_are_the_reviews_perturbations(loaded):
 
 @pytest.mark.parametrize("kind", R.PERIODIC_KINDS)
 def test_linear_regime_response_independent_of_alpha(loaded, kind):
-    """α → 0: Π (Σ) for α = 1e-3 and 2e-3 agree within 5 % (the stated tolerance), closer than
-    α = 2e-3 and 2e-2 do (the deviation from linearity grows with α)."""
-    perts = [R.periodic(kind, alpha=a, omega=2 * math.pi, tau=2.0) for a in (1e-3, 2e-3, 2e-2)]
+    """α → 0: Π (Σ) for α = 1e-3 and 2e-3 agree within 5 % (the stated tolerance); α = 0.5 is
+    far outside the linear regime. (Where in between linearity ends depends on the state: at
+    α = 2e-2 the response of this packing is within 1 % of linear for σ+ and 14 % off for P+,
+    so no ordering is tested.)"""
+    perts = [R.periodic(kind, alpha=a, omega=2 * math.pi, tau=2.0) for a in (1e-3, 2e-3)]
     rs = R.responses(loaded, perts, threads=2)
     pis = np.array([r["response"] for r in rs])
     assert np.all(np.abs([r["dx"] for r in rs]) > 1e-6)
-    dev_small, dev_large = abs(pis[1] / pis[0] - 1), abs(pis[2] / pis[1] - 1)
-    assert dev_small < 0.05, pis
-    assert dev_small < dev_large, pis
+    assert abs(pis[1] / pis[0] - 1) < 0.05, pis
     # far outside the linear regime (α = 0.5) the response is not proportional any more
     big = R.response(loaded, R.periodic(kind, alpha=0.5, omega=2 * math.pi, tau=2.0), threads=2)
     assert abs(big["response"] / pis[0] - 1) > 0.10

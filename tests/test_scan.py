@@ -20,7 +20,7 @@ GRID = S.ResponseGrid(kinds=("P+", "P-", "sigma+", "sigma-"), alphas=(0.0, 0.02)
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
-    """A run directory of the slippy tiny fault to t = 45 (one complete slip at t_s ≈ 25.7)."""
+    """A run directory of the slippy tiny fault to t = 45 (one complete slip, t_s ≈ 15.8 to 25.8)."""
     from granfault import fault_cli, rundir
 
     out = rundir.create(tmp_path_factory.mktemp("run") / "tiny")
@@ -37,7 +37,7 @@ def run_dir(tmp_path_factory):
 def points(run_dir):
     slips = read_parquet(run_dir / "slips.parquet")[0]
     slip = S.slip_info(slips, 0)
-    assert slip["complete"] and slip["t_s"] > 20
+    assert slip["complete"] and slip["t_s"] > 10
     pts, info = S.states_from_run(run_dir, S.branch_times(slip["t_s"], [1.0, 4.0, 9.0]), threads=2, progress=False)
     return pts, info, slip
 

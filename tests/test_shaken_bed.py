@@ -71,7 +71,12 @@ def test_vane_torque_balance(vane_bed):
     b.start(amplitude=0.0)
     b.run(until=b.time + 5.0)
     assert abs(b.body(1)["omega"]) < 1e-2
-    assert b.body(1)["contact_torque_z"] == pytest.approx(-8.0, rel=2e-3)
+    # averaged over 200 steps: the vane still creeps and rings a little (|ω| < 1e-2)
+    torques = []
+    for _ in range(200):
+        b.steps(1)
+        torques.append(b.body(1)["contact_torque_z"])
+    assert np.mean(torques) == pytest.approx(-8.0, rel=2e-3)
     # dynamic: in the vibrated bed I Δω = ∫ (τ + τ_contact) dt step by step (velocity Verlet:
     # trapezoidal in the torque), to round-off relative to the applied impulse τT
     c = vane_bed.clone()

@@ -285,10 +285,12 @@ class ShakenBed(Scene):
         sim.run(until=p.settle_time)
         pos, vel = sim.positions(), sim.velocities()
         bed_top = float(pos[:, 2].max()) + 0.5
-        if len(probe) and probe[:, 2].max() + 0.5 > bed_top:
+        # the default cross is only just covered (its top within round-off of the bed's): refuse
+        # a probe that sticks out by more than half a grain
+        if len(probe) and probe[:, 2].max() + 0.5 > bed_top + 0.5:
             raise InvalidParameterError(
                 f"invalid parameter `probe_height`: the probe's top (z = {probe[:, 2].max() + 0.5:.3f}) sticks out "
-                f"of the settled bed (top z = {bed_top:.3f}); lower probe_height or add grains (n_grains)")
+                f"of the settled bed (top z = {bed_top:.3f}) by more than half a grain; lower probe_height or add grains (n_grains)")
         if p.lid_gap is not None:
             lid = flat_lattice(p.lx, p.ly, bed_top + p.lid_gap + 0.5)
             bodies.append(Body(lid, mass=float(len(lid))))

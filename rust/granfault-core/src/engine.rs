@@ -16,20 +16,17 @@
 //! `FRICTION` (tangential history exists at all) and `ROTATION` (grains spin).
 
 use crate::body::Dof;
-use crate::contact::{ContactConsts, Simd};
-use crate::forces::{force_pass, partition_rows, row_cuts, ForceBuffers, PairConsts, PassInput};
+use crate::contact::ContactConsts;
+use crate::forces::{force_pass, plan, Exec, ForceBuffers, PairConsts, PassInput};
+use crate::team::with_team;
 use crate::error::{Error, Instability, Result};
 use crate::math::{min_image, rotate_z, wrap, wrap_far, Vec3};
 use crate::neighbor::{BuildInput, NeighborList};
 use crate::record::{Quantity, Recorder};
 use crate::state::{ContactRecord, State};
 use crate::validate::validate_state;
-use rayon::prelude::*;
-use std::sync::Arc;
 
 const NO_PAIR: u32 = u32::MAX;
-/// Spheres per parallel work item of the drift pass.
-const SPHERE_CHUNK: usize = 256;
 
 /// A body's coordinates and forces at the start of a step (energy books).
 struct BodyBooks {
@@ -99,15 +96,13 @@ struct Work {
     friction: bool,
     rotation: bool,
     forces: ForceBuffers,
-    /// Instruction set of the batched contact kernel (the widest this CPU has).
-    simd: Simd,
     /// When all grains have one mass: (m_eff, dashpot) of grain–grain pairs, and of a grain with
     /// each body sphere (index j − n_grains). Saves a division and a square root per pair.
     uniform: Option<((f64, f64), Vec<(f64, f64)>)>,
     stats: StepStats,
     /// First grain found non-finite (kind 0) or out of bounds (kind 1) by the final kick.
     bad_grain: (usize, u8),
-    pool: Arc<rayon::ThreadPool>,
+    /// Threads of `steps` (a spinning team; results do not depend on it).
     threads: usize,
 }
 
@@ -117,14 +112,14 @@ pub struct Engine {
     recorder: Option<Recorder>,
 }
 
-fn make_pool(threads: usize) -> Result<Arc<rayon::ThreadPool>> {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map(Arc::new)
-        .map_err(|e| {
-            crate::error::invalid("threads", format!("cannot start {threads} threads: {e}"))
-        })
+/// Largest thread count accepted (a sanity bound: a team spins one OS thread per count).
+const MAX_THREADS: usize = 256;
+
+fn check_threads(threads: usize) -> Result<usize> {
+    if threads > MAX_THREADS {
+        return Err(crate::error::invalid("threads", format!("{threads} is more than {MAX_THREADS}; use at most the cores you have")));
+    }
+    Ok(threads.max(1))
 }
 
 impl Clone for Engine {
@@ -145,16 +140,11 @@ impl Engine {
     /// Build an engine from a state (validated). Forces are evaluated if the state has none.
     pub fn new(state: State, threads: usize) -> Result<Engine> {
         validate_state(&state)?;
-        let threads = threads.max(1);
-        let pool = make_pool(threads)?;
-        Ok(Engine::from_valid_state(state, threads, Some(pool)))
+        let threads = check_threads(threads)?;
+        Ok(Engine::from_valid_state(state, threads))
     }
 
-    fn from_valid_state(
-        mut state: State,
-        threads: usize,
-        pool: Option<Arc<rayon::ThreadPool>>,
-    ) -> Engine {
+    fn from_valid_state(mut state: State, threads: usize) -> Engine {
         let n = state.n_spheres();
         let cfg = &state.config;
         let friction = cfg.grain_grain.frictional() || cfg.grain_body.frictional();
@@ -174,7 +164,6 @@ impl Engine {
             }
         }
         let contacts = std::mem::take(&mut state.contacts);
-        let pool = pool.unwrap_or_else(|| make_pool(threads).expect("thread pool"));
         let work = Work {
             nl: NeighborList::default(),
             inv_mass,
@@ -185,11 +174,9 @@ impl Engine {
             friction,
             rotation,
             forces: ForceBuffers::default(),
-            simd: Simd::detect(),
             uniform: None,
             stats: StepStats::empty(),
             bad_grain: (usize::MAX, 0),
-            pool,
             threads,
         };
         let mut e = Engine {
@@ -316,8 +303,7 @@ impl Engine {
     }
 
     pub fn set_threads(&mut self, threads: usize) -> Result<()> {
-        let threads = threads.max(1);
-        self.work.pool = make_pool(threads)?;
+        let threads = check_threads(threads)?;
         self.work.threads = threads;
         self.partition();
         Ok(())
@@ -428,16 +414,23 @@ impl Engine {
     /// Advance `n` steps. On instability the engine is left at the last good step (it replays
     /// from the last checkpoint, which is exact) and the error says where and why.
     pub fn steps(&mut self, n: u64) -> Result<()> {
-        let pool = self.work.pool.clone();
-        pool.install(|| self.steps_in_pool(n))
+        if self.work.threads > 1 {
+            with_team(self.work.threads, |team| self.run_steps(n, Exec::Team(team)))
+        } else {
+            self.run_steps(n, Exec::Serial)
+        }
     }
 
-    /// Like [`Engine::steps`] but inside whatever rayon pool is current (used to run many
-    /// replicas on one pool; results do not depend on the pool).
-    pub fn steps_in_pool(&mut self, n: u64) -> Result<()> {
+    /// Like [`Engine::steps`] but on the calling thread alone, whatever `threads` says (used
+    /// to run many replicas side by side; results do not depend on it).
+    pub fn steps_serial(&mut self, n: u64) -> Result<()> {
+        self.run_steps(n, Exec::Serial)
+    }
+
+    fn run_steps(&mut self, n: u64, exec: Exec) -> Result<()> {
         let checkpoint = self.export_state();
         for k in 0..n {
-            if let Err(e) = self.step_once() {
+            if let Err(e) = self.step_once(exec) {
                 return Err(self.recover(checkpoint, k, e));
             }
             self.sample();
@@ -448,13 +441,12 @@ impl Engine {
     /// Restore the checkpoint and replay the `good` steps that succeeded before the failure.
     fn recover(&mut self, checkpoint: State, good: u64, err: Error) -> Error {
         let rec = self.recorder.take();
-        let fresh =
-            Engine::from_valid_state(checkpoint, self.work.threads, Some(self.work.pool.clone()));
+        let fresh = Engine::from_valid_state(checkpoint, self.work.threads);
         self.state = fresh.state;
         self.work = fresh.work;
         for _ in 0..good {
             // the same steps again: deterministic, so they succeed again
-            let _ = self.step_once();
+            let _ = self.step_once(Exec::Serial);
         }
         self.recorder = rec;
         match err {
@@ -477,22 +469,22 @@ impl Engine {
         }
     }
 
-    fn step_once(&mut self) -> Result<()> {
+    fn step_once(&mut self, exec: Exec) -> Result<()> {
         match (
             self.work.friction,
             self.work.rotation,
             self.state.config.track_energy,
         ) {
-            (false, _, false) => self.step_generic::<false, false, false>(),
-            (false, _, true) => self.step_generic::<false, false, true>(),
-            (true, false, false) => self.step_generic::<true, false, false>(),
-            (true, false, true) => self.step_generic::<true, false, true>(),
-            (true, true, false) => self.step_generic::<true, true, false>(),
-            (true, true, true) => self.step_generic::<true, true, true>(),
+            (false, _, false) => self.step_generic::<false, false, false>(exec),
+            (false, _, true) => self.step_generic::<false, false, true>(exec),
+            (true, false, false) => self.step_generic::<true, false, false>(exec),
+            (true, false, true) => self.step_generic::<true, false, true>(exec),
+            (true, true, false) => self.step_generic::<true, true, false>(exec),
+            (true, true, true) => self.step_generic::<true, true, true>(exec),
         }
     }
 
-    fn step_generic<const F: bool, const R: bool, const E: bool>(&mut self) -> Result<()> {
+    fn step_generic<const F: bool, const R: bool, const E: bool>(&mut self, exec: Exec) -> Result<()> {
         let dt = self.state.config.dt;
         let h = 0.5 * dt;
         let (lx, ly) = (self.state.config.lx, self.state.config.ly);
@@ -534,21 +526,26 @@ impl Engine {
                 );
                 acc.max(d.length_squared())
             };
-            s.pos[..ng]
-                .par_chunks_mut(SPHERE_CHUNK)
-                .zip(s.vel[..ng].par_chunks_mut(SPHERE_CHUNK))
-                .zip(s.omega[..ng].par_chunks_mut(SPHERE_CHUNK))
-                .zip(s.image.par_chunks_mut(SPHERE_CHUNK))
-                .enumerate()
-                .map(|(c, (((x, v), o), img))| {
-                    let base = c * SPHERE_CHUNK;
-                    let mut acc = 0.0f64;
-                    for k in 0..x.len() {
-                        acc = one(acc, base + k, &mut x[k], &mut v[k], &mut o[k], &mut img[k]);
-                    }
-                    acc
-                })
-                .reduce(|| 0.0, f64::max)
+            // one contiguous share of the grains per thread
+            let parts = match exec {
+                Exec::Team(t) => t.threads().min(ng.max(1)),
+                Exec::Serial => 1,
+            };
+            let cuts: Vec<(usize, usize)> = (0..parts).map(|k| (ng * k / parts, ng * (k + 1) / parts)).collect();
+            let xs = split_mut(&mut s.pos[..ng], &cuts);
+            let vs = split_mut(&mut s.vel[..ng], &cuts);
+            let os = split_mut(&mut s.omega[..ng], &cuts);
+            let is = split_mut(&mut s.image[..], &cuts);
+            let jobs: Vec<_> = cuts.iter().zip(xs).zip(vs).zip(os).zip(is).map(|((((c, x), v), o), i)| (c.0, x, v, o, i)).collect();
+            exec.map(jobs, |(base, x, v, o, img)| {
+                let mut acc = 0.0f64;
+                for k in 0..x.len() {
+                    acc = one(acc, base + k, &mut x[k], &mut v[k], &mut o[k], &mut img[k]);
+                }
+                acc
+            })
+            .into_iter()
+            .fold(0.0, f64::max)
         };
         let t_new = self.state.time + dt;
         let before: Vec<BodyBooks> = if E { self.body_books() } else { Vec::new() };
@@ -561,7 +558,7 @@ impl Engine {
         if grain_disp2.max(body_disp2) > 0.25 * skin * skin {
             self.rebuild_list();
         }
-        self.forces_generic::<F, R, E>(Some(h));
+        self.forces_generic::<F, R, E>(Some(h), exec);
         self.kick_bodies_second_half(h);
         if E {
             self.book_body_work(&before);
@@ -701,9 +698,9 @@ impl Engine {
     fn partition(&mut self) {
         let ng = self.state.n_grains;
         let nl = &self.work.nl;
-        let ranges = partition_rows(&nl.start, ng, self.work.threads);
-        self.work.forces.cuts = row_cuts(&nl.start, &nl.nbr, ng, &ranges);
-        self.work.forces.ranges = ranges;
+        let (ranges, cuts, shares) = plan(&nl.start, &nl.nbr, ng, self.work.threads);
+        let f = &mut self.work.forces;
+        (f.ranges, f.cuts, f.foreign_rows) = (ranges, cuts, shares);
     }
 
     #[inline(always)]
@@ -718,18 +715,17 @@ impl Engine {
 
     /// Evaluate forces and torques at the current positions (updates the tangential history).
     pub(crate) fn compute_forces(&mut self) {
-        let pool = self.work.pool.clone();
-        pool.install(|| match (self.work.friction, self.work.rotation) {
-            (false, _) => self.forces_generic::<false, false, false>(None),
-            (true, false) => self.forces_generic::<true, false, false>(None),
-            (true, true) => self.forces_generic::<true, true, false>(None),
-        });
+        match (self.work.friction, self.work.rotation) {
+            (false, _) => self.forces_generic::<false, false, false>(None, Exec::Serial),
+            (true, false) => self.forces_generic::<true, false, false>(None, Exec::Serial),
+            (true, true) => self.forces_generic::<true, true, false>(None, Exec::Serial),
+        }
     }
 
     /// Contact forces at the current positions; with `kick = Some(dt/2)` the same pass also
     /// gives the grains their final half kick and screens them for the guard (fewer parallel
     /// sections per step: what limits scaling on small systems is synchronisation).
-    fn forces_generic<const F: bool, const R: bool, const E: bool>(&mut self, kick: Option<f64>) {
+    fn forces_generic<const F: bool, const R: bool, const E: bool>(&mut self, kick: Option<f64>, exec: Exec) {
         let w = &mut self.work;
         let s = &mut self.state;
         let inp = PassInput {
@@ -742,7 +738,6 @@ impl Engine {
                 gb: w.gb,
                 uniform: w.uniform.as_ref(),
                 inv_m: &w.inv_mass_contact,
-                simd: w.simd,
             },
             inv_mass: &w.inv_mass,
             inv_inertia: &w.inv_inertia,
@@ -750,7 +745,7 @@ impl Engine {
             z_bounds: s.z_bounds(),
             gravity: s.config.gravity,
         };
-        let out = force_pass::<F, R, E>(&inp, s, &mut w.nl, &mut w.forces);
+        let out = force_pass::<F, R, E>(&inp, s, &mut w.nl, &mut w.forces, exec);
         w.stats = out.stats;
         w.bad_grain = out.bad;
         if E {
@@ -1010,4 +1005,15 @@ impl Engine {
             c.push(v);
         }
     }
+}
+
+/// The pieces `cuts` (ascending, contiguous from 0) of `v` as disjoint mutable slices.
+fn split_mut<'a, T>(mut v: &'a mut [T], cuts: &[(usize, usize)]) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(cuts.len());
+    for &(a, b) in cuts {
+        let (piece, rest) = std::mem::take(&mut v).split_at_mut(b - a);
+        out.push(piece);
+        v = rest;
+    }
+    out
 }

@@ -15,6 +15,7 @@ pub mod builder;
 pub mod contact;
 pub mod engine;
 mod forces;
+mod team;
 pub mod error;
 pub mod math;
 pub mod neighbor;

@@ -3,12 +3,16 @@
 //! The list is a half list in CSR form: row i holds the spheres j > i within R_i + R_j + skin,
 //! sorted by j. Since body spheres sit after all grains and bodies do not interact, only grain
 //! rows are non-empty. A reverse index lists, for every sphere, the pairs where it is the
-//! second member, in pair order. Summing a sphere's pair contributions row first, reverse
-//! second, gives an order that depends only on the set of touching pairs — not on when the list
-//! was built or on the thread count — so results are bitwise reproducible.
+//! second member, in pair order. The force pass sums a sphere's touching pairs in pair order
+//! (reverse ones, then its row), an order that depends only on the set of touching pairs — not
+//! on the skin, on when the list was built or on the thread count — so results are bitwise
+//! reproducible.
+//!
+//! A build costs a few steps: a counting sort of the spheres into cells of side ≥ 2 R_max +
+//! skin, a scan of the 27 cells around each grain into one flat array (buffers reused, no
+//! allocation once warm), and a merge of each new row with the old one to carry the springs.
 
-use crate::math::{min_image, Vec3};
-use rayon::prelude::*;
+use crate::math::Vec3;
 
 #[derive(Debug, Clone, Default)]
 pub struct NeighborList {
@@ -26,6 +30,26 @@ pub struct NeighborList {
     /// Positions at the last build (displacement criterion).
     pub ref_pos: Vec<Vec3>,
     pub builds: u64,
+    /// Buffers of the build, kept between builds.
+    scratch: Scratch,
+}
+
+#[derive(Debug, Default)]
+struct Scratch {
+    cells: Vec<u32>,
+    cell_start: Vec<u32>,
+    items: Vec<u32>,
+    fill: Vec<u32>,
+    old_start: Vec<u32>,
+    old_nbr: Vec<u32>,
+    old_xi: Vec<Vec3>,
+}
+
+impl Clone for Scratch {
+    /// Empty: a copied list (an engine clone) starts its own buffers at its next build.
+    fn clone(&self) -> Self {
+        Scratch::default()
+    }
 }
 
 /// Geometry needed to build the list.
@@ -40,6 +64,16 @@ pub struct BuildInput<'a> {
 }
 
 const MAX_Z_CELLS: usize = 4096;
+/// Candidates of one row kept on the stack before they go to the list.
+const ROW_BUF: usize = 64;
+
+/// Minimum image as selects (for screening: only the square of the result is used).
+#[inline(always)]
+fn wrap_select(dx: f64, l: f64) -> f64 {
+    let up = if dx > 0.5 * l { l } else { 0.0 };
+    let down = if dx < -0.5 * l { l } else { 0.0 };
+    dx - up + down
+}
 
 impl NeighborList {
     pub fn n_pairs(&self) -> usize {
@@ -49,48 +83,58 @@ impl NeighborList {
     /// Rebuild from scratch, carrying the tangential history of pairs present in `self`.
     pub fn rebuild(&mut self, inp: &BuildInput) {
         let n = inp.pos.len();
+        let ng = inp.n_grains;
         let rmax = inp.radius.iter().cloned().fold(0.0, f64::max);
         let cell = 2.0 * rmax + inp.skin;
         let nx = ((inp.lx / cell).floor() as usize).max(1);
         let ny = ((inp.ly / cell).floor() as usize).max(1);
         let (cx, cy) = (inp.lx / nx as f64, inp.ly / ny as f64);
-        let zlo = inp.pos.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
-        let zhi = inp
-            .pos
-            .iter()
-            .map(|p| p.z)
-            .fold(f64::NEG_INFINITY, f64::max);
+        let (zlo, zhi) = inp.pos.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.z), b.max(p.z)));
         let nz = (((zhi - zlo) / cell).floor() as usize + 1).clamp(1, MAX_Z_CELLS);
-        let cell_of = |p: &Vec3| -> usize {
+        let cell_of = |p: &Vec3| -> u32 {
             let ix = ((p.x / cx) as usize).min(nx - 1);
             let iy = ((p.y / cy) as usize).min(ny - 1);
             // far-away grains share the top cell: still correct, as distances are checked
             let iz = (((p.z - zlo) / cell).max(0.0) as usize).min(nz - 1);
-            (iz * ny + iy) * nx + ix
+            ((iz * ny + iy) * nx + ix) as u32
         };
+        let sc = &mut self.scratch;
         // counting sort of sphere ids by cell; ids stay ascending inside a cell
         let ncell = nx * ny * nz;
-        let mut cell_start = vec![0u32; ncell + 1];
-        let cells: Vec<usize> = inp.pos.iter().map(cell_of).collect();
-        for &c in &cells {
-            cell_start[c + 1] += 1;
+        sc.cells.clear();
+        sc.cells.extend(inp.pos.iter().map(cell_of));
+        sc.cell_start.clear();
+        sc.cell_start.resize(ncell + 1, 0);
+        for &c in &sc.cells {
+            sc.cell_start[c as usize + 1] += 1;
         }
         for c in 0..ncell {
-            cell_start[c + 1] += cell_start[c];
+            sc.cell_start[c + 1] += sc.cell_start[c];
         }
-        let mut fill = cell_start.clone();
-        let mut items = vec![0u32; n];
-        for (i, &c) in cells.iter().enumerate() {
-            items[fill[c] as usize] = i as u32;
-            fill[c] += 1;
+        sc.fill.clear();
+        sc.fill.extend_from_slice(&sc.cell_start[..ncell]);
+        sc.items.clear();
+        sc.items.resize(n, 0);
+        for (i, &c) in sc.cells.iter().enumerate() {
+            sc.items[sc.fill[c as usize] as usize] = i as u32;
+            sc.fill[c as usize] += 1;
         }
-        let skin = inp.skin;
-        let (lx, ly) = (inp.lx, inp.ly);
-        let row = |i: usize| -> Vec<u32> {
-            let mut out = Vec::new();
-            let c = cells[i];
+        // keep the old list for the springs
+        std::mem::swap(&mut self.start, &mut sc.old_start);
+        std::mem::swap(&mut self.nbr, &mut sc.old_nbr);
+        std::mem::swap(&mut self.xi, &mut sc.old_xi);
+        let (start, nbr) = (&mut self.start, &mut self.nbr);
+        start.clear();
+        nbr.clear();
+        let (lx, ly, skin) = (inp.lx, inp.ly, inp.skin);
+        // with fewer than 3 cells along x or y the 27 neighbours repeat: visit each once
+        let wrap_repeats = nx < 3 || ny < 3;
+        let mut neigh = [0usize; 27];
+        // rows only for grains: body spheres never pair with each other
+        for i in 0..ng {
+            start.push(nbr.len() as u32);
+            let c = sc.cells[i] as usize;
             let (ix, iy, iz) = (c % nx, (c / nx) % ny, c / (nx * ny));
-            let mut neigh: [usize; 27] = [usize::MAX; 27];
             let mut k = 0;
             for dz in -1i64..=1 {
                 let jz = iz as i64 + dz;
@@ -102,106 +146,69 @@ impl NeighborList {
                     for dx in -1i64..=1 {
                         let jx = (ix as i64 + dx).rem_euclid(nx as i64) as usize;
                         let id = (jz as usize * ny + jy) * nx + jx;
-                        if !neigh[..k].contains(&id) {
+                        if !(wrap_repeats && neigh[..k].contains(&id)) {
                             neigh[k] = id;
                             k += 1;
                         }
                     }
                 }
             }
-            let pi = inp.pos[i];
+            let (pi, ri) = (inp.pos[i], inp.radius[i]);
+            let row0 = nbr.len();
+            // branch-free screening (whether a candidate is kept is unpredictable): every
+            // candidate is written, the count advances only for the kept ones
+            let mut buf = [0u32; ROW_BUF];
+            let mut m = 0;
             for &cid in &neigh[..k] {
-                for &j in &items[cell_start[cid] as usize..cell_start[cid + 1] as usize] {
-                    let j = j as usize;
-                    if j <= i {
-                        continue;
-                    }
-                    let pj = inp.pos[j];
-                    let d = Vec3::new(
-                        min_image(pi.x - pj.x, lx),
-                        min_image(pi.y - pj.y, ly),
-                        pi.z - pj.z,
-                    );
-                    let cut = inp.radius[i] + inp.radius[j] + skin;
-                    if d.length_squared() < cut * cut {
-                        out.push(j as u32);
+                for &j in &sc.items[sc.cell_start[cid] as usize..sc.cell_start[cid + 1] as usize] {
+                    let pj = inp.pos[j as usize];
+                    let d = Vec3::new(wrap_select(pi.x - pj.x, lx), wrap_select(pi.y - pj.y, ly), pi.z - pj.z);
+                    let cut = ri + inp.radius[j as usize] + skin;
+                    let keep = (j as usize > i) & (d.length_squared() < cut * cut);
+                    buf[m] = j;
+                    m += keep as usize;
+                    if m == ROW_BUF {
+                        nbr.extend_from_slice(&buf);
+                        m = 0;
                     }
                 }
             }
-            out.sort_unstable();
-            out
-        };
-        // rows only for grains: body spheres never pair with each other
-        let rows: Vec<Vec<u32>> = (0..inp.n_grains)
-            .into_par_iter()
-            .with_min_len(256)
-            .map(row)
-            .collect();
-
-        let mut start = Vec::with_capacity(n + 1);
-        start.push(0u32);
-        let total: usize = rows.iter().map(Vec::len).sum();
-        let mut nbr = Vec::with_capacity(total);
-        let mut first = Vec::with_capacity(total);
-        for (i, r) in rows.iter().enumerate() {
-            nbr.extend_from_slice(r);
-            first.extend(std::iter::repeat(i as u32).take(r.len()));
-            start.push(nbr.len() as u32);
+            nbr.extend_from_slice(&buf[..m]);
+            nbr[row0..].sort_unstable();
         }
         while start.len() < n + 1 {
             start.push(nbr.len() as u32);
         }
-        let xi = if inp.friction {
-            self.carry_history(&start, &nbr)
-        } else {
-            Vec::new()
-        };
-
+        self.first.clear();
+        for i in 0..ng {
+            let len = (start[i + 1] - start[i]) as usize;
+            self.first.extend(std::iter::repeat(i as u32).take(len));
+        }
+        self.xi.clear();
+        if inp.friction {
+            carry_history(start, nbr, &sc.old_start, &sc.old_nbr, &sc.old_xi, &mut self.xi);
+        }
         // reverse index (pairs where the sphere is j), in ascending pair id
-        let mut rev_start = vec![0u32; n + 1];
-        for &j in &nbr {
-            rev_start[j as usize + 1] += 1;
+        let rs = &mut self.rev_start;
+        rs.clear();
+        rs.resize(n + 1, 0);
+        for &j in nbr.iter() {
+            rs[j as usize + 1] += 1;
         }
         for s in 0..n {
-            rev_start[s + 1] += rev_start[s];
+            rs[s + 1] += rs[s];
         }
-        let mut fillr = rev_start.clone();
-        let mut rev_pair = vec![0u32; nbr.len()];
+        sc.fill.clear();
+        sc.fill.extend_from_slice(&rs[..n]);
+        self.rev_pair.clear();
+        self.rev_pair.resize(nbr.len(), 0);
         for (p, &j) in nbr.iter().enumerate() {
-            rev_pair[fillr[j as usize] as usize] = p as u32;
-            fillr[j as usize] += 1;
+            self.rev_pair[sc.fill[j as usize] as usize] = p as u32;
+            sc.fill[j as usize] += 1;
         }
-        *self = NeighborList {
-            start,
-            nbr,
-            first,
-            rev_start,
-            rev_pair,
-            xi,
-            ref_pos: inp.pos.to_vec(),
-            builds: self.builds + 1,
-        };
-    }
-
-    /// Look up the history of every new pair in the current list (zero for new contacts).
-    fn carry_history(&self, start: &[u32], nbr: &[u32]) -> Vec<Vec3> {
-        let old_rows = self.start.len().saturating_sub(1);
-        (0..start.len() - 1)
-            .into_par_iter()
-            .with_min_len(256)
-            .flat_map_iter(|i| {
-                let row = &nbr[start[i] as usize..start[i + 1] as usize];
-                row.iter().map(move |&j| {
-                    if i < old_rows && !self.xi.is_empty() {
-                        let (a, b) = (self.start[i] as usize, self.start[i + 1] as usize);
-                        if let Ok(k) = self.nbr[a..b].binary_search(&j) {
-                            return self.xi[a + k];
-                        }
-                    }
-                    Vec3::ZERO
-                })
-            })
-            .collect()
+        self.ref_pos.clear();
+        self.ref_pos.extend_from_slice(inp.pos);
+        self.builds += 1;
     }
 
     /// Pair id of (i, j), i < j, if listed.
@@ -211,5 +218,26 @@ impl NeighborList {
         }
         let (a, b) = (self.start[i] as usize, self.start[i + 1] as usize);
         self.nbr[a..b].binary_search(&j).ok().map(|k| a + k)
+    }
+}
+
+/// The springs of the new rows (`start`, `nbr`) from the old ones: each new row merged with the
+/// old row of the same sphere (both sorted); new pairs get zero.
+fn carry_history(start: &[u32], nbr: &[u32], old_start: &[u32], old_nbr: &[u32], old_xi: &[Vec3], xi: &mut Vec<Vec3>) {
+    let old_rows = if old_xi.is_empty() { 0 } else { old_start.len().saturating_sub(1) };
+    for i in 0..start.len() - 1 {
+        let row = &nbr[start[i] as usize..start[i + 1] as usize];
+        if i >= old_rows {
+            xi.extend(std::iter::repeat(Vec3::ZERO).take(row.len()));
+            continue;
+        }
+        let (a, b) = (old_start[i] as usize, old_start[i + 1] as usize);
+        let (old, mut k) = (&old_nbr[a..b], 0);
+        for &j in row {
+            while k < old.len() && old[k] < j {
+                k += 1;
+            }
+            xi.push(if k < old.len() && old[k] == j { old_xi[a + k] } else { Vec3::ZERO });
+        }
     }
 }

@@ -47,7 +47,7 @@ pub fn run_many(
                     .par_iter_mut()
                     .map(|e| {
                         let n = e.steps_until(target);
-                        e.steps_in_pool(n)
+                        e.steps_serial(n)
                     })
                     .collect()
             })
