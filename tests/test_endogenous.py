@@ -1,4 +1,4 @@
-"""Endogenous oscillations: correlation, spectrum, angles, rattlers (review §4c–d)."""
+"""Endogenous oscillations: correlation, spectrum, angles, rattlers, trajectories (review §4c–d)."""
 
 import math
 
@@ -7,64 +7,176 @@ import pytest
 
 import granfault as gf
 from granfault import endogenous as E
+from granfault.analysis import rattlers as R
+from granfault.analysis.velocity_angles import angle_histogram, velocity_angles
+from granfault.analysis.velocity_correlation import autocorrelation, detrend, relative_to_layers, spectral_peak, \
+    spectrum
+from granfault.endogenous_trajectories import choose_grains, trajectories
 from conftest import TINY_FAULT
+
+
+def _peaks(om, amp, floor):
+    return [om[i] for i in range(1, len(om) - 1) if amp[i] > amp[i - 1] and amp[i] > amp[i + 1] and amp[i] > floor]
 
 
 def test_spectrum_of_a_known_signal_peaks_at_its_frequencies():
     h = 0.02
     t = np.arange(2000) * h
     c = np.cos(1.5 * math.pi * t) + 0.3 * np.cos(6 * math.pi * t)
-    om, amp = E.spectrum(c, h, omegas=np.linspace(0.1, 25, 2000))
-    peaks = [om[i] for i in range(1, len(om) - 1) if amp[i] > amp[i - 1] and amp[i] > amp[i + 1] and amp[i] > 0.05]
+    om, amp = spectrum(c, h, omegas=np.linspace(0.1, 25, 2000))
+    peaks = _peaks(om, amp, 0.05)
     assert len(peaks) == 2
     assert peaks[0] == pytest.approx(1.5 * math.pi, rel=0.01) and peaks[1] == pytest.approx(6 * math.pi, rel=0.01)
     # Hann-normalised: a constant gives 1 at ω = 0, a unit cosine 1/2 at its frequency
-    assert E.spectrum(np.ones(500), h, omegas=np.array([0.0]))[1][0] == pytest.approx(1.0)
+    assert spectrum(np.ones(500), h, omegas=np.array([0.0]))[1][0] == pytest.approx(1.0)
     assert amp.max() == pytest.approx(0.5, rel=0.02)
+    # a slow quadratic drift on top does not move the peak once detrended
+    om, amp = spectrum(detrend(c + 5e-5 * (t - 3) ** 2 * 50), h, omegas=om)
+    assert spectral_peak(om, amp, band=(0.5 * math.pi, 10 * math.pi)) == pytest.approx(1.5 * math.pi, rel=0.01)
+    # a maximum on the band's edge is no peak: a decaying C has a falling spectrum
+    assert math.isnan(spectral_peak(*spectrum(np.exp(-t), h, omegas=om), band=(0.5 * math.pi, 10 * math.pi)))
 
 
 def test_autocorrelation_is_one_at_equal_times_and_decays_for_noise():
     rng = np.random.default_rng(0)
     v = rng.normal(size=(50, 400, 3))
-    c = E.autocorrelation(v)
-    assert c[0] == 1.0
+    c = autocorrelation(v)
+    assert c[0] == 1.0 and autocorrelation(v[:, :, 2:3])[0] == 1.0
     assert np.abs(c[1:]).max() < 0.2  # independent samples: |C| ~ 1/sqrt(3N)
     with pytest.raises(gf.InvalidParameterError, match="rest"):
-        E.autocorrelation(np.zeros((3, 4, 3)))
+        autocorrelation(np.zeros((3, 4, 3)))
+    with pytest.raises(gf.InvalidParameterError, match="`v`"):
+        autocorrelation(np.zeros((3, 4)))
+
+
+def test_layer_reference_removes_a_shear_profile_and_keeps_the_oscillation():
+    # grains in 10 layers: a growing shear flow v_x = γ(t) z plus a standing oscillation at 1.3π
+    rng = np.random.default_rng(2)
+    n, h = 1000, 0.02
+    t = np.arange(n) * h
+    z = rng.uniform(0, 10, 500)
+    amp = rng.normal(size=(500, 3))
+    amp -= amp.mean(axis=0)
+    v = np.cos(1.3 * math.pi * t)[:, None, None] * amp[None]
+    v[:, :, 0] += (0.2 + 0.5 * t)[:, None] * np.floor(z)[None]
+    om = np.linspace(0.1, 20, 800)
+    band = (0.5 * math.pi, 10 * math.pi)
+    rel = relative_to_layers(v, z)
+    peak = spectral_peak(*spectrum(detrend(autocorrelation(rel)), h, omegas=om), band=band)
+    assert peak == pytest.approx(1.3 * math.pi, rel=0.02)
+    assert abs(autocorrelation(rel)[-1]) < 1.5  # the global-mean C would grow like the shear flow
+    assert abs(autocorrelation(v - v.mean(axis=1, keepdims=True))[-1]) > 4
+    with pytest.raises(gf.InvalidParameterError, match="thickness"):
+        relative_to_layers(v, z, thickness=0.0)
+    with pytest.raises(gf.InvalidParameterError, match="`z`"):
+        relative_to_layers(v, z[:10])
+
+
+#: χ² with 17 degrees of freedom exceeded with probability 10⁻³ (tables): the tolerance.
+CHI2_17_P001 = 40.79
 
 
 def test_isotropic_field_gives_sin_theta_within_its_noise():
     rng = np.random.default_rng(1)
     v = rng.normal(size=(40000, 3))
-    h = E.angle_histogram(E.velocity_angles(v), bins=18)
-    z = ((h["p"] - h["isotropic"]) / h["p_err"]).to_numpy()
-    assert np.abs(z).max() < 4 and (z**2).mean() < 2.0  # chi² per bin ~ 1
+    h = angle_histogram(velocity_angles(v), bins=18)
+    expected = len(v) * h["isotropic"].to_numpy() * math.pi / 18  # counts per bin from sin θ / 2
+    assert expected.sum() == pytest.approx(len(v))
+    chi2 = float((((h["count"].to_numpy() - expected) ** 2) / expected).sum())
+    assert chi2 < CHI2_17_P001
     # a field confined to the x–y plane is a spike at 90°, far from sin θ
-    flat = E.angle_histogram(E.velocity_angles(v * [1, 1, 1e-3]), bins=18)
+    flat = angle_histogram(velocity_angles(v * [1, 1, 1e-3]), bins=18)
     assert flat["theta_deg"][int(np.argmax(flat["p"].to_numpy()))] == pytest.approx(90, abs=10)
+    assert float((((flat["count"].to_numpy() - expected) ** 2) / expected).sum()) > 100 * CHI2_17_P001
+    with pytest.raises(gf.InvalidParameterError, match="bins"):
+        angle_histogram(np.array([10.0]), bins=0)
 
 
-def test_rattler_criterion_finds_the_loose_grain():
-    # a layer of grains settled by gravity on a plate, plus one grain dropped on top of it
-    plate = gf.Body(np.array([[x + 0.5, y + 0.5, 0.0] for x in range(5) for y in range(5)]))
-    grains = np.array([[x + 0.5, y + 0.5, 0.99] for x in range(5) for y in range(5)] + [[2.5, 2.5, 4.0]])
-    sim = gf.System(grains, lx=5, ly=5, bodies=[plate], gravity=1.0, grain_grain=gf.Contact(mu=0.5))
-    sim.run(until=2.0)
-    n = E.contact_counts(sim)
-    mask = E.rattlers(n, min_contacts=4)
-    assert mask[-1]  # the grain on top of the layer touches at most a few neighbours
-    assert not mask[:-1][n[:-1] >= 4].any() and mask.sum() >= 1
+def test_held_grains_on_a_contact_graph_with_removal_rounds():
+    # grains 0..5, plate spheres 6, 7, 8; all overlaps 0.01 except one touch of 1e-5
+    pairs = [(0, 6), (0, 7), (0, 8),            # 0: three plate contacts -> held
+             (1, 0), (1, 6), (1, 2),            # 1: held only while 2 is
+             (2, 3),                            # 2: two contacts -> not held
+             (3, 7), (3, 8),                    # 3: held only while 2 is
+             (4, 0), (4, 6), (4, 7),            # 4: one of its three contacts bears no load
+             (5, 0), (5, 6), (5, 7), (5, 8)]    # 5: held
+    i, j = np.array(pairs).T
+    ov = np.full(len(pairs), 0.01)
+    ov[pairs.index((4, 0))] = 1e-5
+    c = {"i": i, "j": j, "overlap": ov}
+    assert R.held(c, 6).tolist() == [True, False, False, False, False, True]
+    assert R.held(c, 6, force_fraction=0.0).tolist() == [True, False, False, False, True, True]
+    assert R.contact_counts(c, 6).tolist() == [6, 3, 2, 3, 3, 4]
+    persist = R.rattlers_by_holding([[True] * 6, [True] * 5 + [False], [False] * 5 + [True]])
+    assert persist.tolist() == [False] * 6  # held at 2 of 3 snapshots
+    for kw, name in ((dict(min_contacts=0), "min_contacts"), (dict(force_fraction=1.0), "force_fraction")):
+        with pytest.raises(gf.InvalidParameterError, match=name):
+            R.held(c, 6, **kw)
+    with pytest.raises(gf.InvalidParameterError, match="min_held_fraction"):
+        R.rattlers_by_holding(np.ones((2, 6), bool), min_held_fraction=2.0)
 
 
-def test_sampled_record_of_a_fault():
+def test_rattlers_of_a_packing_with_loose_grains_in_cages():
+    # a compressed simple-cubic packing (spacing 0.99, overlap 0.01) between two fixed plates;
+    # two sites hold a small grain (r = 0.4: loose in its cage) and one a grain that barely
+    # touches its six neighbours (overlap 2e-4, 2 % of the others' force)
+    s, n = 0.99, 4
+    g = (np.arange(n) + 0.5) * s
+    xy = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
+    grains = np.concatenate([np.c_[xy, np.full(len(xy), s * (k + 1))] for k in range(n)])
+    loose, weak = [21, 42], 38  # interior sites (layers 1 and 2)
+    radius = np.full(len(grains), 0.5)
+    radius[loose] = 0.4
+    radius[weak] = 0.4902
+    plates = [gf.Body(np.c_[xy, np.full(len(xy), z)]) for z in (0.0, s * (n + 1))]
+    sim = gf.System(grains, lx=n * s, ly=n * s, radius=radius, bodies=plates, dt=1e-3)
+    snaps = []
+    for _ in range(3):
+        sim.steps(2)
+        c = sim.contacts()
+        snaps.append((R.held(c, sim.n_particles), R.contact_counts(c, sim.n_particles)))
+    new = R.rattlers_by_holding([h for h, _ in snaps])
+    old = R.rattlers_by_contacts(np.mean([k for _, k in snaps], axis=0))
+    assert np.flatnonzero(new).tolist() == sorted(loose + [weak])
+    assert np.flatnonzero(old).tolist() == loose  # the weak grain has six touching contacts
+
+
+def test_sampled_record_of_a_fault_and_its_tables():
     f = gf.Fault(**TINY_FAULT)
     f.run(until=5.0)
-    rec = E.sample_velocities(f, window=2.0, sample_every=4)
+    rec = E.sample_velocities(f, window=2.0, sample_every=4, snapshot_every=10, positions=True)
     assert rec.v.shape == (101, f.n_particles, 3) and rec.t[0] == f.time
+    assert rec.held.shape == (11, f.n_particles) and rec.positions.shape == rec.v.shape
     assert f.time == pytest.approx(5.0, abs=f.dt)  # the source did not move
     tabs = E.analyse(rec, lead=10.0, omegas=np.linspace(0.1, 20, 50))
-    assert tabs["correlation"]["C"][0] == 1.0
-    assert 0 <= tabs["rattlers"]["rattler_fraction"][0] <= 1
-    assert set(tabs["angles"]["grains"].unique()) == {"all", "backbone"}
-    with pytest.raises(gf.InvalidParameterError, match="window"):
-        E.sample_velocities(f, window=0.0)
+    corr = tabs["correlation"]
+    assert set(corr["component"].unique()) == set(E.COMPONENTS)
+    for comp in ("xyz", "z"):
+        assert corr.filter(corr["component"] == comp)["C"][0] == pytest.approx(1.0)
+    rat = tabs["rattlers"].row(0, named=True)
+    assert 0 <= rat["fraction_held"] <= 1 and 0 <= rat["fraction_contacts"] <= 1
+    ang = tabs["angles"]
+    assert set(ang["grains"].unique()) == {"all", "backbone"} and set(ang["reference"].unique()) == {"global", "layer"}
+    backbone = ~R.rattlers_by_holding(rec.held)
+    grains = choose_grains(rec.positions[0], backbone, lx=5.0, ly=5.0)
+    assert all(backbone[grains[:4]]) and len(set(grains)) == len(grains)
+    traj = trajectories(rec, grains, lead=10.0, backbone=backbone)
+    assert traj.height == len(grains) * len(rec.t)
+    assert traj.filter(traj["t_rel"] == 0.0)["dx"].abs().max() == 0.0
+    pert = E.sample_velocities(f, window=0.5, perturbation=gf.replicas.periodic("P+", alpha=0.05, omega=4.0))
+    assert pert.perturbation == "P+" and not np.array_equal(pert.plate_v, rec.plate_v[: len(pert.t)])
+
+
+def test_bad_inputs_name_the_parameter():
+    f = gf.Fault(**TINY_FAULT)
+    for kw, name in ((dict(window=0.0), "window"), (dict(sample_every=0), "sample_every"),
+                     (dict(snapshot_every=1.5), "snapshot_every")):
+        with pytest.raises(gf.InvalidParameterError, match=name):
+            E.sample_velocities(f, **kw)
+    rec = E.sample_velocities(f, window=0.1)
+    with pytest.raises(gf.InvalidParameterError, match="`rec`"):
+        trajectories(rec, [0], lead=1.0, backbone=np.ones(f.n_particles, bool))
+    with pytest.raises(gf.InvalidParameterError, match="backbone"):
+        choose_grains(np.zeros((5, 3)), np.zeros(5, bool), lx=5.0, ly=5.0)
+    with pytest.raises(gf.InvalidParameterError, match="`h`"):
+        spectrum(np.ones(5), 0.0)
