@@ -185,7 +185,7 @@ class System:
     grain_body : :class:`Contact` between a grain and a body sphere (default: same as grain_grain).
     gravity : g ≥ 0 along −z, or a 3-vector (default 0: the fault has no gravity).
     dt : time step; None (default) picks a tenth of the shortest contact (π sqrt(m_eff/k_n)).
-    skin : Verlet-list skin (default 0.25 d — a choice).
+    skin : Verlet-list skin (default 0.15 d — a choice of speed; results do not depend on it).
     rotation : integrate grain spins (default True; irrelevant without friction).
     z_bounds : (z_min, z_max) grains must stay within, else the run stops (default: unbounded).
     z_relative_to : (a, b) body indices: the bounds then move with the bodies, as
@@ -201,7 +201,7 @@ class System:
     def __init__(self, positions, *, lx: float, ly: float, radius=0.5, mass=None, velocities=None,
                  omegas=None, bodies: Sequence[Body] = (), grain_grain: Contact = Contact(),
                  grain_body: Contact | None = None, gravity: float | Sequence[float] = 0.0,
-                 dt: float | None = None, skin: float = 0.25, rotation: bool = True,
+                 dt: float | None = None, skin: float = 0.15, rotation: bool = True,
                  z_bounds: tuple[float, float] | None = None, max_overlap: float = 0.2,
                  z_relative_to: tuple[int, int] | None = None, track_energy: bool = False, min_contact_steps: float = 5.0, seed: int = 0, threads: int = 1):
         pos = _as_float_array(positions, "positions")

@@ -17,7 +17,7 @@ impl Config {
             grain_grain: ContactParams::default(),
             grain_body: ContactParams::default(),
             dt: 0.0,
-            skin: 0.25,
+            skin: 0.15,
             rotation: true,
             z_min: f64::NEG_INFINITY,
             z_max: f64::INFINITY,

@@ -91,6 +91,8 @@ struct Work {
     inv_inertia: Vec<f64>,
     /// 1/m for the contact's effective mass: grains 1/m, movable bodies 1/M, immobile bodies 0.
     inv_mass_contact: Vec<f64>,
+    /// 1/(2 R) per sphere.
+    inv_diam: Vec<f64>,
     gg: ContactConsts,
     gb: ContactConsts,
     friction: bool,
@@ -169,6 +171,7 @@ impl Engine {
             inv_mass,
             inv_inertia,
             inv_mass_contact,
+            inv_diam: state.radius.iter().map(|r| 0.5 / r).collect(),
             gg: ContactConsts::from(&cfg.grain_grain),
             gb: ContactConsts::from(&cfg.grain_body),
             friction,
@@ -526,12 +529,11 @@ impl Engine {
                 );
                 acc.max(d.length_squared())
             };
-            // one contiguous share of the grains per thread
-            let parts = match exec {
-                Exec::Team(t) => t.threads().min(ng.max(1)),
-                Exec::Serial => 1,
+            // the force pass's row ranges: each thread drifts the grains it will sum (in cache)
+            let cuts: Vec<(usize, usize)> = match exec {
+                Exec::Team(_) if !w.forces.ranges.is_empty() => w.forces.ranges.clone(),
+                _ => vec![(0, ng)],
             };
-            let cuts: Vec<(usize, usize)> = (0..parts).map(|k| (ng * k / parts, ng * (k + 1) / parts)).collect();
             let xs = split_mut(&mut s.pos[..ng], &cuts);
             let vs = split_mut(&mut s.vel[..ng], &cuts);
             let os = split_mut(&mut s.omega[..ng], &cuts);
@@ -738,6 +740,7 @@ impl Engine {
                 gb: w.gb,
                 uniform: w.uniform.as_ref(),
                 inv_m: &w.inv_mass_contact,
+                inv_diam: &w.inv_diam,
             },
             inv_mass: &w.inv_mass,
             inv_inertia: &w.inv_inertia,

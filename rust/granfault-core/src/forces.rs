@@ -64,6 +64,8 @@ pub(crate) struct PairConsts<'a> {
     pub uniform: Option<&'a ((f64, f64), Vec<(f64, f64)>)>,
     /// 1/m entering m_eff (grains 1/m, movable bodies 1/M, immobile bodies 0).
     pub inv_m: &'a [f64],
+    /// 1/(2 R) per sphere (overlaps in diameters of the smaller sphere).
+    pub inv_diam: &'a [f64],
 }
 
 /// What the pass needs besides the state and the list.
@@ -283,7 +285,8 @@ impl Shared<'_> {
         acc.contacts_gg += (!body) as u64;
         acc.contacts_gb += body as u64;
         acc.sliding += sliding as u64;
-        acc.offer_overlap(delta / (2.0 * ri.min(rj)), p as u32);
+        // δ / min(d_i, d_j) as a product (1/(2R) per sphere, precomputed)
+        acc.offer_overlap(delta * k.inv_diam[i].max(k.inv_diam[j]), p as u32);
         Some(o)
     }
 }

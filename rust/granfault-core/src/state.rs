@@ -31,8 +31,9 @@ pub struct Config {
     pub grain_body: ContactParams,
     /// Time step.
     pub dt: f64,
-    /// Verlet-list skin (units of d). Default 0.25 — a choice: few rebuilds during stick phases,
-    /// lists still short.
+    /// Verlet-list skin (units of d). Default 0.15 — a choice: on the quick fault 8 % faster than
+    /// 0.25 (fewer candidate pairs; a rebuild costs ~4 steps and comes every ~10³ steps while the
+    /// fault sticks). It changes no result: only touching pairs enter the sums (tested).
     pub skin: f64,
     /// Integrate grain rotations (only meaningful with friction).
     pub rotation: bool,

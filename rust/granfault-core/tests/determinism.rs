@@ -31,6 +31,29 @@ fn threads_1_2_4_are_bitwise_equal_over_10k_steps() {
 }
 
 #[test]
+fn the_skin_changes_no_bit() {
+    // only touching pairs enter the sums, in pair order: which extra candidates the list holds
+    // (and when it is rebuilt) must not matter
+    let s = slab(10.0, 6, 9);
+    let runs: Vec<_> = [0.05, 0.15, 0.4]
+        .iter()
+        .map(|&skin| {
+            let mut st = s.clone();
+            st.config.skin = skin;
+            let mut e = engine(st, 1);
+            e.steps(4000).unwrap();
+            (e.neighbor_builds(), e.export_state())
+        })
+        .collect();
+    assert!(runs[0].0 > runs[2].0, "a thinner skin rebuilds more often");
+    for (_, st) in &runs[1..] {
+        let mut a = runs[0].1.clone();
+        a.config.skin = st.config.skin;
+        assert!(same_bits(&a, st), "skin {} differs", st.config.skin);
+    }
+}
+
+#[test]
 fn clone_and_restored_snapshot_continue_bitwise() {
     let mut a = engine(slab(10.0, 6, 5), 2);
     a.steps(1500).unwrap();
