@@ -27,6 +27,14 @@ use crate::state::{ContactRecord, State};
 use crate::validate::validate_state;
 
 const NO_PAIR: u32 = u32::MAX;
+/// Automatic skin: rebuilds closer than this many steps thicken it, farther than
+/// [`SKIN_SLOW`] thin it, by [`SKIN_FACTOR`], within [`SKIN_MIN`], [`SKIN_MAX`] (units of d).
+/// A choice: a build costs ~4 steps, so ~1 build per 100 steps keeps it under 5 %.
+const SKIN_FAST: u64 = 50;
+const SKIN_SLOW: u64 = 500;
+const SKIN_FACTOR: f64 = 1.25;
+const SKIN_MIN: f64 = 0.08;
+const SKIN_MAX: f64 = 0.5;
 
 /// A body's coordinates and forces at the start of a step (energy books).
 struct BodyBooks {
@@ -93,6 +101,10 @@ struct Work {
     inv_mass_contact: Vec<f64>,
     /// 1/(2 R) per sphere.
     inv_diam: Vec<f64>,
+    /// Current Verlet skin (starts at `config.skin`, see `Engine::adapt_skin`) and the step of
+    /// the last list build.
+    skin: f64,
+    last_build_step: u64,
     gg: ContactConsts,
     gb: ContactConsts,
     friction: bool,
@@ -172,6 +184,8 @@ impl Engine {
             inv_inertia,
             inv_mass_contact,
             inv_diam: state.radius.iter().map(|r| 0.5 / r).collect(),
+            skin: cfg.skin,
+            last_build_step: state.step,
             gg: ContactConsts::from(&cfg.grain_grain),
             gb: ContactConsts::from(&cfg.grain_body),
             friction,
@@ -314,6 +328,11 @@ impl Engine {
 
     pub fn stats(&self) -> StepStats {
         self.work.stats
+    }
+
+    /// The Verlet skin in use now (adapted at each list build, see `adapt_skin`).
+    pub fn skin(&self) -> f64 {
+        self.work.skin
     }
 
     pub fn neighbor_builds(&self) -> u64 {
@@ -556,7 +575,7 @@ impl Engine {
         self.state.step += 1;
         let body_disp2 = self.place_body_spheres();
 
-        let skin = self.state.config.skin;
+        let skin = self.work.skin;
         if grain_disp2.max(body_disp2) > 0.25 * skin * skin {
             self.rebuild_list();
         }
@@ -681,19 +700,44 @@ impl Engine {
     }
 
     fn rebuild_list(&mut self) {
+        self.adapt_skin();
         let inp = BuildInput {
             pos: &self.state.pos,
             radius: &self.state.radius,
             n_grains: self.state.n_grains,
             lx: self.state.config.lx,
             ly: self.state.config.ly,
-            skin: self.state.config.skin,
+            skin: self.work.skin,
             friction: self.work.friction,
         };
         let mut nl = std::mem::take(&mut self.work.nl);
         nl.rebuild(&inp);
         self.work.nl = nl;
         self.partition();
+    }
+
+    /// Thicken the skin when the list was rebuilt after fewer than [`SKIN_FAST`] steps (a slip,
+    /// a fast drive: rebuilds would dominate), thin it after more than [`SKIN_SLOW`] (a
+    /// sticking fault: fewer candidate pairs), within [[`SKIN_MIN`], [`SKIN_MAX`]] and what the
+    /// box allows. It starts from `config.skin`; no result depends on it (only touching pairs
+    /// enter the sums), so it lives in the workspace and is not saved.
+    fn adapt_skin(&mut self) {
+        let w = &mut self.work;
+        let s = &self.state;
+        let since = s.step.saturating_sub(w.last_build_step);
+        w.last_build_step = s.step;
+        if w.nl.builds == 0 {
+            return;
+        }
+        let rmax = s.radius.iter().cloned().fold(0.0, f64::max);
+        // the cell list needs l >= 2 (2 R_max + skin) along x and y (validate_config)
+        let box_max = 0.5 * s.config.lx.min(s.config.ly) - 2.0 * rmax;
+        let hi = SKIN_MAX.min(0.99 * box_max).max(w.skin);
+        if since < SKIN_FAST {
+            w.skin = (w.skin * SKIN_FACTOR).min(hi);
+        } else if since > SKIN_SLOW {
+            w.skin = (w.skin / SKIN_FACTOR).max(SKIN_MIN.min(w.skin));
+        }
     }
 
     /// Row ranges of the force pass, one per thread (results do not depend on them).
