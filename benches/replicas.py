@@ -6,7 +6,12 @@ Prints
 - the cost of branching a replica (clone + stopping the drive + adding the pulse; and, for the
   Dask path, restoring from state bytes) relative to one time step of the fault.
 
-Usage: python benches/replicas.py [--replicas 8] [--t 200]
+- with ``--lammps``: the same replica in LAMMPS, the way one branches there: the state written
+  once (a data file, as a restart file would be), then per replica a process that reads it and
+  runs the 2000 steps (`gran/hooke/history`, 1 rank; the drive stopped; the pulse itself, a
+  `fix addforce` with a variable, is left out: it costs nothing next to the run). Best of 3.
+
+Usage: python benches/replicas.py [--replicas 8] [--t 200] [--lammps]
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--replicas", type=int, default=8, help="replicas per batch (default 8)")
     ap.add_argument("--t", type=float, default=200.0, help="branch time (default 200)")
+    ap.add_argument("--lammps", action="store_true", help="also time the replica in LAMMPS")
     args = ap.parse_args()
 
     params = FaultParams(lx=8, ly=8, width=6, prestretch=0.9, seed=1)
@@ -79,6 +85,36 @@ def main() -> None:
           f"{restore_cost * 1e3:.3f} ms = {restore_cost / step:.2f} steps ({len(data) / 1024:.0f} KiB)")
     print(f"a τ = 10 replica is {steps_per_replica} steps: branching costs "
           f"{100 * branch_cost / (step * steps_per_replica):.2f} % of its run")
+    if args.lammps:
+        lmp = lammps_replica_seconds(fault, steps_per_replica)
+        print(f"LAMMPS replica (read the state + {steps_per_replica} steps, 1 rank): {lmp:.3f} s -> "
+              f"{1 / lmp:.2f} replicas/s; granfault 1 thread {rates[1]:.2f} replicas/s = "
+              f"{rates[1] * lmp:.2f}x, 2 threads {rates[2] * lmp:.2f}x")
+
+
+def lammps_replica_seconds(fault, steps: int, repeats: int = 3) -> float:
+    """Wall seconds of one LAMMPS replica: a process reading the saved state and running."""
+    import tempfile
+    from pathlib import Path
+
+    from granfault import lammps
+    from granfault.contact import gamma_n
+
+    p = fault.params
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        lammps.export_system(fault, work / "state.data")
+        script = lammps.fault_input_script(
+            str((work / "state.data").resolve()), steps=steps, dt=p.dt, kn=p.kn, kt=2 / 7 * p.kn,
+            gamma_n=gamma_n(p.restitution, p.kn, 0.5), gamma_t=0.0, mu=p.mu, pressure=p.pressure, lx=p.lx,
+            ly=p.ly, k_drive=p.k_drive, v_drive=0.0, thermo_every=steps, skin=fault.config["skin"],
+            top_moves_in_y=False)
+        best = float("inf")
+        for k in range(repeats):
+            w = time.perf_counter()
+            lammps.run_lammps(script, work / f"r{k}")
+            best = min(best, time.perf_counter() - w)
+    return best
 
 
 if __name__ == "__main__":

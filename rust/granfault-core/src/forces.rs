@@ -32,7 +32,7 @@ pub(crate) struct Slot {
 }
 
 /// Buffers of the pass (workspace, resized in place, never saved).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Default)]
 pub(crate) struct ForceBuffers {
     /// Grain row ranges [a, b), one per thread (set at each list build and thread change).
     pub ranges: Vec<(usize, usize)>,
@@ -134,6 +134,20 @@ pub(crate) fn plan(start: &[u32], nbr: &[u32], n_grains: usize, parts: usize) ->
     let foreign = |i: usize| (cuts[i].1 - cuts[i].0) as u64;
     let shares = if ranges.len() > 1 { split_rows(&prefix(&foreign), parts) } else { Vec::new() };
     (ranges, cuts, shares)
+}
+
+impl Clone for ForceBuffers {
+    /// The plan and the last pair forces (what `Engine::contacts` reports); the scratch of the
+    /// pass starts empty in the copy (it is refilled before it is read, every step).
+    fn clone(&self) -> Self {
+        ForceBuffers {
+            ranges: self.ranges.clone(),
+            foreign_rows: self.foreign_rows.clone(),
+            cuts: self.cuts.clone(),
+            pair_force: self.pair_force.clone(),
+            ..Default::default()
+        }
+    }
 }
 
 /// Row cuts (first foreign pair, first body pair) for `ranges`; see [`ForceBuffers::cuts`].
