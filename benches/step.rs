@@ -359,17 +359,21 @@ fn fmt_row(r: &Row) -> String {
     )
 }
 
-/// Cost of the checkpoint `Engine::steps` takes at every call: n × steps(1) against steps(n).
+/// Cost of a `steps` call (a checkpoint at most every 1000 steps, a team start with threads > 1):
+/// n × steps(1) against steps(n), the two taken alternately.
 fn call_overhead(l: usize, rep: &mut Report) {
     let mut e = Engine::new(slab(l as f64, 10, 7, Variant::Frictional), 1).unwrap();
     e.steps(300).unwrap();
     let n = 200;
-    let chunked = best_of(3, || e.steps(n).unwrap());
-    let single = best_of(3, || {
-        for _ in 0..n {
-            e.steps(1).unwrap();
-        }
-    });
+    let (mut chunked, mut single) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..4 {
+        chunked = chunked.min(best_of(1, || e.steps(n).unwrap()));
+        single = single.min(best_of(1, || {
+            for _ in 0..n {
+                e.steps(1).unwrap();
+            }
+        }));
+    }
     rep.line(format!(
         "  steps(1) x {n} vs steps({n}), {} grains, 1 thread: {:.3} s vs {:.3} s -> {:.2} extra step-equivalents per steps() call",
         e.state().n_grains,

@@ -13,11 +13,15 @@
 //! ```
 //!
 //! Physics switches are decided once per system: the kernel is monomorphised over
-//! `FRICTION` (tangential history exists at all) and `ROTATION` (grains spin).
+//! `FRICTION` (tangential history exists at all), `ROTATION` (grains spin) and `ENERGY` (the
+//! energy books). The force pass (with the final kick fused in) is in [`crate::forces`]; with
+//! more than one thread, `steps` runs the drift and the force pass on a spinning team
+//! ([`crate::team`]), one share per thread. No result depends on the thread count, on the
+//! shares, or on the Verlet skin (which adapts itself, see `adapt_skin`).
 
 use crate::body::Dof;
 use crate::contact::ContactConsts;
-use crate::forces::{force_pass, plan, Exec, ForceBuffers, PairConsts, PassInput};
+use crate::forces::{force_pass, plan, split_at_offsets, Exec, ForceBuffers, PairConsts, PassInput};
 use crate::team::with_team;
 use crate::error::{Error, Instability, Result};
 use crate::math::{min_image, rotate_z, wrap, wrap_far, Vec3};
@@ -124,7 +128,14 @@ pub struct Engine {
     state: State,
     work: Work,
     recorder: Option<Recorder>,
+    /// A recent exact copy of the state to replay from when a step fails (at most
+    /// [`CHECKPOINT_EVERY`] steps old; dropped whenever the state is changed from outside).
+    checkpoint: Option<State>,
 }
+
+/// Steps between checkpoints: the replay after a failure costs at most this many steps, a
+/// checkpoint costs about one (so short `steps` calls in a loop do not pay one each).
+const CHECKPOINT_EVERY: u64 = 1000;
 
 /// Largest thread count accepted (a sanity bound: a team spins one OS thread per count).
 const MAX_THREADS: usize = 256;
@@ -146,6 +157,7 @@ impl Clone for Engine {
             state: self.state.clone(),
             work: self.work.clone(),
             recorder: self.recorder.as_ref().map(|r| Recorder { columns: vec![Vec::new(); r.columns.len()], ..r.clone() }),
+            checkpoint: None,
         }
     }
 }
@@ -200,6 +212,7 @@ impl Engine {
             state,
             work,
             recorder: None,
+            checkpoint: None,
         };
         e.work.uniform = e.uniform_tables();
         e.place_body_spheres();
@@ -274,6 +287,7 @@ impl Engine {
 
     /// Set the velocity of body `b` (its free degrees of freedom; e.g. to quench a preparation).
     pub fn set_body_velocity(&mut self, b: usize, vel: Vec3) -> Result<()> {
+        self.checkpoint = None;
         let n = self.state.bodies.len();
         let body = self.state.bodies.get_mut(b).ok_or_else(|| crate::error::invalid("body", format!("no body {b} ({n} bodies)")))?;
         if !vel.is_finite() {
@@ -291,6 +305,7 @@ impl Engine {
     /// from the current time on. Checked like a new system (vibration resolution ...); the
     /// contact masses follow (a body that becomes free contributes its mass to m_eff).
     pub fn set_body_law(&mut self, b: usize, axis: usize, law: Dof) -> Result<()> {
+        self.checkpoint = None;
         if b >= self.state.bodies.len() || axis > 3 {
             return Err(crate::error::invalid(
                 "body",
@@ -354,6 +369,7 @@ impl Engine {
 
     /// Overwrite grain velocities and optionally spins (quench, thermalise).
     pub fn set_grain_velocities(&mut self, v: &[Vec3], omega: Option<&[Vec3]>) {
+        self.checkpoint = None;
         let ng = self.state.n_grains;
         self.state.vel[..ng].copy_from_slice(&v[..ng]);
         if let Some(w) = omega {
@@ -369,6 +385,7 @@ impl Engine {
     }
 
     pub fn set_dt(&mut self, dt: f64) -> Result<()> {
+        self.checkpoint = None;
         let mut s = self.state.config.clone();
         s.dt = dt;
         crate::validate::validate_config(&s, &self.state)?;
@@ -450,17 +467,24 @@ impl Engine {
     }
 
     fn run_steps(&mut self, n: u64, exec: Exec) -> Result<()> {
-        let checkpoint = self.export_state();
-        for k in 0..n {
+        for _ in 0..n {
+            let due = self.checkpoint.as_ref().map_or(true, |c| self.state.step - c.step >= CHECKPOINT_EVERY);
+            if due {
+                self.checkpoint = Some(self.export_state());
+            }
+            let before = self.state.step;
             if let Err(e) = self.step_once(exec) {
-                return Err(self.recover(checkpoint, k, e));
+                let cp = self.checkpoint.take().expect("a checkpoint precedes every step");
+                let good = before - cp.step;
+                return Err(self.recover(cp, good, e));
             }
             self.sample();
         }
         Ok(())
     }
 
-    /// Restore the checkpoint and replay the `good` steps that succeeded before the failure.
+    /// Restore the checkpoint and replay the `good` steps that succeeded since it (without
+    /// sampling: their samples are in the recorder already).
     fn recover(&mut self, checkpoint: State, good: u64, err: Error) -> Error {
         let rec = self.recorder.take();
         let fresh = Engine::from_valid_state(checkpoint, self.work.threads);
@@ -553,10 +577,10 @@ impl Engine {
                 Exec::Team(_) if !w.forces.ranges.is_empty() => w.forces.ranges.clone(),
                 _ => vec![(0, ng)],
             };
-            let xs = split_mut(&mut s.pos[..ng], &cuts);
-            let vs = split_mut(&mut s.vel[..ng], &cuts);
-            let os = split_mut(&mut s.omega[..ng], &cuts);
-            let is = split_mut(&mut s.image[..], &cuts);
+            let xs = split_at_offsets(&mut s.pos[..ng], cuts.iter().copied());
+            let vs = split_at_offsets(&mut s.vel[..ng], cuts.iter().copied());
+            let os = split_at_offsets(&mut s.omega[..ng], cuts.iter().copied());
+            let is = split_at_offsets(&mut s.image[..], cuts.iter().copied());
             let jobs: Vec<_> = cuts.iter().zip(xs).zip(vs).zip(os).zip(is).map(|((((c, x), v), o), i)| (c.0, x, v, o, i)).collect();
             exec.map(jobs, |(base, x, v, o, img)| {
                 let mut acc = 0.0f64;
@@ -1052,15 +1076,4 @@ impl Engine {
             c.push(v);
         }
     }
-}
-
-/// The pieces `cuts` (ascending, contiguous from 0) of `v` as disjoint mutable slices.
-fn split_mut<'a, T>(mut v: &'a mut [T], cuts: &[(usize, usize)]) -> Vec<&'a mut [T]> {
-    let mut out = Vec::with_capacity(cuts.len());
-    for &(a, b) in cuts {
-        let (piece, rest) = std::mem::take(&mut v).split_at_mut(b - a);
-        out.push(piece);
-        v = rest;
-    }
-    out
 }

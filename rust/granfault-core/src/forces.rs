@@ -200,7 +200,7 @@ fn add_to<const F: bool>(f: &mut Vec3, t: &mut Vec3, o: &PairOut, r: f64, newton
 }
 
 /// The pieces [a, b) of `v` for ascending, non-overlapping `cuts`, as disjoint mutable slices.
-fn split_at_offsets<'s, T>(mut v: &'s mut [T], cuts: impl Iterator<Item = (usize, usize)>) -> Vec<&'s mut [T]> {
+pub(crate) fn split_at_offsets<'s, T>(mut v: &'s mut [T], cuts: impl Iterator<Item = (usize, usize)>) -> Vec<&'s mut [T]> {
     let mut pos = 0;
     let mut out = Vec::new();
     for (a, b) in cuts {

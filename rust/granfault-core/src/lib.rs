@@ -6,7 +6,9 @@
 //! - [`state`]: the state that fixes the future; [`engine`]: velocity Verlet over it;
 //! - [`neighbor`]: cell + Verlet lists (workspace); [`snapshot`]: exact bytes of a state;
 //! - [`builder`]: assembling a system; [`record`]: sampled observables;
-//! - [`validate`]: input checks and time-step limits; [`block`]: the single-block models.
+//! - [`validate`]: input checks and time-step limits; [`block`]: the single-block models;
+//! - `forces` (private): the force pass in a fixed summation order; `team` (private): the
+//!   spinning threads of a step.
 
 pub mod accuracy;
 pub mod block;

@@ -130,3 +130,37 @@ fn escaping_grain_is_caught() {
         other => panic!("{other}"),
     }
 }
+
+#[test]
+fn failure_after_many_short_calls_and_a_change_restores_the_last_good_step() {
+    // the checkpoint is taken at most every 1000 steps and dropped when the state is changed
+    // from outside: after short calls, a kick and a failure, the engine must hold exactly the
+    // state that stepping to the last good step without failing gives
+    let mut s = slab(10.0, 3, 9);
+    s.config.max_overlap = 0.05;
+    let kicked = || {
+        let mut en = Engine::new(s.clone(), 1).unwrap();
+        for _ in 0..120 {
+            en.steps(10).unwrap(); // crosses a checkpoint refresh at 1000 steps
+        }
+        // hurl the highest grain down: it crosses the slab before it hits the plate
+        let st = en.state();
+        let top = (0..st.n_grains).max_by(|&i, &j| st.pos[i].z.total_cmp(&st.pos[j].z)).unwrap();
+        let mut v: Vec<Vec3> = st.vel[..st.n_grains].to_vec();
+        v[top] = Vec3::new(0.0, 0.0, -8.0);
+        en.set_grain_velocities(&v, None);
+        en
+    };
+    let mut short = kicked();
+    let err = (0..400).find_map(|_| short.steps(1).err()).expect("the kick makes it fail");
+    let Error::Unstable { kind, step, .. } = err else { panic!("{err}") };
+    assert_eq!(kind, Instability::Overlap);
+    assert!(step > 1201, "the failure comes some steps after the kick: {step}");
+    let mut long = kicked();
+    assert!(long.steps(400).is_err());
+    let mut truth = kicked();
+    truth.steps(step - 1 - 1200).unwrap();
+    let want = truth.export_state();
+    assert!(same_bits(&short.export_state(), &want), "short calls: not the last good step");
+    assert!(same_bits(&long.export_state(), &want), "one call: not the last good step");
+}
