@@ -11,7 +11,8 @@ from granfault.analysis import rattlers as R
 from granfault.analysis.velocity_angles import angle_histogram, velocity_angles
 from granfault.analysis.velocity_correlation import autocorrelation, detrend, relative_to_layers, spectral_peak, \
     spectrum
-from granfault.endogenous_trajectories import choose_grains, trajectories
+from granfault.analysis.orbits import axis_histogram, orbit_axes
+from granfault.endogenous_trajectories import choose_grains, orbits, trajectories
 from conftest import TINY_FAULT
 
 
@@ -92,6 +93,38 @@ def test_isotropic_field_gives_sin_theta_within_its_noise():
         angle_histogram(np.array([10.0]), bins=0)
 
 
+def test_orbit_axes_of_ellipses_with_known_orientation():
+    # ellipses (semi-axes 2e-3 and 1e-3, period 0.7) tilted by known angles from z, on top of a
+    # creep that the straight-line fit removes; plus a straight line and a circle
+    t = np.arange(0.0, 14.0, 0.02)
+    tilts = np.radians([0.0, 30.0, 60.0, 90.0])
+    d = np.zeros((len(t), len(tilts) + 2, 3))
+    ph = 2 * math.pi * t / 0.7
+    for g, a in enumerate(tilts):
+        major = np.array([math.sin(a), 0.0, math.cos(a)])
+        minor = np.array([math.cos(a), 0.0, -math.sin(a)])
+        d[:, g] = 2e-3 * np.outer(np.cos(ph), major) + 1e-3 * np.outer(np.sin(ph), minor) + np.outer(t, [1e-3, 0, 0])
+    d[:, -2] = np.outer(np.cos(ph), [0, 1e-3, 0])                       # a line along y: θ = 90°
+    d[:, -1] = 1e-3 * np.column_stack([np.cos(ph), np.sin(ph), 0 * ph])  # a circle in x–y
+    o = orbit_axes(d, t)
+    assert o["theta_deg"][:4].to_numpy() == pytest.approx(np.degrees(tilts), abs=0.5)
+    assert o["amplitude"][:4].to_numpy() == pytest.approx(2e-3 / math.sqrt(2), rel=0.02)
+    assert o["flatness"][:4].to_numpy() == pytest.approx(0.5, abs=0.02)
+    assert o["planarity"].to_numpy().max() < 1e-6
+    assert o["flatness"][4] < 1e-6 and o["theta_deg"][4] == pytest.approx(90.0)
+    assert o["flatness"][5] == pytest.approx(1.0, abs=0.02)
+    # isotropic axes follow sin θ on [0, 90°] within their noise
+    rng = np.random.default_rng(3)
+    axes = rng.normal(size=(20000, 3))
+    theta = np.degrees(np.arccos(np.abs(axes[:, 2]) / np.linalg.norm(axes, axis=1)))
+    h = axis_histogram(theta, bins=9)
+    expected = len(theta) * h["isotropic"].to_numpy() * (math.pi / 2) / 9
+    assert expected.sum() == pytest.approx(len(theta))
+    assert float((((h["count"].to_numpy() - expected) ** 2) / expected).sum()) < 27.9  # χ² 8 dof, p = 1e-3
+    with pytest.raises(gf.InvalidParameterError, match="disp"):
+        orbit_axes(np.zeros((2, 3, 3)), np.arange(2.0))
+
+
 def test_held_grains_on_a_contact_graph_with_removal_rounds():
     # grains 0..5, plate spheres 6, 7, 8; all overlaps 0.01 except one touch of 1e-5
     pairs = [(0, 6), (0, 7), (0, 8),            # 0: three plate contacts -> held
@@ -163,6 +196,9 @@ def test_sampled_record_of_a_fault_and_its_tables():
     traj = trajectories(rec, grains, lead=10.0, backbone=backbone)
     assert traj.height == len(grains) * len(rec.t)
     assert traj.filter(traj["t_rel"] == 0.0)["dx"].abs().max() == 0.0
+    orb = orbits(rec, lead=10.0, backbone=backbone)
+    assert orb.height == f.n_particles and set(orb["role"].unique()) <= {"backbone", "rattler"}
+    assert orb["theta_deg"].is_between(0.0, 90.0).all()
     pert = E.sample_velocities(f, window=0.5, perturbation=gf.replicas.periodic("P+", alpha=0.05, omega=4.0))
     assert pert.perturbation == "P+" and not np.array_equal(pert.plate_v, rec.plate_v[: len(pert.t)])
 

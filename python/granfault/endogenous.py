@@ -192,11 +192,12 @@ def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], perturbed_lea
     leads : t_s − t of the unperturbed replicas (C, Ĉ, P(θ), rattlers).
     perturbed_leads : where a second replica gets P+ (α = ``alpha_p``, default 0.05; ω =
         ``omega_p``, default Eq. 4.1 of the run's W and k_n; τ = 10) for P(θ) (default 20 and 5).
-    trajectory_leads : where grain positions are recorded too (default none), for the table
+    trajectory_leads : where grain positions are recorded too (default none), for the tables
         ``trajectories`` (:mod:`granfault.endogenous_trajectories`; the grains are chosen at the
-        largest of these leads and followed at all of them).
+        largest of these leads and followed at all of them) and ``orbits`` (every grain's orbit
+        axes, :mod:`granfault.analysis.orbits`).
     Returns the tables of :func:`analyse` concatenated over the leads (angles and rattlers of the
-    perturbed replicas too), ``trajectories`` when asked, ``omega_af`` (per component,
+    perturbed replicas too), ``trajectories`` and ``orbits`` when asked, ``omega_af`` (per component,
     :func:`measured_peaks`), ``omega_p``, ``alpha_p`` and the slip.
     """
     from granfault.analysis.response import omega_af_eq41
@@ -241,11 +242,13 @@ def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], perturbed_lea
     out: dict[str, Any] = {name: pl.concat(dfs) for name, dfs in parts.items() if dfs}
     out["omega_af"] = measured_peaks(out["spectrum"]) if "spectrum" in out else {}
     if traj:
-        from granfault.endogenous_trajectories import choose_grains, trajectories
+        from granfault.endogenous_trajectories import choose_grains, orbits, trajectories
 
         far = traj[max(traj)]
         grains = choose_grains(far.positions[0], ~R.rattlers_by_holding(far.held), lx=params.lx, ly=params.ly)
         out["trajectories"] = pl.concat([trajectories(rec, grains, lead=lead, backbone=~R.rattlers_by_holding(rec.held))
                                          for lead, rec in sorted(traj.items())])
+        out["orbits"] = pl.concat([orbits(rec, lead=lead, backbone=~R.rattlers_by_holding(rec.held))
+                                   for lead, rec in sorted(traj.items())])
     out.update(omega_p=float(omega_p), alpha_p=float(alpha_p), slip=info_slip)
     return out

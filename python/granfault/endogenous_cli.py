@@ -12,8 +12,8 @@ import time
 from pathlib import Path
 
 #: Tables written by ``run`` and the figures drawn from each.
-TABLES = ("correlation", "spectrum", "angles", "rattlers", "trajectories")
-FIGURES = ("spectrum", "angles", "trajectories")
+TABLES = ("correlation", "spectrum", "angles", "rattlers", "trajectories", "orbits")
+FIGURES = ("spectrum", "angles", "trajectories", "orbits")
 
 
 def _floats(text: str, name: str) -> list[float]:
@@ -109,6 +109,8 @@ def draw(out: Path, only: str | None = None) -> list[Path]:
             paths += P.angle_figure(tabs["angles"], fig_dir, reference=ref)
     if only in (None, "trajectories") and "trajectories" in tabs:
         paths += P.trajectory_figure(tabs["trajectories"], fig_dir)
+    if only in (None, "orbits") and "orbits" in tabs:
+        paths += P.orbit_figure(tabs["orbits"], fig_dir)
     return paths
 
 

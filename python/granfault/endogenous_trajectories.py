@@ -3,7 +3,8 @@
 :func:`choose_grains` picks a backbone grain near the middle of the gouge, its nearest backbone
 neighbours and the nearest rattler (the review shows three backbone grains and one rattler);
 :func:`trajectories` tabulates their positions over a record made with ``positions=True``
-(:func:`granfault.endogenous.sample_velocities`).
+(:func:`granfault.endogenous.sample_velocities`); :func:`orbits` gives every grain's orbit axes
+(:mod:`granfault.analysis.orbits`).
 
 Columns of the table: ``lead`` (t_s − t), ``grain`` (index), ``role`` (``backbone`` or
 ``rattler`` at that branch time, adopted criterion), ``t_rel`` = t' − t, ``x``, ``y``, ``z``
@@ -47,17 +48,37 @@ def choose_grains(positions: np.ndarray, backbone: np.ndarray, *, lx: float, ly:
     return chosen
 
 
-def trajectories(rec, grains: list[int], *, lead: float, backbone: np.ndarray) -> pl.DataFrame:
-    """Positions and layer-relative displacements of ``grains`` over ``rec`` (see module doc)."""
+def layer_displacements(rec) -> np.ndarray:
+    """(n, N, 3) displacement of every grain from its position at t minus the mean displacement
+    of its height layer (see module doc)."""
     if rec.positions is None:
         raise InvalidParameterError("invalid parameter `rec`: the record has no positions; sample it with positions=True")
-    p = rec.positions
     layer = np.floor((rec.z0 - rec.z0.min()) / LAYER_THICKNESS).astype(np.int64)
-    disp = p - p[0]
+    disp = rec.positions - rec.positions[0]
+    rel = np.empty_like(disp)
+    for lay in np.unique(layer):
+        same = layer == lay
+        rel[:, same] = disp[:, same] - disp[:, same].mean(axis=1, keepdims=True)
+    return rel
+
+
+def orbits(rec, *, lead: float, backbone: np.ndarray) -> pl.DataFrame:
+    """Orbit axes of every grain over ``rec`` (:func:`granfault.analysis.orbits.orbit_axes` of the
+    layer-relative displacements), with ``lead`` and ``role``."""
+    from granfault.analysis.orbits import orbit_axes
+
+    return orbit_axes(layer_displacements(rec), rec.t).with_columns(
+        pl.lit(float(lead)).alias("lead"),
+        pl.Series("role", np.where(np.asarray(backbone, dtype=bool), "backbone", "rattler")))
+
+
+def trajectories(rec, grains: list[int], *, lead: float, backbone: np.ndarray) -> pl.DataFrame:
+    """Positions and layer-relative displacements of ``grains`` over ``rec`` (see module doc)."""
+    p = rec.positions
+    disp = layer_displacements(rec)
     rows = []
     for g in grains:
-        same = layer == layer[g]
-        rel = disp[:, g] - disp[:, same].mean(axis=1)
+        rel = disp[:, g]
         rows.append(pl.DataFrame({"t_rel": rec.t - rec.t0, "x": p[:, g, 0], "y": p[:, g, 1], "z": p[:, g, 2],
                                   "dx": rel[:, 0], "dy": rel[:, 1], "dz": rel[:, 2]}).with_columns(
             pl.lit(float(lead)).alias("lead"), pl.lit(int(g)).alias("grain"),

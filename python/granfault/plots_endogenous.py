@@ -135,3 +135,30 @@ def trajectory_figure(traj: pl.DataFrame, out: Path) -> list[Path]:
     paths: list[Path] = []
     _save(fig, out / "trajectories.png", paths)
     return paths
+
+
+def orbit_figure(orbits: pl.DataFrame, out: Path, *, role: str = "backbone") -> list[Path]:
+    """Orbit orientation: P(θ) of the major axes of the ``role`` grains' orbits against z, per
+    lead, beside the isotropic sin θ (left); their flatness (right)."""
+    from matplotlib.figure import Figure
+
+    from granfault.analysis.orbits import axis_histogram
+
+    d = orbits.filter(pl.col("role") == role)
+    fig = Figure(figsize=(9, 3.5))
+    a1, a2 = fig.subplots(1, 2)
+    for lead in sorted(d["lead"].unique().to_list(), reverse=True):
+        dl = d.filter(pl.col("lead") == lead)
+        h = axis_histogram(dl["theta_deg"].to_numpy())
+        a1.errorbar(h["theta_deg"], h["p"], yerr=h["p_err"], fmt="o-", ms=3, label=f"t_s − t = {lead:g}")
+        a2.hist(dl["flatness"].to_numpy(), bins=20, range=(0, 1), histtype="step", label=f"t_s − t = {lead:g}")
+    a1.plot(h["theta_deg"], h["isotropic"], "k--", label="isotropic: sin θ")
+    a1.set_xlabel("θ of the orbit's major axis vs z [deg]")
+    a1.set_ylabel(f"P(θ) [1/rad], {role}")
+    a2.set_xlabel("flatness sqrt(λ2/λ1) (0 line, 1 circle)")
+    a2.set_ylabel("grains")
+    a1.legend(fontsize=7)
+    a2.legend(fontsize=7)
+    paths: list[Path] = []
+    _save(fig, out / "orbits.png", paths)
+    return paths
