@@ -881,10 +881,14 @@ impl Engine {
 
     /// Mechanical energy: kinetic (grains, free body dofs) + elastic + gravitational potential.
     pub fn mechanical_energy(&self) -> f64 {
+        self.mechanical_energy_with(&mut EnergyMemo::default())
+    }
+
+    /// [`Engine::mechanical_energy`] reusing (and filling) the terms in `m`.
+    fn mechanical_energy_with(&self, m: &mut EnergyMemo) -> f64 {
         let s = &self.state;
         let g = s.config.gravity;
-        let mut e =
-            self.kinetic_translational() + self.kinetic_rotational() + self.elastic_energy();
+        let mut e = m.kinetic_t(self) + m.kinetic_r(self) + m.elastic(self);
         for i in 0..s.n_grains {
             e -= s.mass[i] * g.dot(s.unwrapped(i));
         }
@@ -904,11 +908,15 @@ impl Engine {
     /// Energy balance residual E(t) − E(0) − W_in + D (0 for exact integration), or NaN when
     /// the books are off. The scale to compare it with is [`Engine::energy_scale`].
     pub fn energy_residual(&self) -> f64 {
+        self.energy_residual_with(&mut EnergyMemo::default())
+    }
+
+    fn energy_residual_with(&self, m: &mut EnergyMemo) -> f64 {
         let s = &self.state;
         if !s.config.track_energy {
             return f64::NAN;
         }
-        self.mechanical_energy() - s.energy_start - s.work_in + s.dissipated
+        m.mechanical(self) - s.energy_start - s.work_in + s.dissipated
     }
 
     /// max(|W_in|, D, |E(0)|): what the residual is relative to.
@@ -1031,7 +1039,7 @@ impl Engine {
         })
     }
 
-    fn quantity(&self, q: Quantity) -> f64 {
+    fn quantity(&self, q: Quantity, memo: &mut EnergyMemo) -> f64 {
         let s = &self.state;
         match q {
             Quantity::Time => s.time,
@@ -1048,18 +1056,18 @@ impl Engine {
             },
             Quantity::BodyAngle(b) => s.bodies[b].angle,
             Quantity::BodyOmega(b) => s.bodies[b].omega_z,
-            Quantity::KineticTranslational => self.kinetic_translational(),
-            Quantity::KineticRotational => self.kinetic_rotational(),
+            Quantity::KineticTranslational => memo.kinetic_t(self),
+            Quantity::KineticRotational => memo.kinetic_r(self),
             Quantity::ContactsGrainGrain => self.work.stats.contacts_gg as f64,
             Quantity::ContactsGrainBody => self.work.stats.contacts_gb as f64,
             Quantity::Sliding => self.work.stats.sliding as f64,
             Quantity::MaxOverlap => self.work.stats.max_overlap,
-            Quantity::ElasticEnergy => self.elastic_energy(),
+            Quantity::ElasticEnergy => memo.elastic(self),
             Quantity::Builds => self.work.nl.builds as f64,
-            Quantity::Energy => self.mechanical_energy(),
+            Quantity::Energy => memo.mechanical(self),
             Quantity::WorkIn => self.state.work_in,
             Quantity::Dissipated => self.state.dissipated,
-            Quantity::EnergyResidual => self.energy_residual(),
+            Quantity::EnergyResidual => self.energy_residual_with(memo),
         }
     }
 
@@ -1070,10 +1078,41 @@ impl Engine {
         if self.state.step % rec.interval != 0 {
             return;
         }
-        let values: Vec<f64> = rec.quantities.iter().map(|&q| self.quantity(q)).collect();
+        // the energies share their terms: each O(N) sum once per sample
+        let mut memo = EnergyMemo::default();
+        let values: Vec<f64> = rec.quantities.iter().map(|&q| self.quantity(q, &mut memo)).collect();
         let rec = self.recorder.as_mut().expect("recorder");
         for (c, v) in rec.columns.iter_mut().zip(values) {
             c.push(v);
         }
+    }
+}
+
+/// Energy terms computed at most once per recorder sample.
+#[derive(Default)]
+struct EnergyMemo {
+    kinetic_t: Option<f64>,
+    kinetic_r: Option<f64>,
+    elastic: Option<f64>,
+    mechanical: Option<f64>,
+}
+
+impl EnergyMemo {
+    fn kinetic_t(&mut self, e: &Engine) -> f64 {
+        *self.kinetic_t.get_or_insert_with(|| e.kinetic_translational())
+    }
+    fn kinetic_r(&mut self, e: &Engine) -> f64 {
+        *self.kinetic_r.get_or_insert_with(|| e.kinetic_rotational())
+    }
+    fn elastic(&mut self, e: &Engine) -> f64 {
+        *self.elastic.get_or_insert_with(|| e.elastic_energy())
+    }
+    fn mechanical(&mut self, e: &Engine) -> f64 {
+        if let Some(m) = self.mechanical {
+            return m;
+        }
+        let m = e.mechanical_energy_with(self);
+        self.mechanical = Some(m);
+        m
     }
 }
