@@ -39,6 +39,8 @@ const SKIN_SLOW: u64 = 500;
 const SKIN_FACTOR: f64 = 1.25;
 const SKIN_MIN: f64 = 0.08;
 const SKIN_MAX: f64 = 0.5;
+/// Steps between re-plans of the force pass's shares from their measured times.
+const REPLAN_EVERY: u64 = 200;
 
 /// A body's coordinates and forces at the start of a step (energy books).
 struct BodyBooks {
@@ -109,6 +111,8 @@ struct Work {
     /// the last list build.
     skin: f64,
     last_build_step: u64,
+    /// Steps since the shares of the force pass were last planned.
+    steps_since_plan: u64,
     gg: ContactConsts,
     gb: ContactConsts,
     friction: bool,
@@ -198,6 +202,7 @@ impl Engine {
             inv_diam: state.radius.iter().map(|r| 0.5 / r).collect(),
             skin: cfg.skin,
             last_build_step: state.step,
+            steps_since_plan: 0,
             gg: ContactConsts::from(&cfg.grain_grain),
             gb: ContactConsts::from(&cfg.grain_body),
             friction,
@@ -604,6 +609,9 @@ impl Engine {
             self.rebuild_list();
         }
         self.forces_generic::<F, R, E>(Some(h), exec);
+        if self.work.threads > 1 && self.work.steps_since_plan >= REPLAN_EVERY {
+            self.partition();
+        }
         self.kick_bodies_second_half(h);
         if E {
             self.book_body_work(&before);
@@ -768,9 +776,22 @@ impl Engine {
     fn partition(&mut self) {
         let ng = self.state.n_grains;
         let nl = &self.work.nl;
-        let (ranges, cuts, shares) = plan(&nl.start, &nl.nbr, ng, self.work.threads);
+        // relative cost per own pair of each current range, from the time it took
+        let f = &self.work.forces;
+        let mut costs = Vec::new();
+        if f.ranges.len() > 1 && f.range_seconds.len() == f.ranges.len() && f.range_seconds.iter().all(|&t| t > 0.0) {
+            let own = |&(a, b): &(usize, usize)| -> f64 {
+                (a..b).map(|i| (nl.start[i + 1] - nl.start[i] - (f.cuts[i].1 - f.cuts[i].0)) as f64).sum::<f64>().max(1.0)
+            };
+            let per: Vec<f64> = f.ranges.iter().zip(&f.range_seconds).map(|(r, &t)| t / own(r)).collect();
+            let mean = per.iter().sum::<f64>() / per.len() as f64;
+            costs = f.ranges.iter().zip(per).map(|(&(a, b), c)| (a, b, c / mean)).collect();
+        }
+        let (ranges, cuts, shares) = plan(&nl.start, &nl.nbr, ng, self.work.threads, &costs);
         let f = &mut self.work.forces;
         (f.ranges, f.cuts, f.foreign_rows) = (ranges, cuts, shares);
+        f.range_seconds.clear();
+        self.work.steps_since_plan = 0;
     }
 
     #[inline(always)]
@@ -819,6 +840,16 @@ impl Engine {
         let out = force_pass::<F, R, E>(&inp, s, &mut w.nl, &mut w.forces, exec);
         w.stats = out.stats;
         w.bad_grain = out.bad;
+        // timings of the shares, summed until the next plan (their split changes no result)
+        let acc = &mut w.forces.range_seconds;
+        if acc.len() != out.range_seconds.len() {
+            acc.clear();
+            acc.resize(out.range_seconds.len(), 0.0);
+        }
+        for (a, t) in acc.iter_mut().zip(&out.range_seconds) {
+            *a += t;
+        }
+        w.steps_since_plan += 1;
         if E {
             s.dissipated += out.dissipated;
         }

@@ -50,6 +50,8 @@ pub(crate) struct ForceBuffers {
     /// Force on i of every touching pair at the last evaluation, by pair id (what
     /// `Engine::contacts` reports; entries of pairs not touching are stale).
     pub pair_force: Vec<Vec3>,
+    /// Wall seconds of each range in step 2, summed since the last plan.
+    pub range_seconds: Vec<f64>,
 }
 
 /// Constants of the pair kernel.
@@ -86,6 +88,8 @@ pub(crate) struct PassOutcome {
     pub bad: (usize, u8),
     /// Energy dissipated by the pairs this step (energy books only).
     pub dissipated: f64,
+    /// Wall seconds each range took in step 2 (for the balance of the next plan).
+    pub range_seconds: Vec<f64>,
 }
 
 /// Cut rows 0..n into at most `parts` contiguous ranges of about equal weight, given the
@@ -112,8 +116,15 @@ fn split_rows(prefix: &[u64], parts: usize) -> Vec<(usize, usize)> {
 
 /// The work split of the pass for `parts` threads: (row ranges, row cuts, rows of the step-1
 /// shares). Ranges balance the pairs each range evaluates itself (all but its foreign ones,
-/// which step 1 spreads evenly over the threads).
-pub(crate) fn plan(start: &[u32], nbr: &[u32], n_grains: usize, parts: usize) -> (Vec<(usize, usize)>, Vec<(u32, u32)>, Vec<(usize, usize)>) {
+/// which step 1 spreads evenly over the threads), each weighted by the measured relative cost
+/// per pair of the range it lies in now (`costs`: (a, b, factor), mean 1; empty: all 1).
+pub(crate) fn plan(
+    start: &[u32],
+    nbr: &[u32],
+    n_grains: usize,
+    parts: usize,
+    costs: &[(usize, usize, f64)],
+) -> (Vec<(usize, usize)>, Vec<(u32, u32)>, Vec<(usize, usize)>) {
     if n_grains == 0 {
         return (Vec::new(), Vec::new(), Vec::new());
     }
@@ -128,7 +139,11 @@ pub(crate) fn plan(start: &[u32], nbr: &[u32], n_grains: usize, parts: usize) ->
     let pairs = |i: usize| (start[i + 1] - start[i]) as u64;
     let first = split_rows(&prefix(&pairs), parts);
     let cuts0 = row_cuts(start, nbr, n_grains, &first);
-    let own = |i: usize| pairs(i) - (cuts0[i].1 - cuts0[i].0) as u64;
+    let mut factor = vec![1024u64; n_grains];
+    for &(a, b, f) in costs {
+        factor[a.min(n_grains)..b.min(n_grains)].fill((1024.0 * f).round().clamp(64.0, 16384.0) as u64);
+    }
+    let own = |i: usize| (pairs(i) - (cuts0[i].1 - cuts0[i].0) as u64) * factor[i];
     let ranges = split_rows(&prefix(&own), parts);
     let cuts = row_cuts(start, nbr, n_grains, &ranges);
     let foreign = |i: usize| (cuts[i].1 - cuts[i].0) as u64;
@@ -358,7 +373,8 @@ impl RangeJob<'_> {
         sh: &Shared,
         foreign: &[Slot],
         (vel_b, omega_b): (&[Vec3], &[Vec3]),
-    ) -> (StepStats, (usize, u8)) {
+    ) -> (StepStats, (usize, u8), f64) {
+        let clock = std::time::Instant::now();
         let (a, b, ng) = (self.a, self.b, sh.ng);
         let RangeJob { f, t, v, o, body: bo, pf, xi: xr, diss: dr, .. } = self;
         let mut acc = StepStats::empty();
@@ -441,7 +457,7 @@ impl RangeJob<'_> {
                 }
             }
         }
-        (acc, bad)
+        (acc, bad, clock.elapsed().as_secs_f64())
     }
 }
 
@@ -532,11 +548,13 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         .collect();
     let foreign = &buf.foreign[..];
     let mut bad = (usize::MAX, 0u8);
-    for (st, b) in exec.map(jobs, |job| job.run::<F, R, E>(&sh, foreign, bodies)) {
+    let mut range_seconds = Vec::with_capacity(ranges.len());
+    for (st, b, secs) in exec.map(jobs, |job| job.run::<F, R, E>(&sh, foreign, bodies)) {
         stats = StepStats::merge(stats, st);
         if bad.0 == usize::MAX {
             bad = b;
         }
+        range_seconds.push(secs);
     }
 
     // 3. body spheres: their grain pairs in pair order
@@ -552,5 +570,5 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         torque[jj] = tj;
     }
     let dissipated = if E { buf.diss_row.iter().sum() } else { 0.0 };
-    PassOutcome { stats, bad, dissipated }
+    PassOutcome { stats, bad, dissipated, range_seconds }
 }
