@@ -4,14 +4,24 @@
 //! thread pool whose idle workers go to sleep pays a wake-up (a futex, often tens of µs on a
 //! virtual machine) per section and loses most of the second core. The team's workers live
 //! for one `Engine::steps` call and busy-wait on an epoch counter between sections, like MPI
-//! ranks polling, yielding the core only after a long wait. Work is split by the caller into
-//! exactly one share per thread, so which thread computes what never changes a result.
+//! ranks polling. A wait that lasts longer than a section should (another process wants the
+//! core, or Python holds the caller) yields, then parks the thread, so an oversubscribed
+//! machine is not burnt by spinning. Work is split by the caller into shares, so which thread
+//! computes what never changes a result.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
+use std::thread::Thread;
+use std::time::Duration;
 
-/// Spins before a waiting thread starts yielding its core (a few tens of µs).
-const SPINS_BEFORE_YIELD: u32 = 1 << 14;
+/// A waiting thread spins this often (~150 µs: longer than a section of a step usually makes
+/// a thread wait), then yields [`YIELDS`] times, then parks. (Measured on the quick fault: 256
+/// spins parked too often and halved the 2-thread speed; with two 2-thread runs sharing 2
+/// cores, 4096 spins keep each at ~4.7·10⁶ particle-steps/s where pure spinning fell to ~2·10⁶.)
+const SPINS: u32 = 4096;
+const YIELDS: u32 = 16;
+/// Longest park before the condition is checked again (a safety net; wake-ups are explicit).
+const PARK: Duration = Duration::from_millis(1);
 
 type Job<'a> = &'a (dyn Fn(usize) + Sync);
 
@@ -23,6 +33,11 @@ struct Shared {
     panicked: AtomicBool,
     /// The current section's job, lifetime erased (valid while `run` waits for it).
     job: Mutex<Option<Job<'static>>>,
+    /// Who is parked: the caller, and each worker (index tid); their handles to wake them.
+    main_parked: AtomicBool,
+    worker_parked: Vec<AtomicBool>,
+    main: Thread,
+    workers: Mutex<Vec<Thread>>,
 }
 
 /// Handle to a running team; `run` executes one section on all its threads.
@@ -31,15 +46,27 @@ pub(crate) struct Team<'t> {
     threads: usize,
 }
 
-fn wait_until(cond: impl Fn() -> bool) {
-    let mut spins = 0u32;
-    while !cond() {
-        if spins < SPINS_BEFORE_YIELD {
+/// Wait for `cond`: spin, yield, then park with `parked` raised (the waker checks it after
+/// making `cond` true; both sides use sequentially consistent order, so no wake-up is lost).
+fn wait_until(cond: impl Fn() -> bool, parked: &AtomicBool) {
+    for k in 0..SPINS + YIELDS {
+        if cond() {
+            return;
+        }
+        if k < SPINS {
             std::hint::spin_loop();
-            spins += 1;
         } else {
             std::thread::yield_now();
         }
+    }
+    loop {
+        parked.store(true, Ordering::SeqCst);
+        if cond() {
+            parked.store(false, Ordering::SeqCst);
+            return;
+        }
+        std::thread::park_timeout(PARK);
+        parked.store(false, Ordering::SeqCst);
     }
 }
 
@@ -54,14 +81,18 @@ pub(crate) fn with_team<R>(threads: usize, body: impl FnOnce(&Team) -> R) -> R {
         stop: AtomicBool::new(false),
         panicked: AtomicBool::new(false),
         job: Mutex::new(None),
+        main_parked: AtomicBool::new(false),
+        worker_parked: (0..threads).map(|_| AtomicBool::new(false)).collect(),
+        main: std::thread::current(),
+        workers: Mutex::new(Vec::new()),
     };
     std::thread::scope(|scope| {
         for tid in 1..threads {
             let sh = &shared;
-            scope.spawn(move || {
+            let handle = scope.spawn(move || {
                 let mut seen = 0;
                 loop {
-                    wait_until(|| sh.epoch.load(Ordering::Acquire) != seen || sh.stop.load(Ordering::Acquire));
+                    wait_until(|| sh.epoch.load(Ordering::SeqCst) != seen || sh.stop.load(Ordering::SeqCst), &sh.worker_parked[tid]);
                     if sh.stop.load(Ordering::Acquire) {
                         break;
                     }
@@ -70,16 +101,22 @@ pub(crate) fn with_team<R>(threads: usize, body: impl FnOnce(&Team) -> R) -> R {
                     if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(tid))).is_err() {
                         sh.panicked.store(true, Ordering::Release);
                     }
-                    sh.done.fetch_add(1, Ordering::AcqRel);
+                    if sh.done.fetch_add(1, Ordering::SeqCst) + 1 == threads - 1 && sh.main_parked.load(Ordering::SeqCst) {
+                        sh.main.unpark();
+                    }
                 }
             });
+            shared.workers.lock().expect("team threads").push(handle.thread().clone());
         }
         let team = Team { shared: &shared, threads };
         // stop the workers also when `body` panics (the scope would wait for them forever)
         struct StopOnDrop<'a>(&'a Shared);
         impl Drop for StopOnDrop<'_> {
             fn drop(&mut self) {
-                self.0.stop.store(true, Ordering::Release);
+                self.0.stop.store(true, Ordering::SeqCst);
+                for t in self.0.workers.lock().expect("team threads").iter() {
+                    t.unpark();
+                }
             }
         }
         let _stop = StopOnDrop(&shared);
@@ -100,11 +137,16 @@ impl Team<'_> {
         // them have incremented `done`; the job outlives that window.
         let erased: Job<'static> = unsafe { std::mem::transmute::<Job<'_>, Job<'static>>(job) };
         *sh.job.lock().expect("team job") = Some(erased);
-        sh.done.store(0, Ordering::Release);
-        sh.epoch.fetch_add(1, Ordering::AcqRel);
+        sh.done.store(0, Ordering::SeqCst);
+        sh.epoch.fetch_add(1, Ordering::SeqCst);
+        for (tid, t) in sh.workers.lock().expect("team threads").iter().enumerate() {
+            if sh.worker_parked[tid + 1].load(Ordering::SeqCst) {
+                t.unpark();
+            }
+        }
         // the workers must be done with `job` before this returns, even if it panics here
         let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(0)));
-        wait_until(|| sh.done.load(Ordering::Acquire) == self.threads - 1);
+        wait_until(|| sh.done.load(Ordering::SeqCst) == self.threads - 1, &sh.main_parked);
         *sh.job.lock().expect("team job") = None;
         if let Err(e) = mine {
             std::panic::resume_unwind(e);
