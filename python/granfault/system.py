@@ -195,7 +195,9 @@ class System:
         :meth:`energy_books` gives the balance residual, the run's error indicator (default False).
     min_contact_steps : refuse dt resolving a contact with fewer steps (default 5).
     seed : integer recorded with the system (scene builders draw from it).
-    threads : worker threads (default 1); results are bitwise identical for any count.
+    threads : worker threads (default 1; at most the cores are used, the threads spin between the
+        sections of a step, so give each run its own cores); results are bitwise identical for
+        any count.
     """
 
     def __init__(self, positions, *, lx: float, ly: float, radius=0.5, mass=None, velocities=None,
