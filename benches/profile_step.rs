@@ -63,10 +63,9 @@ fn main() {
             friction: e.has_history(),
         };
         let mut nl = granfault_core::neighbor::NeighborList::default();
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         let c0 = cpu_seconds();
         let t = Instant::now();
-        pool.install(|| (0..n).for_each(|_| nl.rebuild(&inp)));
+        (0..n).for_each(|_| nl.rebuild(&inp)); // serial, as in the engine
         println!(
             "{n} rebuilds of {} pairs: {:.3} ms wall, {:.3} ms CPU each",
             nl.n_pairs(),

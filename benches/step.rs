@@ -134,8 +134,9 @@ fn build_input<'a>(s: &'a State, friction: bool) -> BuildInput<'a> {
     }
 }
 
-/// The engine's pair pass (PairCtx::pair + forces_generic) re-implemented over a public
-/// `NeighborList`: the kernel alone, without the reduction or integration.
+/// The contact law over every pair of a public `NeighborList`, results into a per-pair buffer
+/// (the engine's force pass before session 2; it now adds each pair to its spheres at once):
+/// the cost of the law alone, without sums or integration, for the kernel% column.
 fn pair_pass<const F: bool, const R: bool>(s: &State, nl: &NeighborList, inv_m: &[f64], xi: &mut [Vec3], out: &mut [PairOut]) -> u64 {
     let gg = ContactConsts::from(&s.config.grain_grain);
     let gb = ContactConsts::from(&s.config.grain_body);
@@ -274,9 +275,8 @@ fn measure(settled: &State, l: usize, v: Variant, thread_list: &[usize], plan: &
         drop(c);
         let snap = to_bytes(&e.export_state()).len();
 
-        // neighbour rebuild alone, into a list that already holds the previous build (so the
-        // history carry-over is included), in a pool of `th` threads
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(th).build().unwrap();
+        // neighbour rebuild alone (serial, as in the engine), into a list that already holds
+        // the previous build (so the history carry-over is included)
         let s = e.state().clone();
         let inp = build_input(&s, friction);
         let mut nl = NeighborList::default();
@@ -284,7 +284,7 @@ fn measure(settled: &State, l: usize, v: Variant, thread_list: &[usize], plan: &
         if friction {
             nl.xi.iter_mut().for_each(|x| *x = Vec3::new(1e-9, 0.0, 0.0));
         }
-        let rebuild_s = pool.install(|| best_of(3, || nl.rebuild(&inp)));
+        let rebuild_s = best_of(3, || nl.rebuild(&inp));
 
         // pair kernel alone over that list
         let mut inv_m = vec![0.0; ns];
@@ -297,6 +297,7 @@ fn measure(settled: &State, l: usize, v: Variant, thread_list: &[usize], plan: &
         }
         let mut out = vec![PairOut::default(); nl.n_pairs()];
         let mut xi = vec![Vec3::ZERO; if friction { nl.n_pairs() } else { 0 }];
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(th).build().unwrap();
         let kernel_s = pool.install(|| {
             best_of(5, || {
                 let n = match (friction, rotation) {
@@ -419,8 +420,8 @@ fn main() {
     rep.line("         process (all threads, mean of the chunks: insensitive to other jobs; with 2 threads it shows");
     rep.line("         parallel efficiency); Z = contacts per grain (2 gg + gb)/grains;");
     rep.line("         pairs/g = Verlet pairs per grain; clone/step = Engine::clone time / one step; rebuild/step = one");
-    rep.line("         NeighborList::rebuild (public API, with history carry) / one step; kernel% = pair kernel alone");
-    rep.line("         (replica of the engine's pair pass) / one step; snapB/sph = snapshot bytes per sphere;");
+    rep.line("         NeighborList::rebuild (public API, serial, with history carry) / one step; kernel% = the contact law");
+    rep.line("         alone over every listed pair (th rayon threads, per-pair buffer) / one step; snapB/sph = snapshot bytes per sphere;");
     rep.line("         heapB/grain = live heap of one Engine (state+workspace) per grain; histB/grain = tangential history");
     rep.line("");
     rep.line(HEADER);

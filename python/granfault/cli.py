@@ -21,6 +21,16 @@ COMMAND_MODULES = (
 )
 
 
+def float_list(text: str, name: str) -> tuple[float, ...]:
+    """Comma-separated numbers of option ``name`` (e.g. ``"1,2.5,4"``); empty items are skipped."""
+    from granfault.errors import InvalidParameterError
+
+    try:
+        return tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise InvalidParameterError(f"invalid parameter `{name}`: {text!r} is not a comma-separated list of numbers") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     from granfault import __version__
 

@@ -11,18 +11,11 @@ import math
 import time
 from pathlib import Path
 
+from granfault.cli import float_list
+
 #: Tables written by ``run`` and the figures drawn from each.
 TABLES = ("correlation", "spectrum", "angles", "rattlers", "trajectories", "orbits")
 FIGURES = ("spectrum", "angles", "trajectories", "orbits")
-
-
-def _floats(text: str, name: str) -> list[float]:
-    from granfault.errors import InvalidParameterError
-
-    try:
-        return [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise InvalidParameterError(f"invalid parameter `{name}`: {text!r} is not a list of numbers") from None
 
 
 def register_cli(sub: argparse._SubParsersAction) -> None:
@@ -55,9 +48,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from granfault.analysis.response import omega_af_eq41
     from granfault.tables import write_parquet
 
-    leads = _floats(args.leads, "--leads")
-    perturbed = _floats(args.perturbed_leads, "--perturbed-leads")
-    traj = _floats(args.trajectory_leads, "--trajectory-leads")
+    leads = float_list(args.leads, "--leads")
+    perturbed = float_list(args.perturbed_leads, "--perturbed-leads")
+    traj = float_list(args.trajectory_leads, "--trajectory-leads")
     _, info = rundir.read_run(args.dir)
     out = rundir.create(args.out)
     t0 = time.perf_counter()

@@ -17,6 +17,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from granfault.cli import float_list
 from granfault.errors import InvalidParameterError
 
 _R = (0.5, 0.7, 0.85, 1.0, 1.2, 1.5, 2.0, 3.0, 4.0, 5.5, 7.0, 9.0, 11.0, 14.0)
@@ -49,15 +50,6 @@ FAULT_PRESETS: dict[str, dict[str, Any]] = {
     "demo": {"amplitude": 0.1, "frequencies": (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.0),
              "transient": 50.0, "window": 300.0},
 }
-
-
-def _floats(s: str | None) -> tuple[float, ...] | None:
-    if s is None:
-        return None
-    try:
-        return tuple(float(x) for x in s.split(",") if x.strip())
-    except ValueError:
-        raise InvalidParameterError(f"invalid list {s!r}: expected comma-separated numbers") from None
 
 
 def register_cli(sub: argparse._SubParsersAction) -> None:
@@ -137,9 +129,9 @@ def cmd_bed_scan(args: argparse.Namespace) -> int:
     base = BedParams(**bed_kw)
     spec_kw = dict(pre["spec"])
     if args.ratios:
-        spec_kw["ratios"] = _floats(args.ratios)
+        spec_kw["ratios"] = float_list(args.ratios, "--ratios")
     if args.amplitudes:
-        spec_kw["amplitudes"] = _floats(args.amplitudes)
+        spec_kw["amplitudes"] = float_list(args.amplitudes, "--amplitudes")
     if args.restitution:
         try:
             spec_kw["pairs"] = tuple(tuple(float(x) for x in p.split(":")) for p in args.restitution.split(","))
@@ -219,7 +211,7 @@ def cmd_fault_scan(args: argparse.Namespace) -> int:
         raise InvalidParameterError(f"invalid parameter `--preset`: unknown {args.preset!r}; choose {sorted(FAULT_PRESETS)}")
     pre = dict(FAULT_PRESETS[args.preset])
     amp = pre["amplitude"] if args.amplitude is None else args.amplitude
-    freqs = pre["frequencies"] if args.frequencies is None else _floats(args.frequencies)
+    freqs = pre["frequencies"] if args.frequencies is None else float_list(args.frequencies, "--frequencies")
     params = FaultParams(**SMALL_FAULT, seed=args.seed)
     out = rundir.create(args.out)
     _say(args, f"granfault: vibrated-fault scan {args.preset} (A = {amp}, {len(freqs)} frequencies) -> {out}")

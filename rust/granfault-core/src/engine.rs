@@ -21,7 +21,7 @@
 
 use crate::body::Dof;
 use crate::contact::ContactConsts;
-use crate::forces::{force_pass, plan, split_at_offsets, Exec, ForceBuffers, PairConsts, PassInput};
+use crate::forces::{force_pass, own_pairs, plan, split_at_offsets, Exec, ForceBuffers, PairConsts, PassInput};
 use crate::team::with_team;
 use crate::error::{Error, Instability, Result};
 use crate::math::{min_image, rotate_z, wrap, wrap_far, Vec3};
@@ -578,9 +578,10 @@ impl Engine {
                 acc.max(d.length_squared())
             };
             // the force pass's row ranges: each thread drifts the grains it will sum (in cache)
-            let cuts: Vec<(usize, usize)> = match exec {
-                Exec::Team(_) if !w.forces.ranges.is_empty() => w.forces.ranges.clone(),
-                _ => vec![(0, ng)],
+            let whole = [(0, ng)];
+            let cuts: &[(usize, usize)] = match exec {
+                Exec::Team(_) if !w.forces.ranges.is_empty() => &w.forces.ranges,
+                _ => &whole,
             };
             let xs = split_at_offsets(&mut s.pos[..ng], cuts.iter().copied());
             let vs = split_at_offsets(&mut s.vel[..ng], cuts.iter().copied());
@@ -776,19 +777,18 @@ impl Engine {
     fn partition(&mut self) {
         let ng = self.state.n_grains;
         let nl = &self.work.nl;
-        // relative cost per own pair of each current range, from the time it took
+        // relative cost per own pair of each current range, from the time it took (the pair
+        // counts are those of the list the times were measured on, kept at the last plan)
         let f = &self.work.forces;
         let mut costs = Vec::new();
         if f.ranges.len() > 1 && f.range_seconds.len() == f.ranges.len() && f.range_seconds.iter().all(|&t| t > 0.0) {
-            let own = |&(a, b): &(usize, usize)| -> f64 {
-                (a..b).map(|i| (nl.start[i + 1] - nl.start[i] - (f.cuts[i].1 - f.cuts[i].0)) as f64).sum::<f64>().max(1.0)
-            };
-            let per: Vec<f64> = f.ranges.iter().zip(&f.range_seconds).map(|(r, &t)| t / own(r)).collect();
+            let per: Vec<f64> = f.range_pairs.iter().zip(&f.range_seconds).map(|(&n, &t)| t / n.max(1) as f64).collect();
             let mean = per.iter().sum::<f64>() / per.len() as f64;
             costs = f.ranges.iter().zip(per).map(|(&(a, b), c)| (a, b, c / mean)).collect();
         }
         let (ranges, cuts, shares) = plan(&nl.start, &nl.nbr, ng, self.work.threads, &costs);
         let f = &mut self.work.forces;
+        f.range_pairs = ranges.iter().map(|&(a, b)| (a..b).map(|i| own_pairs(&nl.start, &cuts, i)).sum()).collect();
         (f.ranges, f.cuts, f.foreign_rows) = (ranges, cuts, shares);
         f.range_seconds.clear();
         self.work.steps_since_plan = 0;

@@ -50,8 +50,10 @@ pub(crate) struct ForceBuffers {
     /// Force on i of every touching pair at the last evaluation, by pair id (what
     /// `Engine::contacts` reports; entries of pairs not touching are stale).
     pub pair_force: Vec<Vec3>,
-    /// Wall seconds of each range in step 2, summed since the last plan.
+    /// Wall seconds of each range in step 2, summed since the last plan, and the pairs each
+    /// evaluates itself (as planned).
     pub range_seconds: Vec<f64>,
+    pub range_pairs: Vec<u64>,
 }
 
 /// Constants of the pair kernel.
@@ -114,6 +116,11 @@ fn split_rows(prefix: &[u64], parts: usize) -> Vec<(usize, usize)> {
     out
 }
 
+/// Pairs of row `i` its range evaluates itself in step 2 (all but the foreign ones).
+pub(crate) fn own_pairs(start: &[u32], cuts: &[(u32, u32)], i: usize) -> u64 {
+    (start[i + 1] - start[i] - (cuts[i].1 - cuts[i].0)) as u64
+}
+
 /// The work split of the pass for `parts` threads: (row ranges, row cuts, rows of the step-1
 /// shares). Ranges balance the pairs each range evaluates itself (all but its foreign ones,
 /// which step 1 spreads evenly over the threads), each weighted by the measured relative cost
@@ -143,7 +150,7 @@ pub(crate) fn plan(
     for &(a, b, f) in costs {
         factor[a.min(n_grains)..b.min(n_grains)].fill((1024.0 * f).round().clamp(64.0, 16384.0) as u64);
     }
-    let own = |i: usize| (pairs(i) - (cuts0[i].1 - cuts0[i].0) as u64) * factor[i];
+    let own = |i: usize| own_pairs(start, &cuts0, i) * factor[i];
     let ranges = split_rows(&prefix(&own), parts);
     let cuts = row_cuts(start, nbr, n_grains, &ranges);
     let foreign = |i: usize| (cuts[i].1 - cuts[i].0) as u64;
@@ -153,12 +160,14 @@ pub(crate) fn plan(
 
 impl Clone for ForceBuffers {
     /// The plan and the last pair forces (what `Engine::contacts` reports); the scratch of the
-    /// pass starts empty in the copy (it is refilled before it is read, every step).
+    /// pass and the timings start empty in the copy (the scratch is refilled before it is read,
+    /// every step).
     fn clone(&self) -> Self {
         ForceBuffers {
             ranges: self.ranges.clone(),
             foreign_rows: self.foreign_rows.clone(),
             cuts: self.cuts.clone(),
+            range_pairs: self.range_pairs.clone(),
             pair_force: self.pair_force.clone(),
             ..Default::default()
         }
@@ -189,8 +198,8 @@ impl Exec<'_> {
     /// `f` over the jobs, results in job order.
     pub(crate) fn map<J: Send, R: Send>(self, jobs: Vec<J>, f: impl Fn(J) -> R + Sync) -> Vec<R> {
         match self {
-            Exec::Team(t) if jobs.len() > 1 => t.map(jobs, f),
-            _ => jobs.into_iter().map(f).collect(),
+            Exec::Team(t) => t.map(jobs, f),
+            Exec::Serial => jobs.into_iter().map(f).collect(),
         }
     }
 }
