@@ -6,6 +6,7 @@
 //! `steps` steps (the script of python/granfault/lammps.py `fault_input_script`), to time
 //! LAMMPS on the same system and the same (loaded) machine. GRANFAULT_PROFILE_STATE=file starts
 //! from a saved state instead (a fault run's `state.gfs`); GRANFAULT_PROFILE_SKIN sets the skin.
+//! GRANFAULT_ISA=base|avx2|avx512 picks the version of the force pass. Prints a fingerprint of the final state (the same bits give the same fingerprint).
 
 mod common;
 
@@ -29,6 +30,15 @@ fn main() {
     if let Ok(skin) = std::env::var("GRANFAULT_PROFILE_SKIN") {
         s.config.skin = skin.parse().unwrap();
     }
+    if let Ok(name) = std::env::var("GRANFAULT_ISA") {
+        let want = match name.as_str() {
+            "base" => granfault_core::Isa::Base,
+            "avx2" => granfault_core::Isa::Avx2,
+            _ => granfault_core::Isa::Avx512,
+        };
+        granfault_core::set_isa(want);
+    }
+    eprintln!("instruction set {:?}", granfault_core::isa());
     let ns = s.n_spheres();
     let mut e = Engine::new(s, threads).unwrap();
     e.steps(300).unwrap();
@@ -81,6 +91,10 @@ fn main() {
     let dt = t.elapsed().as_secs_f64();
     let cpu = cpu_seconds() - c0;
     eprintln!("builds/1k {:.1}", 1000.0 * (e.neighbor_builds() - b0) as f64 / steps as f64);
+    // a fingerprint of the final state: an optimisation that keeps the bits keeps this
+    let mut hasher = std::collections::hash_map::DefaultHasher::new();
+    std::hash::Hash::hash(&granfault_core::snapshot::to_bytes(e.state()), &mut hasher);
+    eprintln!("state fingerprint {:016x}", std::hash::Hasher::finish(&hasher));
     println!(
         "{} spheres, {steps} steps, {threads} thr, {}: {:.3e} particle-steps/s wall, {:.3e} per CPU-second ({:.1} ns CPU per particle-step)",
         ns,

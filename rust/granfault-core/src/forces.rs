@@ -23,6 +23,91 @@ use crate::math::{min_image, Vec3};
 use crate::neighbor::NeighborList;
 use crate::state::State;
 use crate::team::Team;
+use std::sync::atomic::{AtomicU8, Ordering};
+
+/// The instruction set the passes run with, chosen once from what the CPU has (or by
+/// [`set_isa`]). The passes are compiled for AVX-512 (32 vector registers: fewer spills) and
+/// for AVX2 besides baseline x86-64. The code writes no fused multiply-add and Rust never lets
+/// LLVM contract a product and a sum, so every version computes the same bits (tested).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[repr(u8)]
+pub enum Isa {
+    Base = 1,
+    Avx2 = 2,
+    Avx512 = 3,
+}
+
+static ISA: AtomicU8 = AtomicU8::new(0);
+
+/// The best version this CPU runs.
+fn detect() -> Isa {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let avx2 = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
+        let avx512 = is_x86_feature_detected!("avx512f")
+            && is_x86_feature_detected!("avx512vl")
+            && is_x86_feature_detected!("avx512dq");
+        if avx2 && avx512 {
+            return Isa::Avx512;
+        }
+        if avx2 {
+            return Isa::Avx2;
+        }
+    }
+    Isa::Base
+}
+
+/// The version in use.
+pub fn isa() -> Isa {
+    match ISA.load(Ordering::Relaxed) {
+        1 => Isa::Base,
+        2 => Isa::Avx2,
+        3 => Isa::Avx512,
+        _ => {
+            let best = detect();
+            ISA.store(best as u8, Ordering::Relaxed);
+            best
+        }
+    }
+}
+
+/// Run the passes with `want` from now on, in every engine of the process (for tests and
+/// benchmarks: the choice changes no bit). Refused, returning the version kept, when the CPU
+/// lacks it.
+pub fn set_isa(want: Isa) -> Isa {
+    let got = if want as u8 <= detect() as u8 { want } else { detect() };
+    ISA.store(got as u8, Ordering::Relaxed);
+    got
+}
+
+/// `$job.run` for each [`Isa`]: `run` dispatches to `run_avx512`, `run_avx2` or the inlined
+/// `run_body`.
+macro_rules! isa_versions {
+    ($ret:ty; $($arg:ident: $ty:ty),*) => {
+        fn run<const F: bool, const R: bool, const E: bool>(self, $($arg: $ty),*) -> $ret {
+            match isa() {
+                // SAFETY: the CPU has the features (checked at run time by `isa`)
+                #[cfg(target_arch = "x86_64")]
+                Isa::Avx512 => unsafe { self.run_avx512::<F, R, E>($($arg),*) },
+                #[cfg(target_arch = "x86_64")]
+                Isa::Avx2 => unsafe { self.run_avx2::<F, R, E>($($arg),*) },
+                _ => self.run_body::<F, R, E>($($arg),*),
+            }
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
+        unsafe fn run_avx512<const F: bool, const R: bool, const E: bool>(self, $($arg: $ty),*) -> $ret {
+            self.run_body::<F, R, E>($($arg),*)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn run_avx2<const F: bool, const R: bool, const E: bool>(self, $($arg: $ty),*) -> $ret {
+            self.run_body::<F, R, E>($($arg),*)
+        }
+    };
+}
 
 /// One evaluated pair, kept for a later consumer (foreign and grain–body pairs).
 #[derive(Debug, Clone, Copy, Default)]
@@ -273,34 +358,74 @@ struct Shared<'s> {
     cuts: &'s [(u32, u32)],
 }
 
-impl Shared<'_> {
-    /// Evaluate pair `p` = (i, j): `None` (and the spring cleared) when the spheres do not
-    /// touch. `vj` gives j's velocity and spin, read only for touching pairs.
+/// Listed pairs screened per batch (the touching ones of a batch are then evaluated together).
+const BATCH: usize = 32;
+
+/// The touching pairs of one batch of a row, in pair order: pair id, separation r_i − r_j
+/// (minimum image), |r_i − r_j|².
+struct Touching {
+    n: usize,
+    p: [u32; BATCH],
+    d: [Vec3; BATCH],
+    r2: [f64; BATCH],
+}
+
+impl Touching {
+    fn new() -> Self {
+        Touching { n: 0, p: [0; BATCH], d: [Vec3::ZERO; BATCH], r2: [0.0; BATCH] }
+    }
+
+    /// (pair id, separation, r²) of the touching pairs found by the last screen.
     #[inline(always)]
-    fn pair<const F: bool, const R: bool, const E: bool>(
+    fn iter(&self) -> impl Iterator<Item = (usize, Vec3, f64)> + '_ {
+        (0..self.n).map(|k| (self.p[k] as usize, self.d[k], self.r2[k]))
+    }
+}
+
+impl Shared<'_> {
+    /// Screen the listed pairs `lo..hi` (at most [`BATCH`]) of the sphere at `pi` with radius
+    /// `ri`: the touching ones into `out`, the springs of the others cleared (`xi` holds the
+    /// springs of pairs `base..`). Without branches: about half the listed pairs touch, in no
+    /// predictable pattern, so a branch per pair would mispredict often.
+    #[inline(always)]
+    fn screen<const F: bool>(&self, lo: usize, hi: usize, (pi, ri): (Vec3, f64), xi: &mut [Vec3], base: usize, out: &mut Touching) {
+        let k = self.k;
+        let mut n = 0;
+        for p in lo..hi {
+            let j = self.nbr[p] as usize;
+            let pj = self.pos[j];
+            let d = Vec3::new(min_image(pi.x - pj.x, k.lx), min_image(pi.y - pj.y, k.ly), pi.z - pj.z);
+            let rs = ri + self.radius[j];
+            let r2 = d.length_squared();
+            let touching = r2 < rs * rs;
+            out.p[n] = p as u32;
+            out.d[n] = d;
+            out.r2[n] = r2;
+            n += touching as usize;
+            if F {
+                let x = &mut xi[p - base];
+                *x = Vec3::select(glam::BVec3::splat(touching), *x, Vec3::ZERO);
+            }
+        }
+        out.n = n;
+    }
+
+    /// The contact law for the touching pair `p` = (i, j) with separation `d` and |d|² = `r2`;
+    /// `(vj, oj)` are j's velocity and spin.
+    #[inline(always)]
+    fn law<const F: bool, const R: bool, const E: bool>(
         &self,
-        p: usize,
-        (i, pi, ri, vi, oi): (usize, Vec3, f64, Vec3, Vec3),
-        j: usize,
-        vj: impl FnOnce() -> (Vec3, Vec3),
+        (p, d, r2): (usize, Vec3, f64),
+        (i, ri, vi, oi): (usize, f64, Vec3, Vec3),
+        (j, vj, oj): (usize, Vec3, Vec3),
         xi: &mut Vec3,
         acc: &mut StepStats,
-    ) -> Option<PairOut> {
+    ) -> PairOut {
         let k = self.k;
-        let (pj, rj) = (self.pos[j], self.radius[j]);
-        let d = Vec3::new(min_image(pi.x - pj.x, k.lx), min_image(pi.y - pj.y, k.ly), pi.z - pj.z);
-        let rs = ri + rj;
-        let r2 = d.length_squared();
-        if r2 >= rs * rs {
-            if F {
-                *xi = Vec3::ZERO;
-            }
-            return None;
-        }
-        let (vj, oj) = vj();
+        let rj = self.radius[j];
         let r = r2.sqrt();
         let n = d * (1.0 / r);
-        let delta = rs - r;
+        let delta = ri + rj - r;
         let h = 0.5 * delta;
         let spin = if R { oi * (ri - h) + oj * (rj - h) } else { Vec3::ZERO };
         let body = j >= k.n_grains;
@@ -325,7 +450,7 @@ impl Shared<'_> {
         acc.sliding += sliding as u64;
         // δ / min(d_i, d_j) as a product (1/(2R) per sphere, precomputed)
         acc.offer_overlap(delta * k.inv_diam[i].max(k.inv_diam[j]), p as u32);
-        Some(o)
+        o
     }
 }
 
@@ -340,19 +465,28 @@ struct ForeignJob<'s> {
 }
 
 impl ForeignJob<'_> {
-    fn run<const F: bool, const R: bool, const E: bool>(self, sh: &Shared, vel: &[Vec3], omega: &[Vec3]) -> StepStats {
+    isa_versions!(StepStats; sh: &Shared, vel: &[Vec3], omega: &[Vec3]);
+
+    #[inline(always)]
+    fn run_body<const F: bool, const R: bool, const E: bool>(self, sh: &Shared, vel: &[Vec3], omega: &[Vec3]) -> StepStats {
         let mut acc = StepStats::empty();
         let base = sh.start[self.a] as usize;
         let mut scratch = Vec3::ZERO;
+        let mut batch = Touching::new();
         for i in self.a..self.b {
             let (q1, q2) = (sh.cuts[i].0 as usize, sh.cuts[i].1 as usize);
-            let me = (i, sh.pos[i], sh.radius[i], vel[i], omega[i]);
-            for p in q1..q2 {
-                let j = sh.nbr[p] as usize;
-                let x = spring_at::<F>(self.xi, p - base, &mut scratch);
-                let c = sh.pair::<F, R, E>(p, me, j, || (vel[j], omega[j]), x, &mut acc);
-                self.slots[p - base] = Slot { o: c.unwrap_or_default(), touching: c.is_some() };
-                if let Some(c) = c {
+            let (pi, ri) = (sh.pos[i], sh.radius[i]);
+            let me = (i, ri, vel[i], omega[i]);
+            for lo in (q1..q2).step_by(BATCH) {
+                let hi = (lo + BATCH).min(q2);
+                self.slots[lo - base..hi - base].fill(Slot::default());
+                sh.screen::<F>(lo, hi, (pi, ri), self.xi, base, &mut batch);
+                for t in batch.iter() {
+                    let p = t.0;
+                    let j = sh.nbr[p] as usize;
+                    let x = spring_at::<F>(self.xi, p - base, &mut scratch);
+                    let c = sh.law::<F, R, E>(t, me, (j, vel[j], omega[j]), x, &mut acc);
+                    self.slots[p - base] = Slot { o: c, touching: true };
                     self.pf[p - base] = c.force;
                 }
             }
@@ -375,14 +509,19 @@ struct RangeJob<'s> {
     diss: &'s mut [f64],
 }
 
+/// What a range returns: its statistics, its first bad grain (index, kind), its wall seconds.
+type RangeOutcome = (StepStats, (usize, u8), f64);
+
 impl RangeJob<'_> {
-    /// Returns the range's statistics and its first bad grain.
-    fn run<const F: bool, const R: bool, const E: bool>(
+    isa_versions!(RangeOutcome; sh: &Shared, foreign: &[Slot], bodies: (&[Vec3], &[Vec3]));
+
+    #[inline(always)]
+    fn run_body<const F: bool, const R: bool, const E: bool>(
         self,
         sh: &Shared,
         foreign: &[Slot],
         (vel_b, omega_b): (&[Vec3], &[Vec3]),
-    ) -> (StepStats, (usize, u8), f64) {
+    ) -> RangeOutcome {
         let clock = std::time::Instant::now();
         let (a, b, ng) = (self.a, self.b, sh.ng);
         let RangeJob { f, t, v, o, body: bo, pf, xi: xr, diss: dr, .. } = self;
@@ -406,19 +545,22 @@ impl RangeJob<'_> {
         }
         let (zlo, zhi) = sh.inp.z_bounds;
         let mut scratch = Vec3::ZERO;
+        let mut batch = Touching::new();
         for i in a..b {
             let (lo, hi) = (sh.start[i] as usize, sh.start[i + 1] as usize);
             let (q1, q2) = (sh.cuts[i].0 as usize, sh.cuts[i].1 as usize);
             let (pi, ri) = (sh.pos[i], sh.radius[i]);
-            let me = (i, pi, ri, v[i - a], o[i - a]);
+            let me = (i, ri, v[i - a], o[i - a]);
             let (mut fi, mut ti) = (f[i - a], t[i - a]);
             let mut di = 0.0;
             // local pairs: both spheres are this range's (Newton's third law)
-            for p in lo..q1 {
-                let j = sh.nbr[p] as usize;
-                let x = spring_at::<F>(xr, p - base, &mut scratch);
-                let (vr, or) = (&*v, &*o);
-                if let Some(c) = sh.pair::<F, R, E>(p, me, j, || (vr[j - a], or[j - a]), x, &mut acc) {
+            for lo in (lo..q1).step_by(BATCH) {
+                sh.screen::<F>(lo, (lo + BATCH).min(q1), (pi, ri), xr, base, &mut batch);
+                for tp in batch.iter() {
+                    let p = tp.0;
+                    let j = sh.nbr[p] as usize;
+                    let x = spring_at::<F>(xr, p - base, &mut scratch);
+                    let c = sh.law::<F, R, E>(tp, me, (j, v[j - a], o[j - a]), x, &mut acc);
                     pf[p - base] = c.force;
                     add_to::<F>(&mut fi, &mut ti, &c, ri, false);
                     add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
@@ -433,12 +575,16 @@ impl RangeJob<'_> {
                 }
             }
             // grain–body pairs: the body sphere's share goes to the buffer
-            for p in q2..hi {
-                let j = sh.nbr[p] as usize;
-                let x = spring_at::<F>(xr, p - base, &mut scratch);
-                let c = sh.pair::<F, R, E>(p, me, j, || (vel_b[j - ng], omega_b[j - ng]), x, &mut acc);
-                bo[p - base] = Slot { o: c.unwrap_or_default(), touching: c.is_some() };
-                if let Some(c) = c {
+            for lo in (q2..hi).step_by(BATCH) {
+                let end = (lo + BATCH).min(hi);
+                bo[lo - base..end - base].fill(Slot::default());
+                sh.screen::<F>(lo, end, (pi, ri), xr, base, &mut batch);
+                for tp in batch.iter() {
+                    let p = tp.0;
+                    let j = sh.nbr[p] as usize;
+                    let x = spring_at::<F>(xr, p - base, &mut scratch);
+                    let c = sh.law::<F, R, E>(tp, me, (j, vel_b[j - ng], omega_b[j - ng]), x, &mut acc);
+                    bo[p - base] = Slot { o: c, touching: true };
                     pf[p - base] = c.force;
                     add_to::<F>(&mut fi, &mut ti, &c, ri, false);
                     di += c.dissipated;

@@ -7,8 +7,8 @@
 //! - [`neighbor`]: cell + Verlet lists (workspace); [`snapshot`]: exact bytes of a state;
 //! - [`builder`]: assembling a system; [`record`]: sampled observables;
 //! - [`validate`]: input checks and time-step limits; [`block`]: the single-block models;
-//! - `forces` (private): the force pass in a fixed summation order; `team` (private): the
-//!   spinning threads of a step.
+//! - `forces` (private): the force pass in a fixed summation order, compiled for several
+//!   instruction sets ([`Isa`], [`set_isa`]); `team` (private): the spinning threads of a step.
 
 pub mod accuracy;
 pub mod block;
@@ -28,5 +28,6 @@ pub mod validate;
 
 pub use engine::Engine;
 pub use error::{Error, Result};
+pub use forces::{isa, set_isa, Isa};
 pub use math::Vec3;
 pub use state::{Config, State};
