@@ -411,9 +411,10 @@ impl Shared<'_> {
     }
 
     /// The contact law for the touching pair `p` = (i, j) with separation `d` and |d|² = `r2`;
-    /// `(vj, oj)` are j's velocity and spin.
+    /// `(vj, oj)` are j's velocity and spin; `BODY`: j is a body sphere (each loop holds one
+    /// kind, so this costs no test per pair). The caller counts the contacts.
     #[inline(always)]
-    fn law<const F: bool, const R: bool, const E: bool>(
+    fn law<const F: bool, const R: bool, const E: bool, const BODY: bool>(
         &self,
         (p, d, r2): (usize, Vec3, f64),
         (i, ri, vi, oi): (usize, f64, Vec3, Vec3),
@@ -428,11 +429,10 @@ impl Shared<'_> {
         let delta = ri + rj - r;
         let h = 0.5 * delta;
         let spin = if R { oi * (ri - h) + oj * (rj - h) } else { Vec3::ZERO };
-        let body = j >= k.n_grains;
-        let c = if body { &k.gb } else { &k.gg };
+        let c = if BODY { &k.gb } else { &k.gg };
         let (meff, dashpot) = match k.uniform {
             Some((gg, gb)) => {
-                if body {
+                if BODY {
                     gb[j - k.n_grains]
                 } else {
                     *gg
@@ -445,8 +445,6 @@ impl Shared<'_> {
         };
         let geom = PairGeom { n, delta, vr: vi - vj, spin, meff, dashpot };
         let (o, sliding) = hooke_silbert::<F, E>(c, &geom, xi, k.dt);
-        acc.contacts_gg += (!body) as u64;
-        acc.contacts_gb += body as u64;
         acc.sliding += sliding as u64;
         // δ / min(d_i, d_j) as a product (1/(2R) per sphere, precomputed)
         acc.offer_overlap(delta * k.inv_diam[i].max(k.inv_diam[j]), p as u32);
@@ -481,11 +479,12 @@ impl ForeignJob<'_> {
                 let hi = (lo + BATCH).min(q2);
                 self.slots[lo - base..hi - base].fill(Slot::default());
                 sh.screen::<F>(lo, hi, (pi, ri), self.xi, base, &mut batch);
+                acc.contacts_gg += batch.n as u64;
                 for t in batch.iter() {
                     let p = t.0;
                     let j = sh.nbr[p] as usize;
                     let x = spring_at::<F>(self.xi, p - base, &mut scratch);
-                    let c = sh.law::<F, R, E>(t, me, (j, vel[j], omega[j]), x, &mut acc);
+                    let c = sh.law::<F, R, E, false>(t, me, (j, vel[j], omega[j]), x, &mut acc);
                     self.slots[p - base] = Slot { o: c, touching: true };
                     self.pf[p - base] = c.force;
                 }
@@ -556,11 +555,12 @@ impl RangeJob<'_> {
             // local pairs: both spheres are this range's (Newton's third law)
             for lo in (lo..q1).step_by(BATCH) {
                 sh.screen::<F>(lo, (lo + BATCH).min(q1), (pi, ri), xr, base, &mut batch);
+                acc.contacts_gg += batch.n as u64;
                 for tp in batch.iter() {
                     let p = tp.0;
                     let j = sh.nbr[p] as usize;
                     let x = spring_at::<F>(xr, p - base, &mut scratch);
-                    let c = sh.law::<F, R, E>(tp, me, (j, v[j - a], o[j - a]), x, &mut acc);
+                    let c = sh.law::<F, R, E, false>(tp, me, (j, v[j - a], o[j - a]), x, &mut acc);
                     pf[p - base] = c.force;
                     add_to::<F>(&mut fi, &mut ti, &c, ri, false);
                     add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
@@ -579,11 +579,12 @@ impl RangeJob<'_> {
                 let end = (lo + BATCH).min(hi);
                 bo[lo - base..end - base].fill(Slot::default());
                 sh.screen::<F>(lo, end, (pi, ri), xr, base, &mut batch);
+                acc.contacts_gb += batch.n as u64;
                 for tp in batch.iter() {
                     let p = tp.0;
                     let j = sh.nbr[p] as usize;
                     let x = spring_at::<F>(xr, p - base, &mut scratch);
-                    let c = sh.law::<F, R, E>(tp, me, (j, vel_b[j - ng], omega_b[j - ng]), x, &mut acc);
+                    let c = sh.law::<F, R, E, true>(tp, me, (j, vel_b[j - ng], omega_b[j - ng]), x, &mut acc);
                     bo[p - base] = Slot { o: c, touching: true };
                     pf[p - base] = c.force;
                     add_to::<F>(&mut fi, &mut ti, &c, ri, false);
