@@ -6,7 +6,9 @@ For each box size L (L × L × W=10 fault) it prepares the fault with granfault,
 LAMMPS data file (``granfault.lammps.export_system``), runs LAMMPS (`pair gran/hooke/history`,
 1 and 2 MPI ranks) and granfault (1 and 2 threads) for the same number of steps from the same
 state, checks both show the same physics over a short window (plate height and contact count
-agree closely before chaos sets in), and prints a throughput table with ratios.
+agree closely before chaos sets in), and prints a throughput table with ratios. granfault runs
+twice per thread count: as the fault scene runs (energy books on: the error indicator) and,
+like LAMMPS, without energy books ("bare").
 
 Like for like: LAMMPS has one γ_n (per unit mass) for every contact; granfault keeps e per
 contact class. Here granfault's grain–plate restitution is set to the value LAMMPS's γ_n gives
@@ -30,8 +32,9 @@ from granfault.contact import gamma_n, restitution_for
 from granfault.fault import TOP, FaultParams
 
 
-def lammps_equivalent(fault: gf.Fault) -> tuple[gf.Fault, float]:
-    """A copy of ``fault`` whose grain–plate e matches LAMMPS's single γ_n; returns (copy, γ_n)."""
+def lammps_equivalent(fault: gf.Fault, track_energy: bool | None = None) -> tuple[gf.Fault, float]:
+    """A copy of ``fault`` whose grain–plate e matches LAMMPS's single γ_n; returns (copy, γ_n).
+    ``track_energy``: energy books on or off in the copy (default: as in ``fault``)."""
     p = fault.params
     gamma = gamma_n(p.restitution, p.kn, 0.5)
     e_wall = restitution_for(gamma, p.kn, 1.0)
@@ -41,7 +44,8 @@ def lammps_equivalent(fault: gf.Fault) -> tuple[gf.Fault, float]:
     rebuilt = gf.System(sim.positions(), lx=cfg["lx"], ly=cfg["ly"], velocities=sim.velocities(),
                         omegas=sim.omegas(), bodies=_bodies(sim), grain_grain=gf.Contact(**cfg["grain_grain"]),
                         grain_body=gf.Contact(**cfg["grain_body"]), dt=cfg["dt"], z_bounds=(cfg["z_min"], cfg["z_max"]),
-                        z_relative_to=cfg["z_relative_to"], track_energy=cfg["track_energy"])
+                        z_relative_to=cfg["z_relative_to"],
+                        track_energy=cfg["track_energy"] if track_energy is None else track_energy)
     out = gf.Fault.restore(rebuilt.to_bytes(), p, fault.preparation)
     return out, gamma
 
@@ -79,7 +83,7 @@ def run_granfault(fault: gf.Fault, steps: int, threads: int, every: int) -> tupl
     return sim.n_spheres * steps / wall, np.column_stack([r["body1.x"], r["body1.z"], r["contacts_gg"] + r["contacts_gb"]])
 
 
-def compare(fault: gf.Fault, gamma: float, steps: int, work: Path, every: int) -> dict:
+def compare(fault: gf.Fault, bare: gf.Fault, gamma: float, steps: int, work: Path, every: int) -> dict:
     p = fault.params
     lammps.export_system(fault, work / "fault.data")
     script = lammps.fault_input_script(
@@ -94,8 +98,8 @@ def compare(fault: gf.Fault, gamma: float, steps: int, work: Path, every: int) -
             th = run.thermo
             lmp_traj = np.column_stack([th["v_xtop"].to_numpy(), th["v_ztop"].to_numpy(), th["v_ncontact"].to_numpy()])
     for threads in (1, 2):
-        rate, traj = run_granfault(fault, steps, threads, every)
-        out[f"granfault_{threads}"] = rate
+        out[f"granfault_{threads}"], _ = run_granfault(fault, steps, threads, every)
+        out[f"bare_{threads}"], _ = run_granfault(bare, steps, threads, every)
     # physics check over the first 2000 steps: the same state in, the same motion out
     _, ours = run_granfault(fault, 2000, 1, every)
     k = min(len(ours), len(lmp_traj) - 1)
@@ -119,25 +123,30 @@ def main(argv=None) -> int:
     for L in args.sizes:
         params = FaultParams(lx=L, ly=L, width=args.width)
         print(f"preparing L = {L} ...", file=sys.stderr, flush=True)
-        fault, gamma = lammps_equivalent(gf.Fault.from_params(params, threads=2))
+        prepared = gf.Fault.from_params(params, threads=2)
+        fault, gamma = lammps_equivalent(prepared)
+        bare, _ = lammps_equivalent(prepared, track_energy=False)
         with tempfile.TemporaryDirectory() as tmp:
-            rows.append({"L": L, **compare(fault, gamma, args.steps, Path(tmp), every=100)})
+            rows.append({"L": L, **compare(fault, bare, gamma, args.steps, Path(tmp), every=100)})
     lines = [f"# fault at the paper defaults, {args.steps} steps, {platform.processor() or platform.machine()}, "
              f"{time.strftime('%Y-%m-%d %H:%M')}",
-             "# particle-steps/s (all spheres); ratios granfault / LAMMPS 1 rank",
+             "# particle-steps/s (all spheres); gf: energy books on, bare: off (like LAMMPS); ratios to LAMMPS "
+             "with as many ranks as threads",
              f"{'L':>4} {'grains':>7} {'spheres':>8} {'LAMMPS 1':>10} {'LAMMPS 2':>10} {'gf 1':>10} {'gf 2':>10} "
-             f"{'gf1/L1':>7} {'gf2/L2':>7} {'gf2/gf1':>7} {'|dz|max':>8} {'|dx|max':>8} {'contacts gf/lmp':>16}"]
+             f"{'bare 1':>10} {'bare 2':>10} {'gf1/L1':>7} {'gf2/L2':>7} {'bare1/L1':>8} {'bare2/L2':>8} "
+             f"{'gf2/gf1':>7} {'|dz|max':>8} {'|dx|max':>8} {'contacts gf/lmp':>16}"]
     for r in rows:
         lines.append(f"{r['L']:4.0f} {r['N_grains']:7d} {r['N_spheres']:8d} {r['lammps_1']:10.3e} {r['lammps_2']:10.3e} "
-                     f"{r['granfault_1']:10.3e} {r['granfault_2']:10.3e} {r['granfault_1'] / r['lammps_1']:7.2f} "
-                     f"{r['granfault_2'] / r['lammps_2']:7.2f} {r['granfault_2'] / r['granfault_1']:7.2f} "
-                     f"{r['max_dz_plate']:8.1e} {r['max_dx_plate']:8.1e} "
+                     f"{r['granfault_1']:10.3e} {r['granfault_2']:10.3e} {r['bare_1']:10.3e} {r['bare_2']:10.3e} "
+                     f"{r['granfault_1'] / r['lammps_1']:7.2f} {r['granfault_2'] / r['lammps_2']:7.2f} "
+                     f"{r['bare_1'] / r['lammps_1']:8.2f} {r['bare_2'] / r['lammps_2']:8.2f} "
+                     f"{r['granfault_2'] / r['granfault_1']:7.2f} {r['max_dz_plate']:8.1e} {r['max_dx_plate']:8.1e} "
                      f"{r['contacts_granfault']:7.0f}/{r['contacts_lammps']:<7.0f}")
     text = "\n".join(lines)
     print(text)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"fault-vs-lammps-{time.strftime('%Y%m%d')}.txt").write_text(text + "\n")
+    (out / f"fault-vs-lammps-{time.strftime('%Y%m%d-%H%M')}.txt").write_text(text + "\n")
     return 0
 
 

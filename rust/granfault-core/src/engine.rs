@@ -21,10 +21,11 @@
 
 use crate::body::Dof;
 use crate::contact::ContactConsts;
+use crate::drift::{DriftConsts, DriftJob};
 use crate::forces::{force_pass, own_pairs, plan, split_at_offsets, Exec, ForceBuffers, PairConsts, PassInput};
 use crate::team::with_team;
 use crate::error::{Error, Instability, Result};
-use crate::math::{min_image, rotate_z, wrap, wrap_far, Vec3};
+use crate::math::{min_image, rotate_z, wrap_far, Vec3};
 use crate::neighbor::{BuildInput, NeighborList};
 use crate::record::{Quantity, Recorder};
 use crate::state::{ContactRecord, State};
@@ -545,37 +546,17 @@ impl Engine {
         let grain_disp2 = {
             let s = &mut self.state;
             let w = &self.work;
-            let refp = &w.nl.ref_pos;
-            let fresh = refp.len() == s.pos.len();
-            let (force, torque) = (&s.force, &s.torque);
-            let one = |acc: f64,
-                       i: usize,
-                       x: &mut Vec3,
-                       v: &mut Vec3,
-                       o: &mut Vec3,
-                       img: &mut [i32; 2]|
-             -> f64 {
-                *v += force[i] * (h * w.inv_mass[i]);
-                if R {
-                    *o += torque[i] * (h * w.inv_inertia[i]);
-                }
-                *x += *v * dt;
-                let (nx, sx) = wrap(x.x, lx);
-                let (ny, sy) = wrap(x.y, ly);
-                x.x = nx;
-                x.y = ny;
-                img[0] += sx;
-                img[1] += sy;
-                if !fresh {
-                    return f64::INFINITY;
-                }
-                let r = refp[i];
-                let d = Vec3::new(
-                    min_image(x.x - r.x, lx),
-                    min_image(x.y - r.y, ly),
-                    x.z - r.z,
-                );
-                acc.max(d.length_squared())
+            let fresh = w.nl.ref_pos.len() == s.pos.len();
+            let k = DriftConsts {
+                h,
+                dt,
+                lx,
+                ly,
+                force: &s.force,
+                torque: &s.torque,
+                inv_mass: &w.inv_mass,
+                inv_inertia: &w.inv_inertia,
+                ref_pos: fresh.then_some(&w.nl.ref_pos[..]),
             };
             // the force pass's row ranges: each thread drifts the grains it will sum (in cache)
             let whole = [(0, ng)];
@@ -587,16 +568,15 @@ impl Engine {
             let vs = split_at_offsets(&mut s.vel[..ng], cuts.iter().copied());
             let os = split_at_offsets(&mut s.omega[..ng], cuts.iter().copied());
             let is = split_at_offsets(&mut s.image[..], cuts.iter().copied());
-            let jobs: Vec<_> = cuts.iter().zip(xs).zip(vs).zip(os).zip(is).map(|((((c, x), v), o), i)| (c.0, x, v, o, i)).collect();
-            exec.map(jobs, |(base, x, v, o, img)| {
-                let mut acc = 0.0f64;
-                for k in 0..x.len() {
-                    acc = one(acc, base + k, &mut x[k], &mut v[k], &mut o[k], &mut img[k]);
-                }
-                acc
-            })
-            .into_iter()
-            .fold(0.0, f64::max)
+            let jobs: Vec<DriftJob> = cuts
+                .iter()
+                .zip(xs)
+                .zip(vs)
+                .zip(os)
+                .zip(is)
+                .map(|((((c, x), v), o), img)| DriftJob { base: c.0, x, v, o, img })
+                .collect();
+            exec.map(jobs, |job| job.run::<R>(&k)).into_iter().fold(0.0, f64::max)
         };
         let t_new = self.state.time + dt;
         let before: Vec<BodyBooks> = if E { self.body_books() } else { Vec::new() };

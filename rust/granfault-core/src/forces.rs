@@ -22,92 +22,8 @@ use crate::engine::StepStats;
 use crate::math::{min_image, Vec3};
 use crate::neighbor::NeighborList;
 use crate::state::State;
+use crate::isa::isa_versions;
 use crate::team::Team;
-use std::sync::atomic::{AtomicU8, Ordering};
-
-/// The instruction set the passes run with, chosen once from what the CPU has (or by
-/// [`set_isa`]). The passes are compiled for AVX-512 (32 vector registers: fewer spills) and
-/// for AVX2 besides baseline x86-64. The code writes no fused multiply-add and Rust never lets
-/// LLVM contract a product and a sum, so every version computes the same bits (tested).
-#[derive(Clone, Copy, PartialEq, Eq, Debug)]
-#[repr(u8)]
-pub enum Isa {
-    Base = 1,
-    Avx2 = 2,
-    Avx512 = 3,
-}
-
-static ISA: AtomicU8 = AtomicU8::new(0);
-
-/// The best version this CPU runs.
-fn detect() -> Isa {
-    #[cfg(target_arch = "x86_64")]
-    {
-        let avx2 = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
-        let avx512 = is_x86_feature_detected!("avx512f")
-            && is_x86_feature_detected!("avx512vl")
-            && is_x86_feature_detected!("avx512dq");
-        if avx2 && avx512 {
-            return Isa::Avx512;
-        }
-        if avx2 {
-            return Isa::Avx2;
-        }
-    }
-    Isa::Base
-}
-
-/// The version in use.
-pub fn isa() -> Isa {
-    match ISA.load(Ordering::Relaxed) {
-        1 => Isa::Base,
-        2 => Isa::Avx2,
-        3 => Isa::Avx512,
-        _ => {
-            let best = detect();
-            ISA.store(best as u8, Ordering::Relaxed);
-            best
-        }
-    }
-}
-
-/// Run the passes with `want` from now on, in every engine of the process (for tests and
-/// benchmarks: the choice changes no bit). Refused, returning the version kept, when the CPU
-/// lacks it.
-pub fn set_isa(want: Isa) -> Isa {
-    let got = if want as u8 <= detect() as u8 { want } else { detect() };
-    ISA.store(got as u8, Ordering::Relaxed);
-    got
-}
-
-/// `$job.run` for each [`Isa`]: `run` dispatches to `run_avx512`, `run_avx2` or the inlined
-/// `run_body`.
-macro_rules! isa_versions {
-    ($ret:ty; $($arg:ident: $ty:ty),*) => {
-        fn run<const F: bool, const R: bool, const E: bool>(self, $($arg: $ty),*) -> $ret {
-            match isa() {
-                // SAFETY: the CPU has the features (checked at run time by `isa`)
-                #[cfg(target_arch = "x86_64")]
-                Isa::Avx512 => unsafe { self.run_avx512::<F, R, E>($($arg),*) },
-                #[cfg(target_arch = "x86_64")]
-                Isa::Avx2 => unsafe { self.run_avx2::<F, R, E>($($arg),*) },
-                _ => self.run_body::<F, R, E>($($arg),*),
-            }
-        }
-
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
-        unsafe fn run_avx512<const F: bool, const R: bool, const E: bool>(self, $($arg: $ty),*) -> $ret {
-            self.run_body::<F, R, E>($($arg),*)
-        }
-
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma")]
-        unsafe fn run_avx2<const F: bool, const R: bool, const E: bool>(self, $($arg: $ty),*) -> $ret {
-            self.run_body::<F, R, E>($($arg),*)
-        }
-    };
-}
 
 /// One evaluated pair, kept for a later consumer (foreign and grain–body pairs).
 #[derive(Debug, Clone, Copy, Default)]
@@ -463,7 +379,7 @@ struct ForeignJob<'s> {
 }
 
 impl ForeignJob<'_> {
-    isa_versions!(StepStats; sh: &Shared, vel: &[Vec3], omega: &[Vec3]);
+    isa_versions!(<F, R, E> StepStats; sh: &Shared, vel: &[Vec3], omega: &[Vec3]);
 
     #[inline(always)]
     fn run_body<const F: bool, const R: bool, const E: bool>(self, sh: &Shared, vel: &[Vec3], omega: &[Vec3]) -> StepStats {
@@ -512,7 +428,7 @@ struct RangeJob<'s> {
 type RangeOutcome = (StepStats, (usize, u8), f64);
 
 impl RangeJob<'_> {
-    isa_versions!(RangeOutcome; sh: &Shared, foreign: &[Slot], bodies: (&[Vec3], &[Vec3]));
+    isa_versions!(<F, R, E> RangeOutcome; sh: &Shared, foreign: &[Slot], bodies: (&[Vec3], &[Vec3]));
 
     #[inline(always)]
     fn run_body<const F: bool, const R: bool, const E: bool>(

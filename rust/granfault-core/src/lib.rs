@@ -7,8 +7,9 @@
 //! - [`neighbor`]: cell + Verlet lists (workspace); [`snapshot`]: exact bytes of a state;
 //! - [`builder`]: assembling a system; [`record`]: sampled observables;
 //! - [`validate`]: input checks and time-step limits; [`block`]: the single-block models;
-//! - `forces` (private): the force pass in a fixed summation order, compiled for several
-//!   instruction sets ([`Isa`], [`set_isa`]); `team` (private): the spinning threads of a step.
+//! - `forces` (private): the force pass in a fixed summation order; `drift` (private): the
+//!   grains' kick and drift; [`isa`]: the instruction sets they are compiled for; `team`
+//!   (private): the spinning threads of a step.
 
 pub mod accuracy;
 pub mod block;
@@ -16,7 +17,9 @@ pub mod body;
 pub mod builder;
 pub mod contact;
 pub mod engine;
+mod drift;
 mod forces;
+pub mod isa;
 mod team;
 pub mod error;
 pub mod math;
@@ -28,6 +31,6 @@ pub mod validate;
 
 pub use engine::Engine;
 pub use error::{Error, Result};
-pub use forces::{isa, set_isa, Isa};
+pub use isa::{isa, set_isa, Isa};
 pub use math::Vec3;
 pub use state::{Config, State};

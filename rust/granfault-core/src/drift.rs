@@ -1,0 +1,62 @@
+//! The grains' first half kick, drift and periodic wrap, with their largest displacement since
+//! the last list build (which decides the next rebuild), in one pass over the grains.
+
+use crate::isa::isa_versions;
+use crate::math::{min_image, wrap, Vec3};
+
+/// What every share reads.
+pub(crate) struct DriftConsts<'a> {
+    /// dt/2 and dt.
+    pub h: f64,
+    pub dt: f64,
+    pub lx: f64,
+    pub ly: f64,
+    pub force: &'a [Vec3],
+    pub torque: &'a [Vec3],
+    pub inv_mass: &'a [f64],
+    pub inv_inertia: &'a [f64],
+    /// Positions at the last list build; `None` when the list is stale anyway (then the
+    /// displacement is reported infinite).
+    pub ref_pos: Option<&'a [Vec3]>,
+}
+
+/// One share: grains `base..base + x.len()`.
+pub(crate) struct DriftJob<'s> {
+    pub base: usize,
+    pub x: &'s mut [Vec3],
+    pub v: &'s mut [Vec3],
+    pub o: &'s mut [Vec3],
+    pub img: &'s mut [[i32; 2]],
+}
+
+impl DriftJob<'_> {
+    isa_versions!(<R> f64; k: &DriftConsts);
+
+    /// The largest squared displacement of the share's grains since the last list build.
+    #[inline(always)]
+    fn run_body<const R: bool>(self, k: &DriftConsts) -> f64 {
+        let mut acc = 0.0f64;
+        for (n, (((x, v), o), img)) in self.x.iter_mut().zip(self.v.iter_mut()).zip(self.o.iter_mut()).zip(self.img.iter_mut()).enumerate() {
+            let i = self.base + n;
+            *v += k.force[i] * (k.h * k.inv_mass[i]);
+            if R {
+                *o += k.torque[i] * (k.h * k.inv_inertia[i]);
+            }
+            *x += *v * k.dt;
+            let (nx, sx) = wrap(x.x, k.lx);
+            let (ny, sy) = wrap(x.y, k.ly);
+            x.x = nx;
+            x.y = ny;
+            img[0] += sx;
+            img[1] += sy;
+            let Some(refp) = k.ref_pos else {
+                acc = f64::INFINITY;
+                continue;
+            };
+            let r = refp[i];
+            let d = Vec3::new(min_image(x.x - r.x, k.lx), min_image(x.y - r.y, k.ly), x.z - r.z);
+            acc = acc.max(d.length_squared());
+        }
+        acc
+    }
+}
