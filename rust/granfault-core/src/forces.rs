@@ -23,6 +23,7 @@ use crate::math::{min_image, Vec3};
 use crate::neighbor::NeighborList;
 use crate::state::State;
 use crate::isa::isa_versions;
+use crate::lanes::{law_lanes_isa, Lanes, CAP, LANES};
 use crate::team::Team;
 
 /// One evaluated pair, kept for a later consumer (foreign and grain–body pairs).
@@ -51,6 +52,8 @@ pub(crate) struct ForceBuffers {
     /// Force on i of every touching pair at the last evaluation, by pair id (what
     /// `Engine::contacts` reports; entries of pairs not touching are stale).
     pub pair_force: Vec<Vec3>,
+    /// The lanes of each range (scratch).
+    pub lanes: Vec<Box<Lanes>>,
     /// Wall seconds of each range in step 2, summed since the last plan, and the pairs each
     /// evaluates itself (as planned).
     pub range_seconds: Vec<f64>,
@@ -326,6 +329,33 @@ impl Shared<'_> {
         out.n = n;
     }
 
+    /// [`Self::screen`] of row `i`'s listed pairs `lo..hi` into the lanes after those taken
+    /// (room for all of them is the caller's to check).
+    #[inline(always)]
+    fn screen_lanes<const F: bool>(&self, i: usize, lo: usize, hi: usize, xi: &mut [Vec3], base: usize, out: &mut Lanes) {
+        let k = self.k;
+        let (pi, ri) = (self.pos[i], self.radius[i]);
+        let mut n = out.n;
+        for p in lo..hi {
+            let j = self.nbr[p] as usize;
+            let pj = self.pos[j];
+            let d = Vec3::new(min_image(pi.x - pj.x, k.lx), min_image(pi.y - pj.y, k.ly), pi.z - pj.z);
+            let rs = ri + self.radius[j];
+            let r2 = d.length_squared();
+            let touching = r2 < rs * rs;
+            out.p[n] = p as u32;
+            out.i[n] = i as u32;
+            out.j[n] = j as u32;
+            (out.dx[n], out.dy[n], out.dz[n], out.r2[n]) = (d.x, d.y, d.z, r2);
+            n += touching as usize;
+            if F {
+                let x = &mut xi[p - base];
+                *x = Vec3::select(glam::BVec3::splat(touching), *x, Vec3::ZERO);
+            }
+        }
+        out.n = n;
+    }
+
     /// The contact law for the touching pair `p` = (i, j) with separation `d` and |d|² = `r2`;
     /// `(vj, oj)` are j's velocity and spin; `BODY`: j is a body sphere (each loop holds one
     /// kind, so this costs no test per pair). The caller counts the contacts.
@@ -365,6 +395,34 @@ impl Shared<'_> {
         // δ / min(d_i, d_j) as a product (1/(2R) per sphere, precomputed)
         acc.offer_overlap(delta * k.inv_diam[i].max(k.inv_diam[j]), p as u32);
         o
+    }
+}
+
+/// The lanes' remaining inputs: radii, velocities, spins, springs (`xi` from pair `base`),
+/// effective masses, for spheres of the range starting at grain `a`.
+#[inline(always)]
+fn gather<const R: bool>(sh: &Shared, l: &mut Lanes, (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]), a: usize, base: usize) {
+    let k = sh.k;
+    for q in 0..l.n {
+        let (i, j, p) = (l.i[q] as usize, l.j[q] as usize, l.p[q] as usize);
+        (l.ri[q], l.rj[q]) = (sh.radius[i], sh.radius[j]);
+        let vr = v[i - a] - v[j - a];
+        (l.vx[q], l.vy[q], l.vz[q]) = (vr.x, vr.y, vr.z);
+        if R {
+            let (oi, oj) = (o[i - a], o[j - a]);
+            (l.oix[q], l.oiy[q], l.oiz[q]) = (oi.x, oi.y, oi.z);
+            (l.ojx[q], l.ojy[q], l.ojz[q]) = (oj.x, oj.y, oj.z);
+        }
+        if let Some(x) = xi.get(p - base) {
+            (l.sx[q], l.sy[q], l.sz[q]) = (x.x, x.y, x.z);
+        }
+        (l.meff[q], l.dashpot[q]) = match k.uniform {
+            Some((gg, _)) => *gg,
+            None => {
+                let meff = 1.0 / (k.inv_m[i] + k.inv_m[j]);
+                (meff, k.gg.damp * (k.gg.kn * meff).sqrt())
+            }
+        };
     }
 }
 
@@ -422,6 +480,7 @@ struct RangeJob<'s> {
     pf: &'s mut [Vec3],
     xi: &'s mut [Vec3],
     diss: &'s mut [f64],
+    lanes: &'s mut Lanes,
 }
 
 /// What a range returns: its statistics, its first bad grain (index, kind), its wall seconds.
@@ -439,12 +498,16 @@ impl RangeJob<'_> {
     ) -> RangeOutcome {
         let clock = std::time::Instant::now();
         let (a, b, ng) = (self.a, self.b, sh.ng);
-        let RangeJob { f, t, v, o, body: bo, pf, xi: xr, diss: dr, .. } = self;
+        let RangeJob { f, t, v, o, body: bo, pf, xi: xr, diss: dr, lanes, .. } = self;
         let mut acc = StepStats::empty();
         let mut bad = (usize::MAX, 0u8);
         let base = sh.start[a] as usize;
-        // foreign contributions first: they have the lowest pair ids
-        for jj in a..b {
+        // foreign contributions first: they have the lowest pair ids (the first range has none)
+        if a == 0 {
+            f.fill(Vec3::ZERO);
+            t.fill(Vec3::ZERO);
+        }
+        for jj in (a..b).filter(|_| a > 0) {
             let (mut fj, mut tj) = (Vec3::ZERO, Vec3::ZERO);
             for &p in &sh.rev_pair[sh.rev_start[jj] as usize..sh.rev_start[jj + 1] as usize] {
                 if sh.first[p as usize] as usize >= a {
@@ -461,71 +524,117 @@ impl RangeJob<'_> {
         let (zlo, zhi) = sh.inp.z_bounds;
         let mut scratch = Vec3::ZERO;
         let mut batch = Touching::new();
-        for i in a..b {
-            let (lo, hi) = (sh.start[i] as usize, sh.start[i + 1] as usize);
-            let (q1, q2) = (sh.cuts[i].0 as usize, sh.cuts[i].1 as usize);
-            let (pi, ri) = (sh.pos[i], sh.radius[i]);
-            let me = (i, ri, v[i - a], o[i - a]);
-            let (mut fi, mut ti) = (f[i - a], t[i - a]);
-            let mut di = 0.0;
-            // local pairs: both spheres are this range's (Newton's third law)
-            for lo in (lo..q1).step_by(BATCH) {
-                sh.screen::<F>(lo, (lo + BATCH).min(q1), (pi, ri), xr, base, &mut batch);
-                acc.contacts_gg += batch.n as u64;
-                for tp in batch.iter() {
-                    let p = tp.0;
-                    let j = sh.nbr[p] as usize;
-                    let x = spring_at::<F>(xr, p - base, &mut scratch);
-                    let c = sh.law::<F, R, E, false>(tp, me, (j, v[j - a], o[j - a]), x, &mut acc);
+        let mut next = a;
+        while next < b {
+            // 1. a block of rows whose touching local pairs fill the lanes (a row whose listed
+            // pairs alone overflow them is a block of its own, evaluated pair by pair)
+            let r0 = next;
+            lanes.n = 0;
+            while next < b && lanes.n < LANES {
+                let (lo, q1) = (sh.start[next] as usize, sh.cuts[next].0 as usize);
+                if lanes.n + (q1 - lo) > CAP {
+                    break;
+                }
+                sh.screen_lanes::<F>(next, lo, q1, xr, base, lanes);
+                next += 1;
+            }
+            let long_row = next == r0;
+            if long_row {
+                next += 1;
+            } else {
+                acc.contacts_gg += lanes.n as u64;
+                gather::<R>(sh, lanes, (&*v, &*o, &*xr), a, base);
+                law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt);
+            }
+            // 2. the block's rows in order: local pairs' sums, then the rest of each row
+            let mut k = 0;
+            for i in r0..next {
+                let (lo, hi) = (sh.start[i] as usize, sh.start[i + 1] as usize);
+                let (q1, q2) = (sh.cuts[i].0 as usize, sh.cuts[i].1 as usize);
+                let (pi, ri) = (sh.pos[i], sh.radius[i]);
+                let me = (i, ri, v[i - a], o[i - a]);
+                let (mut fi, mut ti) = (f[i - a], t[i - a]);
+                let mut di = 0.0;
+                // local pairs: both spheres are this range's (Newton's third law)
+                while k < lanes.n && lanes.i[k] as usize == i {
+                    let (p, j) = (lanes.p[k] as usize, lanes.j[k] as usize);
+                    let c = if lanes.sliding[k] > 0.5 {
+                        let tp = (p, Vec3::new(lanes.dx[k], lanes.dy[k], lanes.dz[k]), lanes.r2[k]);
+                        let x = spring_at::<F>(xr, p - base, &mut scratch);
+                        sh.law::<F, R, E, false>(tp, me, (j, v[j - a], o[j - a]), x, &mut acc)
+                    } else {
+                        if F {
+                            xr[p - base] = Vec3::new(lanes.sx[k], lanes.sy[k], lanes.sz[k]);
+                        }
+                        acc.offer_overlap(lanes.delta[k] * sh.k.inv_diam[i].max(sh.k.inv_diam[j]), p as u32);
+                        lanes.out(k)
+                    };
                     pf[p - base] = c.force;
                     add_to::<F>(&mut fi, &mut ti, &c, ri, false);
                     add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
                     di += c.dissipated;
+                    k += 1;
                 }
-            }
-            // foreign pairs: evaluated in step 1
-            for sl in &foreign[q1..q2] {
-                if sl.touching {
-                    add_to::<F>(&mut fi, &mut ti, &sl.o, ri, false);
-                    di += sl.o.dissipated;
+                if long_row {
+                    for lo in (lo..q1).step_by(BATCH) {
+                        sh.screen::<F>(lo, (lo + BATCH).min(q1), (pi, ri), xr, base, &mut batch);
+                        acc.contacts_gg += batch.n as u64;
+                        for tp in batch.iter() {
+                            let p = tp.0;
+                            let j = sh.nbr[p] as usize;
+                            let x = spring_at::<F>(xr, p - base, &mut scratch);
+                            let c = sh.law::<F, R, E, false>(tp, me, (j, v[j - a], o[j - a]), x, &mut acc);
+                            pf[p - base] = c.force;
+                            add_to::<F>(&mut fi, &mut ti, &c, ri, false);
+                            add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
+                            di += c.dissipated;
+                        }
+                    }
                 }
-            }
-            // grain–body pairs: the body sphere's share goes to the buffer
-            for lo in (q2..hi).step_by(BATCH) {
-                let end = (lo + BATCH).min(hi);
-                bo[lo - base..end - base].fill(Slot::default());
-                sh.screen::<F>(lo, end, (pi, ri), xr, base, &mut batch);
-                acc.contacts_gb += batch.n as u64;
-                for tp in batch.iter() {
-                    let p = tp.0;
-                    let j = sh.nbr[p] as usize;
-                    let x = spring_at::<F>(xr, p - base, &mut scratch);
-                    let c = sh.law::<F, R, E, true>(tp, me, (j, vel_b[j - ng], omega_b[j - ng]), x, &mut acc);
-                    bo[p - base] = Slot { o: c, touching: true };
-                    pf[p - base] = c.force;
-                    add_to::<F>(&mut fi, &mut ti, &c, ri, false);
-                    di += c.dissipated;
+                // foreign pairs: evaluated in step 1
+                for sl in &foreign[q1..q2] {
+                    if sl.touching {
+                        add_to::<F>(&mut fi, &mut ti, &sl.o, ri, false);
+                        di += sl.o.dissipated;
+                    }
                 }
-            }
-            fi += sh.inp.gravity * sh.mass[i];
-            f[i - a] = fi;
-            t[i - a] = ti;
-            if E {
-                dr[i - a] = di;
-            }
-            let Some(h) = sh.inp.kick else { continue };
-            let vi = &mut v[i - a];
-            *vi += fi * (h * sh.inp.inv_mass[i]);
-            if R {
-                o[i - a] += ti * (h * sh.inp.inv_inertia[i]);
-            }
-            // x·0 is 0 for finite x and NaN otherwise: one test for all nine components
-            let probe = (pi.element_sum() + vi.element_sum() + fi.element_sum()) * 0.0;
-            if bad.0 == usize::MAX {
-                if probe != 0.0 {
-                    bad = (i, 0);
-                } else if pi.z < zlo || pi.z > zhi {
-                    bad = (i, 1);
+                // grain–body pairs: the body sphere's share goes to the buffer
+                for lo in (q2..hi).step_by(BATCH) {
+                    let end = (lo + BATCH).min(hi);
+                    bo[lo - base..end - base].fill(Slot::default());
+                    sh.screen::<F>(lo, end, (pi, ri), xr, base, &mut batch);
+                    acc.contacts_gb += batch.n as u64;
+                    for tp in batch.iter() {
+                        let p = tp.0;
+                        let j = sh.nbr[p] as usize;
+                        let x = spring_at::<F>(xr, p - base, &mut scratch);
+                        let c = sh.law::<F, R, E, true>(tp, me, (j, vel_b[j - ng], omega_b[j - ng]), x, &mut acc);
+                        bo[p - base] = Slot { o: c, touching: true };
+                        pf[p - base] = c.force;
+                        add_to::<F>(&mut fi, &mut ti, &c, ri, false);
+                        di += c.dissipated;
+                    }
+                }
+                fi += sh.inp.gravity * sh.mass[i];
+                f[i - a] = fi;
+                t[i - a] = ti;
+                if E {
+                    dr[i - a] = di;
+                }
+                let Some(h) = sh.inp.kick else { continue };
+                let vi = &mut v[i - a];
+                *vi += fi * (h * sh.inp.inv_mass[i]);
+                if R {
+                    o[i - a] += ti * (h * sh.inp.inv_inertia[i]);
+                }
+                // x·0 is 0 for finite x and NaN otherwise: one test for all nine components
+                let probe = (pi.element_sum() + vi.element_sum() + fi.element_sum()) * 0.0;
+                if bad.0 == usize::MAX {
+                    if probe != 0.0 {
+                        bad = (i, 0);
+                    } else if pi.z < zlo || pi.z > zhi {
+                        bad = (i, 1);
+                    }
                 }
             }
         }
@@ -603,6 +712,8 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let mut bs = split_at_offsets(&mut buf.body[..], ranges.iter().map(span)).into_iter();
     let mut pfs = split_at_offsets(&mut buf.pair_force[..], ranges.iter().map(span)).into_iter();
     let mut xs = springs::<F>(xi, ranges.iter().map(span)).into_iter();
+    buf.lanes.resize_with(ranges.len(), Lanes::new);
+    let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
     let jobs: Vec<RangeJob> = ranges
         .iter()
         .map(|&(a, b)| RangeJob {
@@ -616,6 +727,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
             pf: pfs.next().expect("range"),
             xi: xs.next().expect("range"),
             diss: ds.next().expect("range"),
+            lanes: ls.next().expect("range"),
         })
         .collect();
     let foreign = &buf.foreign[..];

@@ -20,6 +20,7 @@ pub mod engine;
 mod drift;
 mod forces;
 pub mod isa;
+mod lanes;
 mod team;
 pub mod error;
 pub mod math;

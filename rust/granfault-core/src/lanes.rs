@@ -1,0 +1,318 @@
+//! The contact law on many touching grain–grain pairs at once, in structure-of-arrays lanes:
+//! one straight loop without branches that the compiler turns into SIMD (4 or 8 pairs per
+//! instruction with AVX2 or AVX-512).
+//!
+//! Every lane performs exactly the IEEE operations of [`hooke_silbert`](crate::contact::hooke_silbert)
+//! (and of the pair geometry before it) in the same order, so both give the same bits. A lane
+//! that slides is only flagged: the caller evaluates it again with the scalar law (a few per
+//! cent of the contacts), so the rescaling branch stays out of the loop.
+
+use crate::contact::{ContactConsts, PairOut};
+use crate::isa::{isa, Isa};
+use crate::math::Vec3;
+
+/// Lanes filled before a block is evaluated.
+pub(crate) const LANES: usize = 32;
+/// Room of the arrays: a block stops taking rows once [`LANES`] are filled, and a row is taken
+/// whole only if its listed pairs fit in what is left of this.
+pub(crate) const CAP: usize = 64;
+
+/// Inputs and outputs of up to [`CAP`] touching pairs (pair order), and the rows they came from.
+#[derive(Debug)]
+pub(crate) struct Lanes {
+    pub n: usize,
+    /// Pair id, first and second sphere.
+    pub p: [u32; CAP],
+    pub i: [u32; CAP],
+    pub j: [u32; CAP],
+    // inputs: separation d = r_i − r_j (minimum image) and |d|²
+    pub dx: [f64; CAP],
+    pub dy: [f64; CAP],
+    pub dz: [f64; CAP],
+    pub r2: [f64; CAP],
+    /// R_i, R_j.
+    pub ri: [f64; CAP],
+    pub rj: [f64; CAP],
+    /// v_i − v_j.
+    pub vx: [f64; CAP],
+    pub vy: [f64; CAP],
+    pub vz: [f64; CAP],
+    /// ω_i, ω_j (not read without rotations).
+    pub oix: [f64; CAP],
+    pub oiy: [f64; CAP],
+    pub oiz: [f64; CAP],
+    pub ojx: [f64; CAP],
+    pub ojy: [f64; CAP],
+    pub ojz: [f64; CAP],
+    /// m_eff and the normal dashpot m_eff γ_n.
+    pub meff: [f64; CAP],
+    pub dashpot: [f64; CAP],
+    /// The tangential spring before the step; after it, in place (sticking lanes).
+    pub sx: [f64; CAP],
+    pub sy: [f64; CAP],
+    pub sz: [f64; CAP],
+    // outputs (sticking lanes): force on i, −n × F_t, δ/2, energy dissipated
+    pub fx: [f64; CAP],
+    pub fy: [f64; CAP],
+    pub fz: [f64; CAP],
+    pub ax: [f64; CAP],
+    pub ay: [f64; CAP],
+    pub az: [f64; CAP],
+    pub half_delta: [f64; CAP],
+    pub dissipated: [f64; CAP],
+    /// δ (for the overlap statistic).
+    pub delta: [f64; CAP],
+    /// The Coulomb cap is active: evaluate the lane with the scalar law instead.
+    pub sliding: [f64; CAP],
+}
+
+impl Lanes {
+    /// Lane k's output as the scalar law gives it.
+    #[inline(always)]
+    pub(crate) fn out(&self, k: usize) -> PairOut {
+        PairOut {
+            force: Vec3::new(self.fx[k], self.fy[k], self.fz[k]),
+            torque_arm: Vec3::new(self.ax[k], self.ay[k], self.az[k]),
+            half_delta: self.half_delta[k],
+            dissipated: self.dissipated[k],
+        }
+    }
+
+    pub(crate) fn new() -> Box<Lanes> {
+        let z = [0.0; CAP];
+        let u = [0u32; CAP];
+        Box::new(Lanes {
+            n: 0,
+            p: u,
+            i: u,
+            j: u,
+            dx: z,
+            dy: z,
+            dz: z,
+            r2: z,
+            ri: z,
+            rj: z,
+            vx: z,
+            vy: z,
+            vz: z,
+            oix: z,
+            oiy: z,
+            oiz: z,
+            ojx: z,
+            ojy: z,
+            ojz: z,
+            meff: z,
+            dashpot: z,
+            sx: z,
+            sy: z,
+            sz: z,
+            fx: z,
+            fy: z,
+            fz: z,
+            ax: z,
+            ay: z,
+            az: z,
+            half_delta: z,
+            dissipated: z,
+            delta: z,
+            sliding: z,
+        })
+    }
+}
+
+/// [`law_lanes`] compiled for the instruction set in use ([`isa`]). A function of its own on
+/// purpose: inlined into the force pass, the loop is left scalar by LLVM.
+#[inline(never)]
+pub(crate) fn law_lanes_isa<const F: bool, const R: bool, const E: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
+        unsafe fn avx512<const F: bool, const R: bool, const E: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
+            law_lanes::<F, R, E>(c, l, dt)
+        }
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn avx2<const F: bool, const R: bool, const E: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
+            law_lanes::<F, R, E>(c, l, dt)
+        }
+        match isa() {
+            // SAFETY: the CPU has the features (checked at run time by `isa`)
+            Isa::Avx512 => return unsafe { avx512::<F, R, E>(c, l, dt) },
+            Isa::Avx2 => return unsafe { avx2::<F, R, E>(c, l, dt) },
+            Isa::Base => {}
+        }
+    }
+    law_lanes::<F, R, E>(c, l, dt)
+}
+
+/// The law on lanes 0..n (all grain–grain, constants `c`): the outputs and the new spring of
+/// every sticking lane, the `sliding` flag of every lane. Term by term as `Shared::law` and
+/// `hooke_silbert` (the same expressions, so the same rounding).
+#[inline(always)]
+pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
+    let n = l.n.min(CAP);
+    let (kn, kt, gamma_t, mu) = (c.kn, c.kt, c.gamma_t, c.mu);
+    // every array cut to n first, so that the loop has no bounds checks and vectorises
+    let (dx, dy, dz, r2) = (&l.dx[..n], &l.dy[..n], &l.dz[..n], &l.r2[..n]);
+    let (rad_i, rad_j) = (&l.ri[..n], &l.rj[..n]);
+    let (vx, vy, vz) = (&l.vx[..n], &l.vy[..n], &l.vz[..n]);
+    let (oix, oiy, oiz) = (&l.oix[..n], &l.oiy[..n], &l.oiz[..n]);
+    let (ojx, ojy, ojz) = (&l.ojx[..n], &l.ojy[..n], &l.ojz[..n]);
+    let (meff, dash) = (&l.meff[..n], &l.dashpot[..n]);
+    let (sx, sy, sz) = (&mut l.sx[..n], &mut l.sy[..n], &mut l.sz[..n]);
+    let (fx, fy, fz) = (&mut l.fx[..n], &mut l.fy[..n], &mut l.fz[..n]);
+    let (ax, ay, az) = (&mut l.ax[..n], &mut l.ay[..n], &mut l.az[..n]);
+    let (hd, diss, del) = (&mut l.half_delta[..n], &mut l.dissipated[..n], &mut l.delta[..n]);
+    let slide = &mut l.sliding[..n];
+    for k in 0..n {
+        // geometry (Shared::law)
+        let r = r2[k].sqrt();
+        let inv_r = 1.0 / r;
+        let (nx, ny, nz) = (dx[k] * inv_r, dy[k] * inv_r, dz[k] * inv_r);
+        let (ri, rj) = (rad_i[k], rad_j[k]);
+        let delta = ri + rj - r;
+        let h = 0.5 * delta;
+        let (spx, spy, spz) = if R {
+            let (ai, aj) = (ri - h, rj - h);
+            (oix[k] * ai + ojx[k] * aj, oiy[k] * ai + ojy[k] * aj, oiz[k] * ai + ojz[k] * aj)
+        } else {
+            (0.0, 0.0, 0.0)
+        };
+        // hooke_silbert
+        let (wx, wy, wz) = (vx[k], vy[k], vz[k]);
+        let vn_s = wx * nx + wy * ny + wz * nz;
+        let dashpot = dash[k];
+        let fn_mag = kn * delta - dashpot * vn_s;
+        let (fnx, fny, fnz) = (nx * fn_mag, ny * fn_mag, nz * fn_mag);
+        let diss_n = if E { dashpot * vn_s * vn_s * dt } else { 0.0 };
+        del[k] = delta;
+        if !F {
+            (fx[k], fy[k], fz[k]) = (fnx, fny, fnz);
+            (ax[k], ay[k], az[k]) = (0.0, 0.0, 0.0);
+            hd[k] = 0.0;
+            diss[k] = diss_n;
+            slide[k] = 0.0;
+            continue;
+        }
+        // vt = (vr − n vn) − spin × n
+        let (cx, cy, cz) = (spy * nz - ny * spz, spz * nx - nz * spx, spx * ny - nx * spy);
+        let (vtx, vty, vtz) = ((wx - nx * vn_s) - cx, (wy - ny * vn_s) - cy, (wz - nz * vn_s) - cz);
+        let (x0, y0, z0) = (sx[k], sy[k], sz[k]);
+        let (mut qx, mut qy, mut qz) = (x0 + vtx * dt, y0 + vty * dt, z0 + vtz * dt);
+        let sn = qx * nx + qy * ny + qz * nz;
+        qx -= nx * sn;
+        qy -= ny * sn;
+        qz -= nz * sn;
+        let damp_t = meff[k] * gamma_t;
+        let (tx, ty, tz) = (-(qx * kt + vtx * damp_t), -(qy * kt + vty * damp_t), -(qz * kt + vtz * damp_t));
+        let cap = mu * fn_mag.abs();
+        slide[k] = if tx * tx + ty * ty + tz * tz > cap * cap { 1.0 } else { 0.0 };
+        diss[k] = if E {
+            let (ux, uy, uz) = (tx - x0 * kt, ty - y0 * kt, tz - z0 * kt);
+            let work = -0.5 * (ux * vtx + uy * vty + uz * vtz) * dt;
+            diss_n + work - 0.5 * kt * ((qx * qx + qy * qy + qz * qz) - (x0 * x0 + y0 * y0 + z0 * z0))
+        } else {
+            0.0
+        };
+        (sx[k], sy[k], sz[k]) = (qx, qy, qz);
+        (fx[k], fy[k], fz[k]) = (fnx + tx, fny + ty, fnz + tz);
+        // −n × F_t
+        (ax[k], ay[k], az[k]) = (-(ny * tz - ty * nz), -(nz * tx - tz * nx), -(nx * ty - tx * ny));
+        hd[k] = 0.5 * delta;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::{hooke_silbert, ContactParams, PairGeom};
+
+    /// A small deterministic generator (no dependency).
+    fn uniform(state: &mut u64) -> f64 {
+        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Fill the lanes with random touching pairs (a third with springs large enough to slide).
+    fn random_lanes(seed: u64) -> Box<Lanes> {
+        let mut rng = seed;
+        let mut u = |a: f64, b: f64| a + (b - a) * uniform(&mut rng);
+        let mut l = Lanes::new();
+        l.n = CAP;
+        for k in 0..CAP {
+            let d = Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
+            let d = d * (u(0.95, 0.999) / d.length());
+            (l.dx[k], l.dy[k], l.dz[k], l.r2[k]) = (d.x, d.y, d.z, d.length_squared());
+            (l.ri[k], l.rj[k]) = (u(0.49, 0.51), u(0.49, 0.51));
+            (l.vx[k], l.vy[k], l.vz[k]) = (u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
+            (l.oix[k], l.oiy[k], l.oiz[k]) = (u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
+            (l.ojx[k], l.ojy[k], l.ojz[k]) = (u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
+            (l.meff[k], l.dashpot[k]) = (0.5, u(0.0, 20.0));
+            let s = if k % 3 == 0 { 1e-2 } else { 1e-4 };
+            (l.sx[k], l.sy[k], l.sz[k]) = (u(-s, s), u(-s, s), u(-s, s));
+        }
+        l
+    }
+
+    /// Lanes against the scalar geometry + law, bit for bit, for one variant; returns how many
+    /// lanes slide.
+    fn compare<const F: bool, const R: bool, const E: bool>(seed: u64) -> usize {
+        let c = ContactConsts::from(&ContactParams { gamma_t: 0.7, ..Default::default() });
+        let dt = 1e-3;
+        let mut l = random_lanes(seed);
+        let inputs: Vec<_> = (0..CAP)
+            .map(|k| {
+                // as Shared::law builds the geometry
+                let r = l.r2[k].sqrt();
+                let d = Vec3::new(l.dx[k], l.dy[k], l.dz[k]);
+                let delta = l.ri[k] + l.rj[k] - r;
+                let h = 0.5 * delta;
+                let oi = Vec3::new(l.oix[k], l.oiy[k], l.oiz[k]);
+                let oj = Vec3::new(l.ojx[k], l.ojy[k], l.ojz[k]);
+                let g = PairGeom {
+                    n: d * (1.0 / r),
+                    delta,
+                    vr: Vec3::new(l.vx[k], l.vy[k], l.vz[k]),
+                    spin: if R { oi * (l.ri[k] - h) + oj * (l.rj[k] - h) } else { Vec3::ZERO },
+                    meff: l.meff[k],
+                    dashpot: l.dashpot[k],
+                };
+                (g, Vec3::new(l.sx[k], l.sy[k], l.sz[k]))
+            })
+            .collect();
+        law_lanes::<F, R, E>(&c, &mut l, dt);
+        let same = |a: Vec3, b: Vec3| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits);
+        let mut sliding = 0;
+        for (k, (g, xi0)) in inputs.into_iter().enumerate() {
+            let mut xi = xi0;
+            let (o, slides) = hooke_silbert::<F, E>(&c, &g, &mut xi, dt);
+            assert_eq!(slides, l.sliding[k] > 0.5, "lane {k}");
+            assert_eq!(g.delta.to_bits(), l.delta[k].to_bits(), "lane {k} overlap");
+            if slides {
+                sliding += 1;
+                continue;
+            }
+            let lo = l.out(k);
+            assert!(same(o.force, lo.force), "lane {k} force {:?} {:?}", o.force, lo.force);
+            assert!(same(o.torque_arm, lo.torque_arm), "lane {k} torque arm");
+            assert_eq!(o.half_delta.to_bits(), lo.half_delta.to_bits(), "lane {k}");
+            assert_eq!(o.dissipated.to_bits(), lo.dissipated.to_bits(), "lane {k}");
+            if F {
+                assert!(same(xi, Vec3::new(l.sx[k], l.sy[k], l.sz[k])), "lane {k} spring");
+            }
+        }
+        sliding
+    }
+
+    #[test]
+    fn lanes_give_the_bits_of_the_scalar_law() {
+        for seed in [5, 6, 7] {
+            let sliding = compare::<true, true, true>(seed);
+            assert!(sliding > 0 && sliding < CAP, "both kinds of lanes should be tested ({sliding} slide)");
+            compare::<true, true, false>(seed);
+            compare::<true, false, true>(seed);
+            compare::<true, false, false>(seed);
+            assert_eq!(compare::<false, false, true>(seed), 0, "no friction, no sliding");
+            compare::<false, false, false>(seed);
+        }
+    }
+}
