@@ -38,7 +38,7 @@ const NO_PAIR: u32 = u32::MAX;
 const SKIN_FAST: u64 = 50;
 const SKIN_SLOW: u64 = 500;
 const SKIN_FACTOR: f64 = 1.25;
-const SKIN_MIN: f64 = 0.08;
+const SKIN_MIN: f64 = 0.04;
 const SKIN_MAX: f64 = 0.5;
 /// Steps between re-plans of the force pass's shares from their measured times.
 const REPLAN_EVERY: u64 = 200;
