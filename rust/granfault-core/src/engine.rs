@@ -22,7 +22,7 @@
 use crate::body::Dof;
 use crate::contact::ContactConsts;
 use crate::drift::{DriftConsts, DriftJob};
-use crate::forces::{force_pass, own_pairs, plan, split_at_offsets, Exec, ForceBuffers, PairConsts, PassInput};
+use crate::forces::{force_pass, plan, split_at_offsets, Exec, ForceBuffers, PairConsts, PassInput};
 use crate::team::with_team;
 use crate::error::{Error, Instability, Result};
 use crate::math::{min_image, rotate_z, wrap_far, Vec3};
@@ -757,18 +757,21 @@ impl Engine {
     fn partition(&mut self) {
         let ng = self.state.n_grains;
         let nl = &self.work.nl;
-        // relative cost per own pair of each current range, from the time it took (the pair
-        // counts are those of the list the times were measured on, kept at the last plan)
-        let f = &self.work.forces;
-        let mut costs = Vec::new();
-        if f.ranges.len() > 1 && f.range_seconds.len() == f.ranges.len() && f.range_seconds.iter().all(|&t| t > 0.0) {
-            let per: Vec<f64> = f.range_pairs.iter().zip(&f.range_seconds).map(|(&n, &t)| t / n.max(1) as f64).collect();
-            let mean = per.iter().sum::<f64>() / per.len() as f64;
-            costs = f.ranges.iter().zip(per).map(|(&(a, b), c)| (a, b, c / mean)).collect();
-        }
-        let (ranges, cuts, shares) = plan(&nl.start, &nl.nbr, ng, self.work.threads, &costs);
+        // learn each row's relative cost from the times of the ranges: the rows of a range that
+        // took longer than the mean get dearer. Damped (the square root of the ratio per plan),
+        // so that the split settles instead of swinging: a range's cost per pair is not uniform.
         let f = &mut self.work.forces;
-        f.range_pairs = ranges.iter().map(|&(a, b)| (a..b).map(|i| own_pairs(&nl.start, &cuts, i)).sum()).collect();
+        f.row_cost.resize(ng, 1.0);
+        if f.ranges.len() > 1 && f.range_seconds.len() == f.ranges.len() && f.range_seconds.iter().all(|&t| t > 0.0) {
+            let mean = f.range_seconds.iter().sum::<f64>() / f.range_seconds.len() as f64;
+            for (&(a, b), &t) in f.ranges.iter().zip(&f.range_seconds) {
+                let step = (t / mean).sqrt();
+                for c in &mut f.row_cost[a.min(ng)..b.min(ng)] {
+                    *c = (*c * step).clamp(1.0 / 16.0, 16.0);
+                }
+            }
+        }
+        let (ranges, cuts, shares) = plan(&nl.start, &nl.nbr, ng, self.work.threads, &f.row_cost);
         (f.ranges, f.cuts, f.foreign_rows) = (ranges, cuts, shares);
         f.range_seconds.clear();
         self.work.steps_since_plan = 0;

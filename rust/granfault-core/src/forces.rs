@@ -54,10 +54,10 @@ pub(crate) struct ForceBuffers {
     pub pair_force: Vec<Vec3>,
     /// The lanes of each range (scratch).
     pub lanes: Vec<Box<Lanes>>,
-    /// Wall seconds of each range in step 2, summed since the last plan, and the pairs each
-    /// evaluates itself (as planned).
+    /// Wall seconds of each range in step 2, summed since the last plan.
     pub range_seconds: Vec<f64>,
-    pub range_pairs: Vec<u64>,
+    /// Relative cost of each grain row, learnt from those times (see `Engine::partition`).
+    pub row_cost: Vec<f64>,
 }
 
 /// Constants of the pair kernel.
@@ -127,14 +127,14 @@ pub(crate) fn own_pairs(start: &[u32], cuts: &[(u32, u32)], i: usize) -> u64 {
 
 /// The work split of the pass for `parts` threads: (row ranges, row cuts, rows of the step-1
 /// shares). Ranges balance the pairs each range evaluates itself (all but its foreign ones,
-/// which step 1 spreads evenly over the threads), each weighted by the measured relative cost
-/// per pair of the range it lies in now (`costs`: (a, b, factor), mean 1; empty: all 1).
+/// which step 1 spreads evenly over the threads), each weighted by its row's relative cost
+/// (`row_cost`, per grain; empty: all 1).
 pub(crate) fn plan(
     start: &[u32],
     nbr: &[u32],
     n_grains: usize,
     parts: usize,
-    costs: &[(usize, usize, f64)],
+    row_cost: &[f64],
 ) -> (Vec<(usize, usize)>, Vec<(u32, u32)>, Vec<(usize, usize)>) {
     if n_grains == 0 {
         return (Vec::new(), Vec::new(), Vec::new());
@@ -150,11 +150,8 @@ pub(crate) fn plan(
     let pairs = |i: usize| (start[i + 1] - start[i]) as u64;
     let first = split_rows(&prefix(&pairs), parts);
     let cuts0 = row_cuts(start, nbr, n_grains, &first);
-    let mut factor = vec![1024u64; n_grains];
-    for &(a, b, f) in costs {
-        factor[a.min(n_grains)..b.min(n_grains)].fill((1024.0 * f).round().clamp(64.0, 16384.0) as u64);
-    }
-    let own = |i: usize| own_pairs(start, &cuts0, i) * factor[i];
+    let factor = |i: usize| row_cost.get(i).map_or(1024, |c| (1024.0 * c).round() as u64);
+    let own = |i: usize| own_pairs(start, &cuts0, i) * factor(i);
     let ranges = split_rows(&prefix(&own), parts);
     let cuts = row_cuts(start, nbr, n_grains, &ranges);
     let foreign = |i: usize| (cuts[i].1 - cuts[i].0) as u64;
@@ -171,7 +168,7 @@ impl Clone for ForceBuffers {
             ranges: self.ranges.clone(),
             foreign_rows: self.foreign_rows.clone(),
             cuts: self.cuts.clone(),
-            range_pairs: self.range_pairs.clone(),
+            row_cost: self.row_cost.clone(),
             pair_force: self.pair_force.clone(),
             ..Default::default()
         }
