@@ -395,6 +395,34 @@ impl Shared<'_> {
     }
 }
 
+/// Lane `k`'s pair output, its spring stored (`xi` from pair `base`) and its overlap offered;
+/// a sliding lane is evaluated again by the scalar law (`(i, v_i, ω_i)`, `(j, v_j, ω_j)`).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn lane_out<const F: bool, const R: bool, const E: bool>(
+    sh: &Shared,
+    lanes: &Lanes,
+    k: usize,
+    (i, vi, oi): (usize, Vec3, Vec3),
+    j: (usize, Vec3, Vec3),
+    xi: &mut [Vec3],
+    base: usize,
+    acc: &mut StepStats,
+) -> PairOut {
+    let p = lanes.p[k] as usize;
+    if lanes.sliding[k] > 0.5 {
+        let tp = (p, Vec3::new(lanes.dx[k], lanes.dy[k], lanes.dz[k]), lanes.r2[k]);
+        let mut scratch = Vec3::ZERO;
+        let x = spring_at::<F>(xi, p - base, &mut scratch);
+        return sh.law::<F, R, E, false>(tp, (i, sh.radius[i], vi, oi), j, x, acc);
+    }
+    if F {
+        xi[p - base] = Vec3::new(lanes.sx[k], lanes.sy[k], lanes.sz[k]);
+    }
+    acc.offer_overlap(lanes.delta[k] * sh.k.inv_diam[i].max(sh.k.inv_diam[j.0]), p as u32);
+    lanes.out(k)
+}
+
 /// The lanes' remaining inputs: radii, velocities, spins, springs (`xi` from pair `base`),
 /// effective masses, for spheres of the range starting at grain `a`.
 #[inline(always)]
@@ -431,6 +459,7 @@ struct ForeignJob<'s> {
     slots: &'s mut [Slot],
     pf: &'s mut [Vec3],
     xi: &'s mut [Vec3],
+    lanes: &'s mut Lanes,
 }
 
 impl ForeignJob<'_> {
@@ -441,24 +470,53 @@ impl ForeignJob<'_> {
         let mut acc = StepStats::empty();
         let base = sh.start[self.a] as usize;
         let mut scratch = Vec3::ZERO;
-        let mut batch = Touching::new();
-        for i in self.a..self.b {
-            let (q1, q2) = (sh.cuts[i].0 as usize, sh.cuts[i].1 as usize);
-            let (pi, ri) = (sh.pos[i], sh.radius[i]);
-            let me = (i, ri, vel[i], omega[i]);
-            for lo in (q1..q2).step_by(BATCH) {
-                let hi = (lo + BATCH).min(q2);
-                self.slots[lo - base..hi - base].fill(Slot::default());
-                sh.screen::<F>(lo, hi, (pi, ri), self.xi, base, &mut batch);
-                acc.contacts_gg += batch.n as u64;
-                for t in batch.iter() {
-                    let p = t.0;
-                    let j = sh.nbr[p] as usize;
-                    let x = spring_at::<F>(self.xi, p - base, &mut scratch);
-                    let c = sh.law::<F, R, E, false>(t, me, (j, vel[j], omega[j]), x, &mut acc);
-                    self.slots[p - base] = Slot { o: c, touching: true };
-                    self.pf[p - base] = c.force;
+        let ForeignJob { a, b, slots, pf, xi, lanes } = self;
+        let mut next = a;
+        while next < b {
+            // a block of rows whose touching foreign pairs fill the lanes, as in a range
+            let r0 = next;
+            lanes.n = 0;
+            while next < b && lanes.n < LANES {
+                let (q1, q2) = (sh.cuts[next].0 as usize, sh.cuts[next].1 as usize);
+                if lanes.n + (q2 - q1) > CAP {
+                    break;
                 }
+                slots[q1 - base..q2 - base].fill(Slot::default());
+                sh.screen_lanes::<F>(next, q1, q2, xi, base, lanes);
+                next += 1;
+            }
+            if next == r0 {
+                // a row too long for the lanes: pair by pair
+                let i = next;
+                next += 1;
+                let (q1, q2) = (sh.cuts[i].0 as usize, sh.cuts[i].1 as usize);
+                let (pi, ri) = (sh.pos[i], sh.radius[i]);
+                let me = (i, ri, vel[i], omega[i]);
+                let mut batch = Touching::new();
+                for lo in (q1..q2).step_by(BATCH) {
+                    let hi = (lo + BATCH).min(q2);
+                    slots[lo - base..hi - base].fill(Slot::default());
+                    sh.screen::<F>(lo, hi, (pi, ri), xi, base, &mut batch);
+                    acc.contacts_gg += batch.n as u64;
+                    for t in batch.iter() {
+                        let p = t.0;
+                        let j = sh.nbr[p] as usize;
+                        let x = spring_at::<F>(xi, p - base, &mut scratch);
+                        let c = sh.law::<F, R, E, false>(t, me, (j, vel[j], omega[j]), x, &mut acc);
+                        slots[p - base] = Slot { o: c, touching: true };
+                        pf[p - base] = c.force;
+                    }
+                }
+                continue;
+            }
+            acc.contacts_gg += lanes.n as u64;
+            gather::<R>(sh, lanes, (vel, omega, &*xi), 0, base);
+            law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt);
+            for k in 0..lanes.n {
+                let (p, i, j) = (lanes.p[k] as usize, lanes.i[k] as usize, lanes.j[k] as usize);
+                let c = lane_out::<F, R, E>(sh, lanes, k, (i, vel[i], omega[i]), (j, vel[j], omega[j]), xi, base, &mut acc);
+                slots[p - base] = Slot { o: c, touching: true };
+                pf[p - base] = c.force;
             }
         }
         acc
@@ -555,17 +613,7 @@ impl RangeJob<'_> {
                 // local pairs: both spheres are this range's (Newton's third law)
                 while k < lanes.n && lanes.i[k] as usize == i {
                     let (p, j) = (lanes.p[k] as usize, lanes.j[k] as usize);
-                    let c = if lanes.sliding[k] > 0.5 {
-                        let tp = (p, Vec3::new(lanes.dx[k], lanes.dy[k], lanes.dz[k]), lanes.r2[k]);
-                        let x = spring_at::<F>(xr, p - base, &mut scratch);
-                        sh.law::<F, R, E, false>(tp, me, (j, v[j - a], o[j - a]), x, &mut acc)
-                    } else {
-                        if F {
-                            xr[p - base] = Vec3::new(lanes.sx[k], lanes.sy[k], lanes.sz[k]);
-                        }
-                        acc.offer_overlap(lanes.delta[k] * sh.k.inv_diam[i].max(sh.k.inv_diam[j]), p as u32);
-                        lanes.out(k)
-                    };
+                    let c = lane_out::<F, R, E>(sh, lanes, k, (i, v[i - a], o[i - a]), (j, v[j - a], o[j - a]), xr, base, &mut acc);
                     pf[p - base] = c.force;
                     add_to::<F>(&mut fi, &mut ti, &c, ri, false);
                     add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
@@ -680,6 +728,8 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         let mut slots = split_at_offsets(&mut buf.foreign[..], shares.iter().map(span)).into_iter();
         let mut pfs = split_at_offsets(&mut buf.pair_force[..], shares.iter().map(span)).into_iter();
         let mut xs = springs::<F>(xi, shares.iter().map(span)).into_iter();
+        buf.lanes.resize_with(shares.len().max(ranges.len()), Lanes::new);
+        let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
         let jobs: Vec<ForeignJob> = shares
             .iter()
             .map(|&(a, b)| ForeignJob {
@@ -688,6 +738,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
                 slots: slots.next().expect("range"),
                 pf: pfs.next().expect("range"),
                 xi: xs.next().expect("range"),
+                lanes: ls.next().expect("range"),
             })
             .collect();
         let (vel, omega) = (&vel[..], &omega[..]);
@@ -709,7 +760,9 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let mut bs = split_at_offsets(&mut buf.body[..], ranges.iter().map(span)).into_iter();
     let mut pfs = split_at_offsets(&mut buf.pair_force[..], ranges.iter().map(span)).into_iter();
     let mut xs = springs::<F>(xi, ranges.iter().map(span)).into_iter();
-    buf.lanes.resize_with(ranges.len(), Lanes::new);
+    if buf.lanes.len() < ranges.len() {
+        buf.lanes.resize_with(ranges.len(), Lanes::new);
+    }
     let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
     let jobs: Vec<RangeJob> = ranges
         .iter()
