@@ -5,8 +5,8 @@
 //! (the half list's rows in sphere order): first the pairs where it is the second member (rows
 //! of lower spheres), then its own row, then gravity. One thread gets that order for free by
 //! walking the rows and adding each pair to both spheres at once (Newton's third law, no
-//! per-pair buffer). With T threads the grain rows are cut into T ranges of about equal pair
-//! counts. A pair whose second member lies in a later range ("foreign") is evaluated first, in
+//! per-pair buffer). With T threads the grain rows are cut into T ranges of about equal cost
+//! (pairs weighted by a learnt cost per row). A pair whose second member lies in a later range ("foreign") is evaluated first, in
 //! a parallel section of its own, into a buffer; each range then starts its spheres' sums with
 //! their foreign contributions (all of lower pair id than any of the range's own pairs) and
 //! walks its rows like the single thread. The sums, and so the trajectory, are bitwise the
@@ -16,6 +16,14 @@
 //! Pairs with a body sphere go to a buffer as well: body-sphere forces are only needed for the
 //! body totals, summed afterwards in a fixed order. Only touching pairs enter the sums, so the
 //! list's skin (which pairs are candidates) does not change a bit either.
+//!
+//! Evaluation. A range takes its rows in blocks: the listed grain–grain pairs of a block are
+//! screened without branches, the touching ones gathered into structure-of-arrays lanes
+//! ([`crate::lanes`]) and evaluated by one vectorised loop (the velocities it reads are those
+//! before any kick: a row only pairs with higher grains); then the block's rows are walked in
+//! order to add the results, the few sliding lanes are redone by the scalar law, and each
+//! row's foreign and grain–body pairs (scalar, by batches) follow. The evaluation order
+//! changes no sum.
 
 use crate::contact::{hooke_silbert, ContactConsts, PairGeom, PairOut};
 use crate::engine::StepStats;
@@ -395,8 +403,9 @@ impl Shared<'_> {
     }
 }
 
-/// Lane `k`'s pair output, its spring stored (`xi` from pair `base`) and its overlap offered;
-/// a sliding lane is evaluated again by the scalar law (`(i, v_i, ω_i)`, `(j, v_j, ω_j)`).
+/// Lane `k`'s pair output, its spring stored (`xi` from pair `base`) and counted in `acc`; a
+/// sliding lane the lanes left uncapped is evaluated again by the scalar law (`(i, v_i, ω_i)`,
+/// `(j, v_j, ω_j)`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn lane_out<const F: bool, const R: bool, const E: bool>(
@@ -410,7 +419,8 @@ fn lane_out<const F: bool, const R: bool, const E: bool>(
     acc: &mut StepStats,
 ) -> PairOut {
     let p = lanes.p[k] as usize;
-    if lanes.sliding[k] > 0.5 {
+    let sliding = lanes.sliding[k] > 0.5;
+    if sliding && !lanes.capped {
         let tp = (p, Vec3::new(lanes.dx[k], lanes.dy[k], lanes.dz[k]), lanes.r2[k]);
         let mut scratch = Vec3::ZERO;
         let x = spring_at::<F>(xi, p - base, &mut scratch);
@@ -419,8 +429,16 @@ fn lane_out<const F: bool, const R: bool, const E: bool>(
     if F {
         xi[p - base] = Vec3::new(lanes.sx[k], lanes.sy[k], lanes.sz[k]);
     }
+    acc.sliding += sliding as u64;
     acc.offer_overlap(lanes.delta[k] * sh.k.inv_diam[i].max(sh.k.inv_diam[j.0]), p as u32);
     lanes.out(k)
+}
+
+/// Whether the next block's lanes apply the Coulomb cap themselves: when more than one in
+/// eight of the last block's lanes slid (below that, redoing them is cheaper).
+#[inline(always)]
+fn cap_in_lanes(l: &Lanes) -> bool {
+    8 * l.n_sliding() > l.n
 }
 
 /// The lanes' remaining inputs: radii, velocities, spins, springs (`xi` from pair `base`),
@@ -475,6 +493,7 @@ impl ForeignJob<'_> {
         while next < b {
             // a block of rows whose touching foreign pairs fill the lanes, as in a range
             let r0 = next;
+            let cap_here = cap_in_lanes(lanes);
             lanes.n = 0;
             while next < b && lanes.n < LANES {
                 let (q1, q2) = (sh.cuts[next].0 as usize, sh.cuts[next].1 as usize);
@@ -511,7 +530,7 @@ impl ForeignJob<'_> {
             }
             acc.contacts_gg += lanes.n as u64;
             gather::<R>(sh, lanes, (vel, omega, &*xi), 0, base);
-            law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt);
+            law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
             for k in 0..lanes.n {
                 let (p, i, j) = (lanes.p[k] as usize, lanes.i[k] as usize, lanes.j[k] as usize);
                 let c = lane_out::<F, R, E>(sh, lanes, k, (i, vel[i], omega[i]), (j, vel[j], omega[j]), xi, base, &mut acc);
@@ -584,6 +603,7 @@ impl RangeJob<'_> {
             // 1. a block of rows whose touching local pairs fill the lanes (a row whose listed
             // pairs alone overflow them is a block of its own, evaluated pair by pair)
             let r0 = next;
+            let cap_here = cap_in_lanes(lanes);
             lanes.n = 0;
             while next < b && lanes.n < LANES {
                 let (lo, q1) = (sh.start[next] as usize, sh.cuts[next].0 as usize);
@@ -599,7 +619,7 @@ impl RangeJob<'_> {
             } else {
                 acc.contacts_gg += lanes.n as u64;
                 gather::<R>(sh, lanes, (&*v, &*o, &*xr), a, base);
-                law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt);
+                law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
             }
             // 2. the block's rows in order: local pairs' sums, then the rest of each row
             let mut k = 0;

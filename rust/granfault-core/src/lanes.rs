@@ -3,9 +3,9 @@
 //! instruction with AVX2 or AVX-512).
 //!
 //! Every lane performs exactly the IEEE operations of [`hooke_silbert`](crate::contact::hooke_silbert)
-//! (and of the pair geometry before it) in the same order, so both give the same bits. A lane
-//! that slides is only flagged: the caller evaluates it again with the scalar law (a few per
-//! cent of the contacts), so the rescaling branch stays out of the loop.
+//! (and of the pair geometry before it) in the same order, so both give the same bits (tested).
+//! The Coulomb cap is applied by selects: every lane computes the rescaled spring and keeps it
+//! where the contact slides.
 
 use crate::contact::{ContactConsts, PairOut};
 use crate::isa::{isa, Isa};
@@ -47,11 +47,11 @@ pub(crate) struct Lanes {
     /// m_eff and the normal dashpot m_eff γ_n.
     pub meff: [f64; CAP],
     pub dashpot: [f64; CAP],
-    /// The tangential spring before the step; after it, in place (sticking lanes).
+    /// The tangential spring before the step; after it, in place.
     pub sx: [f64; CAP],
     pub sy: [f64; CAP],
     pub sz: [f64; CAP],
-    // outputs (sticking lanes): force on i, −n × F_t, δ/2, energy dissipated
+    // outputs: force on i, −n × F_t, δ/2, energy dissipated
     pub fx: [f64; CAP],
     pub fy: [f64; CAP],
     pub fz: [f64; CAP],
@@ -62,11 +62,18 @@ pub(crate) struct Lanes {
     pub dissipated: [f64; CAP],
     /// δ (for the overlap statistic).
     pub delta: [f64; CAP],
-    /// The Coulomb cap is active: evaluate the lane with the scalar law instead.
+    /// 1 where the Coulomb cap is active, else 0 (a float, so that the loop vectorises).
     pub sliding: [f64; CAP],
+    /// The last evaluation applied the cap itself (else sliding lanes await the scalar law).
+    pub capped: bool,
 }
 
 impl Lanes {
+    /// How many of the lanes slide.
+    pub(crate) fn n_sliding(&self) -> usize {
+        self.sliding[..self.n.min(CAP)].iter().filter(|&&x| x > 0.5).count()
+    }
+
     /// Lane k's output as the scalar law gives it.
     #[inline(always)]
     pub(crate) fn out(&self, k: usize) -> PairOut {
@@ -116,39 +123,52 @@ impl Lanes {
             dissipated: z,
             delta: z,
             sliding: z,
+            capped: false,
         })
     }
 }
 
 /// [`law_lanes`] compiled for the instruction set in use ([`isa`]). A function of its own on
-/// purpose: inlined into the force pass, the loop is left scalar by LLVM.
+/// purpose: inlined into the force pass, the loop is left scalar by LLVM. `cap_here`: apply
+/// the Coulomb cap in the lanes (two more square roots and divisions per lane: worth it where
+/// many contacts slide) instead of leaving sliding lanes to the scalar law.
 #[inline(never)]
-pub(crate) fn law_lanes_isa<const F: bool, const R: bool, const E: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
+pub(crate) fn law_lanes_isa<const F: bool, const R: bool, const E: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64, cap_here: bool) {
+    l.capped = cap_here;
+    if cap_here {
+        law_lanes_on::<F, R, E, true>(c, l, dt)
+    } else {
+        law_lanes_on::<F, R, E, false>(c, l, dt)
+    }
+}
+
+#[inline(always)]
+fn law_lanes_on<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
     #[cfg(target_arch = "x86_64")]
     {
         #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
-        unsafe fn avx512<const F: bool, const R: bool, const E: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
-            law_lanes::<F, R, E>(c, l, dt)
+        unsafe fn avx512<const F: bool, const R: bool, const E: bool, const C: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
+            law_lanes::<F, R, E, C>(c, l, dt)
         }
         #[target_feature(enable = "avx2,fma")]
-        unsafe fn avx2<const F: bool, const R: bool, const E: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
-            law_lanes::<F, R, E>(c, l, dt)
+        unsafe fn avx2<const F: bool, const R: bool, const E: bool, const C: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
+            law_lanes::<F, R, E, C>(c, l, dt)
         }
         match isa() {
             // SAFETY: the CPU has the features (checked at run time by `isa`)
-            Isa::Avx512 => return unsafe { avx512::<F, R, E>(c, l, dt) },
-            Isa::Avx2 => return unsafe { avx2::<F, R, E>(c, l, dt) },
+            Isa::Avx512 => return unsafe { avx512::<F, R, E, CAP_HERE>(c, l, dt) },
+            Isa::Avx2 => return unsafe { avx2::<F, R, E, CAP_HERE>(c, l, dt) },
             Isa::Base => {}
         }
     }
-    law_lanes::<F, R, E>(c, l, dt)
+    law_lanes::<F, R, E, CAP_HERE>(c, l, dt)
 }
 
-/// The law on lanes 0..n (all grain–grain, constants `c`): the outputs and the new spring of
-/// every sticking lane, the `sliding` flag of every lane. Term by term as `Shared::law` and
-/// `hooke_silbert` (the same expressions, so the same rounding).
+/// The law on lanes 0..n (one contact class, constants `c`): the outputs, the new spring and
+/// the `sliding` flag of every lane. Term by term as `Shared::law` and `hooke_silbert` (the
+/// same expressions, so the same rounding).
 #[inline(always)]
-pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
+pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
     let n = l.n.min(CAP);
     let (kn, kt, gamma_t, mu) = (c.kn, c.kt, c.gamma_t, c.mu);
     // every array cut to n first, so that the loop has no bounds checks and vectorises
@@ -203,9 +223,25 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool>(c: &Contact
         qy -= ny * sn;
         qz -= nz * sn;
         let damp_t = meff[k] * gamma_t;
-        let (tx, ty, tz) = (-(qx * kt + vtx * damp_t), -(qy * kt + vty * damp_t), -(qz * kt + vtz * damp_t));
+        let (mut tx, mut ty, mut tz) = (-(qx * kt + vtx * damp_t), -(qy * kt + vty * damp_t), -(qz * kt + vtz * damp_t));
         let cap = mu * fn_mag.abs();
-        slide[k] = if tx * tx + ty * ty + tz * tz > cap * cap { 1.0 } else { 0.0 };
+        let ft2 = tx * tx + ty * ty + tz * tz;
+        let sliding = ft2 > cap * cap;
+        slide[k] = if sliding { 1.0 } else { 0.0 };
+        // CAP_HERE: the Coulomb cap by selects (a lane computes both cases): a sliding spring is
+        // rescaled so that |k_t ξ + m_eff γ_t v_t| = μ|F_n|; a sliding lane without spring has
+        // no F_t. k_t > 0 whenever μ > 0 (validated); the ratio is only kept where |F_t| > 0.
+        // Otherwise sliding lanes are only flagged, for the scalar law to redo.
+        if CAP_HERE {
+            let spring = qx != 0.0 || qy != 0.0 || qz != 0.0;
+            let ratio = cap / ft2.sqrt();
+            let dvk = damp_t / kt;
+            let (dvx, dvy, dvz) = (vtx * dvk, vty * dvk, vtz * dvk);
+            let rescale = sliding && spring;
+            (qx, qy, qz) = if rescale { ((qx + dvx) * ratio - dvx, (qy + dvy) * ratio - dvy, (qz + dvz) * ratio - dvz) } else { (qx, qy, qz) };
+            (tx, ty, tz) = if rescale { (tx * ratio, ty * ratio, tz * ratio) } else { (tx, ty, tz) };
+            (tx, ty, tz) = if sliding && !spring { (0.0, 0.0, 0.0) } else { (tx, ty, tz) };
+        }
         diss[k] = if E {
             let (ux, uy, uz) = (tx - x0 * kt, ty - y0 * kt, tz - z0 * kt);
             let work = -0.5 * (ux * vtx + uy * vty + uz * vtz) * dt;
@@ -255,7 +291,7 @@ mod tests {
 
     /// Lanes against the scalar geometry + law, bit for bit, for one variant; returns how many
     /// lanes slide.
-    fn compare<const F: bool, const R: bool, const E: bool>(seed: u64) -> usize {
+    fn compare<const F: bool, const R: bool, const E: bool, const C: bool>(seed: u64) -> usize {
         let c = ContactConsts::from(&ContactParams { gamma_t: 0.7, ..Default::default() });
         let dt = 1e-3;
         let mut l = random_lanes(seed);
@@ -279,7 +315,7 @@ mod tests {
                 (g, Vec3::new(l.sx[k], l.sy[k], l.sz[k]))
             })
             .collect();
-        law_lanes::<F, R, E>(&c, &mut l, dt);
+        law_lanes::<F, R, E, C>(&c, &mut l, dt);
         let same = |a: Vec3, b: Vec3| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits);
         let mut sliding = 0;
         for (k, (g, xi0)) in inputs.into_iter().enumerate() {
@@ -287,9 +323,9 @@ mod tests {
             let (o, slides) = hooke_silbert::<F, E>(&c, &g, &mut xi, dt);
             assert_eq!(slides, l.sliding[k] > 0.5, "lane {k}");
             assert_eq!(g.delta.to_bits(), l.delta[k].to_bits(), "lane {k} overlap");
-            if slides {
-                sliding += 1;
-                continue;
+            sliding += slides as usize;
+            if slides && !C {
+                continue; // left to the scalar law
             }
             let lo = l.out(k);
             assert!(same(o.force, lo.force), "lane {k} force {:?} {:?}", o.force, lo.force);
@@ -306,13 +342,14 @@ mod tests {
     #[test]
     fn lanes_give_the_bits_of_the_scalar_law() {
         for seed in [5, 6, 7] {
-            let sliding = compare::<true, true, true>(seed);
+            let sliding = compare::<true, true, true, true>(seed);
             assert!(sliding > 0 && sliding < CAP, "both kinds of lanes should be tested ({sliding} slide)");
-            compare::<true, true, false>(seed);
-            compare::<true, false, true>(seed);
-            compare::<true, false, false>(seed);
-            assert_eq!(compare::<false, false, true>(seed), 0, "no friction, no sliding");
-            compare::<false, false, false>(seed);
+            compare::<true, true, true, false>(seed);
+            compare::<true, true, false, true>(seed);
+            compare::<true, false, true, true>(seed);
+            compare::<true, false, false, false>(seed);
+            assert_eq!(compare::<false, false, true, true>(seed), 0, "no friction, no sliding");
+            compare::<false, false, false, false>(seed);
         }
     }
 }
