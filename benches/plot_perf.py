@@ -1,10 +1,12 @@
 """Figures of the performance notes from the bench outputs in benches/results.
 
-    python benches/plot_perf.py [--step benches/results/step-2026-12-14.txt]
-                                [--replicas benches/results/bench_replicas.txt] [--out benches/results/figures]
+    python benches/plot_perf.py [--step benches/results/session3/step-full-run1.txt ...]
+                                [--replicas benches/results/session3/bench_replicas.txt]
+                                [--out benches/results/session3/figures]
 
 - ``scaling.png``: ns per particle-step (wall) against the number of grains, 1 and 2 threads,
-  frictional and frictionless (from the `cargo bench --bench step` table);
+  frictional and frictionless (from `cargo bench --bench step` tables; with several, the best
+  of them per point, as the other tables of the notes);
 - ``replica_cost.png``: wall seconds of one τ = 10 replica of the quick fault in granfault (1 and
   2 threads, `run_many`) and in LAMMPS (a process reading the saved state), and the cost of
   branching (from `benches/replicas.py --lammps`).
@@ -45,14 +47,19 @@ def replica_numbers(path: Path) -> dict[str, float]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--step", default="benches/results/step-2026-12-14.txt")
-    ap.add_argument("--replicas", default="benches/results/bench_replicas.txt")
-    ap.add_argument("--out", default="benches/results/figures")
+    ap.add_argument("--step", nargs="+", default=["benches/results/session3/step-full-run1.txt",
+                                                  "benches/results/session3/step-full-run2.txt"])
+    ap.add_argument("--replicas", default="benches/results/session3/bench_replicas.txt")
+    ap.add_argument("--out", default="benches/results/session3/figures")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
-    rows = step_rows(Path(args.step))
+    best: dict[tuple[int, str, int], float] = {}
+    for path in args.step:
+        for g, v, t, ns in step_rows(Path(path)):
+            best[g, v, t] = min(ns, best.get((g, v, t), float("inf")))
+    rows = [(g, v, t, ns) for (g, v, t), ns in best.items()]
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     for variant, marker in (("frictional", "o"), ("frictionless", "s")):
         for threads, ls in ((1, "-"), (2, "--")):
