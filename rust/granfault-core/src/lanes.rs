@@ -8,7 +8,7 @@
 //! where the contact slides.
 
 use crate::contact::{ContactConsts, PairOut};
-use crate::isa::{isa, Isa};
+use crate::isa::isa_versions;
 use crate::math::Vec3;
 
 /// Lanes filled before a block is evaluated.
@@ -136,32 +136,26 @@ impl Lanes {
 pub(crate) fn law_lanes_isa<const F: bool, const R: bool, const E: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64, cap_here: bool) {
     l.capped = cap_here;
     if cap_here {
-        law_lanes_on::<F, R, E, true>(c, l, dt)
+        LawJob { c, l, dt }.run::<F, R, E, true>()
     } else {
-        law_lanes_on::<F, R, E, false>(c, l, dt)
+        LawJob { c, l, dt }.run::<F, R, E, false>()
     }
 }
 
-#[inline(always)]
-fn law_lanes_on<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
-        unsafe fn avx512<const F: bool, const R: bool, const E: bool, const C: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
-            law_lanes::<F, R, E, C>(c, l, dt)
-        }
-        #[target_feature(enable = "avx2,fma")]
-        unsafe fn avx2<const F: bool, const R: bool, const E: bool, const C: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
-            law_lanes::<F, R, E, C>(c, l, dt)
-        }
-        match isa() {
-            // SAFETY: the CPU has the features (checked at run time by `isa`)
-            Isa::Avx512 => return unsafe { avx512::<F, R, E, CAP_HERE>(c, l, dt) },
-            Isa::Avx2 => return unsafe { avx2::<F, R, E, CAP_HERE>(c, l, dt) },
-            Isa::Base => {}
-        }
+/// One evaluation of the lanes, for [`isa_versions`].
+struct LawJob<'a> {
+    c: &'a ContactConsts,
+    l: &'a mut Lanes,
+    dt: f64,
+}
+
+impl LawJob<'_> {
+    isa_versions!(<F, R, E, C> (););
+
+    #[inline(always)]
+    fn run_body<const F: bool, const R: bool, const E: bool, const C: bool>(self) {
+        law_lanes::<F, R, E, C>(self.c, self.l, self.dt)
     }
-    law_lanes::<F, R, E, CAP_HERE>(c, l, dt)
 }
 
 /// The law on lanes 0..n (one contact class, constants `c`): the outputs, the new spring and
