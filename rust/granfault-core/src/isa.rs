@@ -66,7 +66,7 @@ pub fn set_isa(want: Isa) -> Isa {
 
 /// For a job type with an `#[inline(always)] fn run_body<const ..: bool>(self, args) -> ret`:
 /// `run`, which dispatches to `run_avx512`, `run_avx2` (the body compiled with those features)
-/// or the baseline body, after [`isa`].
+/// or the baseline body, after [`isa()`](crate::isa::isa).
 macro_rules! isa_versions {
     (<$($g:ident),*> $ret:ty; $($arg:ident: $ty:ty),*) => {
         pub(crate) fn run<$(const $g: bool),*>(self, $($arg: $ty),*) -> $ret {

@@ -128,7 +128,7 @@ impl Lanes {
     }
 }
 
-/// [`law_lanes`] compiled for the instruction set in use ([`isa`]). A function of its own on
+/// [`law_lanes`] compiled for the instruction set in use ([`isa`](crate::isa::isa)). A function of its own on
 /// purpose: inlined into the force pass, the loop is left scalar by LLVM. `cap_here`: apply
 /// the Coulomb cap in the lanes (two more square roots and divisions per lane: worth it where
 /// many contacts slide) instead of leaving sliding lanes to the scalar law.

@@ -8,7 +8,7 @@
 //! - [`builder`]: assembling a system; [`record`]: sampled observables;
 //! - [`validate`]: input checks and time-step limits; [`block`]: the single-block models;
 //! - `forces` (private): the force pass in a fixed summation order; `drift` (private): the
-//!   grains' kick and drift; [`isa`]: the instruction sets they are compiled for; `team`
+//!   grains' kick and drift; [`isa`](mod@isa): the instruction sets they are compiled for; `team`
 //!   (private): the spinning threads of a step.
 
 pub mod accuracy;
