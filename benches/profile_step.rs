@@ -34,7 +34,8 @@ fn main() {
         let want = match name.as_str() {
             "base" => granfault_core::Isa::Base,
             "avx2" => granfault_core::Isa::Avx2,
-            _ => granfault_core::Isa::Avx512,
+            "avx512" => granfault_core::Isa::Avx512,
+            other => panic!("GRANFAULT_ISA={other}: give base, avx2 or avx512"),
         };
         granfault_core::set_isa(want);
     }

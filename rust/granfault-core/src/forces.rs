@@ -60,7 +60,7 @@ pub(crate) struct ForceBuffers {
     /// Force on i of every touching pair at the last evaluation, by pair id (what
     /// `Engine::contacts` reports; entries of pairs not touching are stale).
     pub pair_force: Vec<Vec3>,
-    /// The lanes of each range (scratch).
+    /// Lanes, one per job of the sections (scratch).
     pub lanes: Vec<Box<Lanes>>,
     /// Wall seconds of each range in step 2, summed since the last plan.
     pub range_seconds: Vec<f64>,
@@ -441,10 +441,10 @@ fn cap_in_lanes(l: &Lanes) -> bool {
     8 * l.n_sliding() > l.n
 }
 
-/// The lanes' remaining inputs: radii, velocities, spins, springs (`xi` from pair `base`),
-/// effective masses, for spheres of the range starting at grain `a`.
+/// The lanes' remaining inputs: radii, velocities, spins, springs (`xi` from pair `base`; none
+/// without friction), effective masses, for spheres of the range starting at grain `a`.
 #[inline(always)]
-fn gather<const R: bool>(sh: &Shared, l: &mut Lanes, (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]), a: usize, base: usize) {
+fn gather<const F: bool, const R: bool>(sh: &Shared, l: &mut Lanes, (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]), a: usize, base: usize) {
     let k = sh.k;
     for q in 0..l.n {
         let (i, j, p) = (l.i[q] as usize, l.j[q] as usize, l.p[q] as usize);
@@ -456,7 +456,8 @@ fn gather<const R: bool>(sh: &Shared, l: &mut Lanes, (v, o, xi): (&[Vec3], &[Vec
             (l.oix[q], l.oiy[q], l.oiz[q]) = (oi.x, oi.y, oi.z);
             (l.ojx[q], l.ojy[q], l.ojz[q]) = (oj.x, oj.y, oj.z);
         }
-        if let Some(x) = xi.get(p - base) {
+        if F {
+            let x = xi[p - base];
             (l.sx[q], l.sy[q], l.sz[q]) = (x.x, x.y, x.z);
         }
         (l.meff[q], l.dashpot[q]) = match k.uniform {
@@ -529,7 +530,7 @@ impl ForeignJob<'_> {
                 continue;
             }
             acc.contacts_gg += lanes.n as u64;
-            gather::<R>(sh, lanes, (vel, omega, &*xi), 0, base);
+            gather::<F, R>(sh, lanes, (vel, omega, &*xi), 0, base);
             law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
             for k in 0..lanes.n {
                 let (p, i, j) = (lanes.p[k] as usize, lanes.i[k] as usize, lanes.j[k] as usize);
@@ -618,7 +619,7 @@ impl RangeJob<'_> {
                 next += 1;
             } else {
                 acc.contacts_gg += lanes.n as u64;
-                gather::<R>(sh, lanes, (&*v, &*o, &*xr), a, base);
+                gather::<F, R>(sh, lanes, (&*v, &*o, &*xr), a, base);
                 law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
             }
             // 2. the block's rows in order: local pairs' sums, then the rest of each row
@@ -740,6 +741,11 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     buf.diss_row.resize(ng, 0.0);
     let ranges = &buf.ranges;
     let span = |&(a, b): &(usize, usize)| (sh.start[a] as usize, sh.start[b] as usize);
+    // lanes for the jobs of either section (the foreign shares, then the ranges)
+    let jobs_max = ranges.len().max(buf.foreign_rows.len());
+    if buf.lanes.len() < jobs_max {
+        buf.lanes.resize_with(jobs_max, Lanes::new);
+    }
 
     // 1. foreign pairs (several ranges only), into their buffer
     let mut stats = StepStats::empty();
@@ -748,7 +754,6 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         let mut slots = split_at_offsets(&mut buf.foreign[..], shares.iter().map(span)).into_iter();
         let mut pfs = split_at_offsets(&mut buf.pair_force[..], shares.iter().map(span)).into_iter();
         let mut xs = springs::<F>(xi, shares.iter().map(span)).into_iter();
-        buf.lanes.resize_with(shares.len().max(ranges.len()), Lanes::new);
         let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
         let jobs: Vec<ForeignJob> = shares
             .iter()
@@ -780,9 +785,6 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let mut bs = split_at_offsets(&mut buf.body[..], ranges.iter().map(span)).into_iter();
     let mut pfs = split_at_offsets(&mut buf.pair_force[..], ranges.iter().map(span)).into_iter();
     let mut xs = springs::<F>(xi, ranges.iter().map(span)).into_iter();
-    if buf.lanes.len() < ranges.len() {
-        buf.lanes.resize_with(ranges.len(), Lanes::new);
-    }
     let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
     let jobs: Vec<RangeJob> = ranges
         .iter()
