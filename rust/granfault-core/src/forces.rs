@@ -33,6 +33,7 @@ use crate::state::State;
 use crate::isa::isa_versions;
 use crate::lanes::{law_lanes_isa, Lanes, CAP, LANES};
 use crate::team::Team;
+use crate::wide;
 
 /// One evaluated pair, kept for a later consumer (foreign and grain–body pairs).
 #[derive(Debug, Clone, Copy, Default)]
@@ -280,6 +281,8 @@ struct Shared<'s> {
     radius: &'s [f64],
     mass: &'s [f64],
     cuts: &'s [(u32, u32)],
+    /// Fill the lanes with the AVX-512 loops of [`crate::wide`].
+    wide: bool,
 }
 
 /// Listed pairs screened per batch (the touching ones of a batch are then evaluated together).
@@ -470,6 +473,41 @@ fn gather<const F: bool, const R: bool>(sh: &Shared, l: &mut Lanes, (v, o, xi): 
     }
 }
 
+/// Fill the lanes with the touching local pairs (second member below `limit`) of rows
+/// `r0..r1`, whose listed pairs are `p0..p1`, and their inputs; `(v, o)` hold the spheres from
+/// `a`, `xi` the springs from pair `base`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn fill_lanes<const F: bool, const R: bool>(
+    sh: &Shared,
+    l: &mut Lanes,
+    (r0, r1): (usize, usize),
+    limit: usize,
+    (v, o): (&[Vec3], &[Vec3]),
+    xi: &mut [Vec3],
+    (a, base): (usize, usize),
+) {
+    #[cfg(target_arch = "x86_64")]
+    if sh.wide {
+        let k = sh.k;
+        let span = wide::SpanInput { nbr: sh.nbr, first: sh.first, pos: sh.pos, radius: sh.radius, lx: k.lx, ly: k.ly };
+        let (p0, p1) = (sh.start[r0] as usize, sh.start[r1] as usize);
+        // SAFETY: `wide` is set only when the CPU has AVX-512 and the indices fit; the block
+        // holds at most CAP listed pairs, and every index comes from the list
+        unsafe {
+            wide::screen_span::<F>(&span, (p0, p1), limit as u32, xi, base, l);
+            wide::gather::<F, R>(l, (v, o, xi), a, base, k.uniform.map(|u| u.0), (k.inv_m, k.gg.damp, k.gg.kn));
+        }
+        return;
+    }
+    for i in r0..r1 {
+        let (lo, hi) = (sh.start[i] as usize, sh.cuts[i].0 as usize);
+        debug_assert!(hi == lo || sh.nbr[hi - 1] < limit as u32);
+        sh.screen_lanes::<F>(i, lo, hi, xi, base, l);
+    }
+    gather::<F, R>(sh, l, (v, o, xi), a, base);
+}
+
 /// Step 1 share: the foreign pairs (second member in a later range) of rows a..b, into the
 /// buffer.
 struct ForeignJob<'s> {
@@ -601,25 +639,21 @@ impl RangeJob<'_> {
         let mut batch = Touching::new();
         let mut next = a;
         while next < b {
-            // 1. a block of rows whose touching local pairs fill the lanes (a row whose listed
-            // pairs alone overflow them is a block of its own, evaluated pair by pair)
+            // 1. a block of rows with at most CAP listed pairs in all, their touching local
+            // pairs in the lanes (a row with more is a block of its own, evaluated pair by pair)
             let r0 = next;
             let cap_here = cap_in_lanes(lanes);
             lanes.n = 0;
-            while next < b && lanes.n < LANES {
-                let (lo, q1) = (sh.start[next] as usize, sh.cuts[next].0 as usize);
-                if lanes.n + (q1 - lo) > CAP {
-                    break;
-                }
-                sh.screen_lanes::<F>(next, lo, q1, xr, base, lanes);
+            let p0 = sh.start[r0] as usize;
+            while next < b && sh.start[next + 1] as usize - p0 <= CAP {
                 next += 1;
             }
             let long_row = next == r0;
             if long_row {
                 next += 1;
             } else {
+                fill_lanes::<F, R>(sh, lanes, (r0, next), b, (&*v, &*o), xr, (a, base));
                 acc.contacts_gg += lanes.n as u64;
-                gather::<F, R>(sh, lanes, (&*v, &*o, &*xr), a, base);
                 law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
             }
             // 2. the block's rows in order: local pairs' sums, then the rest of each row
@@ -734,6 +768,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         radius,
         mass,
         cuts: &buf.cuts,
+        wide: crate::isa::isa() == crate::isa::Isa::Avx512 && wide::fits(pos.len(), npairs),
     };
     buf.foreign.resize(npairs, Slot::default());
     buf.body.resize(npairs, Slot::default());

@@ -15,7 +15,7 @@ use crate::math::Vec3;
 pub(crate) const LANES: usize = 32;
 /// Room of the arrays: a block stops taking rows once [`LANES`] are filled, and a row is taken
 /// whole only if its listed pairs fit in what is left of this.
-pub(crate) const CAP: usize = 64;
+pub(crate) const CAP: usize = 96;
 
 /// Inputs and outputs of up to [`CAP`] touching pairs (pair order), and the rows they came from.
 #[derive(Debug)]

@@ -21,6 +21,7 @@ mod drift;
 mod forces;
 pub mod isa;
 mod lanes;
+mod wide;
 mod team;
 pub mod error;
 pub mod math;
