@@ -42,6 +42,15 @@ pub(crate) struct Slot {
     pub touching: bool,
 }
 
+/// Mark slots not touching before a screen fills the touching ones (the rest of a slot is
+/// read only where it touches).
+#[inline(always)]
+fn untouch(slots: &mut [Slot]) {
+    for s in slots {
+        s.touching = false;
+    }
+}
+
 /// Buffers of the pass (workspace, resized in place, never saved).
 #[derive(Debug, Default)]
 pub(crate) struct ForceBuffers {
@@ -539,7 +548,7 @@ impl ForeignJob<'_> {
                 if lanes.n + (q2 - q1) > CAP {
                     break;
                 }
-                slots[q1 - base..q2 - base].fill(Slot::default());
+                untouch(&mut slots[q1 - base..q2 - base]);
                 sh.screen_lanes::<F>(next, q1, q2, xi, base, lanes);
                 next += 1;
             }
@@ -553,7 +562,7 @@ impl ForeignJob<'_> {
                 let mut batch = Touching::new();
                 for lo in (q1..q2).step_by(BATCH) {
                     let hi = (lo + BATCH).min(q2);
-                    slots[lo - base..hi - base].fill(Slot::default());
+                    untouch(&mut slots[lo - base..hi - base]);
                     sh.screen::<F>(lo, hi, (pi, ri), xi, base, &mut batch);
                     acc.contacts_gg += batch.n as u64;
                     for t in batch.iter() {
@@ -701,7 +710,7 @@ impl RangeJob<'_> {
                 // grain–body pairs: the body sphere's share goes to the buffer
                 for lo in (q2..hi).step_by(BATCH) {
                     let end = (lo + BATCH).min(hi);
-                    bo[lo - base..end - base].fill(Slot::default());
+                    untouch(&mut bo[lo - base..end - base]);
                     sh.screen::<F>(lo, end, (pi, ri), xr, base, &mut batch);
                     acc.contacts_gb += batch.n as u64;
                     for tp in batch.iter() {
