@@ -193,3 +193,131 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
         q += 8;
     }
 }
+
+/// Per register of 8 doubles of an array of `Vec3` (24 doubles for 8 spheres), the component of
+/// each lane: 0 = x, 1 = y, 2 = z.
+const fn component(r: usize, k: usize) -> usize {
+    (8 * r + k) % 3
+}
+
+/// [`DriftConsts::grain`](crate::drift::DriftConsts::grain) over 8 grains at a time, the
+/// `Vec3` arrays kept interleaved (each step is per component, so a register of 8 doubles
+/// holds mixed components): per-grain factors are spread to their three components by
+/// permutes, the wrap and the minimum image use per-lane box lengths (∞ for z: never
+/// wrapped), |d|² takes the x, y and z of each grain out by permutes, in the scalar order
+/// (x² + y²) + z². Returns the largest squared displacement since the last list build (∞
+/// without `ref_pos`), as the scalar loop.
+///
+/// # Safety
+/// The CPU has AVX-512 F/VL/DQ; `x`, `v`, `o`, `img`, `force`, `torque` have one entry per
+/// grain of the share (grains `base..`), and so have `k`'s arrays from `base`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
+#[allow(clippy::too_many_arguments)]
+pub(crate) unsafe fn drift<const R: bool>(
+    k: &crate::drift::DriftConsts,
+    base: usize,
+    (x, v, o, img): (&mut [Vec3], &mut [Vec3], &mut [Vec3], &mut [[i32; 2]]),
+) -> f64 {
+    let n = x.len();
+    let (force, torque) = (&k.force[base..base + n], &k.torque[base..base + n]);
+    let lane_len = |r: usize, lx: f64, ly: f64, lz: f64| {
+        let mut a = [0.0f64; 8];
+        for (q, e) in a.iter_mut().enumerate() {
+            *e = [lx, ly, lz][component(r, q)];
+        }
+        _mm512_loadu_pd(a.as_ptr())
+    };
+    let inf = f64::INFINITY;
+    let box_len = [lane_len(0, k.lx, k.ly, inf), lane_len(1, k.lx, k.ly, inf), lane_len(2, k.lx, k.ly, inf)];
+    // lanes of x and y (z is not periodic)
+    let periodic = [0b1101_1011u8, 0b1011_0110, 0b0110_1101];
+    // grain of each lane of the three registers, to spread per-grain factors
+    let spread = [_mm512_setr_epi64(0, 0, 0, 1, 1, 1, 2, 2), _mm512_setr_epi64(2, 3, 3, 3, 4, 4, 4, 5), _mm512_setr_epi64(5, 5, 6, 6, 6, 7, 7, 7)];
+    let (h, dt) = (_mm512_set1_pd(k.h), _mm512_set1_pd(k.dt));
+    let zero = _mm512_setzero_pd();
+    let mut acc = zero;
+    let mut g = 0;
+    while g < n {
+        let m = head_mask(n - g);
+        let lanes = TRIPLE[m as usize];
+        let mr = [lanes as u8, (lanes >> 8) as u8, (lanes >> 16) as u8];
+        let at = |s: &[Vec3], r: usize| (s.as_ptr().add(g) as *const f64).add(8 * r);
+        let at_mut = |s: &mut [Vec3], r: usize| (s.as_mut_ptr().add(g) as *mut f64).add(8 * r);
+        let im = _mm512_mul_pd(h, _mm512_maskz_loadu_pd(m, k.inv_mass.as_ptr().add(base + g)));
+        let ii = if R { _mm512_mul_pd(h, _mm512_maskz_loadu_pd(m, k.inv_inertia.as_ptr().add(base + g))) } else { zero };
+        let (mut up, mut down) = (0u32, 0u32);
+        let mut d2 = [zero; 3];
+        for r in 0..3 {
+            let vr = _mm512_maskz_loadu_pd(mr[r], at(v, r));
+            let fr = _mm512_maskz_loadu_pd(mr[r], at(force, r));
+            let vr = _mm512_add_pd(vr, _mm512_mul_pd(fr, _mm512_permutexvar_pd(spread[r], im)));
+            _mm512_mask_storeu_pd(at_mut(v, r), mr[r], vr);
+            if R {
+                let or = _mm512_maskz_loadu_pd(mr[r], at(o, r));
+                let tr = _mm512_maskz_loadu_pd(mr[r], at(torque, r));
+                let or = _mm512_add_pd(or, _mm512_mul_pd(tr, _mm512_permutexvar_pd(spread[r], ii)));
+                _mm512_mask_storeu_pd(at_mut(o, r), mr[r], or);
+            }
+            let xr = _mm512_add_pd(_mm512_maskz_loadu_pd(mr[r], at(x, r)), _mm512_mul_pd(vr, dt));
+            // wrap: x − l where x ≥ l, else x + l where x < 0 (x and y lanes)
+            let u = _mm512_mask_cmp_pd_mask::<_CMP_GE_OQ>(mr[r] & periodic[r], xr, box_len[r]);
+            let dn = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(mr[r] & periodic[r] & !u, xr, zero);
+            let xr = _mm512_mask_sub_pd(xr, u, xr, box_len[r]);
+            let xr = _mm512_mask_add_pd(xr, dn, xr, box_len[r]);
+            _mm512_mask_storeu_pd(at_mut(x, r), mr[r], xr);
+            up |= (u as u32) << (8 * r);
+            down |= (dn as u32) << (8 * r);
+            if let Some(refp) = k.ref_pos {
+                let d = _mm512_sub_pd(xr, _mm512_maskz_loadu_pd(mr[r], (refp.as_ptr().add(base + g) as *const f64).add(8 * r)));
+                let d = min_image_lanes(d, box_len[r]);
+                d2[r] = _mm512_mul_pd(d, d);
+            }
+        }
+        if up | down != 0 {
+            for q in 0..8usize.min(n - g) {
+                let bit = |mask: u32, c: usize| ((mask >> (3 * q + c)) & 1) as i32;
+                img[g + q][0] += bit(up, 0) - bit(down, 0);
+                img[g + q][1] += bit(up, 1) - bit(down, 1);
+            }
+        }
+        if k.ref_pos.is_some() {
+            // x², y², z² of grains 0..8 out of the interleaved squares
+            let pick = |c: usize| {
+                // element 3q + c of the 24: from the first two registers below 16, else the third
+                let (mut lo, mut hi, mut third) = ([0i64; 8], [0i64; 8], 0u8);
+                for q in 0..8 {
+                    let e = 3 * q + c;
+                    if e < 16 {
+                        lo[q] = e as i64;
+                    } else {
+                        hi[q] = (e - 16) as i64;
+                        third |= 1 << q;
+                    }
+                }
+                let a = _mm512_permutex2var_pd(d2[0], _mm512_loadu_epi64(lo.as_ptr()), d2[1]);
+                let b = _mm512_permutexvar_pd(_mm512_loadu_epi64(hi.as_ptr()), d2[2]);
+                _mm512_mask_blend_pd(third, a, b)
+            };
+            let s = _mm512_add_pd(_mm512_add_pd(pick(0), pick(1)), pick(2));
+            // max(s, acc) keeps acc where s is NaN, as f64::max
+            acc = _mm512_mask_max_pd(acc, m, s, acc);
+        }
+        g += 8;
+    }
+    if k.ref_pos.is_none() {
+        return f64::INFINITY;
+    }
+    _mm512_reduce_max_pd(acc)
+}
+
+/// Minimum image with per-lane box lengths (∞ leaves a lane as it is).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn min_image_lanes(d: __m512d, l: __m512d) -> __m512d {
+    let half = _mm512_mul_pd(_mm512_set1_pd(0.5), l);
+    let up = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(d, half);
+    let down = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(d, _mm512_mul_pd(_mm512_set1_pd(-0.5), l));
+    let r = _mm512_mask_add_pd(d, down, d, l);
+    _mm512_mask_sub_pd(r, up, d, l)
+}
