@@ -20,6 +20,30 @@ pub(crate) struct DriftConsts<'a> {
     pub ref_pos: Option<&'a [Vec3]>,
 }
 
+impl DriftConsts<'_> {
+    /// Grain `i` with force `f` and torque `t`: half kick, drift, wrap (image counts `img`);
+    /// returns its squared displacement since the last list build (∞ without reference).
+    #[inline(always)]
+    pub(crate) fn grain<const R: bool>(&self, i: usize, (f, t): (Vec3, Vec3), x: &mut Vec3, v: &mut Vec3, o: &mut Vec3, img: &mut [i32; 2]) -> f64 {
+        *v += f * (self.h * self.inv_mass[i]);
+        if R {
+            *o += t * (self.h * self.inv_inertia[i]);
+        }
+        *x += *v * self.dt;
+        let (nx, sx) = wrap(x.x, self.lx);
+        let (ny, sy) = wrap(x.y, self.ly);
+        x.x = nx;
+        x.y = ny;
+        img[0] += sx;
+        img[1] += sy;
+        let Some(refp) = self.ref_pos else {
+            return f64::INFINITY;
+        };
+        let r = refp[i];
+        Vec3::new(min_image(x.x - r.x, self.lx), min_image(x.y - r.y, self.ly), x.z - r.z).length_squared()
+    }
+}
+
 /// One share: grains `base..base + x.len()`.
 pub(crate) struct DriftJob<'s> {
     pub base: usize,
@@ -44,24 +68,7 @@ impl DriftJob<'_> {
         let mut acc = 0.0f64;
         for (n, (((x, v), o), img)) in self.x.iter_mut().zip(self.v.iter_mut()).zip(self.o.iter_mut()).zip(self.img.iter_mut()).enumerate() {
             let i = self.base + n;
-            *v += k.force[i] * (k.h * k.inv_mass[i]);
-            if R {
-                *o += k.torque[i] * (k.h * k.inv_inertia[i]);
-            }
-            *x += *v * k.dt;
-            let (nx, sx) = wrap(x.x, k.lx);
-            let (ny, sy) = wrap(x.y, k.ly);
-            x.x = nx;
-            x.y = ny;
-            img[0] += sx;
-            img[1] += sy;
-            let Some(refp) = k.ref_pos else {
-                acc = f64::INFINITY;
-                continue;
-            };
-            let r = refp[i];
-            let d = Vec3::new(min_image(x.x - r.x, k.lx), min_image(x.y - r.y, k.ly), x.z - r.z);
-            acc = acc.max(d.length_squared());
+            acc = acc.max(k.grain::<R>(i, (k.force[i], k.torque[i]), x, v, o, img));
         }
         acc
     }

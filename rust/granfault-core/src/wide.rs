@@ -321,3 +321,89 @@ unsafe fn min_image_lanes(d: __m512d, l: __m512d) -> __m512d {
     let r = _mm512_mask_add_pd(d, down, d, l);
     _mm512_mask_sub_pd(r, up, d, l)
 }
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+    use crate::drift::DriftConsts;
+
+    fn uniform(state: &mut u64) -> f64 {
+        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn avx512() -> bool {
+        is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512vl") && is_x86_feature_detected!("avx512dq")
+    }
+
+    /// The vector drift against the scalar per-grain update, bit for bit: grains that wrap
+    /// either way along x and y (and none along z), shares whose length is not a multiple of
+    /// 8, with and without rotations and reference positions, a NaN grain.
+    #[test]
+    fn drift_gives_the_bits_of_the_scalar_update() {
+        if !avx512() {
+            eprintln!("no AVX-512 here: not compared");
+            return;
+        }
+        let (lx, ly) = (7.0, 5.0);
+        let mut wrapped = [false; 2];
+        let cases = (0..64u64).map(|s| (s, [1usize, 7, 8, 13, 40][s as usize % 5]));
+        for (seed, n) in cases {
+            let mut rng = seed;
+            let mut u = |a: f64, b: f64| a + (b - a) * uniform(&mut rng);
+            let base = 3;
+            let total = base + n;
+            let mut vec3 = |lo: f64, hi: f64| (0..total).map(|_| Vec3::new(u(lo, hi), u(lo, hi), u(lo, hi))).collect::<Vec<_>>();
+            // positions near the box faces, so that some cross them; velocities large enough
+            // each coordinate near 0 or near the far face (3 for z)
+            let far = vec3(0.0, 1.0);
+            let mut x: Vec<Vec3> = vec3(-0.2, 0.2).into_iter().zip(far).map(|(d, c)| d + Vec3::select(c.cmpgt(Vec3::splat(0.5)), Vec3::new(lx, ly, 3.0), Vec3::ZERO)).collect();
+            if n > 5 {
+                x[base + 5].y = f64::NAN;
+            }
+            let (v, o, f, t, refp) = (vec3(-30.0, 30.0), vec3(-1.0, 1.0), vec3(-50.0, 50.0), vec3(-1.0, 1.0), vec3(-0.3, 7.0));
+            let inv_mass: Vec<f64> = (0..total).map(|_| u(0.5, 2.0)).collect();
+            let inv_inertia: Vec<f64> = (0..total).map(|_| u(5.0, 20.0)).collect();
+            let img0: Vec<[i32; 2]> = (0..total).map(|i| [i as i32, -(i as i32)]).collect();
+            for with_ref in [true, false] {
+                let k = DriftConsts { h: 0.005, dt: 0.01, lx, ly, force: &f, torque: &t, inv_mass: &inv_mass, inv_inertia: &inv_inertia, ref_pos: with_ref.then_some(&refp[..]) };
+                let run = |wide: bool, rot: bool| {
+                    let (mut x, mut v, mut o, mut img) = (x[base..].to_vec(), v[base..].to_vec(), o[base..].to_vec(), img0[base..].to_vec());
+                    let d2 = if wide {
+                        // SAFETY: AVX-512 checked above; one entry per grain of the share
+                        unsafe {
+                            if rot {
+                                drift::<true>(&k, base, (&mut x, &mut v, &mut o, &mut img))
+                            } else {
+                                drift::<false>(&k, base, (&mut x, &mut v, &mut o, &mut img))
+                            }
+                        }
+                    } else {
+                        let mut acc = 0.0f64;
+                        for q in 0..n {
+                            let i = base + q;
+                            let d = if rot {
+                                k.grain::<true>(i, (f[i], t[i]), &mut x[q], &mut v[q], &mut o[q], &mut img[q])
+                            } else {
+                                k.grain::<false>(i, (f[i], t[i]), &mut x[q], &mut v[q], &mut o[q], &mut img[q])
+                            };
+                            acc = acc.max(d);
+                        }
+                        acc
+                    };
+                    let bits = |s: &[Vec3]| s.iter().flat_map(|p| p.to_array()).map(f64::to_bits).collect::<Vec<_>>();
+                    (d2.to_bits(), bits(&x), bits(&v), bits(&o), img)
+                };
+                for rot in [true, false] {
+                    let (a, b) = (run(true, rot), run(false, rot));
+                    assert_eq!(a, b, "seed {seed}, {n} grains, reference {with_ref}, rotation {rot}");
+                    for (p, q) in b.4.iter().zip(&img0[base..]) {
+                        wrapped[0] |= p[0] > q[0] || p[1] > q[1];
+                        wrapped[1] |= p[0] < q[0] || p[1] < q[1];
+                    }
+                }
+            }
+        }
+        assert!(wrapped[0] && wrapped[1], "the test should wrap both ways");
+    }
+}
