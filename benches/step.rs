@@ -222,11 +222,12 @@ fn plan_for(l: usize, quick: bool) -> Plan {
     }
     match l {
         0..=40 => Plan { quench_rounds: 10, free: 1000, adapt: 300, chunk_s: 0.3, reps: 5, variants: all },
-        // 10⁵ grains: briefly, the review's fault and the frictionless one
+        // 10⁵ grains: briefly, the review's fault and the frictionless one, from a packing
+        // prepared like the smaller ones (same layers and steps, so the same contacts per grain)
         _ => Plan {
-            quench_rounds: 6,
-            free: 400,
-            adapt: 50,
+            quench_rounds: 10,
+            free: 1000,
+            adapt: 100,
             chunk_s: 0.4,
             reps: 2,
             variants: vec![Variant::Frictional, Variant::Frictionless],
