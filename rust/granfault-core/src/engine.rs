@@ -318,15 +318,22 @@ impl Engine {
                 format!("no body {b} or axis {axis}"),
             ));
         }
-        let mut trial = self.state.clone();
-        if axis < 3 {
-            trial.bodies[b].dofs[axis] = law;
-        } else {
-            trial.bodies[b].rot = law;
+        // try the law in place (a replica's branch sets laws: no copy of the state), and put
+        // the old one back if the system is not valid with it
+        fn slot(s: &mut State, b: usize, axis: usize) -> &mut Dof {
+            let body = &mut s.bodies[b];
+            if axis < 3 {
+                &mut body.dofs[axis]
+            } else {
+                &mut body.rot
+            }
         }
-        trial.bodies[b].validate(b)?;
-        crate::validate::validate_config(&trial.config, &trial)?;
-        self.state.bodies[b] = trial.bodies.swap_remove(b);
+        let old = std::mem::replace(slot(&mut self.state, b, axis), law);
+        let valid = self.state.bodies[b].validate(b).and_then(|()| crate::validate::validate_config(&self.state.config, &self.state));
+        if let Err(e) = valid {
+            *slot(&mut self.state, b, axis) = old;
+            return Err(e);
+        }
         let body = &self.state.bodies[b];
         let inv = if body.movable() { 1.0 / body.mass } else { 0.0 };
         for s in body.first..body.first + body.count() {

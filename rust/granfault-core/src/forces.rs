@@ -17,9 +17,10 @@
 //! body totals, summed afterwards in a fixed order. Only touching pairs enter the sums, so the
 //! list's skin (which pairs are candidates) does not change a bit either.
 //!
-//! Evaluation. A range takes its rows in blocks: the listed grain–grain pairs of a block are
-//! screened without branches, the touching ones gathered into structure-of-arrays lanes
-//! ([`crate::lanes`]) and evaluated by one vectorised loop (the velocities it reads are those
+//! Evaluation. A range takes its rows in blocks of at most [`CAP`] listed pairs: the listed
+//! grain–grain pairs of a block are screened without branches, the touching ones gathered into
+//! structure-of-arrays lanes ([`crate::lanes`]; with AVX-512 by the gather and compress loops
+//! of [`crate::wide`]) and evaluated by one vectorised loop (the velocities it reads are those
 //! before any kick: a row only pairs with higher grains); then the block's rows are walked in
 //! order to add the results, the few sliding lanes are redone by the scalar law, and each
 //! row's foreign and grain–body pairs (scalar, by batches) follow. The evaluation order

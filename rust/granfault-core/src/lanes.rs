@@ -11,10 +11,12 @@ use crate::contact::{ContactConsts, PairOut};
 use crate::isa::isa_versions;
 use crate::math::Vec3;
 
-/// Lanes filled before a block is evaluated.
+/// Lanes a block of foreign rows fills before it is evaluated.
 pub(crate) const LANES: usize = 32;
-/// Room of the arrays: a block stops taking rows once [`LANES`] are filled, and a row is taken
-/// whole only if its listed pairs fit in what is left of this.
+/// Room of the arrays. A range's block takes whole rows while their listed pairs (all kinds)
+/// add up to at most this, about 40 touching lanes on a dense packing (96 measured 6 % faster
+/// than 64 on 1 thread, 10 % on 2; 128 no faster); a foreign block stops once [`LANES`] are
+/// filled, taking a row only if its foreign pairs fit in what is left.
 pub(crate) const CAP: usize = 96;
 
 /// Inputs and outputs of up to [`CAP`] touching pairs (pair order), and the rows they came from.

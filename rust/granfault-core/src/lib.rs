@@ -7,9 +7,11 @@
 //! - [`neighbor`]: cell + Verlet lists (workspace); [`snapshot`]: exact bytes of a state;
 //! - [`builder`]: assembling a system; [`record`]: sampled observables;
 //! - [`validate`]: input checks and time-step limits; [`block`]: the single-block models;
-//! - `forces` (private): the force pass in a fixed summation order; `drift` (private): the
-//!   grains' kick and drift; [`isa`](mod@isa): the instruction sets they are compiled for; `team`
-//!   (private): the spinning threads of a step.
+//! - `forces` (private): the force pass in a fixed summation order; `lanes` (private): the
+//!   contact law over structure-of-arrays lanes; `wide` (private): AVX-512 loops that fill the
+//!   lanes and drift the grains; `drift` (private): the grains' kick and drift;
+//!   [`isa`](mod@isa): the instruction sets they are compiled for; `team` (private): the
+//!   spinning threads of a step.
 
 pub mod accuracy;
 pub mod block;

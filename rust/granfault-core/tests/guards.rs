@@ -164,3 +164,25 @@ fn failure_after_many_short_calls_and_a_change_restores_the_last_good_step() {
     assert!(same_bits(&short.export_state(), &want), "short calls: not the last good step");
     assert!(same_bits(&long.export_state(), &want), "one call: not the last good step");
 }
+
+#[test]
+fn a_refused_law_leaves_the_system_as_it_was() {
+    let mut e = engine(slab(10.0, 2, 1), 1);
+    e.steps(20).unwrap();
+    let before = e.export_state();
+    let vib = |frequency: f64| {
+        Dof::Prescribed(granfault_core::body::Motion { base: before.bodies[0].pos.z, velocity: 0.0, amplitude: 0.1, frequency, phase: 0.0 })
+    };
+    // rejected by the body check, then by the time-step check of the whole system
+    assert_eq!(param_name(e.set_body_law(0, 2, vib(-1.0)).unwrap_err()), "bodies[0].z");
+    assert_eq!(param_name(e.set_body_law(0, 2, vib(50.0)).unwrap_err()), "bodies[0].z.frequency");
+    assert!(same_bits(&before, &e.export_state()) && before.bodies == e.export_state().bodies);
+    // and it runs on exactly as an untouched copy
+    let mut twin = engine(before.clone(), 1);
+    e.steps(50).unwrap();
+    twin.steps(50).unwrap();
+    assert!(same_bits(&e.export_state(), &twin.export_state()));
+    // a valid one is taken
+    e.set_body_law(0, 2, vib(1.0)).unwrap();
+    assert!(matches!(e.state().bodies[0].dofs[2], Dof::Prescribed(_)));
+}
