@@ -7,9 +7,11 @@ use std::sync::atomic::{AtomicU8, Ordering};
 /// [`set_isa`]). The code writes no fused multiply-add and Rust never lets LLVM contract a
 /// product and a sum, so every version computes the same bits (`tests/isa.rs`).
 ///
-/// The default is the widest available. Measured on the development machine (Xeon, 2 cores):
-/// AVX-512 against AVX2 equal on a 1 546-sphere fault with 1 thread, 8 % slower with 2 (both
-/// cores at AVX-512 clocks), 20 % faster on a 6 184-sphere fault (`profile_step`, best of 5).
+/// The default is the widest available. With AVX-512 the lanes are also filled and the grains
+/// drifted by the gather, compress and permute loops of `wide.rs` (the same bits again).
+/// Measured on the development machine (Xeon, 2 cores; `profile_step`, best of 3–5,
+/// alternating): AVX-512 against AVX2 1.33× on a 1 546-sphere fault with 1 thread, 1.05× with
+/// 2, 1.50× on a 6 184-sphere fault with 1 thread.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 #[repr(u8)]
 pub enum Isa {
