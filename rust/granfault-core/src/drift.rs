@@ -61,9 +61,8 @@ impl DriftJob<'_> {
     fn run_body<const R: bool>(self, k: &DriftConsts) -> f64 {
         #[cfg(target_arch = "x86_64")]
         if crate::isa::isa() == crate::isa::Isa::Avx512 {
-            // SAFETY: the CPU has AVX-512 (`isa` checked it); the share's slices have one entry
-            // per grain base.., as have the force and torque arrays
-            return unsafe { crate::wide::drift::<R>(k, self.base, (self.x, self.v, self.o, self.img)) };
+            // SAFETY: the CPU has AVX-512 (`isa` checked it); `k` holds every grain
+            return unsafe { crate::wide::drift::<R>(k, self) };
         }
         let mut acc = 0.0f64;
         for (n, (((x, v), o), img)) in self.x.iter_mut().zip(self.v.iter_mut()).zip(self.o.iter_mut()).zip(self.img.iter_mut()).enumerate() {

@@ -209,16 +209,11 @@ const fn component(r: usize, k: usize) -> usize {
 /// without `ref_pos`), as the scalar loop.
 ///
 /// # Safety
-/// The CPU has AVX-512 F/VL/DQ; `x`, `v`, `o`, `img`, `force`, `torque` have one entry per
-/// grain of the share (grains `base..`), and so have `k`'s arrays from `base`.
+/// The CPU has AVX-512 F/VL/DQ; `k`'s arrays hold every grain of the share.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
-#[allow(clippy::too_many_arguments)]
-pub(crate) unsafe fn drift<const R: bool>(
-    k: &crate::drift::DriftConsts,
-    base: usize,
-    (x, v, o, img): (&mut [Vec3], &mut [Vec3], &mut [Vec3], &mut [[i32; 2]]),
-) -> f64 {
+pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: crate::drift::DriftJob) -> f64 {
+    let crate::drift::DriftJob { base, x, v, o, img } = share;
     let n = x.len();
     let (force, torque) = (&k.force[base..base + n], &k.torque[base..base + n]);
     let lane_len = |r: usize, lx: f64, ly: f64, lz: f64| {
@@ -371,11 +366,12 @@ mod tests {
                     let (mut x, mut v, mut o, mut img) = (x[base..].to_vec(), v[base..].to_vec(), o[base..].to_vec(), img0[base..].to_vec());
                     let d2 = if wide {
                         // SAFETY: AVX-512 checked above; one entry per grain of the share
+                        let share = crate::drift::DriftJob { base, x: &mut x, v: &mut v, o: &mut o, img: &mut img };
                         unsafe {
                             if rot {
-                                drift::<true>(&k, base, (&mut x, &mut v, &mut o, &mut img))
+                                drift::<true>(&k, share)
                             } else {
-                                drift::<false>(&k, base, (&mut x, &mut v, &mut o, &mut img))
+                                drift::<false>(&k, share)
                             }
                         }
                     } else {
