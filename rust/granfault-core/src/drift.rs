@@ -1,5 +1,7 @@
 //! The grains' first half kick, drift and periodic wrap, with their largest displacement since
-//! the last list build (which decides the next rebuild), in one pass over the grains.
+//! the last list build (which decides the next rebuild), in one pass over the grains: at the
+//! start of a step, or at the end of each range of the force pass before (when nothing reads
+//! the state in between; see [`crate::forces`]). The same operations either way.
 
 use crate::isa::isa_versions;
 use crate::math::{min_image, wrap, Vec3};
@@ -11,8 +13,6 @@ pub(crate) struct DriftConsts<'a> {
     pub dt: f64,
     pub lx: f64,
     pub ly: f64,
-    pub force: &'a [Vec3],
-    pub torque: &'a [Vec3],
     pub inv_mass: &'a [f64],
     pub inv_inertia: &'a [f64],
     /// Positions at the last list build; `None` when the list is stale anyway (then the
@@ -44,10 +44,14 @@ impl DriftConsts<'_> {
     }
 }
 
-/// One share: grains `base..base + x.len()`.
+/// One share: grains `base..base + x.len()`, their forces and torques `f`, `t`.
 pub(crate) struct DriftJob<'s> {
     pub base: usize,
+    /// The new positions; drifted from `from` if given, else in place.
     pub x: &'s mut [Vec3],
+    pub from: Option<&'s [Vec3]>,
+    pub f: &'s [Vec3],
+    pub t: &'s [Vec3],
     pub v: &'s mut [Vec3],
     pub o: &'s mut [Vec3],
     pub img: &'s mut [[i32; 2]],
@@ -64,10 +68,13 @@ impl DriftJob<'_> {
             // SAFETY: the CPU has AVX-512 (`isa` checked it); `k` holds every grain
             return unsafe { crate::wide::drift::<R>(k, self) };
         }
+        let DriftJob { base, x, from, f, t, v, o, img } = self;
         let mut acc = 0.0f64;
-        for (n, (((x, v), o), img)) in self.x.iter_mut().zip(self.v.iter_mut()).zip(self.o.iter_mut()).zip(self.img.iter_mut()).enumerate() {
-            let i = self.base + n;
-            acc = acc.max(k.grain::<R>(i, (k.force[i], k.torque[i]), x, v, o, img));
+        for (n, (((x, v), o), img)) in x.iter_mut().zip(v.iter_mut()).zip(o.iter_mut()).zip(img.iter_mut()).enumerate() {
+            if let Some(src) = from {
+                *x = src[n];
+            }
+            acc = acc.max(k.grain::<R>(base + n, (f[n], t[n]), x, v, o, img));
         }
         acc
     }

@@ -480,16 +480,27 @@ impl Engine {
     }
 
     fn run_steps(&mut self, n: u64, exec: Exec) -> Result<()> {
-        for _ in 0..n {
+        // Some(d²): the grains of this step were kicked and drifted by the last force pass
+        let mut drifted = None;
+        for k in 0..n {
             let due = self.checkpoint.as_ref().map_or(true, |c| self.state.step - c.step >= CHECKPOINT_EVERY);
             if due {
                 self.checkpoint = Some(self.export_state());
             }
             let before = self.state.step;
-            if let Err(e) = self.step_once(exec) {
-                let cp = self.checkpoint.take().expect("a checkpoint precedes every step");
-                let good = before - cp.step;
-                return Err(self.recover(cp, good, e));
+            // the next step's drift goes into this pass unless the state between them is read
+            // (by a recorder sample, a checkpoint, or the caller after the last step)
+            let after = before + 1;
+            let sampled = self.recorder.as_ref().is_some_and(|r| after % r.interval == 0);
+            let checkpointed = self.checkpoint.as_ref().map_or(true, |c| after - c.step >= CHECKPOINT_EVERY);
+            let fuse = k + 1 < n && !sampled && !checkpointed;
+            match self.step_once(exec, drifted, fuse) {
+                Ok(d2) => drifted = d2,
+                Err(e) => {
+                    let cp = self.checkpoint.take().expect("a checkpoint precedes every step");
+                    let good = before - cp.step;
+                    return Err(self.recover(cp, good, e));
+                }
             }
             self.sample();
         }
@@ -505,7 +516,7 @@ impl Engine {
         self.work = fresh.work;
         for _ in 0..good {
             // the same steps again: deterministic, so they succeed again
-            let _ = self.step_once(Exec::Serial);
+            let _ = self.step_once(Exec::Serial, None, false);
         }
         self.recorder = rec;
         match err {
@@ -528,29 +539,35 @@ impl Engine {
         }
     }
 
-    fn step_once(&mut self, exec: Exec) -> Result<()> {
+    /// One step. `drifted`: the last pass already gave the grains this step's first half kick
+    /// and drift (with their largest squared displacement); `fuse`: this pass gives them the
+    /// next step's and returns their displacement (the state is then mid-step until the next
+    /// call).
+    fn step_once(&mut self, exec: Exec, drifted: Option<f64>, fuse: bool) -> Result<Option<f64>> {
         match (
             self.work.friction,
             self.work.rotation,
             self.state.config.track_energy,
         ) {
-            (false, _, false) => self.step_generic::<false, false, false>(exec),
-            (false, _, true) => self.step_generic::<false, false, true>(exec),
-            (true, false, false) => self.step_generic::<true, false, false>(exec),
-            (true, false, true) => self.step_generic::<true, false, true>(exec),
-            (true, true, false) => self.step_generic::<true, true, false>(exec),
-            (true, true, true) => self.step_generic::<true, true, true>(exec),
+            (false, _, false) => self.step_generic::<false, false, false>(exec, drifted, fuse),
+            (false, _, true) => self.step_generic::<false, false, true>(exec, drifted, fuse),
+            (true, false, false) => self.step_generic::<true, false, false>(exec, drifted, fuse),
+            (true, false, true) => self.step_generic::<true, false, true>(exec, drifted, fuse),
+            (true, true, false) => self.step_generic::<true, true, false>(exec, drifted, fuse),
+            (true, true, true) => self.step_generic::<true, true, true>(exec, drifted, fuse),
         }
     }
 
-    fn step_generic<const F: bool, const R: bool, const E: bool>(&mut self, exec: Exec) -> Result<()> {
+    fn step_generic<const F: bool, const R: bool, const E: bool>(&mut self, exec: Exec, drifted: Option<f64>, fuse: bool) -> Result<Option<f64>> {
         let dt = self.state.config.dt;
         let h = 0.5 * dt;
         let (lx, ly) = (self.state.config.lx, self.state.config.ly);
         let ng = self.state.n_grains;
         // kick + drift + wrap of the grains, and their largest displacement since the last list
-        // build, in one pass
-        let grain_disp2 = {
+        // build, in one pass (unless the last force pass did it)
+        let grain_disp2 = if let Some(d2) = drifted {
+            d2
+        } else {
             let s = &mut self.state;
             let w = &self.work;
             let fresh = w.nl.ref_pos.len() == s.pos.len();
@@ -559,8 +576,6 @@ impl Engine {
                 dt,
                 lx,
                 ly,
-                force: &s.force,
-                torque: &s.torque,
                 inv_mass: &w.inv_mass,
                 inv_inertia: &w.inv_inertia,
                 ref_pos: fresh.then_some(&w.nl.ref_pos[..]),
@@ -581,7 +596,7 @@ impl Engine {
                 .zip(vs)
                 .zip(os)
                 .zip(is)
-                .map(|((((c, x), v), o), img)| DriftJob { base: c.0, x, v, o, img })
+                .map(|((((c, x), v), o), img)| DriftJob { base: c.0, x, from: None, f: &s.force[c.0..c.1], t: &s.torque[c.0..c.1], v, o, img })
                 .collect();
             exec.map(jobs, |job| job.run::<R>(&k)).into_iter().fold(0.0, f64::max)
         };
@@ -596,7 +611,7 @@ impl Engine {
         if grain_disp2.max(body_disp2) > 0.25 * skin * skin {
             self.rebuild_list();
         }
-        self.forces_generic::<F, R, E>(Some(h), exec);
+        let next_disp2 = self.forces_generic::<F, R, E>(Some(h), fuse, exec);
         if self.work.threads > 1 && self.work.steps_since_plan >= REPLAN_EVERY {
             self.partition();
         }
@@ -604,7 +619,7 @@ impl Engine {
         if E {
             self.book_body_work(&before);
         }
-        self.guard()
+        self.guard().map(|()| fuse.then_some(next_disp2))
     }
 
     fn move_bodies_first_half(&mut self, h: f64, dt: f64, t_new: f64) {
@@ -797,18 +812,30 @@ impl Engine {
     /// Evaluate forces and torques at the current positions (updates the tangential history).
     pub(crate) fn compute_forces(&mut self) {
         match (self.work.friction, self.work.rotation) {
-            (false, _) => self.forces_generic::<false, false, false>(None, Exec::Serial),
-            (true, false) => self.forces_generic::<true, false, false>(None, Exec::Serial),
-            (true, true) => self.forces_generic::<true, true, false>(None, Exec::Serial),
+            (false, _) => {
+                self.forces_generic::<false, false, false>(None, false, Exec::Serial);
+            }
+            (true, false) => {
+                self.forces_generic::<true, false, false>(None, false, Exec::Serial);
+            }
+            (true, true) => {
+                self.forces_generic::<true, true, false>(None, false, Exec::Serial);
+            }
         }
     }
 
     /// Contact forces at the current positions; with `kick = Some(dt/2)` the same pass also
     /// gives the grains their final half kick and screens them for the guard (fewer parallel
     /// sections per step: what limits scaling on small systems is synchronisation).
-    fn forces_generic<const F: bool, const R: bool, const E: bool>(&mut self, kick: Option<f64>, exec: Exec) {
+    /// The force pass (see [`crate::forces`]); with `kick`, the grains' final half kick, and
+    /// with `drift` also the next step's first half kick and drift, returning the grains'
+    /// largest squared displacement since the last list build.
+    fn forces_generic<const F: bool, const R: bool, const E: bool>(&mut self, kick: Option<f64>, drift: bool, exec: Exec) -> f64 {
         let w = &mut self.work;
         let s = &mut self.state;
+        // the fused drift reads the list's reference positions while the pass holds the list
+        let ref_pos = std::mem::take(&mut w.nl.ref_pos);
+        let fresh = ref_pos.len() == s.pos.len();
         let inp = PassInput {
             k: PairConsts {
                 lx: s.config.lx,
@@ -824,10 +851,20 @@ impl Engine {
             inv_mass: &w.inv_mass,
             inv_inertia: &w.inv_inertia,
             kick,
+            drift: (drift && kick.is_some()).then(|| DriftConsts {
+                h: 0.5 * s.config.dt,
+                dt: s.config.dt,
+                lx: s.config.lx,
+                ly: s.config.ly,
+                inv_mass: &w.inv_mass,
+                inv_inertia: &w.inv_inertia,
+                ref_pos: fresh.then_some(&ref_pos[..]),
+            }),
             z_bounds: s.z_bounds(),
             gravity: s.config.gravity,
         };
         let out = force_pass::<F, R, E>(&inp, s, &mut w.nl, &mut w.forces, exec);
+        w.nl.ref_pos = ref_pos;
         w.stats = out.stats;
         w.bad_grain = out.bad;
         // timings of the shares, summed until the next plan (their split changes no result)
@@ -856,6 +893,7 @@ impl Engine {
             b.contact_force = fsum;
             b.contact_torque_z = tz;
         }
+        out.drift_disp2
     }
 
     /// Positions and forces of the bodies before a step (for the work they exchange).

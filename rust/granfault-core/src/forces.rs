@@ -25,8 +25,14 @@
 //! order to add the results, the few sliding lanes are redone by the scalar law, and each
 //! row's foreign and grain–body pairs (scalar, by batches) follow. The evaluation order
 //! changes no sum.
+//!
+//! Drift. When nothing reads the state before the next step, each range ends by giving its
+//! grains the next step's first half kick and drift ([`crate::drift`]) into a second position
+//! buffer (the other ranges may still read the current positions), swapped in after the pass:
+//! one parallel section per step fewer, the same bits.
 
 use crate::contact::{hooke_silbert, ContactConsts, PairGeom, PairOut};
+use crate::drift::{DriftConsts, DriftJob};
 use crate::engine::StepStats;
 use crate::math::{min_image, Vec3};
 use crate::neighbor::NeighborList;
@@ -77,6 +83,8 @@ pub(crate) struct ForceBuffers {
     pub range_seconds: Vec<f64>,
     /// Relative cost of each grain row, learnt from those times (see `Engine::partition`).
     pub row_cost: Vec<f64>,
+    /// The drifted positions when the pass drifts (swapped with the state's after it).
+    pub next_pos: Vec<Vec3>,
 }
 
 /// Constants of the pair kernel.
@@ -102,6 +110,8 @@ pub(crate) struct PassInput<'a> {
     pub inv_inertia: &'a [f64],
     /// `Some(dt/2)`: also give the grains their final half kick and screen them.
     pub kick: Option<f64>,
+    /// With `kick`: then also the next step's first half kick and drift.
+    pub drift: Option<DriftConsts<'a>>,
     pub z_bounds: (f64, f64),
     pub gravity: Vec3,
 }
@@ -115,6 +125,8 @@ pub(crate) struct PassOutcome {
     pub dissipated: f64,
     /// Wall seconds each range took in step 2 (for the balance of the next plan).
     pub range_seconds: Vec<f64>,
+    /// With `drift`: the grains' largest squared displacement since the last list build.
+    pub drift_disp2: f64,
 }
 
 /// Cut rows 0..n into at most `parts` contiguous ranges of about equal weight, given the
@@ -595,6 +607,9 @@ impl ForeignJob<'_> {
 struct RangeJob<'s> {
     a: usize,
     b: usize,
+    /// Drifted positions and image counts of the range's grains (written when the pass drifts).
+    x_next: &'s mut [Vec3],
+    img: &'s mut [[i32; 2]],
     f: &'s mut [Vec3],
     t: &'s mut [Vec3],
     v: &'s mut [Vec3],
@@ -606,8 +621,9 @@ struct RangeJob<'s> {
     lanes: &'s mut Lanes,
 }
 
-/// What a range returns: its statistics, its first bad grain (index, kind), its wall seconds.
-type RangeOutcome = (StepStats, (usize, u8), f64);
+/// What a range returns: its statistics, its first bad grain (index, kind), its wall seconds,
+/// its grains' largest squared displacement (when the pass drifts).
+type RangeOutcome = (StepStats, (usize, u8), f64, f64);
 
 impl RangeJob<'_> {
     isa_versions!(<F, R, E> RangeOutcome; sh: &Shared, foreign: &[Slot], bodies: (&[Vec3], &[Vec3]));
@@ -621,7 +637,7 @@ impl RangeJob<'_> {
     ) -> RangeOutcome {
         let clock = std::time::Instant::now();
         let (a, b, ng) = (self.a, self.b, sh.ng);
-        let RangeJob { f, t, v, o, body: bo, pf, xi: xr, diss: dr, lanes, .. } = self;
+        let RangeJob { x_next, img, f, t, v, o, body: bo, pf, xi: xr, diss: dr, lanes, .. } = self;
         let mut acc = StepStats::empty();
         let mut bad = (usize::MAX, 0u8);
         let base = sh.start[a] as usize;
@@ -748,7 +764,12 @@ impl RangeJob<'_> {
                 }
             }
         }
-        (acc, bad, clock.elapsed().as_secs_f64())
+        // the next step's kick and drift: every pair of this step with the range's grains is done
+        let disp2 = match &sh.inp.drift {
+            Some(dk) => DriftJob { base: a, x: x_next, from: Some(&sh.pos[a..b]), f: &*f, t: &*t, v, o, img }.run::<R>(dk),
+            None => 0.0,
+        };
+        (acc, bad, clock.elapsed().as_secs_f64(), disp2)
     }
 }
 
@@ -764,7 +785,11 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let ng = s.n_grains;
     let npairs = nl.nbr.len();
     let NeighborList { start, nbr, first, rev_start, rev_pair, xi, .. } = nl;
-    let State { pos, radius, mass, vel, omega, force, torque, .. } = s;
+    let State { pos, image, radius, mass, vel, omega, force, torque, .. } = s;
+    let drifts = inp.drift.is_some();
+    if drifts {
+        buf.next_pos.resize(pos.len(), Vec3::ZERO);
+    }
     let sh = Shared {
         k: &inp.k,
         inp,
@@ -822,6 +847,9 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let (omega_g, omega_b) = omega.split_at_mut(ng);
     let bodies = (&*vel_b, &*omega_b);
     let gr = ranges.iter().copied();
+    let next = if drifts { &mut buf.next_pos[..ng] } else { &mut [][..] };
+    let mut nexts = if drifts { split_at_offsets(next, gr.clone()) } else { gr.clone().map(|_| <&mut [Vec3]>::default()).collect() }.into_iter();
+    let mut imgs = split_at_offsets(&mut image[..ng], gr.clone()).into_iter();
     let mut fs = split_at_offsets(&mut force[..ng], gr.clone()).into_iter();
     let mut ts = split_at_offsets(&mut torque[..ng], gr.clone()).into_iter();
     let mut vs = split_at_offsets(vel_g, gr.clone()).into_iter();
@@ -836,6 +864,8 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         .map(|&(a, b)| RangeJob {
             a,
             b,
+            x_next: nexts.next().expect("range"),
+            img: imgs.next().expect("range"),
             f: fs.next().expect("range"),
             t: ts.next().expect("range"),
             v: vs.next().expect("range"),
@@ -850,12 +880,19 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let foreign = &buf.foreign[..];
     let mut bad = (usize::MAX, 0u8);
     let mut range_seconds = Vec::with_capacity(ranges.len());
-    for (st, b, secs) in exec.map(jobs, |job| job.run::<F, R, E>(&sh, foreign, bodies)) {
+    let mut drift_disp2 = 0.0f64;
+    for (st, b, secs, d2) in exec.map(jobs, |job| job.run::<F, R, E>(&sh, foreign, bodies)) {
         stats = StepStats::merge(stats, st);
         if bad.0 == usize::MAX {
             bad = b;
         }
         range_seconds.push(secs);
+        drift_disp2 = drift_disp2.max(d2);
+    }
+    if drifts {
+        // the body spheres stay where they are (their bodies move at the start of a step)
+        buf.next_pos[ng..].copy_from_slice(&pos[ng..]);
+        std::mem::swap(pos, &mut buf.next_pos);
     }
 
     // 3. body spheres: their grain pairs in pair order
@@ -871,5 +908,5 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         torque[jj] = tj;
     }
     let dissipated = if E { buf.diss_row.iter().sum() } else { 0.0 };
-    PassOutcome { stats, bad, dissipated, range_seconds }
+    PassOutcome { stats, bad, dissipated, range_seconds, drift_disp2 }
 }

@@ -209,13 +209,15 @@ const fn component(r: usize, k: usize) -> usize {
 /// without `ref_pos`), as the scalar loop.
 ///
 /// # Safety
-/// The CPU has AVX-512 F/VL/DQ; `k`'s arrays hold every grain of the share.
+/// The CPU has AVX-512 F/VL/DQ; `k`'s arrays hold every grain of the share, whose slices (and
+/// `from`, if any) have one entry per grain.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
 pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: crate::drift::DriftJob) -> f64 {
-    let crate::drift::DriftJob { base, x, v, o, img } = share;
+    let crate::drift::DriftJob { base, x, from, f: force, t: torque, v, o, img } = share;
     let n = x.len();
-    let (force, torque) = (&k.force[base..base + n], &k.torque[base..base + n]);
+    let xp = x.as_mut_ptr() as *mut f64;
+    let src = from.map_or(xp as *const f64, |s| s.as_ptr() as *const f64);
     let lane_len = |r: usize, lx: f64, ly: f64, lz: f64| {
         let mut a = [0.0f64; 8];
         for (q, e) in a.iter_mut().enumerate() {
@@ -254,13 +256,13 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
                 let or = _mm512_add_pd(or, _mm512_mul_pd(tr, _mm512_permutexvar_pd(spread[r], ii)));
                 _mm512_mask_storeu_pd(at_mut(o, r), mr[r], or);
             }
-            let xr = _mm512_add_pd(_mm512_maskz_loadu_pd(mr[r], at(x, r)), _mm512_mul_pd(vr, dt));
+            let xr = _mm512_add_pd(_mm512_maskz_loadu_pd(mr[r], src.add(3 * g + 8 * r)), _mm512_mul_pd(vr, dt));
             // wrap: x − l where x ≥ l, else x + l where x < 0 (x and y lanes)
             let u = _mm512_mask_cmp_pd_mask::<_CMP_GE_OQ>(mr[r] & periodic[r], xr, box_len[r]);
             let dn = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(mr[r] & periodic[r] & !u, xr, zero);
             let xr = _mm512_mask_sub_pd(xr, u, xr, box_len[r]);
             let xr = _mm512_mask_add_pd(xr, dn, xr, box_len[r]);
-            _mm512_mask_storeu_pd(at_mut(x, r), mr[r], xr);
+            _mm512_mask_storeu_pd(xp.add(3 * g + 8 * r), mr[r], xr);
             up |= (u as u32) << (8 * r);
             down |= (dn as u32) << (8 * r);
             if let Some(refp) = k.ref_pos {
@@ -361,12 +363,18 @@ mod tests {
             let inv_inertia: Vec<f64> = (0..total).map(|_| u(5.0, 20.0)).collect();
             let img0: Vec<[i32; 2]> = (0..total).map(|i| [i as i32, -(i as i32)]).collect();
             for with_ref in [true, false] {
-                let k = DriftConsts { h: 0.005, dt: 0.01, lx, ly, force: &f, torque: &t, inv_mass: &inv_mass, inv_inertia: &inv_inertia, ref_pos: with_ref.then_some(&refp[..]) };
-                let run = |wide: bool, rot: bool| {
+                let k = DriftConsts { h: 0.005, dt: 0.01, lx, ly, inv_mass: &inv_mass, inv_inertia: &inv_inertia, ref_pos: with_ref.then_some(&refp[..]) };
+                let run = |wide: bool, rot: bool, out_of_place: bool| {
                     let (mut x, mut v, mut o, mut img) = (x[base..].to_vec(), v[base..].to_vec(), o[base..].to_vec(), img0[base..].to_vec());
+                    let src = x.clone();
+                    if out_of_place {
+                        x.iter_mut().for_each(|p| *p = Vec3::splat(f64::NAN));
+                    }
                     let d2 = if wide {
                         // SAFETY: AVX-512 checked above; one entry per grain of the share
-                        let share = crate::drift::DriftJob { base, x: &mut x, v: &mut v, o: &mut o, img: &mut img };
+                        let (f, t) = (&f[base..], &t[base..]);
+                        let from = out_of_place.then_some(&src[..]);
+                        let share = crate::drift::DriftJob { base, x: &mut x, from, f, t, v: &mut v, o: &mut o, img: &mut img };
                         unsafe {
                             if rot {
                                 drift::<true>(&k, share)
@@ -391,8 +399,9 @@ mod tests {
                     (d2.to_bits(), bits(&x), bits(&v), bits(&o), img)
                 };
                 for rot in [true, false] {
-                    let (a, b) = (run(true, rot), run(false, rot));
-                    assert_eq!(a, b, "seed {seed}, {n} grains, reference {with_ref}, rotation {rot}");
+                    let b = run(false, rot, false);
+                    assert_eq!(run(true, rot, false), b, "seed {seed}, {n} grains, reference {with_ref}, rotation {rot}");
+                    assert_eq!(run(true, rot, true), b, "seed {seed}, {n} grains, reference {with_ref}, rotation {rot}, from other positions");
                     for (p, q) in b.4.iter().zip(&img0[base..]) {
                         wrapped[0] |= p[0] > q[0] || p[1] > q[1];
                         wrapped[1] |= p[0] < q[0] || p[1] < q[1];

@@ -99,3 +99,44 @@ fn corrupted_or_truncated_snapshots_are_refused() {
     v[8] = 99;
     assert!(from_bytes(&v).unwrap_err().to_string().contains("version"));
 }
+
+#[test]
+fn how_the_steps_are_called_changes_no_bit() {
+    // one call, calls of odd sizes, and a recorder sampling every 7 steps: a step's drift is
+    // done by the pass before it only when nothing reads the state in between, so every way of
+    // calling must give the same states and the same samples
+    let mut s = slab(10.0, 6, 5);
+    s.config.track_energy = true;
+    let names: Vec<String> = ["step", "ke_trans", "ke_rot", "energy", "contacts_gg"].map(String::from).to_vec();
+    for threads in [1, 2] {
+        let mut one = engine(s.clone(), threads);
+        one.steps(2100).unwrap();
+        let mut pieces = engine(s.clone(), threads);
+        let mut sampled = engine(s.clone(), threads);
+        sampled.set_recorder(Some(granfault_core::record::Recorder::new(7, &names, s.bodies.len()).unwrap()));
+        let mut reference = engine(s.clone(), threads);
+        reference.set_recorder(Some(granfault_core::record::Recorder::new(7, &names, s.bodies.len()).unwrap()));
+        let mut done = 0;
+        for (k, n) in [1u64, 2, 3, 5, 8, 13, 21, 34, 55, 89].iter().cycle().enumerate() {
+            let n = (*n).min(2100 - done);
+            pieces.steps(n).unwrap();
+            sampled.steps(n).unwrap();
+            done += n;
+            if done == 2100 {
+                break;
+            }
+            assert!(k < 1000);
+        }
+        for _ in 0..2100 {
+            reference.steps(1).unwrap();
+        }
+        assert!(one.neighbor_builds() > 1, "the test should cross list rebuilds");
+        let base = one.export_state();
+        for (name, e) in [("pieces", &pieces), ("sampled", &sampled), ("step by step", &reference)] {
+            assert!(same_bits(&base, &e.export_state()), "{name} on {threads} threads differs from one call");
+        }
+        let cols = |e: &granfault_core::Engine| e.recorder().unwrap().columns.iter().map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>()).collect::<Vec<_>>();
+        assert_eq!(cols(&sampled), cols(&reference), "samples on {threads} threads");
+        assert_eq!(reference.recorder().unwrap().columns[0].len(), 300);
+    }
+}

@@ -186,3 +186,23 @@ fn a_refused_law_leaves_the_system_as_it_was() {
     e.set_body_law(0, 2, vib(1.0)).unwrap();
     assert!(matches!(e.state().bodies[0].dofs[2], Dof::Prescribed(_)));
 }
+
+#[test]
+fn a_failure_long_into_a_call_restores_exactly_the_last_good_step() {
+    // the bottom plate driven up against the held top plate until an overlap passes the
+    // limit, more than two checkpoint intervals (1000 steps) into one call: the engine
+    // restores its last checkpoint (taken between two steps of the call) and replays to the
+    // last good step, which must be bit for bit the state a step-by-step run reaches
+    let mut s = slab(10.0, 3, 9);
+    s.config.max_overlap = 0.05;
+    s.bodies[0].dofs[2] = Dof::Prescribed(granfault_core::body::Motion { base: s.bodies[0].pos.z, velocity: 0.1, amplitude: 0.0, frequency: 0.0, phase: 0.0 });
+    s.bodies[1].dofs[2] = Dof::Fixed;
+    let mut en = Engine::new(s.clone(), 2).unwrap();
+    let Error::Unstable { restored_step, .. } = en.steps(20_000).unwrap_err() else { panic!("expected Unstable") };
+    assert!(restored_step > 2000, "the failure should come after checkpoints inside the call (step {restored_step})");
+    let mut reference = Engine::new(s, 1).unwrap();
+    for _ in 0..restored_step {
+        reference.steps(1).unwrap();
+    }
+    assert!(same_bits(&en.export_state(), &reference.export_state()));
+}
