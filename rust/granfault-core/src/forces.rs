@@ -496,8 +496,8 @@ fn gather<const F: bool, const R: bool>(sh: &Shared, l: &mut Lanes, (v, o, xi): 
 }
 
 /// Fill the lanes with the touching local pairs (second member below `limit`) of rows
-/// `r0..r1`, whose listed pairs are `p0..p1`, and their inputs; `(v, o)` hold the spheres from
-/// `a`, `xi` the springs from pair `base`.
+/// `r0..r1` (at most [`CAP`] listed pairs in all) and their inputs; `(v, o)` hold the spheres
+/// from `a`, `xi` the springs from pair `base`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn fill_lanes<const F: bool, const R: bool>(
