@@ -22,7 +22,7 @@
 use crate::body::Dof;
 use crate::contact::ContactConsts;
 use crate::drift::{DriftConsts, DriftJob};
-use crate::forces::{force_pass, plan, split_at_offsets, Exec, ForceBuffers, PairConsts, PassInput};
+use crate::forces::{force_pass, plan, split_at_offsets, Bad, Exec, ForceBuffers, PairConsts, PassInput};
 use crate::team::with_team;
 use crate::error::{Error, Instability, Result};
 use crate::math::{min_image, rotate_z, wrap_far, Vec3};
@@ -124,7 +124,7 @@ struct Work {
     uniform: Option<((f64, f64), Vec<(f64, f64)>)>,
     stats: StepStats,
     /// First grain found non-finite (kind 0) or out of bounds (kind 1) by the final kick.
-    bad_grain: (usize, u8),
+    bad_grain: Bad,
     /// Threads of `steps` (a spinning team; results do not depend on it).
     threads: usize,
 }
@@ -211,7 +211,7 @@ impl Engine {
             forces: ForceBuffers::default(),
             uniform: None,
             stats: StepStats::empty(),
-            bad_grain: (usize::MAX, 0),
+            bad_grain: (usize::MAX, 0, 0.0),
             threads,
         };
         let mut e = Engine {
@@ -994,7 +994,7 @@ impl Engine {
             detail,
             restored_step: s.step,
         };
-        let (first_bad, kind) = self.work.bad_grain;
+        let (first_bad, kind, z_bad) = self.work.bad_grain;
         let bad = (first_bad != usize::MAX && kind == 0).then_some(first_bad);
         if let Some(i) = bad {
             return Err(unstable(
@@ -1038,7 +1038,7 @@ impl Engine {
                     format!(
                         "grain {i} left the allowed range z in [{zlo}, {zhi}] (z = {:.4}); the plates \
                          have a gap it slipped through, or the run blew up: reduce dt or close the plates",
-                        s.pos[i].z
+                        z_bad
                     ),
                 ));
             }

@@ -116,11 +116,15 @@ pub(crate) struct PassInput<'a> {
     pub gravity: Vec3,
 }
 
+/// A grain the final kick found bad: (index, kind, z).
+pub(crate) type Bad = (usize, u8, f64);
+
 /// Results of the pass.
 pub(crate) struct PassOutcome {
     pub stats: StepStats,
-    /// First grain found non-finite (kind 0) or out of bounds (kind 1); usize::MAX if none.
-    pub bad: (usize, u8),
+    /// First grain found non-finite (kind 0) or out of bounds (kind 1), and its height then
+    /// (the state may already hold the next step's); usize::MAX if none.
+    pub bad: Bad,
     /// Energy dissipated by the pairs this step (energy books only).
     pub dissipated: f64,
     /// Wall seconds each range took in step 2 (for the balance of the next plan).
@@ -623,7 +627,7 @@ struct RangeJob<'s> {
 
 /// What a range returns: its statistics, its first bad grain (index, kind), its wall seconds,
 /// its grains' largest squared displacement (when the pass drifts).
-type RangeOutcome = (StepStats, (usize, u8), f64, f64);
+type RangeOutcome = (StepStats, Bad, f64, f64);
 
 impl RangeJob<'_> {
     isa_versions!(<F, R, E> RangeOutcome; sh: &Shared, foreign: &[Slot], bodies: (&[Vec3], &[Vec3]));
@@ -639,7 +643,7 @@ impl RangeJob<'_> {
         let (a, b, ng) = (self.a, self.b, sh.ng);
         let RangeJob { x_next, img, f, t, v, o, body: bo, pf, xi: xr, diss: dr, lanes, .. } = self;
         let mut acc = StepStats::empty();
-        let mut bad = (usize::MAX, 0u8);
+        let mut bad: Bad = (usize::MAX, 0, 0.0);
         let base = sh.start[a] as usize;
         // foreign contributions first: they have the lowest pair ids (the first range has none)
         if a == 0 {
@@ -757,9 +761,9 @@ impl RangeJob<'_> {
                 let probe = (pi.element_sum() + vi.element_sum() + fi.element_sum()) * 0.0;
                 if bad.0 == usize::MAX {
                     if probe != 0.0 {
-                        bad = (i, 0);
+                        bad = (i, 0, pi.z);
                     } else if pi.z < zlo || pi.z > zhi {
-                        bad = (i, 1);
+                        bad = (i, 1, pi.z);
                     }
                 }
             }
@@ -878,7 +882,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         })
         .collect();
     let foreign = &buf.foreign[..];
-    let mut bad = (usize::MAX, 0u8);
+    let mut bad: Bad = (usize::MAX, 0, 0.0);
     let mut range_seconds = Vec::with_capacity(ranges.len());
     let mut drift_disp2 = 0.0f64;
     for (st, b, secs, d2) in exec.map(jobs, |job| job.run::<F, R, E>(&sh, foreign, bodies)) {

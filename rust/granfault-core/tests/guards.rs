@@ -121,14 +121,23 @@ fn escaping_grain_is_caught() {
     s.vel[5] = Vec3::new(0.0, 0.0, 0.0);
     s.pos[5].z = 99.9;
     s.vel[5].z = 10.0;
-    let mut en = Engine::new(s, 1).unwrap();
-    match en.steps(100).unwrap_err() {
-        Error::Unstable { kind, particle, .. } => {
+    let mut en = Engine::new(s.clone(), 1).unwrap();
+    let detail = match en.steps(100).unwrap_err() {
+        Error::Unstable { kind, particle, detail, .. } => {
             assert_eq!(kind, Instability::Escaped);
             assert_eq!(particle, 5);
+            detail
         }
         other => panic!("{other}"),
-    }
+    };
+    // the height it names is the one of the failed step, however the steps were called
+    let mut one_by_one = Engine::new(s, 1).unwrap();
+    let again = loop {
+        if let Err(Error::Unstable { detail, .. }) = one_by_one.steps(1) {
+            break detail;
+        }
+    };
+    assert_eq!(detail, again);
 }
 
 #[test]
