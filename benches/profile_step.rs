@@ -6,13 +6,50 @@
 //! `steps` steps (the script of python/granfault/lammps.py `fault_input_script`), to time
 //! LAMMPS on the same system and the same (loaded) machine. GRANFAULT_PROFILE_STATE=file starts
 //! from a saved state instead (a fault run's `state.gfs`); GRANFAULT_PROFILE_SKIN sets the skin.
-//! GRANFAULT_ISA=base|avx2|avx512 picks the version of the force pass. Prints a fingerprint of the final state (the same bits give the same fingerprint).
+//! GRANFAULT_ISA=base|avx2|avx512 picks the version of the force pass.
+//! GRANFAULT_PROFILE_SORT=b renumbers the grains by columns of b × b diameters (b = 0: keeps
+//! them), dropping the springs, to time what a spatial sort would be worth. Prints a fingerprint of the final state (the same bits give the same fingerprint).
 
 mod common;
 
 use common::{cpu_seconds, settled_fault, variant_of, Variant};
 use granfault_core::Engine;
 use std::time::Instant;
+
+/// Renumber the grains by columns of `b` × `b` diameters (then by height), the order a spatial
+/// sort would give, to time how much locality is worth; the springs are dropped (timing only).
+fn sort_grains(s: &mut granfault_core::State, b: f64) {
+    let ng = s.n_grains;
+    let mut order: Vec<usize> = (0..ng).collect();
+    if b == 0.0 {
+        s.contacts.clear();
+        s.forces_valid = false;
+        eprintln!("grains kept in their order (springs dropped)");
+        return;
+    }
+    let key = |i: usize| {
+        let p = s.pos[i];
+        ((p.x / b).floor() as i64, (p.y / b).floor() as i64, p.z)
+    };
+    order.sort_by(|&i, &j| key(i).partial_cmp(&key(j)).unwrap());
+    fn permute<T: Copy>(v: &mut [T], order: &[usize]) {
+        let old: Vec<T> = v[..order.len()].to_vec();
+        for (new, &o) in order.iter().enumerate() {
+            v[new] = old[o];
+        }
+    }
+    permute(&mut s.pos, &order);
+    permute(&mut s.vel, &order);
+    permute(&mut s.omega, &order);
+    permute(&mut s.force, &order);
+    permute(&mut s.torque, &order);
+    permute(&mut s.radius, &order);
+    permute(&mut s.mass, &order);
+    permute(&mut s.image, &order);
+    s.contacts.clear();
+    s.forces_valid = false;
+    eprintln!("grains renumbered by columns of {b} d (springs dropped)");
+}
 
 fn main() {
     let spec = std::env::var("GRANFAULT_PROFILE").unwrap_or_else(|_| "40,2000,1,frictional".into());
@@ -27,6 +64,9 @@ fn main() {
         Ok(path) => granfault_core::snapshot::from_bytes(&std::fs::read(path).unwrap()).unwrap(),
         Err(_) => variant_of(&settled_fault(l, settle / 200, settle / 2, threads), v),
     };
+    if let Ok(b) = std::env::var("GRANFAULT_PROFILE_SORT") {
+        sort_grains(&mut s, b.parse().expect("GRANFAULT_PROFILE_SORT: a column side in diameters"));
+    }
     if let Ok(skin) = std::env::var("GRANFAULT_PROFILE_SKIN") {
         s.config.skin = skin.parse().unwrap();
     }
