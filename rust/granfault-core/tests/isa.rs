@@ -25,7 +25,32 @@ fn variants() -> Vec<(&'static str, State)> {
     frictionless.config.grain_grain.mu = 0.0;
     frictionless.config.grain_body.mu = 0.0;
     frictionless.omega.iter_mut().for_each(|w| *w = Vec3::ZERO);
-    vec![("monodisperse", s), ("polydisperse", poly), ("no rotation", norot), ("frictionless", frictionless)]
+    vec![("monodisperse", s), ("polydisperse", poly), ("no rotation", norot), ("frictionless", frictionless), ("big grain", big_grain())]
+}
+
+/// A grain of radius 5 in a shell of 300 small ones falling onto it: its row lists more pairs
+/// than the lanes hold, so it takes the pass's pair-by-pair path for long rows.
+fn big_grain() -> State {
+    let mut cfg = granfault_core::Config::new(24.0, 24.0);
+    cfg.grain_grain = granfault_core::contact::ContactParams::default();
+    cfg.grain_body = cfg.grain_grain;
+    cfg.dt = 1e-3;
+    cfg.track_energy = true;
+    let mut b = granfault_core::builder::Builder::new(cfg);
+    let c = Vec3::new(12.0, 12.0, 12.0);
+    b.grain(c, Vec3::ZERO, 5.0, 1000.0);
+    let n = 300;
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    for k in 0..n {
+        // a Fibonacci sphere of radius 5.55 (the small grains 0.5 apart from the big one)
+        let z = 1.0 - 2.0 * (k as f64 + 0.5) / n as f64;
+        let r = (1.0 - z * z).sqrt();
+        let u = Vec3::new(r * (golden * k as f64).cos(), r * (golden * k as f64).sin(), z);
+        b.grain(c + u * 5.55, -u * 0.5, 0.5, 1.0);
+    }
+    let mut s = b.build().unwrap();
+    s.config.z_min = f64::NEG_INFINITY;
+    s
 }
 
 #[test]
