@@ -20,7 +20,22 @@ pub(crate) struct DriftConsts<'a> {
     pub ref_pos: Option<&'a [Vec3]>,
 }
 
-impl DriftConsts<'_> {
+impl<'a> DriftConsts<'a> {
+    /// The constants for a system with box `cfg` (its dt), per-grain 1/m and 1/I, and the
+    /// list's reference positions `ref_pos` (taken only if they are the current list's: one per
+    /// sphere of the `n_spheres`).
+    pub(crate) fn new(cfg: &crate::state::Config, inv_mass: &'a [f64], inv_inertia: &'a [f64], ref_pos: &'a [Vec3], n_spheres: usize) -> Self {
+        DriftConsts {
+            h: 0.5 * cfg.dt,
+            dt: cfg.dt,
+            lx: cfg.lx,
+            ly: cfg.ly,
+            inv_mass,
+            inv_inertia,
+            ref_pos: (ref_pos.len() == n_spheres).then_some(ref_pos),
+        }
+    }
+
     /// Grain `i` with force `f` and torque `t`: half kick, drift, wrap (image counts `img`);
     /// returns its squared displacement since the last list build (∞ without reference).
     #[inline(always)]

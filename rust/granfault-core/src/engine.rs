@@ -22,7 +22,7 @@
 use crate::body::Dof;
 use crate::contact::ContactConsts;
 use crate::drift::{DriftConsts, DriftJob};
-use crate::forces::{force_pass, plan, split_at_offsets, Bad, Exec, ForceBuffers, PairConsts, PassInput};
+use crate::forces::{force_pass, plan, split_at_offsets, Bad, Exec, ForceBuffers, PairConsts, PassInput, NO_BAD};
 use crate::team::with_team;
 use crate::error::{Error, Instability, Result};
 use crate::math::{min_image, rotate_z, wrap_far, Vec3};
@@ -211,7 +211,7 @@ impl Engine {
             forces: ForceBuffers::default(),
             uniform: None,
             stats: StepStats::empty(),
-            bad_grain: (usize::MAX, 0, 0.0),
+            bad_grain: NO_BAD,
             threads,
         };
         let mut e = Engine {
@@ -483,8 +483,7 @@ impl Engine {
         // Some(d²): the grains of this step were kicked and drifted by the last force pass
         let mut drifted = None;
         for k in 0..n {
-            let due = self.checkpoint.as_ref().map_or(true, |c| self.state.step - c.step >= CHECKPOINT_EVERY);
-            if due {
+            if self.checkpoint_due(self.state.step) {
                 self.checkpoint = Some(self.export_state());
             }
             let before = self.state.step;
@@ -492,8 +491,7 @@ impl Engine {
             // (by a recorder sample, a checkpoint, or the caller after the last step)
             let after = before + 1;
             let sampled = self.recorder.as_ref().is_some_and(|r| after % r.interval == 0);
-            let checkpointed = self.checkpoint.as_ref().map_or(true, |c| after - c.step >= CHECKPOINT_EVERY);
-            let fuse = k + 1 < n && !sampled && !checkpointed;
+            let fuse = k + 1 < n && !sampled && !self.checkpoint_due(after);
             match self.step_once(exec, drifted, fuse) {
                 Ok(d2) => drifted = d2,
                 Err(e) => {
@@ -505,6 +503,12 @@ impl Engine {
             self.sample();
         }
         Ok(())
+    }
+
+    /// Whether a checkpoint is taken before step `step` (none yet, or the last one is
+    /// [`CHECKPOINT_EVERY`] steps old).
+    fn checkpoint_due(&self, step: u64) -> bool {
+        self.checkpoint.as_ref().is_none_or(|c| step - c.step >= CHECKPOINT_EVERY)
     }
 
     /// Restore the checkpoint and replay the `good` steps that succeeded since it (without
@@ -561,7 +565,6 @@ impl Engine {
     fn step_generic<const F: bool, const R: bool, const E: bool>(&mut self, exec: Exec, drifted: Option<f64>, fuse: bool) -> Result<Option<f64>> {
         let dt = self.state.config.dt;
         let h = 0.5 * dt;
-        let (lx, ly) = (self.state.config.lx, self.state.config.ly);
         let ng = self.state.n_grains;
         // kick + drift + wrap of the grains, and their largest displacement since the last list
         // build, in one pass (unless the last force pass did it)
@@ -570,16 +573,7 @@ impl Engine {
         } else {
             let s = &mut self.state;
             let w = &self.work;
-            let fresh = w.nl.ref_pos.len() == s.pos.len();
-            let k = DriftConsts {
-                h,
-                dt,
-                lx,
-                ly,
-                inv_mass: &w.inv_mass,
-                inv_inertia: &w.inv_inertia,
-                ref_pos: fresh.then_some(&w.nl.ref_pos[..]),
-            };
+            let k = DriftConsts::new(&s.config, &w.inv_mass, &w.inv_inertia, &w.nl.ref_pos, s.pos.len());
             // the force pass's row ranges: each thread drifts the grains it will sum (in cache)
             let whole = [(0, ng)];
             let cuts: &[(usize, usize)] = match exec {
@@ -825,17 +819,15 @@ impl Engine {
     }
 
     /// Contact forces at the current positions; with `kick = Some(dt/2)` the same pass also
-    /// gives the grains their final half kick and screens them for the guard (fewer parallel
-    /// sections per step: what limits scaling on small systems is synchronisation).
-    /// The force pass (see [`crate::forces`]); with `kick`, the grains' final half kick, and
-    /// with `drift` also the next step's first half kick and drift, returning the grains'
-    /// largest squared displacement since the last list build.
+    /// gives the grains their final half kick and screens them for the guard, and with `drift`
+    /// the next step's first half kick and drift, returning the grains' largest squared
+    /// displacement since the last list build (fewer parallel sections per step: what limits
+    /// scaling on small systems is synchronisation).
     fn forces_generic<const F: bool, const R: bool, const E: bool>(&mut self, kick: Option<f64>, drift: bool, exec: Exec) -> f64 {
         let w = &mut self.work;
         let s = &mut self.state;
         // the fused drift reads the list's reference positions while the pass holds the list
         let ref_pos = std::mem::take(&mut w.nl.ref_pos);
-        let fresh = ref_pos.len() == s.pos.len();
         let inp = PassInput {
             k: PairConsts {
                 lx: s.config.lx,
@@ -851,15 +843,7 @@ impl Engine {
             inv_mass: &w.inv_mass,
             inv_inertia: &w.inv_inertia,
             kick,
-            drift: (drift && kick.is_some()).then(|| DriftConsts {
-                h: 0.5 * s.config.dt,
-                dt: s.config.dt,
-                lx: s.config.lx,
-                ly: s.config.ly,
-                inv_mass: &w.inv_mass,
-                inv_inertia: &w.inv_inertia,
-                ref_pos: fresh.then_some(&ref_pos[..]),
-            }),
+            drift: (drift && kick.is_some()).then(|| DriftConsts::new(&s.config, &w.inv_mass, &w.inv_inertia, &ref_pos, s.pos.len())),
             z_bounds: s.z_bounds(),
             gravity: s.config.gravity,
         };

@@ -119,6 +119,9 @@ pub(crate) struct PassInput<'a> {
 /// A grain the final kick found bad: (index, kind, z).
 pub(crate) type Bad = (usize, u8, f64);
 
+/// No bad grain.
+pub(crate) const NO_BAD: Bad = (usize::MAX, 0, 0.0);
+
 /// Results of the pass.
 pub(crate) struct PassOutcome {
     pub stats: StepStats,
@@ -274,10 +277,11 @@ pub(crate) fn split_at_offsets<'s, T>(mut v: &'s mut [T], cuts: impl Iterator<It
     out
 }
 
-/// The ranges' pieces of the spring list; empty pieces for a frictionless system (no history).
-fn springs<'s, const F: bool>(xi: &'s mut [Vec3], cuts: impl Iterator<Item = (usize, usize)>) -> Vec<&'s mut [Vec3]> {
-    if F {
-        split_at_offsets(xi, cuts)
+/// The pieces of `v` for `cuts` when `used`, else as many empty pieces (the spring list of a
+/// frictionless system, the drift buffer of a pass that does not drift).
+fn pieces_if<'s>(used: bool, v: &'s mut [Vec3], cuts: impl Iterator<Item = (usize, usize)>) -> Vec<&'s mut [Vec3]> {
+    if used {
+        split_at_offsets(v, cuts)
     } else {
         cuts.map(|_| <&mut [Vec3]>::default()).collect()
     }
@@ -643,7 +647,7 @@ impl RangeJob<'_> {
         let (a, b, ng) = (self.a, self.b, sh.ng);
         let RangeJob { x_next, img, f, t, v, o, body: bo, pf, xi: xr, diss: dr, lanes, .. } = self;
         let mut acc = StepStats::empty();
-        let mut bad: Bad = (usize::MAX, 0, 0.0);
+        let mut bad = NO_BAD;
         let base = sh.start[a] as usize;
         // foreign contributions first: they have the lowest pair ids (the first range has none)
         if a == 0 {
@@ -827,7 +831,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         let shares = &buf.foreign_rows;
         let mut slots = split_at_offsets(&mut buf.foreign[..], shares.iter().map(span)).into_iter();
         let mut pfs = split_at_offsets(&mut buf.pair_force[..], shares.iter().map(span)).into_iter();
-        let mut xs = springs::<F>(xi, shares.iter().map(span)).into_iter();
+        let mut xs = pieces_if(F, xi, shares.iter().map(span)).into_iter();
         let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
         let jobs: Vec<ForeignJob> = shares
             .iter()
@@ -851,8 +855,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let (omega_g, omega_b) = omega.split_at_mut(ng);
     let bodies = (&*vel_b, &*omega_b);
     let gr = ranges.iter().copied();
-    let next = if drifts { &mut buf.next_pos[..ng] } else { &mut [][..] };
-    let mut nexts = if drifts { split_at_offsets(next, gr.clone()) } else { gr.clone().map(|_| <&mut [Vec3]>::default()).collect() }.into_iter();
+    let mut nexts = pieces_if(drifts, &mut buf.next_pos, gr.clone()).into_iter();
     let mut imgs = split_at_offsets(&mut image[..ng], gr.clone()).into_iter();
     let mut fs = split_at_offsets(&mut force[..ng], gr.clone()).into_iter();
     let mut ts = split_at_offsets(&mut torque[..ng], gr.clone()).into_iter();
@@ -861,7 +864,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let mut ds = split_at_offsets(&mut buf.diss_row[..], gr.clone()).into_iter();
     let mut bs = split_at_offsets(&mut buf.body[..], ranges.iter().map(span)).into_iter();
     let mut pfs = split_at_offsets(&mut buf.pair_force[..], ranges.iter().map(span)).into_iter();
-    let mut xs = springs::<F>(xi, ranges.iter().map(span)).into_iter();
+    let mut xs = pieces_if(F, xi, ranges.iter().map(span)).into_iter();
     let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
     let jobs: Vec<RangeJob> = ranges
         .iter()
@@ -882,7 +885,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         })
         .collect();
     let foreign = &buf.foreign[..];
-    let mut bad: Bad = (usize::MAX, 0, 0.0);
+    let mut bad = NO_BAD;
     let mut range_seconds = Vec::with_capacity(ranges.len());
     let mut drift_disp2 = 0.0f64;
     for (st, b, secs, d2) in exec.map(jobs, |job| job.run::<F, R, E>(&sh, foreign, bodies)) {

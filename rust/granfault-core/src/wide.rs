@@ -58,16 +58,23 @@ fn head_mask(rem: usize) -> u8 {
     }
 }
 
-/// Minimum image as in [`crate::math::min_image`]: d − l where d > l/2, d + l where d < −l/2.
+/// 3 × the indices: the offsets (in doubles) of their `Vec3`.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-unsafe fn min_image8(d: __m512d, l: f64) -> __m512d {
-    let half = _mm512_set1_pd(0.5 * l);
+unsafe fn times3(x: __m256i) -> __m256i {
+    _mm256_add_epi32(_mm256_slli_epi32::<1>(x), x)
+}
+
+/// Minimum image as in [`crate::math::min_image`], with per-lane box lengths `l`: d − l where
+/// d > l/2, d + l where d < −l/2 (∞ leaves a lane as it is).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn min_image(d: __m512d, l: __m512d) -> __m512d {
+    let half = _mm512_mul_pd(_mm512_set1_pd(0.5), l);
     let up = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(d, half);
-    let down = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(d, _mm512_set1_pd(-0.5 * l));
-    let lv = _mm512_set1_pd(l);
-    let r = _mm512_mask_blend_pd(down, d, _mm512_add_pd(d, lv));
-    _mm512_mask_blend_pd(up, r, _mm512_sub_pd(d, lv))
+    let down = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(d, _mm512_mul_pd(_mm512_set1_pd(-0.5), l));
+    let r = _mm512_mask_add_pd(d, down, d, l);
+    _mm512_mask_sub_pd(r, up, d, l)
 }
 
 /// Screen the listed pairs `p0..p1` (whole rows): append the touching ones whose second member
@@ -87,6 +94,7 @@ pub(crate) unsafe fn screen_span<const F: bool>(s: &SpanInput, (p0, p1): (usize,
     let pb = s.pos.as_ptr() as *const f64;
     let rb = s.radius.as_ptr();
     let lim = _mm256_set1_epi32(limit as i32);
+    let (lx, ly) = (_mm512_set1_pd(s.lx), _mm512_set1_pd(s.ly));
     let step = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     let mut n = out.n;
     let mut p = p0;
@@ -94,11 +102,10 @@ pub(crate) unsafe fn screen_span<const F: bool>(s: &SpanInput, (p0, p1): (usize,
         let m = head_mask(p1 - p);
         let jv = _mm256_maskz_loadu_epi32(m, s.nbr.as_ptr().add(p) as *const i32);
         let iv = _mm256_maskz_loadu_epi32(m, s.first.as_ptr().add(p) as *const i32);
-        let j3 = _mm256_add_epi32(_mm256_slli_epi32::<1>(jv), jv);
-        let i3 = _mm256_add_epi32(_mm256_slli_epi32::<1>(iv), iv);
+        let (i3, j3) = (times3(iv), times3(jv));
         let g = |idx: __m256i, c: usize| _mm512_mask_i32gather_pd::<8>(zero, m, idx, pb.add(c));
-        let dx = min_image8(_mm512_sub_pd(g(i3, 0), g(j3, 0)), s.lx);
-        let dy = min_image8(_mm512_sub_pd(g(i3, 1), g(j3, 1)), s.ly);
+        let dx = min_image(_mm512_sub_pd(g(i3, 0), g(j3, 0)), lx);
+        let dy = min_image(_mm512_sub_pd(g(i3, 1), g(j3, 1)), ly);
         let dz = _mm512_sub_pd(g(i3, 2), g(j3, 2));
         let ri = _mm512_mask_i32gather_pd::<8>(zero, m, iv, rb);
         let rj = _mm512_mask_i32gather_pd::<8>(zero, m, jv, rb);
@@ -140,7 +147,6 @@ pub(crate) unsafe fn screen_span<const F: bool>(s: &SpanInput, (p0, p1): (usize,
 /// The CPU has AVX-512 F/VL/DQ; every index is in bounds and [`fits`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
-#[allow(clippy::too_many_arguments)]
 pub(crate) unsafe fn gather<const F: bool, const R: bool>(
     l: &mut Lanes,
     (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]),
@@ -157,7 +163,6 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
         let m = head_mask(l.n - q);
         let iv = _mm256_maskz_loadu_epi32(m, l.i.as_ptr().add(q) as *const i32);
         let jv = _mm256_maskz_loadu_epi32(m, l.j.as_ptr().add(q) as *const i32);
-        let times3 = |x: __m256i| _mm256_add_epi32(_mm256_slli_epi32::<1>(x), x);
         let (ia, ja) = (times3(_mm256_sub_epi32(iv, av)), times3(_mm256_sub_epi32(jv, av)));
         let g = |b: *const f64, idx: __m256i, c: usize| _mm512_mask_i32gather_pd::<8>(zero, m, idx, b.add(c));
         let st = |dst: &mut [f64; crate::lanes::CAP], x: __m512d| _mm512_mask_storeu_pd(dst.as_mut_ptr().add(q), m, x);
@@ -194,10 +199,10 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
     }
 }
 
-/// Per register of 8 doubles of an array of `Vec3` (24 doubles for 8 spheres), the component of
-/// each lane: 0 = x, 1 = y, 2 = z.
-const fn component(r: usize, k: usize) -> usize {
-    (8 * r + k) % 3
+/// Lane `k` of register `r` of 8 consecutive `Vec3` (24 doubles, 3 registers): (the sphere,
+/// its component 0 = x, 1 = y, 2 = z).
+const fn lane(r: usize, k: usize) -> (usize, usize) {
+    ((8 * r + k) / 3, (8 * r + k) % 3)
 }
 
 /// [`DriftConsts::grain`](crate::drift::DriftConsts::grain) over 8 grains at a time, the
@@ -218,19 +223,34 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
     let n = x.len();
     let xp = x.as_mut_ptr() as *mut f64;
     let src = from.map_or(xp as *const f64, |s| s.as_ptr() as *const f64);
-    let lane_len = |r: usize, lx: f64, ly: f64, lz: f64| {
-        let mut a = [0.0f64; 8];
-        for (q, e) in a.iter_mut().enumerate() {
-            *e = [lx, ly, lz][component(r, q)];
+    // per register: each lane's box length (∞ for z), the lanes of x and y (z is not periodic),
+    // the grain of each lane (to spread per-grain factors)
+    let (mut box_len, mut periodic, mut spread) = ([_mm512_setzero_pd(); 3], [0u8; 3], [_mm512_setzero_si512(); 3]);
+    for r in 0..3 {
+        let (mut len, mut grain) = ([0.0f64; 8], [0i64; 8]);
+        for q in 0..8 {
+            let (g, c) = lane(r, q);
+            len[q] = [k.lx, k.ly, f64::INFINITY][c];
+            grain[q] = g as i64;
+            periodic[r] |= ((c < 2) as u8) << q;
         }
-        _mm512_loadu_pd(a.as_ptr())
-    };
-    let inf = f64::INFINITY;
-    let box_len = [lane_len(0, k.lx, k.ly, inf), lane_len(1, k.lx, k.ly, inf), lane_len(2, k.lx, k.ly, inf)];
-    // lanes of x and y (z is not periodic)
-    let periodic = [0b1101_1011u8, 0b1011_0110, 0b0110_1101];
-    // grain of each lane of the three registers, to spread per-grain factors
-    let spread = [_mm512_setr_epi64(0, 0, 0, 1, 1, 1, 2, 2), _mm512_setr_epi64(2, 3, 3, 3, 4, 4, 4, 5), _mm512_setr_epi64(5, 5, 6, 6, 6, 7, 7, 7)];
+        (box_len[r], spread[r]) = (_mm512_loadu_pd(len.as_ptr()), _mm512_loadu_epi64(grain.as_ptr()));
+    }
+    // component c of grains 0..8 out of the three registers: element 3q + c, from the first two
+    // below 16 (two-source permute), else from the third
+    let picks: [(__m512i, __m512i, u8); 3] = std::array::from_fn(|c| {
+        let (mut lo, mut hi, mut third) = ([0i64; 8], [0i64; 8], 0u8);
+        for q in 0..8 {
+            let e = 3 * q + c;
+            if e < 16 {
+                lo[q] = e as i64;
+            } else {
+                hi[q] = (e - 16) as i64;
+                third |= 1 << q;
+            }
+        }
+        (_mm512_loadu_epi64(lo.as_ptr()), _mm512_loadu_epi64(hi.as_ptr()), third)
+    });
     let (h, dt) = (_mm512_set1_pd(k.h), _mm512_set1_pd(k.dt));
     let zero = _mm512_setzero_pd();
     let mut acc = zero;
@@ -267,7 +287,7 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
             down |= (dn as u32) << (8 * r);
             if let Some(refp) = k.ref_pos {
                 let d = _mm512_sub_pd(xr, _mm512_maskz_loadu_pd(mr[r], (refp.as_ptr().add(base + g) as *const f64).add(8 * r)));
-                let d = min_image_lanes(d, box_len[r]);
+                let d = min_image(d, box_len[r]);
                 d2[r] = _mm512_mul_pd(d, d);
             }
         }
@@ -281,20 +301,8 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
         if k.ref_pos.is_some() {
             // x², y², z² of grains 0..8 out of the interleaved squares
             let pick = |c: usize| {
-                // element 3q + c of the 24: from the first two registers below 16, else the third
-                let (mut lo, mut hi, mut third) = ([0i64; 8], [0i64; 8], 0u8);
-                for q in 0..8 {
-                    let e = 3 * q + c;
-                    if e < 16 {
-                        lo[q] = e as i64;
-                    } else {
-                        hi[q] = (e - 16) as i64;
-                        third |= 1 << q;
-                    }
-                }
-                let a = _mm512_permutex2var_pd(d2[0], _mm512_loadu_epi64(lo.as_ptr()), d2[1]);
-                let b = _mm512_permutexvar_pd(_mm512_loadu_epi64(hi.as_ptr()), d2[2]);
-                _mm512_mask_blend_pd(third, a, b)
+                let (lo, hi, third) = picks[c];
+                _mm512_mask_blend_pd(third, _mm512_permutex2var_pd(d2[0], lo, d2[1]), _mm512_permutexvar_pd(hi, d2[2]))
             };
             let s = _mm512_add_pd(_mm512_add_pd(pick(0), pick(1)), pick(2));
             // max(s, acc) keeps acc where s is NaN, as f64::max
@@ -306,17 +314,6 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
         return f64::INFINITY;
     }
     _mm512_reduce_max_pd(acc)
-}
-
-/// Minimum image with per-lane box lengths (∞ leaves a lane as it is).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-unsafe fn min_image_lanes(d: __m512d, l: __m512d) -> __m512d {
-    let half = _mm512_mul_pd(_mm512_set1_pd(0.5), l);
-    let up = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(d, half);
-    let down = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(d, _mm512_mul_pd(_mm512_set1_pd(-0.5), l));
-    let r = _mm512_mask_add_pd(d, down, d, l);
-    _mm512_mask_sub_pd(r, up, d, l)
 }
 
 #[cfg(all(test, target_arch = "x86_64"))]
