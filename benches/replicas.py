@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import platform
 import time
 
 import granfault as gf
@@ -32,6 +34,8 @@ def main() -> None:
     ap.add_argument("--lammps", action="store_true", help="also time the replica in LAMMPS")
     args = ap.parse_args()
 
+    print(f"# benches/replicas.py --replicas {args.replicas} --t {args.t}{' --lammps' if args.lammps else ''}, "
+          f"{time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()}, {os.cpu_count()} cpus")
     params = FaultParams(lx=8, ly=8, width=6, prestretch=0.9, seed=1)
     t0 = time.perf_counter()
     fault = gf.Fault.from_params(params, threads=2)
