@@ -37,10 +37,10 @@ use crate::engine::StepStats;
 use crate::math::{min_image, Vec3};
 use crate::neighbor::NeighborList;
 use crate::state::State;
-use crate::isa::isa_versions;
+use crate::isa::{isa_versions, Isa};
 use crate::lanes::{law_lanes_isa, Lanes, CAP, LANES};
 use crate::team::Team;
-use crate::wide;
+use crate::{wide, wide4};
 
 /// One evaluated pair, kept for a later consumer (foreign and grain–body pairs).
 #[derive(Debug, Clone, Copy, Default)]
@@ -75,7 +75,8 @@ pub(crate) struct ForceBuffers {
     /// Energy dissipated per grain row (energy books only), summed in row order.
     pub diss_row: Vec<f64>,
     /// Force on i of every touching pair at the last evaluation, by pair id (what
-    /// `Engine::contacts` reports; entries of pairs not touching are stale).
+    /// `Engine::contacts` reports; entries of pairs not touching are stale). Written only by a
+    /// pass that does not drift: one that does is never the last before the state is read.
     pub pair_force: Vec<Vec3>,
     /// Lanes, one per job of the sections (scratch).
     pub lanes: Vec<Box<Lanes>>,
@@ -278,12 +279,21 @@ pub(crate) fn split_at_offsets<'s, T>(mut v: &'s mut [T], cuts: impl Iterator<It
 }
 
 /// The pieces of `v` for `cuts` when `used`, else as many empty pieces (the spring list of a
-/// frictionless system, the drift buffer of a pass that does not drift).
+/// frictionless system, the drift buffer of a pass that does not drift, the pair forces of
+/// one that does).
 fn pieces_if<'s>(used: bool, v: &'s mut [Vec3], cuts: impl Iterator<Item = (usize, usize)>) -> Vec<&'s mut [Vec3]> {
     if used {
         split_at_offsets(v, cuts)
     } else {
         cuts.map(|_| <&mut [Vec3]>::default()).collect()
+    }
+}
+
+/// Keep a pair's force for `Engine::contacts` (`pf` is empty when the pass does not keep them).
+#[inline(always)]
+fn keep_force(pf: &mut [Vec3], at: usize, force: Vec3) {
+    if let Some(x) = pf.get_mut(at) {
+        *x = force;
     }
 }
 
@@ -311,8 +321,9 @@ struct Shared<'s> {
     radius: &'s [f64],
     mass: &'s [f64],
     cuts: &'s [(u32, u32)],
-    /// Fill the lanes with the AVX-512 loops of [`crate::wide`].
-    wide: bool,
+    /// The loops that fill the lanes: AVX-512 ([`crate::wide`]), AVX2 ([`crate::wide4`]), or
+    /// `Base`, the scalar ones here.
+    fill: Isa,
 }
 
 /// Listed pairs screened per batch (the touching ones of a batch are then evaluated together).
@@ -518,15 +529,21 @@ fn fill_lanes<const F: bool, const R: bool>(
     (a, base): (usize, usize),
 ) {
     #[cfg(target_arch = "x86_64")]
-    if sh.wide {
+    if sh.fill != Isa::Base {
         let k = sh.k;
         let span = wide::SpanInput { nbr: sh.nbr, first: sh.first, pos: sh.pos, radius: sh.radius, lx: k.lx, ly: k.ly };
         let (p0, p1) = (sh.start[r0] as usize, sh.start[r1] as usize);
-        // SAFETY: `wide` is set only when the CPU has AVX-512 and the indices fit; the block
-        // holds at most CAP listed pairs, and every index comes from the list
+        let (uniform, masses) = (k.uniform.map(|u| u.0), (k.inv_m, k.gg.damp, k.gg.kn));
+        // SAFETY: `fill` names an instruction set only when the CPU has it and the indices
+        // fit; the block holds at most CAP listed pairs, and every index comes from the list
         unsafe {
-            wide::screen_span::<F>(&span, (p0, p1), limit as u32, xi, base, l);
-            wide::gather::<F, R>(l, (v, o, xi), a, base, k.uniform.map(|u| u.0), (k.inv_m, k.gg.damp, k.gg.kn));
+            if sh.fill == Isa::Avx512 {
+                wide::screen_span::<F>(&span, (p0, p1), limit as u32, xi, base, l);
+                wide::gather::<F, R>(l, (v, o, xi), a, base, uniform, masses);
+            } else {
+                wide4::screen_span::<F>(&span, (p0, p1), limit as u32, xi, base, l);
+                wide4::gather::<F, R>(l, (v, o, xi), a, base, uniform, masses);
+            }
         }
         return;
     }
@@ -592,7 +609,7 @@ impl ForeignJob<'_> {
                         let x = spring_at::<F>(xi, p - base, &mut scratch);
                         let c = sh.law::<F, R, E, false>(t, me, (j, vel[j], omega[j]), x, &mut acc);
                         slots[p - base] = Slot { o: c, touching: true };
-                        pf[p - base] = c.force;
+                        keep_force(pf, p - base, c.force);
                     }
                 }
                 continue;
@@ -604,7 +621,7 @@ impl ForeignJob<'_> {
                 let (p, i, j) = (lanes.p[k] as usize, lanes.i[k] as usize, lanes.j[k] as usize);
                 let c = lane_out::<F, R, E>(sh, lanes, k, (i, vel[i], omega[i]), (j, vel[j], omega[j]), xi, base, &mut acc);
                 slots[p - base] = Slot { o: c, touching: true };
-                pf[p - base] = c.force;
+                keep_force(pf, p - base, c.force);
             }
         }
         acc
@@ -703,7 +720,7 @@ impl RangeJob<'_> {
                 while k < lanes.n && lanes.i[k] as usize == i {
                     let (p, j) = (lanes.p[k] as usize, lanes.j[k] as usize);
                     let c = lane_out::<F, R, E>(sh, lanes, k, (i, v[i - a], o[i - a]), (j, v[j - a], o[j - a]), xr, base, &mut acc);
-                    pf[p - base] = c.force;
+                    keep_force(pf, p - base, c.force);
                     add_to::<F>(&mut fi, &mut ti, &c, ri, false);
                     add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
                     di += c.dissipated;
@@ -718,7 +735,7 @@ impl RangeJob<'_> {
                             let j = sh.nbr[p] as usize;
                             let x = spring_at::<F>(xr, p - base, &mut scratch);
                             let c = sh.law::<F, R, E, false>(tp, me, (j, v[j - a], o[j - a]), x, &mut acc);
-                            pf[p - base] = c.force;
+                            keep_force(pf, p - base, c.force);
                             add_to::<F>(&mut fi, &mut ti, &c, ri, false);
                             add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
                             di += c.dissipated;
@@ -744,7 +761,7 @@ impl RangeJob<'_> {
                         let x = spring_at::<F>(xr, p - base, &mut scratch);
                         let c = sh.law::<F, R, E, true>(tp, me, (j, vel_b[j - ng], omega_b[j - ng]), x, &mut acc);
                         bo[p - base] = Slot { o: c, touching: true };
-                        pf[p - base] = c.force;
+                        keep_force(pf, p - base, c.force);
                         add_to::<F>(&mut fi, &mut ti, &c, ri, false);
                         di += c.dissipated;
                     }
@@ -811,7 +828,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         radius,
         mass,
         cuts: &buf.cuts,
-        wide: crate::isa::isa() == crate::isa::Isa::Avx512 && wide::fits(pos.len(), npairs),
+        fill: if wide::fits(pos.len(), npairs) { crate::isa::isa() } else { Isa::Base },
     };
     buf.foreign.resize(npairs, Slot::default());
     buf.body.resize(npairs, Slot::default());
@@ -830,7 +847,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     if ranges.len() > 1 {
         let shares = &buf.foreign_rows;
         let mut slots = split_at_offsets(&mut buf.foreign[..], shares.iter().map(span)).into_iter();
-        let mut pfs = split_at_offsets(&mut buf.pair_force[..], shares.iter().map(span)).into_iter();
+        let mut pfs = pieces_if(!drifts, &mut buf.pair_force, shares.iter().map(span)).into_iter();
         let mut xs = pieces_if(F, xi, shares.iter().map(span)).into_iter();
         let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
         let jobs: Vec<ForeignJob> = shares
@@ -863,7 +880,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let mut os = split_at_offsets(omega_g, gr.clone()).into_iter();
     let mut ds = split_at_offsets(&mut buf.diss_row[..], gr.clone()).into_iter();
     let mut bs = split_at_offsets(&mut buf.body[..], ranges.iter().map(span)).into_iter();
-    let mut pfs = split_at_offsets(&mut buf.pair_force[..], ranges.iter().map(span)).into_iter();
+    let mut pfs = pieces_if(!drifts, &mut buf.pair_force, ranges.iter().map(span)).into_iter();
     let mut xs = pieces_if(F, xi, ranges.iter().map(span)).into_iter();
     let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
     let jobs: Vec<RangeJob> = ranges

@@ -24,6 +24,7 @@ mod forces;
 pub mod isa;
 mod lanes;
 mod wide;
+mod wide4;
 mod team;
 pub mod error;
 pub mod math;

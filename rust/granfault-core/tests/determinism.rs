@@ -104,7 +104,8 @@ fn corrupted_or_truncated_snapshots_are_refused() {
 fn how_the_steps_are_called_changes_no_bit() {
     // one call, calls of odd sizes, and a recorder sampling every 7 steps: a step's drift is
     // done by the pass before it only when nothing reads the state in between, so every way of
-    // calling must give the same states and the same samples
+    // calling must give the same states and the same samples; the pair forces `contacts`
+    // reports are kept only by a pass that does not drift, and must be those of the last step
     let mut s = slab(10.0, 6, 5);
     s.config.track_energy = true;
     let names: Vec<String> = ["step", "ke_trans", "ke_rot", "energy", "contacts_gg"].map(String::from).to_vec();
@@ -132,8 +133,24 @@ fn how_the_steps_are_called_changes_no_bit() {
         }
         assert!(one.neighbor_builds() > 1, "the test should cross list rebuilds");
         let base = one.export_state();
+        let contact_bits = |e: &granfault_core::Engine| {
+            e.contacts().into_iter().map(|(i, j, d, f)| (i, j, d.to_bits(), f.to_array().map(f64::to_bits))).collect::<Vec<_>>()
+        };
+        let contacts = contact_bits(&one);
+        assert!(contacts.len() > 100);
         for (name, e) in [("pieces", &pieces), ("sampled", &sampled), ("step by step", &reference)] {
             assert!(same_bits(&base, &e.export_state()), "{name} on {threads} threads differs from one call");
+            assert!(contact_bits(e) == contacts, "{name}'s contacts on {threads} threads differ");
+        }
+        // and they add up to the forces on the grains (gravity is off in the slab)
+        let st = one.export_state();
+        let mut sum = vec![granfault_core::Vec3::ZERO; st.pos.len()];
+        for (i, j, _, f) in one.contacts() {
+            sum[i as usize] += f;
+            sum[j as usize] -= f;
+        }
+        for g in 0..st.n_grains {
+            assert!((sum[g] - st.force[g]).length() <= 1e-12 * (1.0 + st.force[g].length()), "grain {g}: {} against {}", sum[g], st.force[g]);
         }
         let cols = |e: &granfault_core::Engine| e.recorder().unwrap().columns.iter().map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>()).collect::<Vec<_>>();
         assert_eq!(cols(&sampled), cols(&reference), "samples on {threads} threads");

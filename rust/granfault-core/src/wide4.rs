@@ -1,0 +1,242 @@
+//! AVX2 versions of [`crate::wide`]'s two lane-filling loops, for CPUs without AVX-512: four
+//! pairs at a time. AVX2 has no compress-store and its gathers are slow on the AMD cores this
+//! runs on, so each sphere's `Vec3` is loaded as one register (x, y, z, 0), four of them are
+//! transposed into x, y and z registers, and the touching pairs are moved to the front of each
+//! register by a permute looked up from the 4-bit mask, then stored whole (the lanes beyond
+//! the count are scratch). The springs of non-touching pairs are cleared by blends.
+//!
+//! Same IEEE operations in the same order as the scalar loops of [`crate::forces`] (minimum
+//! image by selects, |d|² as (x² + y²) + z², m_eff as 1/(1/m_i + 1/m_j)), so the same bits: the
+//! state fingerprints of `tests/isa.rs` compare every instruction set, and the unit test below
+//! compares these loops with the scalar ones lane by lane.
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::*;
+
+use crate::lanes::{Lanes, CAP};
+use crate::math::Vec3;
+use crate::wide::SpanInput;
+
+// Whole 4-lane stores at a count n ≤ (pairs screened so far) stay inside arrays of CAP.
+const _: () = assert!(CAP % 4 == 0);
+
+/// Per 4-bit mask: the 32-bit indices of a permute that moves the 64-bit elements of the set
+/// bits to the front, in order (`.0`), and those that do it for 32-bit elements (`.1`).
+const fn compress_tables() -> [([i32; 8], [i32; 8]); 16] {
+    let mut t = [([0i32; 8], [0i32; 8]); 16];
+    let mut m = 0;
+    while m < 16 {
+        let (mut k, mut b) = (0, 0);
+        while b < 4 {
+            if m & (1 << b) != 0 {
+                t[m].0[2 * k] = 2 * b as i32;
+                t[m].0[2 * k + 1] = 2 * b as i32 + 1;
+                t[m].1[k] = b as i32;
+                k += 1;
+            }
+            b += 1;
+        }
+        m += 1;
+    }
+    t
+}
+static COMPRESS: [([i32; 8], [i32; 8]); 16] = compress_tables();
+
+/// Per 4-bit mask of pairs: all ones in the doubles of their springs among the 12 doubles of
+/// four consecutive springs (three registers).
+const fn clear_table() -> [[i64; 12]; 16] {
+    let mut t = [[0i64; 12]; 16];
+    let mut m = 0;
+    while m < 16 {
+        let mut e = 0;
+        while e < 12 {
+            if m & (1 << (e / 3)) != 0 {
+                t[m][e] = -1;
+            }
+            e += 1;
+        }
+        m += 1;
+    }
+    t
+}
+static CLEAR: [[i64; 12]; 16] = clear_table();
+
+/// The `Vec3` at `p` as (x, y, z, 0) (a masked load: never reads past z).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn xyz(p: *const f64) -> __m256d {
+    _mm256_maskload_pd(p, _mm256_setr_epi64x(-1, -1, -1, 0))
+}
+
+/// Four (x, y, z, ·) registers as the registers of their x, y and z.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn transpose(a: __m256d, b: __m256d, c: __m256d, d: __m256d) -> (__m256d, __m256d, __m256d) {
+    let (ab_xz, ab_y) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+    let (cd_xz, cd_y) = (_mm256_unpacklo_pd(c, d), _mm256_unpackhi_pd(c, d));
+    (
+        _mm256_permute2f128_pd::<0x20>(ab_xz, cd_xz),
+        _mm256_permute2f128_pd::<0x20>(ab_y, cd_y),
+        _mm256_permute2f128_pd::<0x31>(ab_xz, cd_xz),
+    )
+}
+
+/// The four `Vec3` at offsets `at` (in `Vec3`) from `b`, transposed.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn load4(b: *const f64, at: [i32; 4]) -> (__m256d, __m256d, __m256d) {
+    let g = |k: usize| xyz(b.add(3 * at[k] as usize));
+    transpose(g(0), g(1), g(2), g(3))
+}
+
+/// Minimum image as in [`crate::math::min_image`]: d − l where d > l/2, d + l where d < −l/2.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn min_image(d: __m256d, l: __m256d) -> __m256d {
+    let up = _mm256_cmp_pd::<_CMP_GT_OQ>(d, _mm256_mul_pd(_mm256_set1_pd(0.5), l));
+    let down = _mm256_cmp_pd::<_CMP_LT_OQ>(d, _mm256_mul_pd(_mm256_set1_pd(-0.5), l));
+    let r = _mm256_blendv_pd(d, _mm256_add_pd(d, l), down);
+    _mm256_blendv_pd(r, _mm256_sub_pd(d, l), up)
+}
+
+/// The 32-bit lanes below `rem` (all four from 4 on) as a mask, and as bits.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn head(rem: usize) -> (__m128i, i32) {
+    let r = rem.min(4);
+    (_mm_cmpgt_epi32(_mm_set1_epi32(r as i32), _mm_setr_epi32(0, 1, 2, 3)), (1 << r) - 1)
+}
+
+/// The four 32-bit lanes of `x` as an array.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn lanes4(x: __m128i) -> [i32; 4] {
+    let mut a = [0i32; 4];
+    _mm_storeu_si128(a.as_mut_ptr() as *mut __m128i, x);
+    a
+}
+
+/// [`crate::wide::screen_span`] four pairs at a time: append the touching pairs of `p0..p1`
+/// (whole rows) whose second member is below `limit` to `out` and clear the springs (`xi`
+/// from pair `base`; untouched without friction `F`) of the pairs that do not touch.
+///
+/// # Safety
+/// The CPU has AVX2; `out.n` plus `p1 − p0` rounded up to 4 is at most [`CAP`]; every index
+/// is in bounds and fits an `i32` times 3.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub(crate) unsafe fn screen_span<const F: bool>(s: &SpanInput, (p0, p1): (usize, usize), limit: u32, xi: &mut [Vec3], base: usize, out: &mut Lanes) {
+    debug_assert!(out.n + (p1 - p0).next_multiple_of(4) <= CAP);
+    debug_assert!(!F || p1 - base <= xi.len());
+    let (pb, rb) = (s.pos.as_ptr() as *const f64, s.radius.as_ptr());
+    let (lx, ly) = (_mm256_set1_pd(s.lx), _mm256_set1_pd(s.ly));
+    let lim = _mm_set1_epi32(limit as i32);
+    let zero = _mm256_setzero_pd();
+    let mut n = out.n;
+    let mut p = p0;
+    while p < p1 {
+        let (on, bits) = head(p1 - p);
+        // lanes past the span read sphere 0 and are masked out below
+        let jv = _mm_maskload_epi32(s.nbr.as_ptr().add(p) as *const i32, on);
+        let iv = _mm_maskload_epi32(s.first.as_ptr().add(p) as *const i32, on);
+        let (ia, ja) = (lanes4(iv), lanes4(jv));
+        let (xi_, yi, zi) = load4(pb, ia);
+        let (xj, yj, zj) = load4(pb, ja);
+        let dx = min_image(_mm256_sub_pd(xi_, xj), lx);
+        let dy = min_image(_mm256_sub_pd(yi, yj), ly);
+        let dz = _mm256_sub_pd(zi, zj);
+        let rad = |a: [i32; 4]| _mm256_setr_pd(*rb.add(a[0] as usize), *rb.add(a[1] as usize), *rb.add(a[2] as usize), *rb.add(a[3] as usize));
+        let (ri, rj) = (rad(ia), rad(ja));
+        let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
+        let rs = _mm256_add_pd(ri, rj);
+        let touching = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(rs, rs))) & bits;
+        let keep = (touching & _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(lim, jv)))) as usize;
+        let (c64, c32) = (&COMPRESS[keep].0, &COMPRESS[keep].1);
+        let (c64, c32) = (_mm256_loadu_si256(c64.as_ptr() as *const __m256i), _mm256_loadu_si256(c32.as_ptr() as *const __m256i));
+        let put = |dst: *mut f64, x: __m256d| _mm256_storeu_pd(dst, _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(x), c64)));
+        let put32 = |dst: *mut u32, x: __m128i| _mm_storeu_si128(dst as *mut __m128i, _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(x), c32)));
+        put32(out.p.as_mut_ptr().add(n), _mm_add_epi32(_mm_set1_epi32(p as i32), _mm_setr_epi32(0, 1, 2, 3)));
+        put32(out.i.as_mut_ptr().add(n), iv);
+        put32(out.j.as_mut_ptr().add(n), jv);
+        put(out.dx.as_mut_ptr().add(n), dx);
+        put(out.dy.as_mut_ptr().add(n), dy);
+        put(out.dz.as_mut_ptr().add(n), dz);
+        put(out.r2.as_mut_ptr().add(n), r2);
+        put(out.ri.as_mut_ptr().add(n), ri);
+        put(out.rj.as_mut_ptr().add(n), rj);
+        n += keep.count_ones() as usize;
+        let clear = (bits & !touching) as usize;
+        if F && clear != 0 {
+            let x = xi.as_mut_ptr().add(p - base) as *mut f64;
+            if bits == 0xf {
+                for r in 0..3 {
+                    let m = _mm256_loadu_si256(CLEAR[clear].as_ptr().add(4 * r) as *const __m256i);
+                    let at = x.add(4 * r);
+                    _mm256_storeu_pd(at, _mm256_blendv_pd(_mm256_loadu_pd(at), zero, _mm256_castsi256_pd(m)));
+                }
+            } else {
+                // the span's last pairs: the springs after them are not the span's
+                for k in (0..4).filter(|k| clear & (1 << k) != 0) {
+                    *(x as *mut Vec3).add(k) = Vec3::ZERO;
+                }
+            }
+        }
+        p += 4;
+    }
+    out.n = n;
+}
+
+/// [`crate::wide::gather`] four lanes at a time: the lanes' velocities v_i − v_j, spins (with
+/// rotations `R`), springs (with friction `F`, `xi` from pair `base`) and effective masses;
+/// `v`, `o` hold the spheres from index `a`.
+///
+/// # Safety
+/// The CPU has AVX2; every index of lanes 0..n is in bounds and fits an `i32` times 3.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub(crate) unsafe fn gather<const F: bool, const R: bool>(
+    l: &mut Lanes,
+    (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]),
+    a: usize,
+    base: usize,
+    uniform: Option<(f64, f64)>,
+    (inv_m, damp, kn): (&[f64], f64, f64),
+) {
+    let (vb, ob, xb) = (v.as_ptr() as *const f64, o.as_ptr() as *const f64, xi.as_ptr() as *const f64);
+    let (av, bv) = (_mm_set1_epi32(a as i32), _mm_set1_epi32(base as i32));
+    let mut q = 0;
+    while q < l.n {
+        let (on, _) = head(l.n - q);
+        // lanes past the count read the range's first sphere and pair (offset 0)
+        let rel = |x: &[u32], from: __m128i| lanes4(_mm_and_si128(_mm_sub_epi32(_mm_maskload_epi32(x.as_ptr().add(q) as *const i32, on), from), on));
+        let (ia, ja) = (rel(&l.i, av), rel(&l.j, av));
+        let st = |dst: &mut [f64; CAP], x: __m256d| _mm256_storeu_pd(dst.as_mut_ptr().add(q), x);
+        let (xi_, yi, zi) = load4(vb, ia);
+        let (xj, yj, zj) = load4(vb, ja);
+        st(&mut l.vx, _mm256_sub_pd(xi_, xj));
+        st(&mut l.vy, _mm256_sub_pd(yi, yj));
+        st(&mut l.vz, _mm256_sub_pd(zi, zj));
+        if R {
+            let (x, y, z) = load4(ob, ia);
+            (st(&mut l.oix, x), st(&mut l.oiy, y), st(&mut l.oiz, z));
+            let (x, y, z) = load4(ob, ja);
+            (st(&mut l.ojx, x), st(&mut l.ojy, y), st(&mut l.ojz, z));
+        }
+        if F {
+            let (x, y, z) = load4(xb, rel(&l.p, bv));
+            (st(&mut l.sx, x), st(&mut l.sy, y), st(&mut l.sz, z));
+        }
+        let (meff, dash) = match uniform {
+            Some((me, da)) => (_mm256_set1_pd(me), _mm256_set1_pd(da)),
+            None => {
+                let abs = |x: &[u32]| lanes4(_mm_maskload_epi32(x.as_ptr().add(q) as *const i32, on));
+                let m = |s: [i32; 4]| _mm256_setr_pd(inv_m[s[0] as usize], inv_m[s[1] as usize], inv_m[s[2] as usize], inv_m[s[3] as usize]);
+                let me = _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_add_pd(m(abs(&l.i)), m(abs(&l.j))));
+                (me, _mm256_mul_pd(_mm256_set1_pd(damp), _mm256_sqrt_pd(_mm256_mul_pd(_mm256_set1_pd(kn), me))))
+            }
+        };
+        st(&mut l.meff, meff);
+        st(&mut l.dashpot, dash);
+        q += 4;
+    }
+}
