@@ -289,6 +289,14 @@ fn pieces_if<'s>(used: bool, v: &'s mut [Vec3], cuts: impl Iterator<Item = (usiz
     }
 }
 
+/// Clear a spring unless `touching`, by a mask on its bits and a plain store (a select that
+/// the compiler makes a masked store is slow on AMD cores).
+#[inline(always)]
+fn keep_if(x: &mut Vec3, touching: bool) {
+    let m = (touching as u64).wrapping_neg();
+    *x = Vec3::from_array(x.to_array().map(|c| f64::from_bits(c.to_bits() & m)));
+}
+
 /// Keep a pair's force for `Engine::contacts` (`pf` is empty when the pass does not keep them).
 #[inline(always)]
 fn keep_force(pf: &mut [Vec3], at: usize, force: Vec3) {
@@ -371,8 +379,7 @@ impl Shared<'_> {
             out.r2[n] = r2;
             n += touching as usize;
             if F {
-                let x = &mut xi[p - base];
-                *x = Vec3::select(glam::BVec3::splat(touching), *x, Vec3::ZERO);
+                keep_if(&mut xi[p - base], touching);
             }
         }
         out.n = n;
@@ -398,8 +405,7 @@ impl Shared<'_> {
             (out.dx[n], out.dy[n], out.dz[n], out.r2[n]) = (d.x, d.y, d.z, r2);
             n += touching as usize;
             if F {
-                let x = &mut xi[p - base];
-                *x = Vec3::select(glam::BVec3::splat(touching), *x, Vec3::ZERO);
+                keep_if(&mut xi[p - base], touching);
             }
         }
         out.n = n;
