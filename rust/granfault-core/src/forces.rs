@@ -520,43 +520,51 @@ fn gather<const F: bool, const R: bool>(sh: &Shared, l: &mut Lanes, (v, o, xi): 
     }
 }
 
-/// Fill the lanes with the touching local pairs (second member below `limit`) of rows
-/// `r0..r1` (at most [`CAP`] listed pairs in all) and their inputs; `(v, o)` hold the spheres
-/// from `a`, `xi` the springs from pair `base`.
+/// Append to the lanes the touching pairs of the listed pairs `p0..p1` (whole rows `r0..r1`
+/// when scalar) whose second member is below `limit`; clear the springs (`xi` from pair
+/// `base`) of the span's pairs that do not touch. The lanes need room for `p1 − p0` rounded up
+/// to 4 more.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn fill_lanes<const F: bool, const R: bool>(
-    sh: &Shared,
-    l: &mut Lanes,
-    (r0, r1): (usize, usize),
-    limit: usize,
-    (v, o): (&[Vec3], &[Vec3]),
-    xi: &mut [Vec3],
-    (a, base): (usize, usize),
-) {
+fn screen_span<const F: bool>(sh: &Shared, l: &mut Lanes, (r0, r1): (usize, usize), (p0, p1): (usize, usize), limit: usize, xi: &mut [Vec3], base: usize) {
     #[cfg(target_arch = "x86_64")]
     if sh.fill != Isa::Base {
         let k = sh.k;
         let span = wide::SpanInput { nbr: sh.nbr, first: sh.first, pos: sh.pos, radius: sh.radius, lx: k.lx, ly: k.ly };
-        let (p0, p1) = (sh.start[r0] as usize, sh.start[r1] as usize);
-        let (uniform, masses) = (k.uniform.map(|u| u.0), (k.inv_m, k.gg.damp, k.gg.kn));
         // SAFETY: `fill` names an instruction set only when the CPU has it and the indices
-        // fit; the block holds at most CAP listed pairs, and every index comes from the list
+        // fit; the room is the caller's, and every index comes from the list
         unsafe {
             if sh.fill == Isa::Avx512 {
                 wide::screen_span::<F>(&span, (p0, p1), limit as u32, xi, base, l);
-                wide::gather::<F, R>(l, (v, o, xi), a, base, uniform, masses);
             } else {
                 wide4::screen_span::<F>(&span, (p0, p1), limit as u32, xi, base, l);
-                wide4::gather::<F, R>(l, (v, o, xi), a, base, uniform, masses);
             }
         }
         return;
     }
     for i in r0..r1 {
-        let (lo, hi) = (sh.start[i] as usize, sh.cuts[i].0 as usize);
-        debug_assert!(hi == lo || sh.nbr[hi - 1] < limit as u32);
+        // the pairs of the span in row i, up to the first whose second member is not below `limit`
+        let (lo, hi) = ((sh.start[i] as usize).max(p0), (sh.start[i + 1] as usize).min(p1));
+        let hi = lo + sh.nbr[lo..hi].partition_point(|&j| (j as usize) < limit);
         sh.screen_lanes::<F>(i, lo, hi, xi, base, l);
+    }
+}
+
+/// The lanes' remaining inputs (see [`gather`]), by the loops of [`Shared::fill`].
+#[inline(always)]
+fn gather_lanes<const F: bool, const R: bool>(sh: &Shared, l: &mut Lanes, (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]), a: usize, base: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if sh.fill != Isa::Base {
+        let k = sh.k;
+        let (uniform, masses) = (k.uniform.map(|u| u.0), (k.inv_m, k.gg.damp, k.gg.kn));
+        // SAFETY: as in `screen_span`; the lanes' indices come from the list
+        unsafe {
+            if sh.fill == Isa::Avx512 {
+                wide::gather::<F, R>(l, (v, o, xi), a, base, uniform, masses);
+            } else {
+                wide4::gather::<F, R>(l, (v, o, xi), a, base, uniform, masses);
+            }
+        }
+        return;
     }
     gather::<F, R>(sh, l, (v, o, xi), a, base);
 }
@@ -589,11 +597,11 @@ impl ForeignJob<'_> {
             lanes.n = 0;
             while next < b && lanes.n < LANES {
                 let (q1, q2) = (sh.cuts[next].0 as usize, sh.cuts[next].1 as usize);
-                if lanes.n + (q2 - q1) > CAP {
+                if lanes.n + (q2 - q1).next_multiple_of(4) > CAP {
                     break;
                 }
                 untouch(&mut slots[q1 - base..q2 - base]);
-                sh.screen_lanes::<F>(next, q1, q2, xi, base, lanes);
+                screen_span::<F>(sh, lanes, (next, next + 1), (q1, q2), sh.pos.len(), xi, base);
                 next += 1;
             }
             if next == r0 {
@@ -621,7 +629,7 @@ impl ForeignJob<'_> {
                 continue;
             }
             acc.contacts_gg += lanes.n as u64;
-            gather::<F, R>(sh, lanes, (vel, omega, &*xi), 0, base);
+            gather_lanes::<F, R>(sh, lanes, (vel, omega, &*xi), 0, base);
             law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
             for k in 0..lanes.n {
                 let (p, i, j) = (lanes.p[k] as usize, lanes.i[k] as usize, lanes.j[k] as usize);
@@ -709,7 +717,8 @@ impl RangeJob<'_> {
             if long_row {
                 next += 1;
             } else {
-                fill_lanes::<F, R>(sh, lanes, (r0, next), b, (&*v, &*o), xr, (a, base));
+                screen_span::<F>(sh, lanes, (r0, next), (p0, sh.start[next] as usize), b, xr, base);
+                gather_lanes::<F, R>(sh, lanes, (&*v, &*o, &*xr), a, base);
                 acc.contacts_gg += lanes.n as u64;
                 law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
             }
