@@ -79,9 +79,11 @@ impl DriftJob<'_> {
     #[inline(always)]
     fn run_body<const R: bool>(self, k: &DriftConsts) -> f64 {
         #[cfg(target_arch = "x86_64")]
-        if crate::isa::isa() == crate::isa::Isa::Avx512 {
-            // SAFETY: the CPU has AVX-512 (`isa` checked it); `k` holds every grain
-            return unsafe { crate::wide::drift::<R>(k, self) };
+        match crate::isa::isa() {
+            // SAFETY: the CPU has the instructions (`isa` checked it); `k` holds every grain
+            crate::isa::Isa::Avx512 => return unsafe { crate::wide::drift::<R>(k, self) },
+            crate::isa::Isa::Avx2 => return unsafe { crate::wide4::drift::<R>(k, self) },
+            crate::isa::Isa::Base => {}
         }
         let DriftJob { base, x, from, f, t, v, o, img } = self;
         let mut acc = 0.0f64;

@@ -330,14 +330,20 @@ mod tests {
         is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512vl") && is_x86_feature_detected!("avx512dq")
     }
 
-    /// The vector drift against the scalar per-grain update, bit for bit: grains that wrap
-    /// either way along x and y (and none along z), shares whose length is not a multiple of
-    /// 8, with and without rotations and reference positions, a NaN grain.
+    /// The vector drifts (AVX-512 here, AVX2 in `wide4`) against the scalar per-grain update,
+    /// bit for bit: grains that wrap either way along x and y (and none along z), shares whose
+    /// length is not a multiple of 8 or 4, with and without rotations and reference positions,
+    /// a NaN grain.
     #[test]
     fn drift_gives_the_bits_of_the_scalar_update() {
-        if !avx512() {
-            eprintln!("no AVX-512 here: not compared");
-            return;
+        let mut versions = vec![];
+        if avx512() {
+            versions.push(1);
+        } else {
+            eprintln!("no AVX-512 here: its drift not compared");
+        }
+        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+            versions.push(2);
         }
         let (lx, ly) = (7.0, 5.0);
         let mut wrapped = [false; 2];
@@ -361,22 +367,24 @@ mod tests {
             let img0: Vec<[i32; 2]> = (0..total).map(|i| [i as i32, -(i as i32)]).collect();
             for with_ref in [true, false] {
                 let k = DriftConsts { h: 0.005, dt: 0.01, lx, ly, inv_mass: &inv_mass, inv_inertia: &inv_inertia, ref_pos: with_ref.then_some(&refp[..]) };
-                let run = |wide: bool, rot: bool, out_of_place: bool| {
+                // version 0: scalar, 1: AVX-512, 2: AVX2
+                let run = |version: u8, rot: bool, out_of_place: bool| {
                     let (mut x, mut v, mut o, mut img) = (x[base..].to_vec(), v[base..].to_vec(), o[base..].to_vec(), img0[base..].to_vec());
                     let src = x.clone();
                     if out_of_place {
                         x.iter_mut().for_each(|p| *p = Vec3::splat(f64::NAN));
                     }
-                    let d2 = if wide {
-                        // SAFETY: AVX-512 checked above; one entry per grain of the share
+                    let d2 = if version > 0 {
+                        // SAFETY: the instructions checked above; one entry per grain of the share
                         let (f, t) = (&f[base..], &t[base..]);
                         let from = out_of_place.then_some(&src[..]);
                         let share = crate::drift::DriftJob { base, x: &mut x, from, f, t, v: &mut v, o: &mut o, img: &mut img };
                         unsafe {
-                            if rot {
-                                drift::<true>(&k, share)
-                            } else {
-                                drift::<false>(&k, share)
+                            match (version, rot) {
+                                (1, true) => drift::<true>(&k, share),
+                                (1, false) => drift::<false>(&k, share),
+                                (_, true) => crate::wide4::drift::<true>(&k, share),
+                                (_, false) => crate::wide4::drift::<false>(&k, share),
                             }
                         }
                     } else {
@@ -396,9 +404,11 @@ mod tests {
                     (d2.to_bits(), bits(&x), bits(&v), bits(&o), img)
                 };
                 for rot in [true, false] {
-                    let b = run(false, rot, false);
-                    assert_eq!(run(true, rot, false), b, "seed {seed}, {n} grains, reference {with_ref}, rotation {rot}");
-                    assert_eq!(run(true, rot, true), b, "seed {seed}, {n} grains, reference {with_ref}, rotation {rot}, from other positions");
+                    let b = run(0, rot, false);
+                    for &w in &versions {
+                        assert_eq!(run(w, rot, false), b, "version {w}, seed {seed}, {n} grains, reference {with_ref}, rotation {rot}");
+                        assert_eq!(run(w, rot, true), b, "version {w}, seed {seed}, {n} grains, reference {with_ref}, rotation {rot}, from other positions");
+                    }
                     for (p, q) in b.4.iter().zip(&img0[base..]) {
                         wrapped[0] |= p[0] > q[0] || p[1] > q[1];
                         wrapped[1] |= p[0] < q[0] || p[1] < q[1];

@@ -240,3 +240,103 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
         q += 4;
     }
 }
+
+/// Per-grain values `x` (4 grains) spread to the 12 components of their interleaved `Vec3`
+/// (three registers: x0 y0 z0 x1 | y1 z1 x2 y2 | z2 x3 y3 z3).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn spread(x: __m256d) -> [__m256d; 3] {
+    [_mm256_permute4x64_pd::<0b01_00_00_00>(x), _mm256_permute4x64_pd::<0b10_10_01_01>(x), _mm256_permute4x64_pd::<0b11_11_11_10>(x)]
+}
+
+/// The x, y and z of 4 grains out of the three registers of their interleaved `Vec3`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn deinterleave([a, b, c]: [__m256d; 3]) -> (__m256d, __m256d, __m256d) {
+    // x: a0 a3 b2 c1, y: a1 b0 b3 c2, z: a2 b1 c0 c3
+    let x = _mm256_blend_pd::<0b0010>(_mm256_blend_pd::<0b0100>(a, b), c);
+    let y = _mm256_blend_pd::<0b0100>(_mm256_blend_pd::<0b1001>(a, b), c);
+    let z = _mm256_blend_pd::<0b1001>(_mm256_blend_pd::<0b0010>(a, b), c);
+    (_mm256_permute4x64_pd::<0b01_10_11_00>(x), _mm256_permute4x64_pd::<0b10_11_00_01>(y), _mm256_permute4x64_pd::<0b11_00_01_10>(z))
+}
+
+/// [`DriftConsts::grain`](crate::drift::DriftConsts::grain) four grains at a time on the
+/// interleaved `Vec3` arrays (each operation is per component, so a register holds mixed
+/// components: per-grain factors are spread by permutes, the wrap and the minimum image take
+/// per-lane box lengths, ∞ for z), the last grains one by one. Returns the largest squared
+/// displacement since the last list build (∞ without reference), as the scalar loop.
+///
+/// # Safety
+/// The CPU has AVX2; `k`'s arrays hold every grain of the share, whose slices (and `from`,
+/// if any) have one entry per grain.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: crate::drift::DriftJob) -> f64 {
+    let crate::drift::DriftJob { base, x, from, f: force, t: torque, v, o, img } = share;
+    let n = x.len();
+    let xp = x.as_mut_ptr() as *mut f64;
+    let src = from.map_or(xp as *const f64, |s| s.as_ptr() as *const f64);
+    let inf = f64::INFINITY;
+    let box_len = [_mm256_setr_pd(k.lx, k.ly, inf, k.lx), _mm256_setr_pd(k.ly, inf, k.lx, k.ly), _mm256_setr_pd(inf, k.lx, k.ly, inf)];
+    let (h, dt, zero) = (_mm256_set1_pd(k.h), _mm256_set1_pd(k.dt), _mm256_setzero_pd());
+    // the x and y lanes (z is not periodic)
+    let periodic = box_len.map(|l| _mm256_cmp_pd::<_CMP_NEQ_OQ>(l, _mm256_set1_pd(inf)));
+    let (vp, op) = (v.as_mut_ptr() as *mut f64, o.as_mut_ptr() as *mut f64);
+    let mut acc = zero;
+    let mut g = 0;
+    while g + 4 <= n {
+        let at = |s: *const Vec3, r: usize| (s.add(g) as *const f64).add(4 * r);
+        let at_mut = |s: *mut f64, r: usize| s.add(3 * g + 4 * r);
+        let im = spread(_mm256_mul_pd(h, _mm256_loadu_pd(k.inv_mass.as_ptr().add(base + g))));
+        let ii = if R { spread(_mm256_mul_pd(h, _mm256_loadu_pd(k.inv_inertia.as_ptr().add(base + g)))) } else { [zero; 3] };
+        let (mut up, mut down) = (0i32, 0i32);
+        let mut d2 = [zero; 3];
+        for r in 0..3 {
+            let vr = _mm256_add_pd(_mm256_loadu_pd(at_mut(vp, r)), _mm256_mul_pd(_mm256_loadu_pd(at(force.as_ptr(), r)), im[r]));
+            _mm256_storeu_pd(at_mut(vp, r), vr);
+            if R {
+                let or = _mm256_add_pd(_mm256_loadu_pd(at_mut(op, r)), _mm256_mul_pd(_mm256_loadu_pd(at(torque.as_ptr(), r)), ii[r]));
+                _mm256_storeu_pd(at_mut(op, r), or);
+            }
+            let xr = _mm256_add_pd(_mm256_loadu_pd(src.add(3 * g + 4 * r)), _mm256_mul_pd(vr, dt));
+            // wrap: x − l where x ≥ l, else x + l where x < 0 (x and y lanes)
+            let u = _mm256_and_pd(periodic[r], _mm256_cmp_pd::<_CMP_GE_OQ>(xr, box_len[r]));
+            let dn = _mm256_andnot_pd(u, _mm256_and_pd(periodic[r], _mm256_cmp_pd::<_CMP_LT_OQ>(xr, zero)));
+            let xr = _mm256_blendv_pd(xr, _mm256_sub_pd(xr, box_len[r]), u);
+            let xr = _mm256_blendv_pd(xr, _mm256_add_pd(xr, box_len[r]), dn);
+            _mm256_storeu_pd(at_mut(xp, r), xr);
+            up |= _mm256_movemask_pd(u) << (4 * r);
+            down |= _mm256_movemask_pd(dn) << (4 * r);
+            if let Some(refp) = k.ref_pos {
+                let d = min_image(_mm256_sub_pd(xr, _mm256_loadu_pd(at(refp.as_ptr().add(base), r))), box_len[r]);
+                d2[r] = _mm256_mul_pd(d, d);
+            }
+        }
+        if up | down != 0 {
+            for q in 0..4 {
+                let bit = |mask: i32, c: usize| (mask >> (3 * q + c)) & 1;
+                img[g + q][0] += bit(up, 0) - bit(down, 0);
+                img[g + q][1] += bit(up, 1) - bit(down, 1);
+            }
+        }
+        if k.ref_pos.is_some() {
+            let (sx, sy, sz) = deinterleave(d2);
+            // max(s, acc) keeps acc where s is NaN, as f64::max
+            acc = _mm256_max_pd(_mm256_add_pd(_mm256_add_pd(sx, sy), sz), acc);
+        }
+        g += 4;
+    }
+    let mut m = [0.0f64; 4];
+    _mm256_storeu_pd(m.as_mut_ptr(), acc);
+    let mut best = m.into_iter().fold(0.0f64, f64::max);
+    for q in g..n {
+        if let Some(s) = from {
+            x[q] = s[q];
+        }
+        best = best.max(k.grain::<R>(base + q, (force[q], torque[q]), &mut x[q], &mut v[q], &mut o[q], &mut img[q]));
+    }
+    if k.ref_pos.is_none() {
+        return f64::INFINITY;
+    }
+    best
+}
