@@ -78,8 +78,9 @@ pub(crate) struct ForceBuffers {
     /// `Engine::contacts` reports; entries of pairs not touching are stale). Written only by a
     /// pass that does not drift: one that does is never the last before the state is read.
     pub pair_force: Vec<Vec3>,
-    /// Lanes, one per job of the sections (scratch).
+    /// Lanes, one per job of the sections, and the grain–body lanes of each range (scratch).
     pub lanes: Vec<Box<Lanes>>,
+    pub body_lanes: Vec<Box<Lanes>>,
     /// Wall seconds of each range in step 2, summed since the last plan.
     pub range_seconds: Vec<f64>,
     /// Relative cost of each grain row, learnt from those times (see `Engine::partition`).
@@ -458,7 +459,7 @@ impl Shared<'_> {
 /// `(j, v_j, ω_j)`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn lane_out<const F: bool, const R: bool, const E: bool>(
+fn lane_out<const F: bool, const R: bool, const E: bool, const BODY: bool>(
     sh: &Shared,
     lanes: &Lanes,
     k: usize,
@@ -474,7 +475,7 @@ fn lane_out<const F: bool, const R: bool, const E: bool>(
         let tp = (p, Vec3::new(lanes.dx[k], lanes.dy[k], lanes.dz[k]), lanes.r2[k]);
         let mut scratch = Vec3::ZERO;
         let x = spring_at::<F>(xi, p - base, &mut scratch);
-        return sh.law::<F, R, E, false>(tp, (i, sh.radius[i], vi, oi), j, x, acc);
+        return sh.law::<F, R, E, BODY>(tp, (i, sh.radius[i], vi, oi), j, x, acc);
     }
     if F {
         xi[p - base] = Vec3::new(lanes.sx[k], lanes.sy[k], lanes.sz[k]);
@@ -520,32 +521,78 @@ fn gather<const F: bool, const R: bool>(sh: &Shared, l: &mut Lanes, (v, o, xi): 
     }
 }
 
-/// Append to the lanes the touching pairs of the listed pairs `p0..p1` (whole rows `r0..r1`
-/// when scalar) whose second member is below `limit`; clear the springs (`xi` from pair
-/// `base`) of the span's pairs that do not touch. The lanes need room for `p1 − p0` rounded up
-/// to 4 more.
+/// Append to the lanes the touching pairs of the listed pairs `p0..p1` (whole rows `r0..r1`)
+/// whose second member is below `limit`, and with `body` the touching grain–body pairs to
+/// those lanes; clear the springs (`xi` from pair `base`) of the span's pairs that do not
+/// touch. Each needs room for `p1 − p0` rounded up to 4 more.
 #[inline(always)]
-fn screen_span<const F: bool>(sh: &Shared, l: &mut Lanes, (r0, r1): (usize, usize), (p0, p1): (usize, usize), limit: usize, xi: &mut [Vec3], base: usize) {
+#[allow(clippy::too_many_arguments)]
+fn screen_span<const F: bool>(
+    sh: &Shared,
+    l: &mut Lanes,
+    mut body: Option<&mut Lanes>,
+    (r0, r1): (usize, usize),
+    (p0, p1): (usize, usize),
+    limit: usize,
+    xi: &mut [Vec3],
+    base: usize,
+) {
     #[cfg(target_arch = "x86_64")]
-    if sh.fill != Isa::Base {
+    if sh.fill == Isa::Avx2 {
         let k = sh.k;
         let span = wide::SpanInput { nbr: sh.nbr, first: sh.first, pos: sh.pos, radius: sh.radius, lx: k.lx, ly: k.ly };
-        // SAFETY: `fill` names an instruction set only when the CPU has it and the indices
-        // fit; the room is the caller's, and every index comes from the list
-        unsafe {
-            if sh.fill == Isa::Avx512 {
-                wide::screen_span::<F>(&span, (p0, p1), limit as u32, xi, base, l);
-            } else {
-                wide4::screen_span::<F>(&span, (p0, p1), limit as u32, xi, base, l);
-            }
-        }
+        // SAFETY: `fill` names AVX2 only when the CPU has it and the indices fit; the room is
+        // the caller's, and every index comes from the list
+        unsafe { wide4::screen_span::<F>(&span, (p0, p1), limit as u32, body.map(|b| (sh.ng as u32, b)), xi, base, l) };
         return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if sh.fill == Isa::Avx512 {
+        let k = sh.k;
+        let span = wide::SpanInput { nbr: sh.nbr, first: sh.first, pos: sh.pos, radius: sh.radius, lx: k.lx, ly: k.ly };
+        // SAFETY: as above, for AVX-512
+        unsafe { wide::screen_span::<F>(&span, (p0, p1), limit as u32, xi, base, l) };
     }
     for i in r0..r1 {
         // the pairs of the span in row i, up to the first whose second member is not below `limit`
         let (lo, hi) = ((sh.start[i] as usize).max(p0), (sh.start[i + 1] as usize).min(p1));
-        let hi = lo + sh.nbr[lo..hi].partition_point(|&j| (j as usize) < limit);
-        sh.screen_lanes::<F>(i, lo, hi, xi, base, l);
+        if sh.fill == Isa::Base {
+            let end = lo + sh.nbr[lo..hi].partition_point(|&j| (j as usize) < limit);
+            sh.screen_lanes::<F>(i, lo, end, xi, base, l);
+        }
+        if let Some(bl) = body.as_deref_mut() {
+            sh.screen_lanes::<F>(i, sh.cuts[i].1 as usize, hi, xi, base, bl);
+        }
+    }
+}
+
+/// The grain–body lanes' remaining inputs, as [`gather`] for grain–grain lanes: radii, v_i − v_j
+/// and spins (grains in `(v, o)` from sphere `a`, body spheres in `(vb, ob)` from the first
+/// one), springs (`xi` from pair `base`), effective masses with a body sphere.
+#[inline(always)]
+fn gather_body<const F: bool, const R: bool>(sh: &Shared, l: &mut Lanes, (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]), (vb, ob): (&[Vec3], &[Vec3]), a: usize, base: usize) {
+    let (k, ng) = (sh.k, sh.ng);
+    for q in 0..l.n {
+        let (i, j, p) = (l.i[q] as usize, l.j[q] as usize, l.p[q] as usize);
+        (l.ri[q], l.rj[q]) = (sh.radius[i], sh.radius[j]);
+        let vr = v[i - a] - vb[j - ng];
+        (l.vx[q], l.vy[q], l.vz[q]) = (vr.x, vr.y, vr.z);
+        if R {
+            let (oi, oj) = (o[i - a], ob[j - ng]);
+            (l.oix[q], l.oiy[q], l.oiz[q]) = (oi.x, oi.y, oi.z);
+            (l.ojx[q], l.ojy[q], l.ojz[q]) = (oj.x, oj.y, oj.z);
+        }
+        if F {
+            let x = xi[p - base];
+            (l.sx[q], l.sy[q], l.sz[q]) = (x.x, x.y, x.z);
+        }
+        (l.meff[q], l.dashpot[q]) = match k.uniform {
+            Some((_, gb)) => gb[j - ng],
+            None => {
+                let meff = 1.0 / (k.inv_m[i] + k.inv_m[j]);
+                (meff, k.gb.damp * (k.gb.kn * meff).sqrt())
+            }
+        };
     }
 }
 
@@ -601,7 +648,7 @@ impl ForeignJob<'_> {
                     break;
                 }
                 untouch(&mut slots[q1 - base..q2 - base]);
-                screen_span::<F>(sh, lanes, (next, next + 1), (q1, q2), sh.pos.len(), xi, base);
+                screen_span::<F>(sh, lanes, None, (next, next + 1), (q1, q2), sh.pos.len(), xi, base);
                 next += 1;
             }
             if next == r0 {
@@ -633,7 +680,7 @@ impl ForeignJob<'_> {
             law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
             for k in 0..lanes.n {
                 let (p, i, j) = (lanes.p[k] as usize, lanes.i[k] as usize, lanes.j[k] as usize);
-                let c = lane_out::<F, R, E>(sh, lanes, k, (i, vel[i], omega[i]), (j, vel[j], omega[j]), xi, base, &mut acc);
+                let c = lane_out::<F, R, E, false>(sh, lanes, k, (i, vel[i], omega[i]), (j, vel[j], omega[j]), xi, base, &mut acc);
                 slots[p - base] = Slot { o: c, touching: true };
                 keep_force(pf, p - base, c.force);
             }
@@ -658,6 +705,7 @@ struct RangeJob<'s> {
     xi: &'s mut [Vec3],
     diss: &'s mut [f64],
     lanes: &'s mut Lanes,
+    body_lanes: &'s mut Lanes,
 }
 
 /// What a range returns: its statistics, its first bad grain (index, kind), its wall seconds,
@@ -676,7 +724,7 @@ impl RangeJob<'_> {
     ) -> RangeOutcome {
         let clock = std::time::Instant::now();
         let (a, b, ng) = (self.a, self.b, sh.ng);
-        let RangeJob { x_next, img, f, t, v, o, body: bo, pf, xi: xr, diss: dr, lanes, .. } = self;
+        let RangeJob { x_next, img, f, t, v, o, body: bo, pf, xi: xr, diss: dr, lanes, body_lanes: bl, .. } = self;
         let mut acc = StepStats::empty();
         let mut bad = NO_BAD;
         let base = sh.start[a] as usize;
@@ -707,8 +755,8 @@ impl RangeJob<'_> {
             // 1. a block of rows with at most CAP listed pairs in all, their touching local
             // pairs in the lanes (a row with more is a block of its own, evaluated pair by pair)
             let r0 = next;
-            let cap_here = cap_in_lanes(lanes);
-            lanes.n = 0;
+            let (cap_here, cap_body) = (cap_in_lanes(lanes), cap_in_lanes(bl));
+            (lanes.n, bl.n) = (0, 0);
             let p0 = sh.start[r0] as usize;
             while next < b && sh.start[next + 1] as usize - p0 <= CAP {
                 next += 1;
@@ -717,13 +765,18 @@ impl RangeJob<'_> {
             if long_row {
                 next += 1;
             } else {
-                screen_span::<F>(sh, lanes, (r0, next), (p0, sh.start[next] as usize), b, xr, base);
+                screen_span::<F>(sh, lanes, Some(&mut *bl), (r0, next), (p0, sh.start[next] as usize), b, xr, base);
                 gather_lanes::<F, R>(sh, lanes, (&*v, &*o, &*xr), a, base);
                 acc.contacts_gg += lanes.n as u64;
                 law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
+                if bl.n > 0 {
+                    gather_body::<F, R>(sh, bl, (&*v, &*o, &*xr), (vel_b, omega_b), a, base);
+                    acc.contacts_gb += bl.n as u64;
+                    law_lanes_isa::<F, R, E>(&sh.k.gb, bl, sh.k.dt, cap_body);
+                }
             }
             // 2. the block's rows in order: local pairs' sums, then the rest of each row
-            let mut k = 0;
+            let (mut k, mut kb) = (0, 0);
             for i in r0..next {
                 let (lo, hi) = (sh.start[i] as usize, sh.start[i + 1] as usize);
                 let (q1, q2) = (sh.cuts[i].0 as usize, sh.cuts[i].1 as usize);
@@ -734,7 +787,7 @@ impl RangeJob<'_> {
                 // local pairs: both spheres are this range's (Newton's third law)
                 while k < lanes.n && lanes.i[k] as usize == i {
                     let (p, j) = (lanes.p[k] as usize, lanes.j[k] as usize);
-                    let c = lane_out::<F, R, E>(sh, lanes, k, (i, v[i - a], o[i - a]), (j, v[j - a], o[j - a]), xr, base, &mut acc);
+                    let c = lane_out::<F, R, E, false>(sh, lanes, k, (i, v[i - a], o[i - a]), (j, v[j - a], o[j - a]), xr, base, &mut acc);
                     keep_force(pf, p - base, c.force);
                     add_to::<F>(&mut fi, &mut ti, &c, ri, false);
                     add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
@@ -765,7 +818,17 @@ impl RangeJob<'_> {
                     }
                 }
                 // grain–body pairs: the body sphere's share goes to the buffer
-                for lo in (q2..hi).step_by(BATCH) {
+                untouch(&mut bo[q2 - base..hi - base]);
+                while kb < bl.n && bl.i[kb] as usize == i {
+                    let (p, j) = (bl.p[kb] as usize, bl.j[kb] as usize);
+                    let c = lane_out::<F, R, E, true>(sh, bl, kb, (i, v[i - a], o[i - a]), (j, vel_b[j - ng], omega_b[j - ng]), xr, base, &mut acc);
+                    bo[p - base] = Slot { o: c, touching: true };
+                    keep_force(pf, p - base, c.force);
+                    add_to::<F>(&mut fi, &mut ti, &c, ri, false);
+                    di += c.dissipated;
+                    kb += 1;
+                }
+                for lo in (q2..hi).step_by(BATCH).filter(|_| long_row) {
                     let end = (lo + BATCH).min(hi);
                     untouch(&mut bo[lo - base..end - base]);
                     sh.screen::<F>(lo, end, (pi, ri), xr, base, &mut batch);
@@ -856,6 +919,9 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     if buf.lanes.len() < jobs_max {
         buf.lanes.resize_with(jobs_max, Lanes::new);
     }
+    if buf.body_lanes.len() < ranges.len() {
+        buf.body_lanes.resize_with(ranges.len(), Lanes::new);
+    }
 
     // 1. foreign pairs (several ranges only), into their buffer
     let mut stats = StepStats::empty();
@@ -898,6 +964,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let mut pfs = pieces_if(!drifts, &mut buf.pair_force, ranges.iter().map(span)).into_iter();
     let mut xs = pieces_if(F, xi, ranges.iter().map(span)).into_iter();
     let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
+    let mut bls = buf.body_lanes.iter_mut().map(|l| &mut **l);
     let jobs: Vec<RangeJob> = ranges
         .iter()
         .map(|&(a, b)| RangeJob {
@@ -914,6 +981,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
             xi: xs.next().expect("range"),
             diss: ds.next().expect("range"),
             lanes: ls.next().expect("range"),
+            body_lanes: bls.next().expect("range"),
         })
         .collect();
     let foreign = &buf.foreign[..];

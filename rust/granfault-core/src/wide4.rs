@@ -117,22 +117,30 @@ unsafe fn lanes4(x: __m128i) -> [i32; 4] {
 }
 
 /// [`crate::wide::screen_span`] four pairs at a time: append the touching pairs of `p0..p1`
-/// (whole rows) whose second member is below `limit` to `out` and clear the springs (`xi`
-/// from pair `base`; untouched without friction `F`) of the pairs that do not touch.
+/// (whole rows) whose second member is below `limit` to `out`, with `body = (first body
+/// sphere, lanes)` the touching pairs with a body sphere to those lanes, and clear the springs
+/// (`xi` from pair `base`; untouched without friction `F`) of the pairs that do not touch.
 ///
 /// # Safety
-/// The CPU has AVX2; `out.n` plus `p1 − p0` rounded up to 4 is at most [`CAP`]; every index
-/// is in bounds and fits an `i32` times 3.
+/// The CPU has AVX2; the `n` of `out` (and of the body lanes) plus `p1 − p0` rounded up to 4
+/// is at most [`CAP`]; every index is in bounds and fits an `i32` times 3.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-pub(crate) unsafe fn screen_span<const F: bool>(s: &SpanInput, (p0, p1): (usize, usize), limit: u32, xi: &mut [Vec3], base: usize, out: &mut Lanes) {
+pub(crate) unsafe fn screen_span<const F: bool>(
+    s: &SpanInput,
+    (p0, p1): (usize, usize),
+    limit: u32,
+    mut body: Option<(u32, &mut Lanes)>,
+    xi: &mut [Vec3],
+    base: usize,
+    out: &mut Lanes,
+) {
     debug_assert!(out.n + (p1 - p0).next_multiple_of(4) <= CAP);
     debug_assert!(!F || p1 - base <= xi.len());
     let (pb, rb) = (s.pos.as_ptr() as *const f64, s.radius.as_ptr());
     let (lx, ly) = (_mm256_set1_pd(s.lx), _mm256_set1_pd(s.ly));
     let lim = _mm_set1_epi32(limit as i32);
     let zero = _mm256_setzero_pd();
-    let mut n = out.n;
     let mut p = p0;
     while p < p1 {
         let (on, bits) = head(p1 - p);
@@ -151,20 +159,31 @@ pub(crate) unsafe fn screen_span<const F: bool>(s: &SpanInput, (p0, p1): (usize,
         let rs = _mm256_add_pd(ri, rj);
         let touching = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(rs, rs))) & bits;
         let keep = (touching & _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(lim, jv)))) as usize;
-        let (c64, c32) = (&COMPRESS[keep].0, &COMPRESS[keep].1);
-        let (c64, c32) = (_mm256_loadu_si256(c64.as_ptr() as *const __m256i), _mm256_loadu_si256(c32.as_ptr() as *const __m256i));
-        let put = |dst: *mut f64, x: __m256d| _mm256_storeu_pd(dst, _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(x), c64)));
-        let put32 = |dst: *mut u32, x: __m128i| _mm_storeu_si128(dst as *mut __m128i, _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(x), c32)));
-        put32(out.p.as_mut_ptr().add(n), _mm_add_epi32(_mm_set1_epi32(p as i32), _mm_setr_epi32(0, 1, 2, 3)));
-        put32(out.i.as_mut_ptr().add(n), iv);
-        put32(out.j.as_mut_ptr().add(n), jv);
-        put(out.dx.as_mut_ptr().add(n), dx);
-        put(out.dy.as_mut_ptr().add(n), dy);
-        put(out.dz.as_mut_ptr().add(n), dz);
-        put(out.r2.as_mut_ptr().add(n), r2);
-        put(out.ri.as_mut_ptr().add(n), ri);
-        put(out.rj.as_mut_ptr().add(n), rj);
-        n += keep.count_ones() as usize;
+        let store = |out: &mut Lanes, keep: usize| {
+            let n = out.n;
+            let (c64, c32) = (&COMPRESS[keep].0, &COMPRESS[keep].1);
+            let (c64, c32) = (_mm256_loadu_si256(c64.as_ptr() as *const __m256i), _mm256_loadu_si256(c32.as_ptr() as *const __m256i));
+            let put = |dst: *mut f64, x: __m256d| _mm256_storeu_pd(dst, _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(x), c64)));
+            let put32 = |dst: *mut u32, x: __m128i| _mm_storeu_si128(dst as *mut __m128i, _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(x), c32)));
+            put32(out.p.as_mut_ptr().add(n), _mm_add_epi32(_mm_set1_epi32(p as i32), _mm_setr_epi32(0, 1, 2, 3)));
+            put32(out.i.as_mut_ptr().add(n), iv);
+            put32(out.j.as_mut_ptr().add(n), jv);
+            put(out.dx.as_mut_ptr().add(n), dx);
+            put(out.dy.as_mut_ptr().add(n), dy);
+            put(out.dz.as_mut_ptr().add(n), dz);
+            put(out.r2.as_mut_ptr().add(n), r2);
+            put(out.ri.as_mut_ptr().add(n), ri);
+            put(out.rj.as_mut_ptr().add(n), rj);
+            out.n = n + keep.count_ones() as usize;
+        };
+        store(out, keep);
+        if let Some((first_body, bl)) = body.as_mut() {
+            let with_body = _mm_cmpgt_epi32(jv, _mm_set1_epi32(*first_body as i32 - 1));
+            let keep_body = (touching & _mm_movemask_ps(_mm_castsi128_ps(with_body))) as usize;
+            if keep_body != 0 {
+                store(bl, keep_body);
+            }
+        }
         let clear = (bits & !touching) as usize;
         if F && clear != 0 {
             let x = xi.as_mut_ptr().add(p - base) as *mut f64;
@@ -183,7 +202,6 @@ pub(crate) unsafe fn screen_span<const F: bool>(s: &SpanInput, (p0, p1): (usize,
         }
         p += 4;
     }
-    out.n = n;
 }
 
 /// [`crate::wide::gather`] four lanes at a time: the lanes' velocities v_i − v_j, spins (with
