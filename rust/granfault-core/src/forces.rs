@@ -18,13 +18,14 @@
 //! list's skin (which pairs are candidates) does not change a bit either.
 //!
 //! Evaluation. A range takes its rows in blocks of at most [`CAP`] listed pairs: the listed
-//! grain–grain pairs of a block are screened without branches, the touching ones gathered into
-//! structure-of-arrays lanes ([`crate::lanes`]; with AVX-512 by the gather and compress loops
-//! of [`crate::wide`]) and evaluated by one vectorised loop (the velocities it reads are those
-//! before any kick: a row only pairs with higher grains); then the block's rows are walked in
-//! order to add the results, the few sliding lanes are redone by the scalar law, and each
-//! row's foreign and grain–body pairs (scalar, by batches) follow. The evaluation order
-//! changes no sum.
+//! pairs of a block are screened without branches, the touching grain–grain and grain–body
+//! ones gathered into two sets of structure-of-arrays lanes ([`crate::lanes`]; with AVX-512 or
+//! AVX2 by the loops of [`crate::wide`] or [`crate::wide4`]) and each set evaluated by one
+//! vectorised loop with its contact constants (the velocities it reads are those before any
+//! kick: a row only pairs with higher grains); then the block's rows are walked in order to
+//! add the results — local pairs, foreign pairs (from their buffer), grain–body pairs — and
+//! the few sliding lanes are redone by the scalar law. A row too long for the lanes is a
+//! block of its own, evaluated pair by pair. The evaluation order changes no sum.
 //!
 //! Drift. When nothing reads the state before the next step, each range ends by giving its
 //! grains the next step's first half kick and drift ([`crate::drift`]) into a second position

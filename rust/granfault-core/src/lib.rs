@@ -8,8 +8,9 @@
 //! - [`builder`]: assembling a system; [`record`]: sampled observables;
 //! - [`validate`]: input checks and time-step limits; [`block`]: the single-block models;
 //! - `forces` (private): the force pass in a fixed summation order; `lanes` (private): the
-//!   contact law over structure-of-arrays lanes; `wide` (private): AVX-512 loops that fill the
-//!   lanes and drift the grains; `drift` (private): the grains' kick and drift;
+//!   contact law over structure-of-arrays lanes; `wide` and `wide4` (private): AVX-512 and
+//!   AVX2 loops that fill the lanes and drift the grains; `drift` (private): the grains' kick
+//!   and drift;
 //!   [`isa`](mod@isa): the instruction sets they are compiled for; `team` (private): the
 //!   spinning threads of a step.
 
