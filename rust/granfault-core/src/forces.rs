@@ -486,6 +486,25 @@ fn lane_out<const F: bool, const R: bool, const E: bool, const BODY: bool>(
     lanes.out(k)
 }
 
+/// The statistics of a block's evaluated lanes: its largest overlap (the first lane with it,
+/// the smallest pair id), and the sliding lanes the lanes capped (those left to the scalar law
+/// count themselves there, and offer their overlap again: the same value).
+#[inline(always)]
+fn block_stats(l: &Lanes, acc: &mut StepStats) {
+    let mut best = (f64::NEG_INFINITY, usize::MAX);
+    for q in 0..l.n {
+        if l.ov[q] > best.0 {
+            best = (l.ov[q], q);
+        }
+    }
+    if best.1 != usize::MAX {
+        acc.offer_overlap(best.0, l.p[best.1]);
+    }
+    if l.capped {
+        acc.sliding += l.n_sliding() as u64;
+    }
+}
+
 /// Whether the next block's lanes apply the Coulomb cap themselves: when more than one in
 /// eight of the last block's lanes slid (below that, redoing them is cheaper).
 #[inline(always)]
@@ -770,6 +789,7 @@ impl RangeJob<'_> {
                 gather_lanes::<F, R>(sh, lanes, (&*v, &*o, &*xr), a, base);
                 acc.contacts_gg += lanes.n as u64;
                 law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
+                block_stats(lanes, &mut acc);
                 if bl.n > 0 {
                     gather_body::<F, R>(sh, bl, (&*v, &*o, &*xr), (vel_b, omega_b), a, base);
                     acc.contacts_gb += bl.n as u64;
@@ -788,11 +808,25 @@ impl RangeJob<'_> {
                 // local pairs: both spheres are this range's (Newton's third law)
                 while k < lanes.n && lanes.i[k] as usize == i {
                     let (p, j) = (lanes.p[k] as usize, lanes.j[k] as usize);
-                    let c = lane_out::<F, R, E, false>(sh, lanes, k, (i, v[i - a], o[i - a]), (j, v[j - a], o[j - a]), xr, base, &mut acc);
-                    keep_force(pf, p - base, c.force);
-                    add_to::<F>(&mut fi, &mut ti, &c, ri, false);
-                    add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
-                    di += c.dissipated;
+                    if lanes.sliding[k] > 0.5 && !lanes.capped {
+                        let c = lane_out::<F, R, E, false>(sh, lanes, k, (i, v[i - a], o[i - a]), (j, v[j - a], o[j - a]), xr, base, &mut acc);
+                        keep_force(pf, p - base, c.force);
+                        add_to::<F>(&mut fi, &mut ti, &c, ri, false);
+                        add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
+                        di += c.dissipated;
+                    } else {
+                        // the lane's own results, torques included (the statistics are the block's)
+                        let force = Vec3::new(lanes.fx[k], lanes.fy[k], lanes.fz[k]);
+                        keep_force(pf, p - base, force);
+                        fi += force;
+                        f[j - a] -= force;
+                        if F {
+                            xr[p - base] = Vec3::new(lanes.sx[k], lanes.sy[k], lanes.sz[k]);
+                            ti += Vec3::new(lanes.tix[k], lanes.tiy[k], lanes.tiz[k]);
+                            t[j - a] += Vec3::new(lanes.tjx[k], lanes.tjy[k], lanes.tjz[k]);
+                        }
+                        di += lanes.dissipated[k];
+                    }
                     k += 1;
                 }
                 if long_row {

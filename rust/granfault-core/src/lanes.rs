@@ -64,6 +64,15 @@ pub(crate) struct Lanes {
     pub dissipated: [f64; CAP],
     /// δ (for the overlap statistic).
     pub delta: [f64; CAP],
+    /// The torques on i and on j, (R − δ/2) (−n × F_t) for each (with friction).
+    pub tix: [f64; CAP],
+    pub tiy: [f64; CAP],
+    pub tiz: [f64; CAP],
+    pub tjx: [f64; CAP],
+    pub tjy: [f64; CAP],
+    pub tjz: [f64; CAP],
+    /// δ / min(d_i, d_j), the overlap statistic, as δ · 0.5 / min(R_i, R_j).
+    pub ov: [f64; CAP],
     /// 1 where the Coulomb cap is active, else 0 (a float, so that the loop vectorises).
     pub sliding: [f64; CAP],
     /// The last evaluation applied the cap itself (else sliding lanes await the scalar law).
@@ -124,6 +133,13 @@ impl Lanes {
             half_delta: z,
             dissipated: z,
             delta: z,
+            tix: z,
+            tiy: z,
+            tiz: z,
+            tjx: z,
+            tjy: z,
+            tjz: z,
+            ov: z,
             sliding: z,
             capped: false,
         })
@@ -178,6 +194,9 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
     let (fx, fy, fz) = (&mut l.fx[..n], &mut l.fy[..n], &mut l.fz[..n]);
     let (ax, ay, az) = (&mut l.ax[..n], &mut l.ay[..n], &mut l.az[..n]);
     let (hd, diss, del) = (&mut l.half_delta[..n], &mut l.dissipated[..n], &mut l.delta[..n]);
+    let (tix, tiy, tiz) = (&mut l.tix[..n], &mut l.tiy[..n], &mut l.tiz[..n]);
+    let (tjx, tjy, tjz) = (&mut l.tjx[..n], &mut l.tjy[..n], &mut l.tjz[..n]);
+    let ov = &mut l.ov[..n];
     let slide = &mut l.sliding[..n];
     for k in 0..n {
         // geometry (Shared::law)
@@ -201,6 +220,8 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
         let (fnx, fny, fnz) = (nx * fn_mag, ny * fn_mag, nz * fn_mag);
         let diss_n = if E { dashpot * vn_s * vn_s * dt } else { 0.0 };
         del[k] = delta;
+        // 0.5/min(R_i, R_j) is max(0.5/R_i, 0.5/R_j) (rounding is monotonic): the scalar statistic
+        ov[k] = delta * (0.5 / ri.min(rj));
         if !F {
             (fx[k], fy[k], fz[k]) = (fnx, fny, fnz);
             (ax[k], ay[k], az[k]) = (0.0, 0.0, 0.0);
@@ -247,9 +268,13 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
         };
         (sx[k], sy[k], sz[k]) = (qx, qy, qz);
         (fx[k], fy[k], fz[k]) = (fnx + tx, fny + ty, fnz + tz);
-        // −n × F_t
-        (ax[k], ay[k], az[k]) = (-(ny * tz - ty * nz), -(nz * tx - tz * nx), -(nx * ty - tx * ny));
+        // −n × F_t, and the torques with their lever arms R − δ/2 (as the pass's torque_on)
+        let arm = (-(ny * tz - ty * nz), -(nz * tx - tz * nx), -(nx * ty - tx * ny));
+        (ax[k], ay[k], az[k]) = arm;
         hd[k] = 0.5 * delta;
+        let (li, lj) = (ri - hd[k], rj - hd[k]);
+        (tix[k], tiy[k], tiz[k]) = (arm.0 * li, arm.1 * li, arm.2 * li);
+        (tjx[k], tjy[k], tjz[k]) = (arm.0 * lj, arm.1 * lj, arm.2 * lj);
     }
 }
 
@@ -328,6 +353,13 @@ mod tests {
             assert!(same(o.torque_arm, lo.torque_arm), "lane {k} torque arm");
             assert_eq!(o.half_delta.to_bits(), lo.half_delta.to_bits(), "lane {k}");
             assert_eq!(o.dissipated.to_bits(), lo.dissipated.to_bits(), "lane {k}");
+            // the torques and the overlap statistic as the force pass computes them from the output
+            let (ri, rj) = (l.ri[k], l.rj[k]);
+            if F {
+                assert!(same(o.torque_arm * (ri - o.half_delta), Vec3::new(l.tix[k], l.tiy[k], l.tiz[k])), "lane {k} torque on i");
+                assert!(same(o.torque_arm * (rj - o.half_delta), Vec3::new(l.tjx[k], l.tjy[k], l.tjz[k])), "lane {k} torque on j");
+            }
+            assert_eq!((g.delta * (0.5 / ri).max(0.5 / rj)).to_bits(), l.ov[k].to_bits(), "lane {k} overlap statistic");
             if F {
                 assert!(same(xi, Vec3::new(l.sx[k], l.sy[k], l.sz[k])), "lane {k} spring");
             }

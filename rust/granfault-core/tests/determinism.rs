@@ -2,6 +2,7 @@
 
 mod common;
 use common::*;
+use granfault_core::math::min_image;
 use granfault_core::snapshot::{from_bytes, to_bytes};
 
 #[test]
@@ -152,6 +153,30 @@ fn how_the_steps_are_called_changes_no_bit() {
         for g in 0..st.n_grains {
             assert!((sum[g] - st.force[g]).length() <= 1e-12 * (1.0 + st.force[g].length()), "grain {g}: {} against {}", sum[g], st.force[g]);
         }
+        // the last step's statistics, recomputed from those contacts: counts, the largest
+        // δ / min(d_i, d_j), and the sliding ones (|F_t| at the Coulomb cap μ|F_n|)
+        let stats = one.stats();
+        let ng = st.n_grains as u32;
+        let (mut gg, mut gb, mut sliding, mut largest) = (0, 0, 0, f64::NEG_INFINITY);
+        for (i, j, d, f) in one.contacts() {
+            let (ri, rj) = (st.radius[i as usize], st.radius[j as usize]);
+            largest = largest.max(d * (0.5 / ri).max(0.5 / rj));
+            let (a, b) = (st.pos[i as usize], st.pos[j as usize]);
+            let d_ij = granfault_core::Vec3::new(min_image(a.x - b.x, st.config.lx), min_image(a.y - b.y, st.config.ly), a.z - b.z);
+            let n = d_ij.normalize();
+            let (fn_, ft) = (f.dot(n), (f - n * f.dot(n)).length());
+            let mu = if j < ng { st.config.grain_grain.mu } else { st.config.grain_body.mu };
+            sliding += (ft >= mu * fn_.abs() * (1.0 - 1e-9)) as u64;
+            if j < ng {
+                gg += 1;
+            } else {
+                gb += 1;
+            }
+        }
+        assert_eq!((stats.contacts_gg, stats.contacts_gb), (gg, gb), "contact counts on {threads} threads");
+        assert_eq!(stats.max_overlap.to_bits(), largest.to_bits(), "largest overlap on {threads} threads");
+        assert!(sliding > 0, "the test should have sliding contacts");
+        assert_eq!(stats.sliding, sliding, "sliding contacts on {threads} threads");
         let cols = |e: &granfault_core::Engine| e.recorder().unwrap().columns.iter().map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>()).collect::<Vec<_>>();
         assert_eq!(cols(&sampled), cols(&reference), "samples on {threads} threads");
         assert_eq!(reference.recorder().unwrap().columns[0].len(), 300);

@@ -53,6 +53,12 @@ fn big_grain() -> State {
     s
 }
 
+/// The last step's statistics (contacts, sliding contacts, largest overlap and its pair), as bits.
+fn stats_bits(e: &granfault_core::Engine) -> (u64, u64, u64, u64, u32) {
+    let s = e.stats();
+    (s.contacts_gg, s.contacts_gb, s.sliding, s.max_overlap.to_bits(), s.max_pair)
+}
+
 #[test]
 fn every_instruction_set_gives_the_same_bits() {
     for (name, s) in variants() {
@@ -66,14 +72,15 @@ fn every_instruction_set_gives_the_same_bits() {
             for threads in [1, 2] {
                 let mut e = engine(s.clone(), threads);
                 e.steps(2000).unwrap();
-                runs.push((want, threads, e.neighbor_builds(), e.export_state()));
+                runs.push((want, threads, e.neighbor_builds(), e.export_state(), stats_bits(&e)));
             }
         }
         assert!(runs.len() >= 2);
         assert!(runs[0].2 > 1, "{name}: the test should cross list rebuilds");
-        let (_, _, _, base) = &runs[0];
-        for (isa, threads, _, st) in &runs[1..] {
+        let (_, _, _, base, base_stats) = &runs[0];
+        for (isa, threads, _, st, stats) in &runs[1..] {
             assert!(same_bits(base, st), "{name}: {isa:?} on {threads} threads differs from the baseline");
+            assert_eq!(base_stats, stats, "{name}: {isa:?} on {threads} threads: statistics of the last step");
         }
     }
 }
