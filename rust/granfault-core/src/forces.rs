@@ -798,6 +798,8 @@ impl RangeJob<'_> {
             }
             // 2. the block's rows in order: local pairs' sums, then the rest of each row
             let (mut k, mut kb) = (0, 0);
+            // counts known to be within the arrays: no bounds checks on the lanes below
+            let (nl, nb) = (lanes.n.min(CAP), bl.n.min(CAP));
             for i in r0..next {
                 let (lo, hi) = (sh.start[i] as usize, sh.start[i + 1] as usize);
                 let (q1, q2) = (sh.cuts[i].0 as usize, sh.cuts[i].1 as usize);
@@ -806,7 +808,7 @@ impl RangeJob<'_> {
                 let (mut fi, mut ti) = (f[i - a], t[i - a]);
                 let mut di = 0.0;
                 // local pairs: both spheres are this range's (Newton's third law)
-                while k < lanes.n && lanes.i[k] as usize == i {
+                while k < nl && lanes.i[k] as usize == i {
                     let (p, j) = (lanes.p[k] as usize, lanes.j[k] as usize);
                     if lanes.sliding[k] > 0.5 && !lanes.capped {
                         let c = lane_out::<F, R, E, false>(sh, lanes, k, (i, v[i - a], o[i - a]), (j, v[j - a], o[j - a]), xr, base, &mut acc);
@@ -854,7 +856,7 @@ impl RangeJob<'_> {
                 }
                 // grain–body pairs: the body sphere's share goes to the buffer
                 untouch(&mut bo[q2 - base..hi - base]);
-                while kb < bl.n && bl.i[kb] as usize == i {
+                while kb < nb && bl.i[kb] as usize == i {
                     let (p, j) = (bl.p[kb] as usize, bl.j[kb] as usize);
                     let c = lane_out::<F, R, E, true>(sh, bl, kb, (i, v[i - a], o[i - a]), (j, vel_b[j - ng], omega_b[j - ng]), xr, base, &mut acc);
                     bo[p - base] = Slot { o: c, touching: true };
