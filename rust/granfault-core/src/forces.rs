@@ -512,18 +512,29 @@ fn cap_in_lanes(l: &Lanes) -> bool {
     8 * l.n_sliding() > l.n
 }
 
-/// The lanes' remaining inputs: radii, velocities, spins, springs (`xi` from pair `base`; none
-/// without friction), effective masses, for spheres of the range starting at grain `a`.
+/// The lanes' remaining inputs: radii, velocities v_i − v_j, spins, springs (`xi` from pair
+/// `base`; none without friction), effective masses. The first members' velocities and spins
+/// are in `(v, o)` from sphere `a`, the second members' in `(v2, o2)` from sphere `a2` (the
+/// same arrays for grain–grain lanes, the body spheres' for `BODY` lanes).
 #[inline(always)]
-fn gather<const F: bool, const R: bool>(sh: &Shared, l: &mut Lanes, (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]), a: usize, base: usize) {
+#[allow(clippy::type_complexity)]
+fn gather<const F: bool, const R: bool, const BODY: bool>(
+    sh: &Shared,
+    l: &mut Lanes,
+    (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]),
+    (v2, o2, a2): (&[Vec3], &[Vec3], usize),
+    a: usize,
+    base: usize,
+) {
     let k = sh.k;
+    let c = if BODY { &k.gb } else { &k.gg };
     for q in 0..l.n {
         let (i, j, p) = (l.i[q] as usize, l.j[q] as usize, l.p[q] as usize);
         (l.ri[q], l.rj[q]) = (sh.radius[i], sh.radius[j]);
-        let vr = v[i - a] - v[j - a];
+        let vr = v[i - a] - v2[j - a2];
         (l.vx[q], l.vy[q], l.vz[q]) = (vr.x, vr.y, vr.z);
         if R {
-            let (oi, oj) = (o[i - a], o[j - a]);
+            let (oi, oj) = (o[i - a], o2[j - a2]);
             (l.oix[q], l.oiy[q], l.oiz[q]) = (oi.x, oi.y, oi.z);
             (l.ojx[q], l.ojy[q], l.ojz[q]) = (oj.x, oj.y, oj.z);
         }
@@ -531,11 +542,18 @@ fn gather<const F: bool, const R: bool>(sh: &Shared, l: &mut Lanes, (v, o, xi): 
             let x = xi[p - base];
             (l.sx[q], l.sy[q], l.sz[q]) = (x.x, x.y, x.z);
         }
+        // as `Shared::law`
         (l.meff[q], l.dashpot[q]) = match k.uniform {
-            Some((gg, _)) => *gg,
+            Some((gg, gb)) => {
+                if BODY {
+                    gb[j - k.n_grains]
+                } else {
+                    *gg
+                }
+            }
             None => {
                 let meff = 1.0 / (k.inv_m[i] + k.inv_m[j]);
-                (meff, k.gg.damp * (k.gg.kn * meff).sqrt())
+                (meff, c.damp * (c.kn * meff).sqrt())
             }
         };
     }
@@ -586,36 +604,6 @@ fn screen_span<const F: bool>(
     }
 }
 
-/// The grain–body lanes' remaining inputs, as [`gather`] for grain–grain lanes: radii, v_i − v_j
-/// and spins (grains in `(v, o)` from sphere `a`, body spheres in `(vb, ob)` from the first
-/// one), springs (`xi` from pair `base`), effective masses with a body sphere.
-#[inline(always)]
-fn gather_body<const F: bool, const R: bool>(sh: &Shared, l: &mut Lanes, (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]), (vb, ob): (&[Vec3], &[Vec3]), a: usize, base: usize) {
-    let (k, ng) = (sh.k, sh.ng);
-    for q in 0..l.n {
-        let (i, j, p) = (l.i[q] as usize, l.j[q] as usize, l.p[q] as usize);
-        (l.ri[q], l.rj[q]) = (sh.radius[i], sh.radius[j]);
-        let vr = v[i - a] - vb[j - ng];
-        (l.vx[q], l.vy[q], l.vz[q]) = (vr.x, vr.y, vr.z);
-        if R {
-            let (oi, oj) = (o[i - a], ob[j - ng]);
-            (l.oix[q], l.oiy[q], l.oiz[q]) = (oi.x, oi.y, oi.z);
-            (l.ojx[q], l.ojy[q], l.ojz[q]) = (oj.x, oj.y, oj.z);
-        }
-        if F {
-            let x = xi[p - base];
-            (l.sx[q], l.sy[q], l.sz[q]) = (x.x, x.y, x.z);
-        }
-        (l.meff[q], l.dashpot[q]) = match k.uniform {
-            Some((_, gb)) => gb[j - ng],
-            None => {
-                let meff = 1.0 / (k.inv_m[i] + k.inv_m[j]);
-                (meff, k.gb.damp * (k.gb.kn * meff).sqrt())
-            }
-        };
-    }
-}
-
 /// The lanes' remaining inputs (see [`gather`]), by the loops of [`Shared::fill`].
 #[inline(always)]
 fn gather_lanes<const F: bool, const R: bool>(sh: &Shared, l: &mut Lanes, (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]), a: usize, base: usize) {
@@ -633,7 +621,7 @@ fn gather_lanes<const F: bool, const R: bool>(sh: &Shared, l: &mut Lanes, (v, o,
         }
         return;
     }
-    gather::<F, R>(sh, l, (v, o, xi), a, base);
+    gather::<F, R, false>(sh, l, (v, o, xi), (v, o, a), a, base);
 }
 
 /// Step 1 share: the foreign pairs (second member in a later range) of rows a..b, into the
@@ -791,7 +779,7 @@ impl RangeJob<'_> {
                 law_lanes_isa::<F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
                 block_stats(lanes, &mut acc);
                 if bl.n > 0 {
-                    gather_body::<F, R>(sh, bl, (&*v, &*o, &*xr), (vel_b, omega_b), a, base);
+                    gather::<F, R, true>(sh, bl, (&*v, &*o, &*xr), (vel_b, omega_b, ng), a, base);
                     acc.contacts_gb += bl.n as u64;
                     law_lanes_isa::<F, R, E>(&sh.k.gb, bl, sh.k.dt, cap_body);
                 }

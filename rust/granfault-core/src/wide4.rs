@@ -18,7 +18,7 @@ use crate::math::Vec3;
 use crate::wide::SpanInput;
 
 // Whole 4-lane stores at a count n ≤ (pairs screened so far) stay inside arrays of CAP.
-const _: () = assert!(CAP % 4 == 0);
+const _: () = assert!(CAP.is_multiple_of(4));
 
 /// Per 4-bit mask: the 32-bit indices of a permute that moves the 64-bit elements of the set
 /// bits to the front, in order (`.0`), and those that do it for 32-bit elements (`.1`).
@@ -26,12 +26,12 @@ const fn compress_tables() -> [([i32; 8], [i32; 8]); 16] {
     let mut t = [([0i32; 8], [0i32; 8]); 16];
     let mut m = 0;
     while m < 16 {
-        let (mut k, mut b) = (0, 0);
+        let (mut k, mut b): (usize, i32) = (0, 0);
         while b < 4 {
             if m & (1 << b) != 0 {
-                t[m].0[2 * k] = 2 * b as i32;
-                t[m].0[2 * k + 1] = 2 * b as i32 + 1;
-                t[m].1[k] = b as i32;
+                t[m].0[2 * k] = 2 * b;
+                t[m].0[2 * k + 1] = 2 * b + 1;
+                t[m].1[k] = b;
                 k += 1;
             }
             b += 1;
@@ -229,20 +229,22 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
         let rel = |x: &[u32], from: __m128i| lanes4(_mm_and_si128(_mm_sub_epi32(_mm_maskload_epi32(x.as_ptr().add(q) as *const i32, on), from), on));
         let (ia, ja) = (rel(&l.i, av), rel(&l.j, av));
         let st = |dst: &mut [f64; CAP], x: __m256d| _mm256_storeu_pd(dst.as_mut_ptr().add(q), x);
+        let st3 = |(dx, dy, dz): (&mut [f64; CAP], &mut [f64; CAP], &mut [f64; CAP]), (x, y, z)| {
+            st(dx, x);
+            st(dy, y);
+            st(dz, z);
+        };
         let (xi_, yi, zi) = load4(vb, ia);
         let (xj, yj, zj) = load4(vb, ja);
         st(&mut l.vx, _mm256_sub_pd(xi_, xj));
         st(&mut l.vy, _mm256_sub_pd(yi, yj));
         st(&mut l.vz, _mm256_sub_pd(zi, zj));
         if R {
-            let (x, y, z) = load4(ob, ia);
-            (st(&mut l.oix, x), st(&mut l.oiy, y), st(&mut l.oiz, z));
-            let (x, y, z) = load4(ob, ja);
-            (st(&mut l.ojx, x), st(&mut l.ojy, y), st(&mut l.ojz, z));
+            st3((&mut l.oix, &mut l.oiy, &mut l.oiz), load4(ob, ia));
+            st3((&mut l.ojx, &mut l.ojy, &mut l.ojz), load4(ob, ja));
         }
         if F {
-            let (x, y, z) = load4(xb, rel(&l.p, bv));
-            (st(&mut l.sx, x), st(&mut l.sy, y), st(&mut l.sz, z));
+            st3((&mut l.sx, &mut l.sy, &mut l.sz), load4(xb, rel(&l.p, bv)));
         }
         let (meff, dash) = match uniform {
             Some((me, da)) => (_mm256_set1_pd(me), _mm256_set1_pd(da)),
