@@ -333,6 +333,8 @@ class Fault(Scene):
         return pl.DataFrame(cols)
 
     def _drain(self) -> None:
+        if not self._sim.n_recorded():
+            return
         raw = self.recorded(clear=True)
         if raw and len(raw["time"]):
             self._series.append(self._raw_to_frame(raw))

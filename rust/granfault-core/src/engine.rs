@@ -328,18 +328,32 @@ impl Engine {
                 &mut body.rot
             }
         }
+        let was_movable = self.state.bodies[b].movable();
         let old = std::mem::replace(slot(&mut self.state, b, axis), law);
-        let valid = self.state.bodies[b].validate(b).and_then(|()| crate::validate::validate_config(&self.state.config, &self.state));
+        // the rest of the system depends on a body's laws only through whether it moves (its
+        // contacts' effective mass, so the time step's check: the whole system is checked again
+        // then) and through the time step resolving its vibrations
+        let moves = self.state.bodies[b].movable();
+        let (s, body) = (&self.state, &self.state.bodies[b]);
+        let valid = body.validate(b).and_then(|()| {
+            if moves != was_movable {
+                crate::validate::validate_config(&s.config, s)
+            } else {
+                crate::validate::validate_body_motion(&s.config, b, body)
+            }
+        });
         if let Err(e) = valid {
             *slot(&mut self.state, b, axis) = old;
             return Err(e);
         }
-        let body = &self.state.bodies[b];
-        let inv = if body.movable() { 1.0 / body.mass } else { 0.0 };
-        for s in body.first..body.first + body.count() {
-            self.work.inv_mass_contact[s] = inv;
+        if moves != was_movable {
+            let body = &self.state.bodies[b];
+            let inv = if moves { 1.0 / body.mass } else { 0.0 };
+            for s in body.first..body.first + body.count() {
+                self.work.inv_mass_contact[s] = inv;
+            }
+            self.work.uniform = self.uniform_tables();
         }
-        self.work.uniform = self.uniform_tables();
         Ok(())
     }
 

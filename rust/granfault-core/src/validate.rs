@@ -176,21 +176,28 @@ pub fn validate_config(c: &Config, s: &State) -> Result<()> {
         }
     }
     for (bi, b) in s.bodies.iter().enumerate() {
-        for (k, d) in b.dofs.iter().chain(std::iter::once(&b.rot)).enumerate() {
-            if let Dof::Prescribed(m) = d {
-                if m.frequency > 0.0 && m.amplitude > 0.0 {
-                    let steps = 1.0 / (m.frequency * c.dt);
-                    if steps < MIN_VIBRATION_STEPS {
-                        let axis = ["x", "y", "z", "rotation"][k];
-                        return Err(invalid(
-                            &format!("bodies[{bi}].{axis}.frequency"),
-                            format!(
-                                "f = {} is resolved by {:.1} steps per period (dt = {}); at least {} are \
-                                 needed: lower f or dt",
-                                m.frequency, steps, c.dt, MIN_VIBRATION_STEPS
-                            ),
-                        ));
-                    }
+        validate_body_motion(c, bi, b)?;
+    }
+    Ok(())
+}
+
+/// Body `bi`'s prescribed vibrations are resolved by the time step (the one check of
+/// [`validate_config`] that reads a body's laws besides whether it moves).
+pub fn validate_body_motion(c: &Config, bi: usize, b: &crate::body::Body) -> Result<()> {
+    for (k, d) in b.dofs.iter().chain(std::iter::once(&b.rot)).enumerate() {
+        if let Dof::Prescribed(m) = d {
+            if m.frequency > 0.0 && m.amplitude > 0.0 {
+                let steps = 1.0 / (m.frequency * c.dt);
+                if steps < MIN_VIBRATION_STEPS {
+                    let axis = ["x", "y", "z", "rotation"][k];
+                    return Err(invalid(
+                        &format!("bodies[{bi}].{axis}.frequency"),
+                        format!(
+                            "f = {} is resolved by {:.1} steps per period (dt = {}); at least {} are \
+                             needed: lower f or dt",
+                            m.frequency, steps, c.dt, MIN_VIBRATION_STEPS
+                        ),
+                    ));
                 }
             }
         }

@@ -194,6 +194,21 @@ fn a_refused_law_leaves_the_system_as_it_was() {
     // a valid one is taken
     e.set_body_law(0, 2, vib(1.0)).unwrap();
     assert!(matches!(e.state().bodies[0].dofs[2], Dof::Prescribed(_)));
+    // setting the fixed bottom plate free changes its contacts' effective masses: the engine
+    // then runs as one built with that law
+    let mut freed = engine(before.clone(), 1);
+    let free = Dof::Free(granfault_core::body::ForceLaw { constant: -1.0, spring: None, pulses: vec![] });
+    assert!(!freed.state().bodies[0].movable());
+    freed.set_body_law(0, 2, free.clone()).unwrap();
+    let mut built_free = before.clone();
+    built_free.bodies[0].dofs[2] = free;
+    let mut built = engine(built_free, 1);
+    freed.steps(200).unwrap();
+    built.steps(200).unwrap();
+    assert!(same_bits(&freed.export_state(), &built.export_state()), "a freed body runs as one built free");
+    let mut untouched = engine(before.clone(), 1);
+    untouched.steps(200).unwrap();
+    assert!(!same_bits(&freed.export_state(), &untouched.export_state()), "the test should see the freed plate move");
 }
 
 #[test]

@@ -502,6 +502,11 @@ impl Simulation {
         Ok(())
     }
 
+    /// Samples the recorder holds (0 without one).
+    fn n_recorded(&self) -> usize {
+        self.engine.recorder().map_or(0, |r| r.columns.first().map_or(0, |c| c.len()))
+    }
+
     /// Recorded columns as a dict of numpy arrays; `clear=True` empties the recorder.
     #[pyo3(signature = (clear=false))]
     fn recorded<'py>(&mut self, py: Python<'py>, clear: bool) -> PyResult<Bound<'py, PyDict>> {
