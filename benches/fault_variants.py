@@ -3,7 +3,7 @@
     python benches/fault_variants.py [--size 10] [--steps 5000] [--repeats 3] [--out benches/results]
 
 One fault at the paper defaults (L × L × W = 10) is prepared once; every variant starts from its
-state and runs the same steps on 1 and 2 threads (best of ``--repeats`` chunks, wall clock):
+state and runs the same steps on 1 and 2 threads (best of ``--repeats`` rounds in which the variants run in turn, wall clock):
 
 - ``full``: the Fault as `granfault run fault` runs it (friction, energy books, all recorder
   groups every 20 steps);
@@ -49,16 +49,22 @@ def rebuilt(fault: gf.Fault, *, mu: float | None = None, rotation: bool | None =
     return gf.Fault.restore(system.to_bytes(), params, fault.preparation)
 
 
-def rate(fault: gf.Fault, steps: int, threads: int, repeats: int) -> float:
-    """Best particle-steps/s over ``repeats`` chunks of ``steps`` steps (after a warm-up)."""
-    f = fault.clone()
-    f.threads = threads
-    f.steps(200)
-    best = 0.0
+def rates(faults: dict[str, gf.Fault], steps: int, threads: int, repeats: int) -> dict[str, float]:
+    """Best particle-steps/s of each fault over ``repeats`` rounds of ``steps`` steps (after a
+    warm-up), the variants taken in turn within each round, so that a slow spell of the
+    machine falls on all of them."""
+    runs = {}
+    for name, fault in faults.items():
+        f = fault.clone()
+        f.threads = threads
+        f.steps(200)
+        runs[name] = f
+    best = dict.fromkeys(faults, 0.0)
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        f.steps(steps)
-        best = max(best, f.n_spheres * steps / (time.perf_counter() - t0))
+        for name, f in runs.items():
+            t0 = time.perf_counter()
+            f.steps(steps)
+            best[name] = max(best[name], f.n_spheres * steps / (time.perf_counter() - t0))
     return best
 
 
@@ -78,14 +84,11 @@ def main(argv=None) -> int:
         "frictionless": rebuilt(base, mu=0.0),
         "no rotation": rebuilt(base, rotation=False),
     }
-    rows = []
-    for name, f in variants.items():
-        r1, r2 = (rate(f, args.steps, t, args.repeats) for t in (1, 2))
-        rows.append((name, r1, r2))
-        print(f"  {name}: {r1:.3e} / {r2:.3e}", file=sys.stderr, flush=True)
+    one, two = (rates(variants, args.steps, t, args.repeats) for t in (1, 2))
+    rows = [(name, one[name], two[name]) for name in variants]
     full1, full2 = rows[0][1], rows[0][2]
     lines = [f"# fault L = {args.size:g}, W = 10 ({base.n_particles} grains, {base.n_spheres} spheres), "
-             f"{args.steps} steps, best of {args.repeats}, {time.strftime('%Y-%m-%d %H:%M')}",
+             f"{args.steps} steps, best of {args.repeats} rounds (variants in turn), {time.strftime('%Y-%m-%d %H:%M')}",
              "# particle-steps/s (all spheres); x full = speed relative to the full fault",
              f"{'variant':<15} {'1 thread':>10} {'x full':>7} {'2 threads':>10} {'x full':>7}"]
     lines += [f"{n:<15} {a:>10.3e} {a / full1:>7.2f} {b:>10.3e} {b / full2:>7.2f}" for n, a, b in rows]
