@@ -360,3 +360,105 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
     }
     best
 }
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+
+    fn uniform(state: &mut u64) -> f64 {
+        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// The screen and the gather against their definitions, lane by lane, on spans of random
+    /// half-list rows (periodic box, spheres of several radii, the last ones "body spheres"):
+    /// which pairs enter which lanes in which order, their inputs, the springs cleared.
+    #[test]
+    fn screen_and_gather_fill_the_lanes_as_defined() {
+        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
+            eprintln!("no AVX2 here: not compared");
+            return;
+        }
+        let (lx, ly, n, first_body, limit) = (6.0, 5.0, 64usize, 48u32, 32u32);
+        let mut rng = 11;
+        let mut u = |a: f64, b: f64| a + (b - a) * uniform(&mut rng);
+        let pos: Vec<Vec3> = (0..n).map(|_| Vec3::new(u(0.0, lx), u(0.0, ly), u(0.0, 1.5))).collect();
+        let radius: Vec<f64> = (0..n).map(|_| u(0.35, 0.6)).collect();
+        let image = |a: f64, l: f64| crate::math::min_image(a, l);
+        let sep = |i: usize, j: usize| Vec3::new(image(pos[i].x - pos[j].x, lx), image(pos[i].y - pos[j].y, ly), pos[i].z - pos[j].z);
+        // the half list: rows of the "grains" below the first body sphere, j ascending
+        let (mut start, mut nbr, mut first) = (vec![0u32], vec![], vec![]);
+        for i in 0..first_body as usize {
+            for j in i + 1..n {
+                if sep(i, j).length() < radius[i] + radius[j] + 0.4 {
+                    nbr.push(j as u32);
+                    first.push(i as u32);
+                }
+            }
+            start.push(nbr.len() as u32);
+        }
+        let xi0: Vec<Vec3> = (0..nbr.len()).map(|_| Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0))).collect();
+        let (v, o): (Vec<Vec3>, Vec<Vec3>) = (0..n).map(|_| (Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)), Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)))).unzip();
+        let inv_m: Vec<f64> = (0..n).map(|_| u(0.5, 2.0)).collect();
+        let span_input = SpanInput { nbr: &nbr, first: &first, pos: &pos, radius: &radius, lx, ly };
+        let (mut tested, mut touching_seen, mut body_seen) = (0, 0, 0);
+        let mut r0 = 0;
+        while r0 < first_body as usize {
+            // whole rows, at most CAP listed pairs (as the force pass's blocks)
+            let mut r1 = r0 + 1;
+            while r1 < first_body as usize && start[r1 + 1] - start[r0] <= CAP as u32 {
+                r1 += 1;
+            }
+            let (p0, p1) = (start[r0] as usize, start[r1] as usize);
+            let mut xi = xi0.clone();
+            let (mut l, mut bl) = (Lanes::new(), Lanes::new());
+            // SAFETY: AVX2 checked above; the span holds at most CAP pairs, indices in bounds
+            unsafe { screen_span::<true>(&span_input, (p0, p1), limit, Some((first_body, &mut bl)), &mut xi, 0, &mut l) };
+            let (mut want, mut want_body) = (vec![], vec![]);
+            for p in p0..p1 {
+                let (i, j) = (first[p] as usize, nbr[p] as usize);
+                let d = sep(i, j);
+                let rs = radius[i] + radius[j];
+                let touching = d.length_squared() < rs * rs;
+                if touching && (j as u32) < limit {
+                    want.push((p, i, j, d));
+                }
+                if touching && (j as u32) >= first_body {
+                    want_body.push((p, i, j, d));
+                }
+                let expect = if touching { xi0[p] } else { Vec3::ZERO };
+                assert_eq!(xi[p].to_array().map(f64::to_bits), expect.to_array().map(f64::to_bits), "spring of pair {p}");
+            }
+            for (lanes, want) in [(&l, &want), (&bl, &want_body)] {
+                assert_eq!(lanes.n, want.len(), "rows {r0}..{r1}");
+                for (k, &(p, i, j, d)) in want.iter().enumerate() {
+                    assert_eq!((lanes.p[k] as usize, lanes.i[k] as usize, lanes.j[k] as usize), (p, i, j), "lane {k}");
+                    let got = [lanes.dx[k], lanes.dy[k], lanes.dz[k], lanes.r2[k], lanes.ri[k], lanes.rj[k]];
+                    let exp = [d.x, d.y, d.z, d.length_squared(), radius[i], radius[j]];
+                    assert_eq!(got.map(f64::to_bits), exp.map(f64::to_bits), "lane {k} of rows {r0}..{r1}");
+                }
+            }
+            // the gather of the grain–grain lanes (spheres and springs from 0)
+            for uniform_masses in [Some((0.7, 3.0)), None] {
+                let mut g = Lanes::new();
+                (g.n, g.p, g.i, g.j) = (l.n, l.p, l.i, l.j);
+                // SAFETY: as above
+                unsafe { gather::<true, true>(&mut g, (&v, &o, &xi), 0, 0, uniform_masses, (&inv_m, 0.4, 2000.0)) };
+                for k in 0..g.n {
+                    let (i, j, p) = (g.i[k] as usize, g.j[k] as usize, g.p[k] as usize);
+                    let (vr, oi, oj, s) = (v[i] - v[j], o[i], o[j], xi[p]);
+                    let (meff, dash) = uniform_masses.unwrap_or_else(|| {
+                        let me = 1.0 / (inv_m[i] + inv_m[j]);
+                        (me, 0.4 * (2000.0 * me).sqrt())
+                    });
+                    let got = [g.vx[k], g.vy[k], g.vz[k], g.oix[k], g.oiy[k], g.oiz[k], g.ojx[k], g.ojy[k], g.ojz[k], g.sx[k], g.sy[k], g.sz[k], g.meff[k], g.dashpot[k]];
+                    let exp = [vr.x, vr.y, vr.z, oi.x, oi.y, oi.z, oj.x, oj.y, oj.z, s.x, s.y, s.z, meff, dash];
+                    assert_eq!(got.map(f64::to_bits), exp.map(f64::to_bits), "gathered lane {k}");
+                }
+            }
+            (tested, touching_seen, body_seen) = (tested + (p1 - p0), touching_seen + want.len(), body_seen + want_body.len());
+            r0 = r1;
+        }
+        assert!(tested > 100 && touching_seen > 20 && body_seen > 5, "{tested} pairs, {touching_seen} touching, {body_seen} with a body sphere");
+    }
+}
