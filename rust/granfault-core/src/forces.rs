@@ -482,7 +482,7 @@ fn lane_out<const F: bool, const R: bool, const E: bool, const BODY: bool>(
         xi[p - base] = Vec3::new(lanes.sx[k], lanes.sy[k], lanes.sz[k]);
     }
     acc.sliding += sliding as u64;
-    acc.offer_overlap(lanes.delta[k] * sh.k.inv_diam[i].max(sh.k.inv_diam[j.0]), p as u32);
+    acc.offer_overlap(lanes.ov[k], p as u32);
     lanes.out(k)
 }
 
@@ -576,20 +576,19 @@ fn screen_span<const F: bool>(
     base: usize,
 ) {
     #[cfg(target_arch = "x86_64")]
-    if sh.fill == Isa::Avx2 {
+    if sh.fill != Isa::Base {
         let k = sh.k;
         let span = wide::SpanInput { nbr: sh.nbr, first: sh.first, pos: sh.pos, radius: sh.radius, lx: k.lx, ly: k.ly };
-        // SAFETY: `fill` names AVX2 only when the CPU has it and the indices fit; the room is
-        // the caller's, and every index comes from the list
-        unsafe { wide4::screen_span::<F>(&span, (p0, p1), limit as u32, body.map(|b| (sh.ng as u32, b)), xi, base, l) };
-        return;
-    }
-    #[cfg(target_arch = "x86_64")]
-    if sh.fill == Isa::Avx512 {
-        let k = sh.k;
-        let span = wide::SpanInput { nbr: sh.nbr, first: sh.first, pos: sh.pos, radius: sh.radius, lx: k.lx, ly: k.ly };
-        // SAFETY: as above, for AVX-512
-        unsafe { wide::screen_span::<F>(&span, (p0, p1), limit as u32, xi, base, l) };
+        // SAFETY: `fill` names an instruction set only when the CPU has it and the indices
+        // fit; the room is the caller's, and every index comes from the list
+        unsafe {
+            if sh.fill == Isa::Avx2 {
+                wide4::screen_span::<F>(&span, (p0, p1), limit as u32, body.map(|b| (sh.ng as u32, b)), xi, base, l);
+                return;
+            }
+            // AVX-512: the grain–body lanes are filled by the scalar screen below
+            wide::screen_span::<F>(&span, (p0, p1), limit as u32, xi, base, l);
+        }
     }
     for i in r0..r1 {
         // the pairs of the span in row i, up to the first whose second member is not below `limit`
@@ -853,20 +852,21 @@ impl RangeJob<'_> {
                     di += c.dissipated;
                     kb += 1;
                 }
-                for lo in (q2..hi).step_by(BATCH).filter(|_| long_row) {
-                    let end = (lo + BATCH).min(hi);
-                    untouch(&mut bo[lo - base..end - base]);
-                    sh.screen::<F>(lo, end, (pi, ri), xr, base, &mut batch);
-                    acc.contacts_gb += batch.n as u64;
-                    for tp in batch.iter() {
-                        let p = tp.0;
-                        let j = sh.nbr[p] as usize;
-                        let x = spring_at::<F>(xr, p - base, &mut scratch);
-                        let c = sh.law::<F, R, E, true>(tp, me, (j, vel_b[j - ng], omega_b[j - ng]), x, &mut acc);
-                        bo[p - base] = Slot { o: c, touching: true };
-                        keep_force(pf, p - base, c.force);
-                        add_to::<F>(&mut fi, &mut ti, &c, ri, false);
-                        di += c.dissipated;
+                if long_row {
+                    // not in the lanes: pair by pair
+                    for lo in (q2..hi).step_by(BATCH) {
+                        sh.screen::<F>(lo, (lo + BATCH).min(hi), (pi, ri), xr, base, &mut batch);
+                        acc.contacts_gb += batch.n as u64;
+                        for tp in batch.iter() {
+                            let p = tp.0;
+                            let j = sh.nbr[p] as usize;
+                            let x = spring_at::<F>(xr, p - base, &mut scratch);
+                            let c = sh.law::<F, R, E, true>(tp, me, (j, vel_b[j - ng], omega_b[j - ng]), x, &mut acc);
+                            bo[p - base] = Slot { o: c, touching: true };
+                            keep_force(pf, p - base, c.force);
+                            add_to::<F>(&mut fi, &mut ti, &c, ri, false);
+                            di += c.dissipated;
+                        }
                     }
                 }
                 fi += sh.inp.gravity * sh.mass[i];

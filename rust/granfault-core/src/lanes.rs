@@ -62,8 +62,6 @@ pub(crate) struct Lanes {
     pub az: [f64; CAP],
     pub half_delta: [f64; CAP],
     pub dissipated: [f64; CAP],
-    /// δ (for the overlap statistic).
-    pub delta: [f64; CAP],
     /// The torques on i and on j, (R − δ/2) (−n × F_t) for each (with friction).
     pub tix: [f64; CAP],
     pub tiy: [f64; CAP],
@@ -132,7 +130,6 @@ impl Lanes {
             az: z,
             half_delta: z,
             dissipated: z,
-            delta: z,
             tix: z,
             tiy: z,
             tiz: z,
@@ -193,7 +190,7 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
     let (sx, sy, sz) = (&mut l.sx[..n], &mut l.sy[..n], &mut l.sz[..n]);
     let (fx, fy, fz) = (&mut l.fx[..n], &mut l.fy[..n], &mut l.fz[..n]);
     let (ax, ay, az) = (&mut l.ax[..n], &mut l.ay[..n], &mut l.az[..n]);
-    let (hd, diss, del) = (&mut l.half_delta[..n], &mut l.dissipated[..n], &mut l.delta[..n]);
+    let (hd, diss) = (&mut l.half_delta[..n], &mut l.dissipated[..n]);
     let (tix, tiy, tiz) = (&mut l.tix[..n], &mut l.tiy[..n], &mut l.tiz[..n]);
     let (tjx, tjy, tjz) = (&mut l.tjx[..n], &mut l.tjy[..n], &mut l.tjz[..n]);
     let ov = &mut l.ov[..n];
@@ -219,7 +216,6 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
         let fn_mag = kn * delta - dashpot * vn_s;
         let (fnx, fny, fnz) = (nx * fn_mag, ny * fn_mag, nz * fn_mag);
         let diss_n = if E { dashpot * vn_s * vn_s * dt } else { 0.0 };
-        del[k] = delta;
         // 0.5/min(R_i, R_j) is max(0.5/R_i, 0.5/R_j) (rounding is monotonic): the scalar statistic
         ov[k] = delta * (0.5 / ri.min(rj));
         if !F {
@@ -343,7 +339,9 @@ mod tests {
             let mut xi = xi0;
             let (o, slides) = hooke_silbert::<F, E>(&c, &g, &mut xi, dt);
             assert_eq!(slides, l.sliding[k] > 0.5, "lane {k}");
-            assert_eq!(g.delta.to_bits(), l.delta[k].to_bits(), "lane {k} overlap");
+            // the overlap statistic (what the force pass reports, of every lane: δ · max(0.5/R_i, 0.5/R_j))
+            let (ri, rj) = (l.ri[k], l.rj[k]);
+            assert_eq!((g.delta * (0.5 / ri).max(0.5 / rj)).to_bits(), l.ov[k].to_bits(), "lane {k} overlap statistic");
             sliding += slides as usize;
             if slides && !C {
                 continue; // left to the scalar law
@@ -353,14 +351,10 @@ mod tests {
             assert!(same(o.torque_arm, lo.torque_arm), "lane {k} torque arm");
             assert_eq!(o.half_delta.to_bits(), lo.half_delta.to_bits(), "lane {k}");
             assert_eq!(o.dissipated.to_bits(), lo.dissipated.to_bits(), "lane {k}");
-            // the torques and the overlap statistic as the force pass computes them from the output
-            let (ri, rj) = (l.ri[k], l.rj[k]);
+            // the torques as the force pass computes them from the output, and the new spring
             if F {
                 assert!(same(o.torque_arm * (ri - o.half_delta), Vec3::new(l.tix[k], l.tiy[k], l.tiz[k])), "lane {k} torque on i");
                 assert!(same(o.torque_arm * (rj - o.half_delta), Vec3::new(l.tjx[k], l.tjy[k], l.tjz[k])), "lane {k} torque on j");
-            }
-            assert_eq!((g.delta * (0.5 / ri).max(0.5 / rj)).to_bits(), l.ov[k].to_bits(), "lane {k} overlap statistic");
-            if F {
                 assert!(same(xi, Vec3::new(l.sx[k], l.sy[k], l.sz[k])), "lane {k} spring");
             }
         }
