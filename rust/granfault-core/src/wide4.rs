@@ -3,7 +3,8 @@
 //! runs on, so each sphere's `Vec3` is loaded as one register (x, y, z, 0), four of them are
 //! transposed into x, y and z registers, and the touching pairs are moved to the front of each
 //! register by a permute looked up from the 4-bit mask, then stored whole (the lanes beyond
-//! the count are scratch). The springs of non-touching pairs are cleared by blends.
+//! the count are scratch). The springs of non-touching pairs are cleared by bit masks, and
+//! stored only where one was not zero yet.
 //!
 //! Same IEEE operations in the same order as the scalar loops of [`crate::forces`] (minimum
 //! image by selects, |d|² as (x² + y²) + z², m_eff as 1/(1/m_i + 1/m_j)), so the same bits: the
@@ -140,7 +141,6 @@ pub(crate) unsafe fn screen_span<const F: bool>(
     let (pb, rb) = (s.pos.as_ptr() as *const f64, s.radius.as_ptr());
     let (lx, ly) = (_mm256_set1_pd(s.lx), _mm256_set1_pd(s.ly));
     let lim = _mm_set1_epi32(limit as i32);
-    let zero = _mm256_setzero_pd();
     let mut p = p0;
     while p < p1 {
         let (on, bits) = head(p1 - p);
@@ -188,10 +188,20 @@ pub(crate) unsafe fn screen_span<const F: bool>(
         if F && clear != 0 {
             let x = xi.as_mut_ptr().add(p - base) as *mut f64;
             if bits == 0xf {
-                for r in 0..3 {
-                    let m = _mm256_loadu_si256(CLEAR[clear].as_ptr().add(4 * r) as *const __m256i);
-                    let at = x.add(4 * r);
-                    _mm256_storeu_pd(at, _mm256_blendv_pd(_mm256_loadu_pd(at), zero, _mm256_castsi256_pd(m)));
+                // Most of these springs are zero already (the pair did not touch last step
+                // either): store only where one is not, so those lines stay clean. A bitwise
+                // AND-NOT, not a blend: LLVM makes a blend of a loaded value stored back a
+                // masked store (vmaskmovpd), slow on AMD cores.
+                let m = |r: usize| _mm256_loadu_pd(CLEAR[clear].as_ptr().add(4 * r) as *const f64);
+                let old = |r: usize| _mm256_loadu_pd(x.add(4 * r));
+                let (m0, m1, m2) = (m(0), m(1), m(2));
+                let (x0, x1, x2) = (old(0), old(1), old(2));
+                let cleared = _mm256_or_pd(_mm256_or_pd(_mm256_and_pd(m0, x0), _mm256_and_pd(m1, x1)), _mm256_and_pd(m2, x2));
+                let cleared = _mm256_castpd_si256(cleared);
+                if _mm256_testz_si256(cleared, cleared) == 0 {
+                    _mm256_storeu_pd(x, _mm256_andnot_pd(m0, x0));
+                    _mm256_storeu_pd(x.add(4), _mm256_andnot_pd(m1, x1));
+                    _mm256_storeu_pd(x.add(8), _mm256_andnot_pd(m2, x2));
                 }
             } else {
                 // the span's last pairs: the springs after them are not the span's
