@@ -758,6 +758,7 @@ impl RangeJob<'_> {
         let mut scratch = Vec3::ZERO;
         let mut batch = Touching::new();
         let mut next = a;
+        let prefetch = b - a >= PREFETCH_FROM;
         while next < b {
             // 1. a block of rows with at most CAP listed pairs in all, their touching local
             // pairs in the lanes (a row with more is a block of its own, evaluated pair by pair)
@@ -772,6 +773,9 @@ impl RangeJob<'_> {
             if long_row {
                 next += 1;
             } else {
+                if prefetch {
+                    prefetch_partners(sh, (&*v, &*o, &*f, &*t), a, b, sh.start[next] as usize);
+                }
                 screen_span::<F>(sh, lanes, Some(&mut *bl), (r0, next), (p0, sh.start[next] as usize), b, xr, base);
                 gather_lanes::<F, R>(sh, lanes, (&*v, &*o, &*xr), a, base);
                 acc.contacts_gg += lanes.n as u64;
@@ -898,6 +902,36 @@ impl RangeJob<'_> {
             None => 0.0,
         };
         (acc, bad, clock.elapsed().as_secs_f64(), disp2)
+    }
+}
+
+/// Ranges of at least this many grains prefetch their blocks' partners (below, their data
+/// stays in L2 and the prefetches only cost instructions: measured on the AMD EPYC, +14 % per
+/// step at 10³ grains, +3 % at 9·10³, −14 % at 2·10⁴, −19 % at 3.6·10⁴).
+const PREFETCH_FROM: usize = 12_000;
+
+/// Ask the caches for the second members of the `CAP` listed pairs from `from` (the next
+/// block): their positions, and for the range's grains (`a..b`) velocities, spins, forces and
+/// torques. In layer order a row's partners in the next layer lie about a layer's worth of
+/// spheres ahead, beyond L2 for large systems; the screen and the gather would wait for them.
+#[inline(always)]
+fn prefetch_partners(sh: &Shared, (v, o, f, t): (&[Vec3], &[Vec3], &[Vec3], &[Vec3]), a: usize, b: usize, from: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let to = (from + CAP).min(sh.nbr.len());
+        for &j in &sh.nbr[from.min(to)..to] {
+            let j = j as usize;
+            // SAFETY: prefetches never fault; the pointers are in bounds
+            unsafe {
+                _mm_prefetch::<_MM_HINT_T0>(sh.pos.as_ptr().add(j) as *const i8);
+                if j < b {
+                    for x in [v, o, f, t] {
+                        _mm_prefetch::<_MM_HINT_T0>(x.as_ptr().add(j - a) as *const i8);
+                    }
+                }
+            }
+        }
     }
 }
 
