@@ -70,6 +70,22 @@ def _law(d: dict):
     raise ValueError(d)
 
 
+def _ticks() -> tuple[float, float]:
+    """The machine's CPU ticks so far: (stolen by the hypervisor, all), from /proc/stat."""
+    try:
+        f = [float(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:9]]
+    except (OSError, ValueError):
+        return (0.0, 0.0)
+    return (f[7], sum(f))
+
+
+def _steal(t0: tuple[float, float]) -> float:
+    """% of the machine's CPU time stolen since `t0` (a 2-thread run with much stolen does not
+    measure two cores)."""
+    t1 = _ticks()
+    return 100.0 * (t1[0] - t0[0]) / (t1[1] - t0[1]) if t1[1] > t0[1] else float("nan")
+
+
 def run_granfault(fault: gf.Fault, steps: int, threads: int, every: int) -> tuple[float, np.ndarray]:
     sim = fault.clone()
     sim.threads = threads
@@ -92,13 +108,17 @@ def compare(fault: gf.Fault, bare: gf.Fault, gamma: float, steps: int, work: Pat
         v_drive=p.v_drive, thermo_every=every, skin=fault.config["skin"], top_moves_in_y=False)
     out = {"N_spheres": fault.n_spheres, "N_grains": fault.n_particles}
     for ranks in (1, 2):
+        t0 = _ticks()
         run = lammps.run_lammps(script, work / f"r{ranks}", ranks=ranks)
+        out[f"steal_lammps_{ranks}"] = _steal(t0)
         out[f"lammps_{ranks}"] = run.particle_steps_per_second
         if ranks == 1:
             th = run.thermo
             lmp_traj = np.column_stack([th["v_xtop"].to_numpy(), th["v_ztop"].to_numpy(), th["v_ncontact"].to_numpy()])
     for threads in (1, 2):
+        t0 = _ticks()
         out[f"granfault_{threads}"], _ = run_granfault(fault, steps, threads, every)
+        out[f"steal_granfault_{threads}"] = _steal(t0)
         out[f"bare_{threads}"], _ = run_granfault(bare, steps, threads, every)
     # physics check over the first 2000 steps: the same state in, the same motion out
     _, ours = run_granfault(fault, 2000, 1, every)
@@ -131,17 +151,19 @@ def main(argv=None) -> int:
     lines = [f"# fault at the paper defaults, {args.steps} steps, {platform.processor() or platform.machine()}, "
              f"{time.strftime('%Y-%m-%d %H:%M')}",
              "# particle-steps/s (all spheres); gf: energy books on, bare: off (like LAMMPS); ratios to LAMMPS "
-             "with as many ranks as threads",
+             "with as many ranks as threads; steal%: share of the machine's CPU time the hypervisor took during "
+             "the run (a 2-thread run with much stolen does not measure two cores)",
              f"{'L':>4} {'grains':>7} {'spheres':>8} {'LAMMPS 1':>10} {'LAMMPS 2':>10} {'gf 1':>10} {'gf 2':>10} "
              f"{'bare 1':>10} {'bare 2':>10} {'gf1/L1':>7} {'gf2/L2':>7} {'bare1/L1':>8} {'bare2/L2':>8} "
-             f"{'gf2/gf1':>7} {'|dz|max':>8} {'|dx|max':>8} {'contacts gf/lmp':>16}"]
+             f"{'gf2/gf1':>7} {'|dz|max':>8} {'|dx|max':>8} {'contacts gf/lmp':>16}  steal% L1/L2/gf1/gf2"]
     for r in rows:
         lines.append(f"{r['L']:4.0f} {r['N_grains']:7d} {r['N_spheres']:8d} {r['lammps_1']:10.3e} {r['lammps_2']:10.3e} "
                      f"{r['granfault_1']:10.3e} {r['granfault_2']:10.3e} {r['bare_1']:10.3e} {r['bare_2']:10.3e} "
                      f"{r['granfault_1'] / r['lammps_1']:7.2f} {r['granfault_2'] / r['lammps_2']:7.2f} "
                      f"{r['bare_1'] / r['lammps_1']:8.2f} {r['bare_2'] / r['lammps_2']:8.2f} "
                      f"{r['granfault_2'] / r['granfault_1']:7.2f} {r['max_dz_plate']:8.1e} {r['max_dx_plate']:8.1e} "
-                     f"{r['contacts_granfault']:7.0f}/{r['contacts_lammps']:<7.0f}")
+                     f"{r['contacts_granfault']:7.0f}/{r['contacts_lammps']:<7.0f}  "
+                     + "/".join(f"{r[k]:.0f}" for k in ("steal_lammps_1", "steal_lammps_2", "steal_granfault_1", "steal_granfault_2")))
     text = "\n".join(lines)
     print(text)
     out = Path(args.out)

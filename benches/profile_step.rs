@@ -12,7 +12,7 @@
 
 mod common;
 
-use common::{cpu_seconds, settled_fault, variant_of, Variant};
+use common::{cpu_seconds, cpu_ticks, settled_fault, steal_percent, variant_of, Variant};
 use granfault_core::Engine;
 use std::time::Instant;
 
@@ -127,10 +127,12 @@ fn main() {
     }
     let b0 = e.neighbor_builds();
     let c0 = cpu_seconds();
+    let k0 = cpu_ticks();
     let t = Instant::now();
     e.steps(steps).unwrap();
     let dt = t.elapsed().as_secs_f64();
     let cpu = cpu_seconds() - c0;
+    eprintln!("steal {:.1} % of the machine's CPU time", steal_percent(k0, cpu_ticks()));
     eprintln!("builds/1k {:.1}", 1000.0 * (e.neighbor_builds() - b0) as f64 / steps as f64);
     // a fingerprint of the final state: an optimisation that keeps the bits keeps this
     let mut hasher = std::collections::hash_map::DefaultHasher::new();

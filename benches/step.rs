@@ -13,8 +13,10 @@
 //! fric-norot (rotations off), frictionless (μ = 0: no tangential history), fric+gravity
 //! (g = 10⁻³: the gravity code path, same dynamics) and fric+zbounds (finite z_min/z_max: the
 //! guard also scans heights). The 10⁵-grain size runs only frictional and frictionless.
-//! The machine load is printed next to every row; p-st/CPU-s (per CPU-second of the process)
-//! is the figure to trust on a busy machine.
+//! The machine load and the share of CPU time the hypervisor stole during the timed chunks
+//! (steal%, from /proc/stat) are printed next to every row; p-st/CPU-s (per CPU-second of the
+//! process) is the figure to trust on a busy machine, and a 2-thread row with much stolen
+//! time does not measure two cores.
 //!
 //! Environment:
 //! - `GRANFAULT_BENCH=quick` (≈ 1 000 grains only, short chunks), `full` (default: 10³, 10⁴,
@@ -22,11 +24,14 @@
 //!   e.g. `GRANFAULT_BENCH=10,40`.
 //! - `GRANFAULT_BENCH_THREADS=1,2` thread counts (default 1,2).
 //! - `GRANFAULT_BENCH_OUT=path` where to write the table (default
-//!   `benches/results/step-<UTC date>.txt`, `step-<date>-quick.txt` etc. for other modes; `-` for none).
+//!   `benches/results/step-<UTC date>.txt`, `step-<date>-quick.txt` etc. for other modes; `-` for none;
+//!   a relative path is taken from the repository's top, not from the crate's directory where cargo runs benches).
+//! - `GRANFAULT_BENCH_LAMMPS=r1,r2`: LAMMPS rates measured on this machine (1 and 2 ranks) to
+//!   print ratios against (`benches/fault_vs_lammps.py` measures both on the same fault).
 
 mod common;
 
-use common::{cpu_seconds, escaped, load, load1, settled_fault, slab, variant_of, Variant};
+use common::{cpu_seconds, cpu_ticks, escaped, load, load1, settled_fault, slab, steal_percent, variant_of, Variant};
 use granfault_core::contact::{hooke_silbert, ContactConsts, PairGeom, PairOut};
 use granfault_core::math::min_image;
 use granfault_core::neighbor::{BuildInput, NeighborList};
@@ -201,6 +206,8 @@ struct Row {
     rebuild_over_step: f64,
     kernel_share: f64,
     load: f64,
+    /// % of the machine's CPU time stolen by the hypervisor during the timed chunks
+    steal: f64,
 }
 
 struct Plan {
@@ -255,11 +262,13 @@ fn measure(settled: &State, l: usize, v: Variant, thread_list: &[usize], plan: &
         let b0 = e.neighbor_builds();
         let mut total_steps = 0u64;
         let c0 = cpu_seconds();
+        let k0 = cpu_ticks();
         let dt_chunk = best_of(plan.reps, || {
             e.steps(chunk).unwrap();
             total_steps += chunk;
         });
         let cpu_per_step = (cpu_seconds() - c0) / total_steps as f64;
+        let steal = steal_percent(k0, cpu_ticks());
         let builds = e.neighbor_builds() - b0;
         let step_s = dt_chunk / chunk as f64;
         let rate = ns as f64 / step_s;
@@ -328,6 +337,7 @@ fn measure(settled: &State, l: usize, v: Variant, thread_list: &[usize], plan: &
             rebuild_over_step: rebuild_s / step_s,
             kernel_share: kernel_s / step_s,
             load: load1(),
+            steal,
         };
         rep.line(fmt_row(&row));
         rows.push(row);
@@ -336,11 +346,11 @@ fn measure(settled: &State, l: usize, v: Variant, thread_list: &[usize], plan: &
     rows
 }
 
-const HEADER: &str = "  grains spheres variant      thr  p-steps/s  ns/p-step  p-st/CPU-s  builds/1k  Z    pairs/g  clone/step  rebuild/step  kernel%  snapB/sph  heapB/grain  histB/grain  load1";
+const HEADER: &str = "  grains spheres variant      thr  p-steps/s  ns/p-step  p-st/CPU-s  builds/1k  Z    pairs/g  clone/step  rebuild/step  kernel%  snapB/sph  heapB/grain  histB/grain  load1  steal%";
 
 fn fmt_row(r: &Row) -> String {
     format!(
-        "{:>8} {:>7} {:<12} {:>3}  {:>9.3e}  {:>9.1}  {:>10.3e}  {:>9.1}  {:>4.2} {:>7.1}  {:>10.1}  {:>12.2}  {:>6.0}%  {:>9.1}  {:>11.0}  {:>11.0}  {:>5.2}",
+        "{:>8} {:>7} {:<12} {:>3}  {:>9.3e}  {:>9.1}  {:>10.3e}  {:>9.1}  {:>4.2} {:>7.1}  {:>10.1}  {:>12.2}  {:>6.0}%  {:>9.1}  {:>11.0}  {:>11.0}  {:>5.2}  {:>6.1}",
         r.grains,
         r.spheres,
         r.variant.name(),
@@ -357,7 +367,8 @@ fn fmt_row(r: &Row) -> String {
         r.snap_b,
         r.heap_b,
         r.history_b,
-        r.load
+        r.load,
+        r.steal
     )
 }
 
@@ -464,12 +475,17 @@ fn main() {
             ));
         }
     }
-    for r in all.iter().filter(|r| r.variant == Variant::Frictional) {
-        let lmp = if r.threads == 1 { 1.0e7 } else { 1.9e7 };
-        rep.line(format!(
-            "vs LAMMPS gran/hooke/history ({:.1e} p-steps/s on {} rank(s), 712-2848 spheres, quiet machine): {} grains, {} thr: {:.2}x wall (target 3x per core)",
-            lmp, r.threads, r.grains, r.threads, r.rate / lmp
-        ));
+    // LAMMPS on this machine, if measured (`python benches/fault_vs_lammps.py` runs both side
+    // by side on the same fault; this slab is not that fault, so these ratios are indicative)
+    if let Ok(rates) = std::env::var("GRANFAULT_BENCH_LAMMPS") {
+        let lmp: Vec<f64> = rates.split(',').map(|x| x.parse().expect("GRANFAULT_BENCH_LAMMPS: rates on 1 and 2 ranks, e.g. 6.8e6,7.8e6")).collect();
+        for r in all.iter().filter(|r| r.variant == Variant::Frictional) {
+            let Some(&l) = lmp.get(r.threads - 1) else { continue };
+            rep.line(format!(
+                "vs LAMMPS gran/hooke/history ({l:.2e} p-steps/s on {} rank(s), given): {} grains, {} thr: {:.2}x wall",
+                r.threads, r.grains, r.threads, r.rate / l
+            ));
+        }
     }
     if let Some(&l) = sizes.first() {
         call_overhead(l, &mut rep);
@@ -481,14 +497,16 @@ fn main() {
         format!("{}/../../benches/results/step-{}{tag}.txt", env!("CARGO_MANIFEST_DIR"), utc_date())
     });
     if out != "-" {
+        let top = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let out = top.join(&out);
         if let Some(dir) = std::path::Path::new(&out).parent() {
             let _ = std::fs::create_dir_all(dir);
         }
         let mut text = String::new();
         let _ = write!(text, "{}", rep.text);
         match std::fs::write(&out, text) {
-            Ok(()) => eprintln!("wrote {out}"),
-            Err(err) => eprintln!("could not write {out}: {err}"),
+            Ok(()) => eprintln!("wrote {}", out.display()),
+            Err(err) => eprintln!("could not write {}: {err}", out.display()),
         }
     }
 }

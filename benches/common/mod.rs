@@ -148,6 +148,23 @@ pub fn settled_fault(l: usize, quench_rounds: u64, free: u64, threads: usize) ->
 
 /// User + system CPU seconds of this process (from /proc/self/stat, clock ticks of 1/100 s):
 /// robust against other jobs on the machine, unlike wall time.
+/// The machine's CPU ticks so far: (stolen by the hypervisor, all), summed over its CPUs
+/// (`/proc/stat`; zeros where it cannot be read).
+pub fn cpu_ticks() -> (f64, f64) {
+    let stat = std::fs::read_to_string("/proc/stat").unwrap_or_default();
+    let f: Vec<f64> = stat.lines().next().unwrap_or("").split_whitespace().skip(1).filter_map(|x| x.parse().ok()).collect();
+    // user nice system idle iowait irq softirq steal guest guest_nice (guest is in user)
+    (f.get(7).copied().unwrap_or(0.0), f.iter().take(8).sum())
+}
+
+/// Percentage of the machine's CPU time stolen by the hypervisor between two [`cpu_ticks`]
+/// readings: on a virtual machine, the time a vCPU wanted to run and its host ran another
+/// tenant instead. A 2-thread run with 30 % stolen does not measure two cores.
+pub fn steal_percent(from: (f64, f64), to: (f64, f64)) -> f64 {
+    let all = to.1 - from.1;
+    if all > 0.0 { 100.0 * (to.0 - from.0) / all } else { f64::NAN }
+}
+
 pub fn cpu_seconds() -> f64 {
     let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
     let rest = stat.rsplit(')').next().unwrap_or("");
