@@ -71,8 +71,9 @@ pub(crate) struct ForceBuffers {
     pub cuts: Vec<(u32, u32)>,
     /// Foreign pairs, by pair id (only those entries are written and read).
     pub foreign: Vec<Slot>,
-    /// Grain–body pairs, by pair id.
-    pub body: Vec<Slot>,
+    /// Per range: its touching grain–body pairs in pair order, (body sphere, output); the
+    /// body spheres' sums read them in that order, which is each body sphere's pair order.
+    pub body: Vec<Vec<(u32, PairOut)>>,
     /// Energy dissipated per grain row (energy books only), summed in row order.
     pub diss_row: Vec<f64>,
     /// Force on i of every touching pair at the last evaluation, by pair id (what
@@ -707,7 +708,7 @@ struct RangeJob<'s> {
     t: &'s mut [Vec3],
     v: &'s mut [Vec3],
     o: &'s mut [Vec3],
-    body: &'s mut [Slot],
+    body: &'s mut Vec<(u32, PairOut)>,
     pf: &'s mut [Vec3],
     xi: &'s mut [Vec3],
     diss: &'s mut [f64],
@@ -735,6 +736,7 @@ impl RangeJob<'_> {
         let mut acc = StepStats::empty();
         let mut bad = NO_BAD;
         let base = sh.start[a] as usize;
+        bo.clear();
         // foreign contributions first: they have the lowest pair ids (the first range has none)
         if a == 0 {
             f.fill(Vec3::ZERO);
@@ -838,19 +840,18 @@ impl RangeJob<'_> {
                         }
                     }
                 }
-                // foreign pairs: evaluated in step 1
-                for sl in &foreign[q1..q2] {
+                // foreign pairs: evaluated in step 1 (none with one range, and no slots)
+                for sl in foreign.get(q1..q2).unwrap_or_default() {
                     if sl.touching {
                         add_to::<F>(&mut fi, &mut ti, &sl.o, ri, false);
                         di += sl.o.dissipated;
                     }
                 }
-                // grain–body pairs: the body sphere's share goes to the buffer
-                untouch(&mut bo[q2 - base..hi - base]);
+                // grain–body pairs: the body sphere's share goes to the list
                 while kb < nb && bl.i[kb] as usize == i {
                     let (p, j) = (bl.p[kb] as usize, bl.j[kb] as usize);
                     let c = lane_out::<F, R, E, true>(sh, bl, kb, (i, v[i - a], o[i - a]), (j, vel_b[j - ng], omega_b[j - ng]), xr, base, &mut acc);
-                    bo[p - base] = Slot { o: c, touching: true };
+                    bo.push((j as u32, c));
                     keep_force(pf, p - base, c.force);
                     add_to::<F>(&mut fi, &mut ti, &c, ri, false);
                     di += c.dissipated;
@@ -866,7 +867,7 @@ impl RangeJob<'_> {
                             let j = sh.nbr[p] as usize;
                             let x = spring_at::<F>(xr, p - base, &mut scratch);
                             let c = sh.law::<F, R, E, true>(tp, me, (j, vel_b[j - ng], omega_b[j - ng]), x, &mut acc);
-                            bo[p - base] = Slot { o: c, touching: true };
+                            bo.push((j as u32, c));
                             keep_force(pf, p - base, c.force);
                             add_to::<F>(&mut fi, &mut ti, &c, ri, false);
                             di += c.dissipated;
@@ -967,8 +968,9 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         cuts: &buf.cuts,
         fill: if wide::fits(pos.len(), npairs) { crate::isa::isa() } else { Isa::Base },
     };
-    buf.foreign.resize(npairs, Slot::default());
-    buf.body.resize(npairs, Slot::default());
+    // the foreign slots only with several ranges (one thread has no foreign pairs)
+    buf.foreign.resize(if buf.ranges.len() > 1 { npairs } else { 0 }, Slot::default());
+    buf.body.resize_with(buf.ranges.len(), Vec::new);
     buf.pair_force.resize(npairs, Vec3::ZERO);
     buf.diss_row.resize(ng, 0.0);
     let ranges = &buf.ranges;
@@ -1019,7 +1021,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let mut vs = split_at_offsets(vel_g, gr.clone()).into_iter();
     let mut os = split_at_offsets(omega_g, gr.clone()).into_iter();
     let mut ds = split_at_offsets(&mut buf.diss_row[..], gr.clone()).into_iter();
-    let mut bs = split_at_offsets(&mut buf.body[..], ranges.iter().map(span)).into_iter();
+    let mut bs = buf.body.iter_mut();
     let mut pfs = pieces_if(!drifts, &mut buf.pair_force, ranges.iter().map(span)).into_iter();
     let mut xs = pieces_if(F, xi, ranges.iter().map(span)).into_iter();
     let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
@@ -1061,17 +1063,12 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         std::mem::swap(pos, &mut buf.next_pos);
     }
 
-    // 3. body spheres: their grain pairs in pair order
-    for jj in ng..pos.len() {
-        let (mut fj, mut tj) = (Vec3::ZERO, Vec3::ZERO);
-        for &p in &rev_pair[rev_start[jj] as usize..rev_start[jj + 1] as usize] {
-            let sl = &buf.body[p as usize];
-            if sl.touching {
-                add_to::<F>(&mut fj, &mut tj, &sl.o, radius[jj], true);
-            }
-        }
-        force[jj] = fj;
-        torque[jj] = tj;
+    // 3. body spheres: their touching grain pairs in pair order (the ranges' lists in turn)
+    force[ng..].fill(Vec3::ZERO);
+    torque[ng..].fill(Vec3::ZERO);
+    for (jj, o) in buf.body.iter().flatten() {
+        let jj = *jj as usize;
+        add_to::<F>(&mut force[jj], &mut torque[jj], o, radius[jj], true);
     }
     let dissipated = if E { buf.diss_row.iter().sum() } else { 0.0 };
     PassOutcome { stats, bad, dissipated, range_seconds, drift_disp2 }
