@@ -278,9 +278,11 @@ fn measure(settled: &State, l: usize, v: Variant, thread_list: &[usize], plan: &
             black_box(e.clone());
         });
 
-        // heap of one engine: live bytes a clone adds (state + workspace; the pool is shared)
+        // heap of one running engine: live bytes a clone adds once it has stepped (state,
+        // workspace and the pass's buffers, which a clone starts without; the pool is shared)
         let before = live();
-        let c = e.clone();
+        let mut c = e.clone();
+        c.steps(2).unwrap();
         let heap = live() - before;
         drop(c);
         let snap = to_bytes(&e.export_state()).len();
