@@ -13,8 +13,8 @@
 //! same for every T. A grain's sum is complete once its row is done (later rows only hold
 //! higher spheres), so it is kicked right there, while in cache.
 //!
-//! Pairs with a body sphere go to a buffer as well: body-sphere forces are only needed for the
-//! body totals, summed afterwards in a fixed order. Only touching pairs enter the sums, so the
+//! Pairs with a body sphere go to a list per range (the touching ones, in pair order):
+//! body-sphere forces are only needed for the body totals, summed afterwards in that order. Only touching pairs enter the sums, so the
 //! list's skin (which pairs are candidates) does not change a bit either.
 //!
 //! Evaluation. A range takes its rows in blocks of at most [`CAP`] listed pairs: the listed
@@ -760,7 +760,7 @@ impl RangeJob<'_> {
         let mut scratch = Vec3::ZERO;
         let mut batch = Touching::new();
         let mut next = a;
-        let prefetch = b - a >= PREFETCH_FROM;
+        let prefetch = ng >= PREFETCH_FROM;
         while next < b {
             // 1. a block of rows with at most CAP listed pairs in all, their touching local
             // pairs in the lanes (a row with more is a block of its own, evaluated pair by pair)
@@ -906,9 +906,11 @@ impl RangeJob<'_> {
     }
 }
 
-/// Ranges of at least this many grains prefetch their blocks' partners (below, their data
-/// stays in L2 and the prefetches only cost instructions: measured on the AMD EPYC, +14 % per
-/// step at 10³ grains, +3 % at 9·10³, −14 % at 2·10⁴, −19 % at 3.6·10⁴).
+/// Systems of at least this many grains prefetch their blocks' partners, for any number of
+/// ranges: what lies between a row and its partners a layer up is what must stay in cache, and
+/// a layer does not shrink with the range. Below, that stays in L2 and the prefetches only cost
+/// instructions (measured on the AMD EPYC, 1 thread: +14 % per step at 10³ grains, +3 % at
+/// 9·10³, −14 % at 2·10⁴, −19 % at 3.6·10⁴).
 const PREFETCH_FROM: usize = 12_000;
 
 /// Ask the caches for the second members of the `CAP` listed pairs from `from` (the next
