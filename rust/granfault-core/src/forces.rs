@@ -69,7 +69,10 @@ pub(crate) struct ForceBuffers {
     /// Per grain row: the first pair whose second member is foreign (in a later range), and the
     /// first with a body sphere (rows are sorted, so local | foreign | body).
     pub cuts: Vec<(u32, u32)>,
-    /// Foreign pairs, by pair id (only those entries are written and read).
+    /// Per grain row, where its foreign pairs start among all foreign pairs (length n + 1; set
+    /// with the cuts): the foreign pair p of row i is slot `foreign_at[i] + p − cuts[i].0`.
+    pub foreign_at: Vec<u32>,
+    /// The foreign pairs' results, compactly (several ranges only).
     pub foreign: Vec<Slot>,
     /// Per range: its touching grain–body pairs in pair order, (body sphere, output); the
     /// body spheres' sums read them in that order, which is each body sphere's pair order.
@@ -210,6 +213,7 @@ impl Clone for ForceBuffers {
             ranges: self.ranges.clone(),
             foreign_rows: self.foreign_rows.clone(),
             cuts: self.cuts.clone(),
+            foreign_at: self.foreign_at.clone(),
             row_cost: self.row_cost.clone(),
             pair_force: self.pair_force.clone(),
             ..Default::default()
@@ -228,6 +232,16 @@ fn row_cuts(start: &[u32], nbr: &[u32], n_grains: usize, ranges: &[(usize, usize
         }
     }
     cuts
+}
+
+/// [`ForceBuffers::foreign_at`] for row `cuts`: the prefix sums of the rows' foreign pairs.
+pub(crate) fn foreign_offsets(cuts: &[(u32, u32)]) -> Vec<u32> {
+    let mut at = Vec::with_capacity(cuts.len() + 1);
+    at.push(0);
+    for (k, &(q1, q2)) in cuts.iter().enumerate() {
+        at.push(at[k] + (q2 - q1));
+    }
+    at
 }
 
 /// Where the parallel sections run: here, or one share per thread of a team.
@@ -332,6 +346,7 @@ struct Shared<'s> {
     radius: &'s [f64],
     mass: &'s [f64],
     cuts: &'s [(u32, u32)],
+    foreign_at: &'s [u32],
     /// The loops that fill the lanes: AVX-512 ([`crate::wide`]), AVX2 ([`crate::wide4`]), or
     /// `Base`, the scalar ones here.
     fill: Isa,
@@ -362,6 +377,12 @@ impl Touching {
 }
 
 impl Shared<'_> {
+    /// The slot of foreign pair `p` of row `i` (see [`ForceBuffers::foreign_at`]).
+    #[inline(always)]
+    fn foreign_slot(&self, i: usize, p: usize) -> usize {
+        self.foreign_at[i] as usize + p - self.cuts[i].0 as usize
+    }
+
     /// Screen the listed pairs `lo..hi` (at most [`BATCH`]) of the sphere at `pi` with radius
     /// `ri`: the touching ones into `out`, the springs of the others cleared (`xi` holds the
     /// springs of pairs `base..`). Without branches: about half the listed pairs touch, in no
@@ -641,7 +662,9 @@ impl ForeignJob<'_> {
     #[inline(always)]
     fn run_body<const F: bool, const R: bool, const E: bool>(self, sh: &Shared, vel: &[Vec3], omega: &[Vec3]) -> StepStats {
         let mut acc = StepStats::empty();
-        let base = sh.start[self.a] as usize;
+        // `base`: the share's first pair (springs, pair forces); `fbase`: its first foreign slot
+        let (base, fbase) = (sh.start[self.a] as usize, sh.foreign_at[self.a] as usize);
+        let slot = |i: usize, p: usize| sh.foreign_slot(i, p) - fbase;
         let mut scratch = Vec3::ZERO;
         let ForeignJob { a, b, slots, pf, xi, lanes } = self;
         let mut next = a;
@@ -655,7 +678,7 @@ impl ForeignJob<'_> {
                 if lanes.n + (q2 - q1).next_multiple_of(4) > CAP {
                     break;
                 }
-                untouch(&mut slots[q1 - base..q2 - base]);
+                untouch(&mut slots[slot(next, q1)..slot(next, q2)]);
                 screen_span::<F>(sh, lanes, None, (next, next + 1), (q1, q2), sh.pos.len(), xi, base);
                 next += 1;
             }
@@ -669,7 +692,7 @@ impl ForeignJob<'_> {
                 let mut batch = Touching::new();
                 for lo in (q1..q2).step_by(BATCH) {
                     let hi = (lo + BATCH).min(q2);
-                    untouch(&mut slots[lo - base..hi - base]);
+                    untouch(&mut slots[slot(i, lo)..slot(i, hi)]);
                     sh.screen::<F>(lo, hi, (pi, ri), xi, base, &mut batch);
                     acc.contacts_gg += batch.n as u64;
                     for t in batch.iter() {
@@ -677,7 +700,7 @@ impl ForeignJob<'_> {
                         let j = sh.nbr[p] as usize;
                         let x = spring_at::<F>(xi, p - base, &mut scratch);
                         let c = sh.law::<F, R, E, false>(t, me, (j, vel[j], omega[j]), x, &mut acc);
-                        slots[p - base] = Slot { o: c, touching: true };
+                        slots[slot(i, p)] = Slot { o: c, touching: true };
                         keep_force(pf, p - base, c.force);
                     }
                 }
@@ -689,7 +712,7 @@ impl ForeignJob<'_> {
             for k in 0..lanes.n {
                 let (p, i, j) = (lanes.p[k] as usize, lanes.i[k] as usize, lanes.j[k] as usize);
                 let c = lane_out::<F, R, E, false>(sh, lanes, k, (i, vel[i], omega[i]), (j, vel[j], omega[j]), xi, base, &mut acc);
-                slots[p - base] = Slot { o: c, touching: true };
+                slots[slot(i, p)] = Slot { o: c, touching: true };
                 keep_force(pf, p - base, c.force);
             }
         }
@@ -745,10 +768,11 @@ impl RangeJob<'_> {
         for jj in (a..b).filter(|_| a > 0) {
             let (mut fj, mut tj) = (Vec3::ZERO, Vec3::ZERO);
             for &p in &sh.rev_pair[sh.rev_start[jj] as usize..sh.rev_start[jj + 1] as usize] {
-                if sh.first[p as usize] as usize >= a {
+                let i = sh.first[p as usize] as usize;
+                if i >= a {
                     break;
                 }
-                let sl = &foreign[p as usize];
+                let sl = &foreign[sh.foreign_slot(i, p as usize)];
                 if sl.touching {
                     add_to::<F>(&mut fj, &mut tj, &sl.o, sh.radius[jj], true);
                 }
@@ -840,8 +864,8 @@ impl RangeJob<'_> {
                         }
                     }
                 }
-                // foreign pairs: evaluated in step 1 (none with one range, and no slots)
-                for sl in foreign.get(q1..q2).unwrap_or_default() {
+                // foreign pairs: evaluated in step 1
+                for sl in &foreign[sh.foreign_at[i] as usize..sh.foreign_at[i + 1] as usize] {
                     if sl.touching {
                         add_to::<F>(&mut fi, &mut ti, &sl.o, ri, false);
                         di += sl.o.dissipated;
@@ -968,10 +992,10 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         radius,
         mass,
         cuts: &buf.cuts,
+        foreign_at: &buf.foreign_at,
         fill: if wide::fits(pos.len(), npairs) { crate::isa::isa() } else { Isa::Base },
     };
-    // the foreign slots only with several ranges (one thread has no foreign pairs)
-    buf.foreign.resize(if buf.ranges.len() > 1 { npairs } else { 0 }, Slot::default());
+    buf.foreign.resize(buf.foreign_at.last().map_or(0, |&n| n as usize), Slot::default());
     buf.body.resize_with(buf.ranges.len(), Vec::new);
     buf.pair_force.resize(npairs, Vec3::ZERO);
     buf.diss_row.resize(ng, 0.0);
@@ -990,7 +1014,8 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let mut stats = StepStats::empty();
     if ranges.len() > 1 {
         let shares = &buf.foreign_rows;
-        let mut slots = split_at_offsets(&mut buf.foreign[..], shares.iter().map(span)).into_iter();
+        let at = &buf.foreign_at;
+        let mut slots = split_at_offsets(&mut buf.foreign[..], shares.iter().map(|&(a, b)| (at[a] as usize, at[b] as usize))).into_iter();
         let mut pfs = pieces_if(!drifts, &mut buf.pair_force, shares.iter().map(span)).into_iter();
         let mut xs = pieces_if(F, xi, shares.iter().map(span)).into_iter();
         let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
