@@ -300,8 +300,8 @@ fn measure(settled: &State, l: usize, v: Variant, thread_list: &[usize], plan: &
 
         // pair kernel alone over that list
         let mut inv_m = vec![0.0; ns];
-        for i in 0..ng {
-            inv_m[i] = 1.0 / s.mass[i];
+        for (x, m) in inv_m.iter_mut().zip(&s.mass).take(ng) {
+            *x = 1.0 / m;
         }
         for b in &s.bodies {
             let inv = if b.movable() { 1.0 / b.mass } else { 0.0 };

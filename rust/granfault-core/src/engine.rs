@@ -22,7 +22,7 @@
 use crate::body::Dof;
 use crate::contact::ContactConsts;
 use crate::drift::{DriftConsts, DriftJob};
-use crate::forces::{force_pass, plan, split_at_offsets, Bad, Exec, ForceBuffers, PairConsts, PassInput, NO_BAD};
+use crate::forces::{force_pass, plan, split_at_offsets, Bad, Exec, ForceBuffers, PairConsts, PassInput, UniformMasses, NO_BAD};
 use crate::team::with_team;
 use crate::error::{Error, Instability, Result};
 use crate::math::{min_image, rotate_z, wrap_far, Vec3};
@@ -121,7 +121,7 @@ struct Work {
     forces: ForceBuffers,
     /// When all grains have one mass: (m_eff, dashpot) of grain–grain pairs, and of a grain with
     /// each body sphere (index j − n_grains). Saves a division and a square root per pair.
-    uniform: Option<((f64, f64), Vec<(f64, f64)>)>,
+    uniform: Option<UniformMasses>,
     stats: StepStats,
     /// First grain found non-finite (kind 0) or out of bounds (kind 1) by the final kick.
     bad_grain: Bad,
@@ -190,9 +190,7 @@ impl Engine {
         }
         for b in &state.bodies {
             let inv = if b.movable() { 1.0 / b.mass } else { 0.0 };
-            for s in b.first..b.first + b.count() {
-                inv_mass_contact[s] = inv;
-            }
+            inv_mass_contact[b.first..b.first + b.count()].fill(inv);
         }
         let contacts = std::mem::take(&mut state.contacts);
         let work = Work {
@@ -264,7 +262,7 @@ impl Engine {
 
     /// (m_eff, dashpot) tables when every grain has the same mass (same expressions as the
     /// general path, so the bits do not depend on which path is taken).
-    fn uniform_tables(&self) -> Option<((f64, f64), Vec<(f64, f64)>)> {
+    fn uniform_tables(&self) -> Option<UniformMasses> {
         let s = &self.state;
         let w = &self.work;
         let ng = s.n_grains;
@@ -504,7 +502,7 @@ impl Engine {
             // the next step's drift goes into this pass unless the state between them is read
             // (by a recorder sample, a checkpoint, or the caller after the last step)
             let after = before + 1;
-            let sampled = self.recorder.as_ref().is_some_and(|r| after % r.interval == 0);
+            let sampled = self.recorder.as_ref().is_some_and(|r| after.is_multiple_of(r.interval));
             let fuse = k + 1 < n && !sampled && !self.checkpoint_due(after);
             match self.step_once(exec, drifted, fuse) {
                 Ok(d2) => drifted = d2,
@@ -1133,7 +1131,7 @@ impl Engine {
         let Some(rec) = self.recorder.as_ref() else {
             return;
         };
-        if self.state.step % rec.interval != 0 {
+        if !self.state.step.is_multiple_of(rec.interval) {
             return;
         }
         // the energies share their terms: each O(N) sum once per sample

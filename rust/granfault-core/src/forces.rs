@@ -94,6 +94,13 @@ pub(crate) struct ForceBuffers {
     pub next_pos: Vec<Vec3>,
 }
 
+/// (m_eff, dashpot) of grain–grain pairs, and of a grain with each body sphere (index
+/// j − n_grains), when all grains weigh the same.
+pub(crate) type UniformMasses = ((f64, f64), Vec<(f64, f64)>);
+
+/// Row ranges, row cuts and step-1 shares of the pass (see [`plan`]).
+pub(crate) type Plan = (Vec<(usize, usize)>, Vec<(u32, u32)>, Vec<(usize, usize)>);
+
 /// Constants of the pair kernel.
 pub(crate) struct PairConsts<'a> {
     pub lx: f64,
@@ -103,7 +110,7 @@ pub(crate) struct PairConsts<'a> {
     pub gg: ContactConsts,
     pub gb: ContactConsts,
     /// (m_eff, dashpot) of grain–grain pairs and per body sphere, when all grains weigh the same.
-    pub uniform: Option<&'a ((f64, f64), Vec<(f64, f64)>)>,
+    pub uniform: Option<&'a UniformMasses>,
     /// 1/m entering m_eff (grains 1/m, movable bodies 1/M, immobile bodies 0).
     pub inv_m: &'a [f64],
     /// 1/(2 R) per sphere (overlaps in diameters of the smaller sphere).
@@ -180,7 +187,7 @@ pub(crate) fn plan(
     n_grains: usize,
     parts: usize,
     row_cost: &[f64],
-) -> (Vec<(usize, usize)>, Vec<(u32, u32)>, Vec<(usize, usize)>) {
+) -> Plan {
     if n_grains == 0 {
         return (Vec::new(), Vec::new(), Vec::new());
     }
@@ -281,7 +288,7 @@ fn add_to<const F: bool>(f: &mut Vec3, t: &mut Vec3, o: &PairOut, r: f64, newton
 }
 
 /// The pieces [a, b) of `v` for ascending, non-overlapping `cuts`, as disjoint mutable slices.
-pub(crate) fn split_at_offsets<'s, T>(mut v: &'s mut [T], cuts: impl Iterator<Item = (usize, usize)>) -> Vec<&'s mut [T]> {
+pub(crate) fn split_at_offsets<T>(mut v: &mut [T], cuts: impl Iterator<Item = (usize, usize)>) -> Vec<&mut [T]> {
     let mut pos = 0;
     let mut out = Vec::new();
     for (a, b) in cuts {
@@ -298,7 +305,7 @@ pub(crate) fn split_at_offsets<'s, T>(mut v: &'s mut [T], cuts: impl Iterator<It
 /// The pieces of `v` for `cuts` when `used`, else as many empty pieces (the spring list of a
 /// frictionless system, the drift buffer of a pass that does not drift, the pair forces of
 /// one that does).
-fn pieces_if<'s>(used: bool, v: &'s mut [Vec3], cuts: impl Iterator<Item = (usize, usize)>) -> Vec<&'s mut [Vec3]> {
+fn pieces_if(used: bool, v: &mut [Vec3], cuts: impl Iterator<Item = (usize, usize)>) -> Vec<&mut [Vec3]> {
     if used {
         split_at_offsets(v, cuts)
     } else {

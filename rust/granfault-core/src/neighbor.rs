@@ -182,7 +182,7 @@ impl NeighborList {
         self.first.clear();
         for i in 0..ng {
             let len = (start[i + 1] - start[i]) as usize;
-            self.first.extend(std::iter::repeat(i as u32).take(len));
+            self.first.extend(std::iter::repeat_n(i as u32, len));
         }
         self.xi.clear();
         if inp.friction {
@@ -228,7 +228,7 @@ fn carry_history(start: &[u32], nbr: &[u32], old_start: &[u32], old_nbr: &[u32],
     for i in 0..start.len() - 1 {
         let row = &nbr[start[i] as usize..start[i + 1] as usize];
         if i >= old_rows {
-            xi.extend(std::iter::repeat(Vec3::ZERO).take(row.len()));
+            xi.extend(std::iter::repeat_n(Vec3::ZERO, row.len()));
             continue;
         }
         let (a, b) = (old_start[i] as usize, old_start[i + 1] as usize);

@@ -117,7 +117,8 @@ pub fn validate_config(c: &Config, s: &State) -> Result<()> {
             format!("must lie in (0, 1], got {}", c.max_overlap),
         ));
     }
-    if !(c.z_min < c.z_max) || c.z_min.is_nan() || c.z_max.is_nan() {
+    // NaN bounds fail too (every comparison with NaN is false)
+    if c.z_min >= c.z_max || c.z_min.is_nan() || c.z_max.is_nan() {
         return Err(invalid(
             "z_bounds",
             format!("need z_min < z_max, got [{}, {}]", c.z_min, c.z_max),

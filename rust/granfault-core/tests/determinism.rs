@@ -150,8 +150,8 @@ fn how_the_steps_are_called_changes_no_bit() {
             sum[i as usize] += f;
             sum[j as usize] -= f;
         }
-        for g in 0..st.n_grains {
-            assert!((sum[g] - st.force[g]).length() <= 1e-12 * (1.0 + st.force[g].length()), "grain {g}: {} against {}", sum[g], st.force[g]);
+        for (g, (got, want)) in sum.iter().zip(&st.force).take(st.n_grains).enumerate() {
+            assert!((*got - *want).length() <= 1e-12 * (1.0 + want.length()), "grain {g}: {got} against {want}");
         }
         // the last step's statistics, recomputed from those contacts: counts, the largest
         // δ / min(d_i, d_j), and the sliding ones (|F_t| at the Coulomb cap μ|F_n|)

@@ -56,7 +56,6 @@ fn isolated_cluster_conserves_angular_momentum() {
     s.config.ly = 40.0;
     for p in s.pos.iter_mut() {
         *p += granfault_core::Vec3::new(15.0, 15.0, 0.0);
-        *p = *p * 1.0;
     }
     // pack them closer so they collide: shrink the lattice towards its centre
     let c = s.pos.iter().fold(granfault_core::Vec3::ZERO, |a, p| a + *p) / s.pos.len() as f64;

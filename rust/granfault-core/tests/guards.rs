@@ -42,10 +42,13 @@ fn strong_damping_and_elastic_limits_run() {
     }
 }
 
+/// A way to spoil a state, and the parameter the error must name.
+type Spoil = (Box<dyn Fn(&mut granfault_core::State)>, &'static str);
+
 #[test]
 fn bad_values_name_their_parameter() {
     let base = slab(10.0, 2, 1);
-    let cases: Vec<(Box<dyn Fn(&mut granfault_core::State)>, &str)> = vec![
+    let cases: Vec<Spoil> = vec![
         (
             Box::new(|s| s.config.grain_grain.restitution = 0.0),
             "grain_grain.restitution",
