@@ -28,7 +28,7 @@ import granfault as gf
 from granfault.fault import FaultParams
 
 sys.path.insert(0, str(Path(__file__).parent))
-from fault_vs_lammps import _bodies  # noqa: E402  (the same System rebuild)
+from fault_vs_lammps import _bodies, _steal, _ticks  # noqa: E402  (the same System rebuild; steal time)
 
 
 def rebuilt(fault: gf.Fault, *, mu: float | None = None, rotation: bool | None = None,
@@ -49,10 +49,10 @@ def rebuilt(fault: gf.Fault, *, mu: float | None = None, rotation: bool | None =
     return gf.Fault.restore(system.to_bytes(), params, fault.preparation)
 
 
-def rates(faults: dict[str, gf.Fault], steps: int, threads: int, repeats: int) -> dict[str, float]:
+def rates(faults: dict[str, gf.Fault], steps: int, threads: int, repeats: int) -> tuple[dict[str, float], float]:
     """Best particle-steps/s of each fault over ``repeats`` rounds of ``steps`` steps (after a
     warm-up), the variants taken in turn within each round, so that a slow spell of the
-    machine falls on all of them."""
+    machine falls on all of them; and the % of the machine's CPU time stolen meanwhile."""
     runs = {}
     for name, fault in faults.items():
         f = fault.clone()
@@ -60,12 +60,13 @@ def rates(faults: dict[str, gf.Fault], steps: int, threads: int, repeats: int) -
         f.steps(200)
         runs[name] = f
     best = dict.fromkeys(faults, 0.0)
+    k0 = _ticks()
     for _ in range(repeats):
         for name, f in runs.items():
             t0 = time.perf_counter()
             f.steps(steps)
             best[name] = max(best[name], f.n_spheres * steps / (time.perf_counter() - t0))
-    return best
+    return best, _steal(k0)
 
 
 def main(argv=None) -> int:
@@ -84,12 +85,13 @@ def main(argv=None) -> int:
         "frictionless": rebuilt(base, mu=0.0),
         "no rotation": rebuilt(base, rotation=False),
     }
-    one, two = (rates(variants, args.steps, t, args.repeats) for t in (1, 2))
+    (one, steal1), (two, steal2) = (rates(variants, args.steps, t, args.repeats) for t in (1, 2))
     rows = [(name, one[name], two[name]) for name in variants]
     full1, full2 = rows[0][1], rows[0][2]
     lines = [f"# fault L = {args.size:g}, W = 10 ({base.n_particles} grains, {base.n_spheres} spheres), "
              f"{args.steps} steps, best of {args.repeats} rounds (variants in turn), {time.strftime('%Y-%m-%d %H:%M')}",
              "# particle-steps/s (all spheres); x full = speed relative to the full fault",
+             f"# CPU time stolen by the hypervisor meanwhile: {steal1:.0f} % (1 thread), {steal2:.0f} % (2 threads)",
              f"{'variant':<15} {'1 thread':>10} {'x full':>7} {'2 threads':>10} {'x full':>7}"]
     lines += [f"{n:<15} {a:>10.3e} {a / full1:>7.2f} {b:>10.3e} {b / full2:>7.2f}" for n, a, b in rows]
     text = "\n".join(lines)
