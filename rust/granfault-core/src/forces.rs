@@ -948,20 +948,22 @@ const PREFETCH_FROM: usize = 12_000;
 /// block): their positions, and for the range's grains (`a..b`) velocities, spins, forces and
 /// torques. In layer order a row's partners in the next layer lie about a layer's worth of
 /// spheres ahead, beyond L2 for large systems; the screen and the gather would wait for them.
+/// Into L2, not L1: a block's lanes (~60 KB) would evict them from L1 before the next block
+/// (measured at 3.6·10⁴ grains: best 135 and 154 ns per particle-step against 143 and 183).
 #[inline(always)]
 fn prefetch_partners(sh: &Shared, (v, o, f, t): (&[Vec3], &[Vec3], &[Vec3], &[Vec3]), a: usize, b: usize, from: usize) {
     #[cfg(target_arch = "x86_64")]
     {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
         let to = (from + CAP).min(sh.nbr.len());
         for &j in &sh.nbr[from.min(to)..to] {
             let j = j as usize;
             // SAFETY: prefetches never fault; the pointers are in bounds
             unsafe {
-                _mm_prefetch::<_MM_HINT_T0>(sh.pos.as_ptr().add(j) as *const i8);
+                _mm_prefetch::<_MM_HINT_T1>(sh.pos.as_ptr().add(j) as *const i8);
                 if j < b {
                     for x in [v, o, f, t] {
-                        _mm_prefetch::<_MM_HINT_T0>(x.as_ptr().add(j - a) as *const i8);
+                        _mm_prefetch::<_MM_HINT_T1>(x.as_ptr().add(j - a) as *const i8);
                     }
                 }
             }
