@@ -304,8 +304,7 @@ fn measure(settled: &State, l: usize, v: Variant, thread_list: &[usize], plan: &
             *x = 1.0 / m;
         }
         for b in &s.bodies {
-            let inv = if b.movable() { 1.0 / b.mass } else { 0.0 };
-            inv_m[b.first..b.first + b.offsets.len()].iter_mut().for_each(|x| *x = inv);
+            inv_m[b.first..b.first + b.offsets.len()].fill(b.inv_contact_mass());
         }
         let mut out = vec![PairOut::default(); nl.n_pairs()];
         let mut xi = vec![Vec3::ZERO; if friction { nl.n_pairs() } else { 0 }];
@@ -501,7 +500,7 @@ fn main() {
     if out != "-" {
         let top = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
         let out = top.join(&out);
-        if let Some(dir) = std::path::Path::new(&out).parent() {
+        if let Some(dir) = out.parent() {
             let _ = std::fs::create_dir_all(dir);
         }
         let mut text = String::new();

@@ -146,8 +146,6 @@ pub fn settled_fault(l: usize, quench_rounds: u64, free: u64, threads: usize) ->
     e.export_state()
 }
 
-/// User + system CPU seconds of this process (from /proc/self/stat, clock ticks of 1/100 s):
-/// robust against other jobs on the machine, unlike wall time.
 /// The machine's CPU ticks so far: (stolen by the hypervisor, all), summed over its CPUs
 /// (`/proc/stat`; zeros where it cannot be read).
 pub fn cpu_ticks() -> (f64, f64) {
@@ -165,6 +163,8 @@ pub fn steal_percent(from: (f64, f64), to: (f64, f64)) -> f64 {
     if all > 0.0 { 100.0 * (to.0 - from.0) / all } else { f64::NAN }
 }
 
+/// User + system CPU seconds of this process (from /proc/self/stat, clock ticks of 1/100 s):
+/// robust against other jobs on the machine, unlike wall time.
 pub fn cpu_seconds() -> f64 {
     let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
     let rest = stat.rsplit(')').next().unwrap_or("");

@@ -154,6 +154,16 @@ impl Body {
         self.dofs.iter().any(Dof::is_free) || self.rot.is_free()
     }
 
+    /// What each of its spheres brings to a contact's effective mass 1/(1/m_i + 1/m_j): 1/M
+    /// when the body moves, 0 when it does not (an immobile plate is infinitely heavy).
+    pub fn inv_contact_mass(&self) -> f64 {
+        if self.movable() {
+            1.0 / self.mass
+        } else {
+            0.0
+        }
+    }
+
     /// True when the body never moves.
     pub fn immobile(&self) -> bool {
         self.dofs.iter().all(|d| matches!(d, Dof::Fixed)) && matches!(self.rot, Dof::Fixed)

@@ -189,8 +189,7 @@ impl Engine {
             inv_mass_contact[i] = inv_mass[i];
         }
         for b in &state.bodies {
-            let inv = if b.movable() { 1.0 / b.mass } else { 0.0 };
-            inv_mass_contact[b.first..b.first + b.count()].fill(inv);
+            inv_mass_contact[b.first..b.first + b.count()].fill(b.inv_contact_mass());
         }
         let contacts = std::mem::take(&mut state.contacts);
         let work = Work {
@@ -346,10 +345,7 @@ impl Engine {
         }
         if moves != was_movable {
             let body = &self.state.bodies[b];
-            let inv = if moves { 1.0 / body.mass } else { 0.0 };
-            for s in body.first..body.first + body.count() {
-                self.work.inv_mass_contact[s] = inv;
-            }
+            self.work.inv_mass_contact[body.first..body.first + body.count()].fill(body.inv_contact_mass());
             self.work.uniform = self.uniform_tables();
         }
         Ok(())

@@ -14,8 +14,9 @@
 //! higher spheres), so it is kicked right there, while in cache.
 //!
 //! Pairs with a body sphere go to a list per range (the touching ones, in pair order):
-//! body-sphere forces are only needed for the body totals, summed afterwards in that order. Only touching pairs enter the sums, so the
-//! list's skin (which pairs are candidates) does not change a bit either.
+//! body-sphere forces are only needed for the body totals, summed afterwards in that order.
+//! Only touching pairs enter the sums, so the list's skin (which pairs are candidates) does
+//! not change a bit either.
 //!
 //! Evaluation. A range takes its rows in blocks of at most [`CAP`] listed pairs: the listed
 //! pairs of a block are screened without branches, the touching grain–grain and grain–body
