@@ -65,7 +65,8 @@ fn untouch(slots: &mut [Slot]) {
 pub(crate) struct ForceBuffers {
     /// Grain row ranges [a, b), one per thread (set at each list build and thread change).
     pub ranges: Vec<(usize, usize)>,
-    /// Rows of the step-1 shares (foreign pairs spread evenly over the threads).
+    /// Rows of the step-1 shares (foreign pairs spread evenly over the threads; from the first
+    /// row with a foreign pair to the last).
     pub foreign_rows: Vec<(usize, usize)>,
     /// Per grain row: the first pair whose second member is foreign (in a later range), and the
     /// first with a body sphere (rows are sorted, so local | foreign | body).
@@ -208,7 +209,14 @@ pub(crate) fn plan(
     let ranges = split_rows(&prefix(&own), parts);
     let cuts = row_cuts(start, nbr, n_grains, &ranges);
     let foreign = |i: usize| (cuts[i].1 - cuts[i].0) as u64;
-    let shares = if ranges.len() > 1 { split_rows(&prefix(&foreign), parts) } else { Vec::new() };
+    if ranges.len() < 2 {
+        return (ranges, cuts, Vec::new());
+    }
+    // the shares leave out the rows before the first foreign pair and after the last (only rows
+    // near a cut have any: walking the others cost as much as the foreign pairs themselves)
+    let lo = (0..n_grains).find(|&i| foreign(i) > 0).unwrap_or(n_grains);
+    let hi = (lo..n_grains).rfind(|&i| foreign(i) > 0).map_or(lo, |i| i + 1);
+    let shares = split_rows(&prefix(&foreign), parts).into_iter().map(|(a, b)| (a.max(lo), b.min(hi))).filter(|(a, b)| a < b).collect();
     (ranges, cuts, shares)
 }
 
@@ -683,6 +691,11 @@ impl ForeignJob<'_> {
             lanes.n = 0;
             while next < b && lanes.n < LANES {
                 let (q1, q2) = (sh.cuts[next].0 as usize, sh.cuts[next].1 as usize);
+                if q1 == q2 {
+                    // most rows of a share have no foreign pair (only those near the cut do)
+                    next += 1;
+                    continue;
+                }
                 if lanes.n + (q2 - q1).next_multiple_of(4) > CAP {
                     break;
                 }
