@@ -529,14 +529,20 @@ fn lane_out<const F: bool, const R: bool, const E: bool, const BODY: bool>(
 /// count themselves there, and offer their overlap again: the same value).
 #[inline(always)]
 fn block_stats(l: &Lanes, acc: &mut StepStats) {
-    let mut best = (f64::NEG_INFINITY, usize::MAX);
-    for q in 0..l.n {
-        if l.ov[q] > best.0 {
-            best = (l.ov[q], q);
+    // the largest overlap, four running maxima at a time (the same value as a scan in order:
+    // a maximum does not depend on the order, and NaN never wins a `>`), then its first lane
+    let ov = &l.ov[..l.n.min(CAP)];
+    let mut m4 = [f64::NEG_INFINITY; 4];
+    let quads = ov.chunks_exact(4);
+    let rest = quads.remainder();
+    for c in quads {
+        for (m, &x) in m4.iter_mut().zip(c) {
+            *m = if x > *m { x } else { *m };
         }
     }
-    if best.1 != usize::MAX {
-        acc.offer_overlap(best.0, l.p[best.1]);
+    let best = m4.into_iter().chain(rest.iter().copied()).fold(f64::NEG_INFINITY, |m, x| if x > m { x } else { m });
+    if let Some(q) = ov.iter().position(|&x| x == best).filter(|_| best > f64::NEG_INFINITY) {
+        acc.offer_overlap(best, l.p[q]);
     }
     if l.capped {
         acc.sliding += l.n_sliding() as u64;
@@ -806,6 +812,8 @@ impl RangeJob<'_> {
         let mut batch = Touching::new();
         let mut next = a;
         let prefetch = ng >= PREFETCH_FROM;
+        // the pair forces are kept when the pass does not drift (`pf` is empty otherwise)
+        let keep = !pf.is_empty();
         while next < b {
             // 1. a block of rows with at most CAP listed pairs in all, their touching local
             // pairs in the lanes (a row with more is a block of its own, evaluated pair by pair)
@@ -857,13 +865,22 @@ impl RangeJob<'_> {
                     } else {
                         // the lane's own results, torques included (the statistics are the block's)
                         let force = Vec3::new(lanes.fx[k], lanes.fy[k], lanes.fz[k]);
-                        keep_force(pf, p - base, force);
-                        fi += force;
-                        f[j - a] -= force;
-                        if F {
-                            xr[p - base] = Vec3::new(lanes.sx[k], lanes.sy[k], lanes.sz[k]);
-                            ti += Vec3::new(lanes.tix[k], lanes.tiy[k], lanes.tiz[k]);
-                            t[j - a] += Vec3::new(lanes.tjx[k], lanes.tjy[k], lanes.tjz[k]);
+                        debug_assert!(j > i && j < b && p >= base && (!F || p - base < xr.len()) && (!keep || p - base < pf.len()));
+                        // SAFETY: a local lane's second member is in (i, b) (a half list: j > i ≥ a;
+                        // the screen keeps j < b) and its pair is the range's (springs and pair
+                        // forces hold the range's pairs from `base`). The most frequent path of the
+                        // pass: its bounds checks were a fifth of its instructions.
+                        unsafe {
+                            if keep {
+                                *pf.get_unchecked_mut(p - base) = force;
+                            }
+                            fi += force;
+                            *f.get_unchecked_mut(j - a) -= force;
+                            if F {
+                                *xr.get_unchecked_mut(p - base) = Vec3::new(lanes.sx[k], lanes.sy[k], lanes.sz[k]);
+                                ti += Vec3::new(lanes.tix[k], lanes.tiy[k], lanes.tiz[k]);
+                                *t.get_unchecked_mut(j - a) += Vec3::new(lanes.tjx[k], lanes.tjy[k], lanes.tjz[k]);
+                            }
                         }
                         di += lanes.dissipated[k];
                     }
