@@ -426,7 +426,7 @@ impl Shared<'_> {
     }
 
     /// [`Self::screen`] of row `i`'s listed pairs `lo..hi` into the lanes after those taken
-    /// (room for all of them is the caller's to check).
+    /// with their radii (room for all of them is the caller's to check).
     #[inline(always)]
     fn screen_lanes<const F: bool>(&self, i: usize, lo: usize, hi: usize, xi: &mut [Vec3], base: usize, out: &mut Lanes) {
         let k = self.k;
@@ -436,13 +436,15 @@ impl Shared<'_> {
             let j = self.nbr[p] as usize;
             let pj = self.pos[j];
             let d = Vec3::new(min_image(pi.x - pj.x, k.lx), min_image(pi.y - pj.y, k.ly), pi.z - pj.z);
-            let rs = ri + self.radius[j];
+            let rj = self.radius[j];
+            let rs = ri + rj;
             let r2 = d.length_squared();
             let touching = r2 < rs * rs;
             out.p[n] = p as u32;
             out.i[n] = i as u32;
             out.j[n] = j as u32;
             (out.dx[n], out.dy[n], out.dz[n], out.r2[n]) = (d.x, d.y, d.z, r2);
+            (out.ri[n], out.rj[n]) = (ri, rj);
             n += touching as usize;
             if F {
                 keep_if(&mut xi[p - base], touching);
@@ -556,10 +558,11 @@ fn cap_in_lanes(l: &Lanes) -> bool {
     8 * l.n_sliding() > l.n
 }
 
-/// The lanes' remaining inputs: radii, velocities v_i − v_j, spins, springs (`xi` from pair
-/// `base`; none without friction), effective masses. The first members' velocities and spins
-/// are in `(v, o)` from sphere `a`, the second members' in `(v2, o2)` from sphere `a2` (the
-/// same arrays for grain–grain lanes, the body spheres' for `BODY` lanes).
+/// The lanes' remaining inputs (the screens filled the radii): velocities v_i − v_j, spins,
+/// springs (`xi` from pair `base`; none without friction), effective masses. The first
+/// members' velocities and spins are in `(v, o)` from sphere `a`, the second members' in
+/// `(v2, o2)` from sphere `a2` (the same arrays for grain–grain lanes, the body spheres' for
+/// `BODY` lanes).
 #[inline(always)]
 #[allow(clippy::type_complexity)]
 fn gather<const F: bool, const R: bool, const BODY: bool>(
@@ -574,7 +577,6 @@ fn gather<const F: bool, const R: bool, const BODY: bool>(
     let c = if BODY { &k.gb } else { &k.gg };
     for q in 0..l.n {
         let (i, j, p) = (l.i[q] as usize, l.j[q] as usize, l.p[q] as usize);
-        (l.ri[q], l.rj[q]) = (sh.radius[i], sh.radius[j]);
         let vr = v[i - a] - v2[j - a2];
         (l.vx[q], l.vy[q], l.vz[q]) = (vr.x, vr.y, vr.z);
         if R {
@@ -706,7 +708,9 @@ impl ForeignJob<'_> {
                     break;
                 }
                 untouch(&mut slots[slot(next, q1)..slot(next, q2)]);
-                screen_span::<F>(sh, lanes, None, (next, next + 1), (q1, q2), sh.pos.len(), xi, base);
+                // a row's foreign pairs are few (one or two): the scalar screen, without the
+                // set-up of a vector loop
+                sh.screen_lanes::<F>(next, q1, q2, xi, base, lanes);
                 next += 1;
             }
             if next == r0 {
