@@ -218,7 +218,7 @@ impl Engine {
             checkpoint: None,
         };
         e.work.uniform = e.uniform_tables();
-        e.place_body_spheres();
+        e.place_body_spheres(Exec::Serial);
         e.rebuild_list();
         if e.work.friction {
             for c in &contacts {
@@ -607,7 +607,7 @@ impl Engine {
         self.move_bodies_first_half(h, dt, t_new);
         self.state.time = t_new;
         self.state.step += 1;
-        let body_disp2 = self.place_body_spheres();
+        let body_disp2 = self.place_body_spheres(exec);
 
         let skin = self.work.skin;
         if grain_disp2.max(body_disp2) > 0.25 * skin * skin {
@@ -681,40 +681,55 @@ impl Engine {
 
     /// Positions, velocities and spins of body spheres from their bodies; returns the largest
     /// squared displacement of a body sphere since the last list build. Immobile bodies are
-    /// placed once (at construction) and skipped afterwards.
-    fn place_body_spheres(&mut self) -> f64 {
+    /// placed once (at construction) and skipped afterwards; `exec` shares the spheres out.
+    fn place_body_spheres(&mut self, exec: Exec) -> f64 {
         let (lx, ly) = (self.state.config.lx, self.state.config.ly);
         let s = &mut self.state;
         let refp = &self.work.nl.ref_pos;
         let fresh = refp.len() == s.pos.len();
-        let mut disp2: f64 = 0.0;
-        for b in &s.bodies {
-            if b.immobile() && fresh {
-                continue;
-            }
+        let bodies = &s.bodies;
+        // spheres first..first + x.len() of body bi: their largest squared displacement
+        let place = |(bi, first, x, v, o): (usize, usize, &mut [Vec3], &mut [Vec3], &mut [Vec3])| -> f64 {
+            let b = &bodies[bi];
             let w = Vec3::new(0.0, 0.0, b.omega_z);
-            for (k, off) in b.offsets.iter().enumerate() {
-                let i = b.first + k;
+            let offsets = &b.offsets[first - b.first..][..x.len()];
+            let mut disp2: f64 = 0.0;
+            for (k, (((x, v), o), off)) in x.iter_mut().zip(v).zip(o).zip(offsets).enumerate() {
                 let arm = rotate_z(*off, b.angle);
                 let p = b.pos + arm;
-                let x = Vec3::new(wrap_far(p.x, lx), wrap_far(p.y, ly), p.z);
-                s.pos[i] = x;
-                s.vel[i] = b.vel + w.cross(arm);
-                s.omega[i] = w;
+                *x = Vec3::new(wrap_far(p.x, lx), wrap_far(p.y, ly), p.z);
+                *v = b.vel + w.cross(arm);
+                *o = w;
                 if fresh {
-                    let r = refp[i];
-                    let d = Vec3::new(
-                        min_image(x.x - r.x, lx),
-                        min_image(x.y - r.y, ly),
-                        x.z - r.z,
-                    );
+                    let r = refp[first + k];
+                    let d = Vec3::new(min_image(x.x - r.x, lx), min_image(x.y - r.y, ly), x.z - r.z);
                     disp2 = disp2.max(d.length_squared());
                 } else {
                     disp2 = f64::INFINITY;
                 }
             }
-        }
-        disp2
+            disp2
+        };
+        // with a team, each moving body's spheres in as many pieces as it has threads: a
+        // plate's spheres are rewritten every step, and their stores cost most where another
+        // core holds the lines (3–8 µs of a ~130 µs 2-thread step of the small fault, serially)
+        let parts = exec.threads();
+        let pieces: Vec<(usize, usize, usize)> = bodies
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| !(b.immobile() && fresh))
+            .flat_map(|(bi, b)| {
+                let n = b.offsets.len();
+                (0..parts).map(move |k| (bi, b.first + n * k / parts, b.first + n * (k + 1) / parts))
+            })
+            .filter(|p| p.2 > p.1)
+            .collect();
+        let cuts = || pieces.iter().map(|&(_, a, b)| (a, b));
+        let mut xs = split_at_offsets(&mut s.pos[..], cuts()).into_iter();
+        let mut vs = split_at_offsets(&mut s.vel[..], cuts()).into_iter();
+        let mut os = split_at_offsets(&mut s.omega[..], cuts()).into_iter();
+        let jobs: Vec<_> = pieces.iter().map(|&(bi, a, _)| (bi, a, xs.next().expect("piece"), vs.next().expect("piece"), os.next().expect("piece"))).collect();
+        exec.map(jobs, place).into_iter().fold(0.0, f64::max)
     }
 
     /// Velocities of the spheres of moving bodies after the final kick.

@@ -268,6 +268,14 @@ pub(crate) enum Exec<'a> {
 }
 
 impl Exec<'_> {
+    /// How many threads run the jobs.
+    pub(crate) fn threads(&self) -> usize {
+        match self {
+            Exec::Team(t) => t.threads(),
+            Exec::Serial => 1,
+        }
+    }
+
     /// `f` over the jobs, results in job order.
     pub(crate) fn map<J: Send, R: Send>(self, jobs: Vec<J>, f: impl Fn(J) -> R + Sync) -> Vec<R> {
         match self {

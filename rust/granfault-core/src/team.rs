@@ -125,6 +125,11 @@ pub(crate) fn with_team<R>(threads: usize, body: impl FnOnce(&Team) -> R) -> R {
 }
 
 impl Team<'_> {
+    /// Threads of the team, the caller included.
+    pub(crate) fn threads(&self) -> usize {
+        self.threads
+    }
+
     /// Call `job(tid)` on every thread of the team (tid 0 here) and wait for all of them.
     pub(crate) fn run(&self, job: &(dyn Fn(usize) + Sync)) {
         if self.threads == 1 {
