@@ -5,7 +5,8 @@
 //! write the prepared packing as a LAMMPS data file + `gran/hooke/history` input running
 //! `steps` steps (the script of python/granfault/lammps.py `fault_input_script`), to time
 //! LAMMPS on the same system and the same (loaded) machine. GRANFAULT_PROFILE_STATE=file starts
-//! from a saved state instead (a fault run's `state.gfs`); GRANFAULT_PROFILE_SKIN sets the skin.
+//! from a saved state instead (a fault run's `state.gfs`; GRANFAULT_PROFILE_SAVE=file saves the
+//! prepared one and stops, so that runs to compare skip the preparation); GRANFAULT_PROFILE_SKIN sets the skin.
 //! GRANFAULT_ISA=base|avx2|avx512 picks the version of the force pass.
 //! GRANFAULT_PROFILE_SORT=b renumbers the grains by columns of b × b diameters (b = 0: keeps
 //! them), dropping the springs, to time what a spatial sort would be worth. Prints a fingerprint of the final state (the same bits give the same fingerprint).
@@ -96,6 +97,11 @@ fn main() {
         e.kinetic_translational() / st.n_grains as f64
     );
     eprintln!("stats {:?} top body contact force {:?} vel {:?} pairs {}", st2, st.bodies[1].contact_force, st.bodies[1].vel, e.n_pairs());
+    if let Ok(path) = std::env::var("GRANFAULT_PROFILE_SAVE") {
+        std::fs::write(&path, granfault_core::snapshot::to_bytes(&e.export_state())).unwrap();
+        eprintln!("prepared state saved to {path}");
+        return;
+    }
     if let Ok(dir) = std::env::var("GRANFAULT_PROFILE_LAMMPS") {
         write_lammps(&e, std::path::Path::new(&dir), steps);
         return;

@@ -617,7 +617,7 @@ impl Engine {
         if self.work.threads > 1 && self.work.steps_since_plan >= REPLAN_EVERY {
             self.partition();
         }
-        self.kick_bodies_second_half(h);
+        self.kick_bodies_second_half(h, fuse);
         if E {
             self.book_body_work(&before);
         }
@@ -659,8 +659,10 @@ impl Engine {
     }
 
     /// The final half kick of the free body degrees of freedom (the grains get theirs in the
-    /// force pass).
-    fn kick_bodies_second_half(&mut self, h: f64) {
+    /// force pass). Their spheres' velocities follow, unless the pass was `fused` with the next
+    /// step's drift: then the next step places the spheres, velocities included, before
+    /// anything reads them.
+    fn kick_bodies_second_half(&mut self, h: f64, fused: bool) {
         let s = &mut self.state;
         let t = s.time;
         let g = s.config.gravity;
@@ -676,7 +678,9 @@ impl Engine {
             }
         }
         // body sphere velocities follow the (now synchronised) body velocity
-        self.body_sphere_velocities();
+        if !fused {
+            self.body_sphere_velocities();
+        }
     }
 
     /// Positions, velocities and spins of body spheres from their bodies; returns the largest

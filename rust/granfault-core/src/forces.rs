@@ -799,6 +799,7 @@ impl RangeJob<'_> {
         let mut bad = NO_BAD;
         let base = sh.start[a] as usize;
         bo.clear();
+        prefetch_slots(foreign);
         // foreign contributions first: they have the lowest pair ids (the first range has none)
         if a == 0 {
             f.fill(Vec3::ZERO);
@@ -854,10 +855,45 @@ impl RangeJob<'_> {
                     law_lanes_isa::<F, R, E>(&sh.k.gb, bl, sh.k.dt, cap_body);
                 }
             }
-            // 2. the block's rows in order: local pairs' sums, then the rest of each row
+            // 2. the local lanes in order: what goes to the second member (its force and
+            // torque, in the order the rows would add it: a half list pairs a row only with
+            // later spheres, whose own rows come after), the spring and the pair force; a
+            // sliding lane left uncapped is evaluated again and its results put in the lane.
+            // The first members' sums follow row by row, from the lanes. Two loops, not one:
+            // together they held more values than the registers.
             let (mut k, mut kb) = (0, 0);
             // counts known to be within the arrays: no bounds checks on the lanes below
             let (nl, nb) = (lanes.n.min(CAP), bl.n.min(CAP));
+            for q in 0..nl {
+                let (p, i, j) = (lanes.p[q] as usize, lanes.i[q] as usize, lanes.j[q] as usize);
+                if lanes.sliding[q] > 0.5 && !lanes.capped {
+                    let c = lane_out::<F, R, E, false>(sh, lanes, q, (i, v[i - a], o[i - a]), (j, v[j - a], o[j - a]), xr, base, &mut acc);
+                    keep_force(pf, p - base, c.force);
+                    add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
+                    let ti = torque_on(&c, sh.radius[i]);
+                    (lanes.fx[q], lanes.fy[q], lanes.fz[q]) = c.force.into();
+                    (lanes.tix[q], lanes.tiy[q], lanes.tiz[q]) = ti.into();
+                    lanes.dissipated[q] = c.dissipated;
+                    continue;
+                }
+                let force = Vec3::new(lanes.fx[q], lanes.fy[q], lanes.fz[q]);
+                debug_assert!(j > i && j < b && p >= base && (!F || p - base < xr.len()) && (!keep || p - base < pf.len()));
+                // SAFETY: a local lane's second member is in (i, b) (a half list: j > i ≥ a;
+                // the screen keeps j < b) and its pair is the range's (springs and pair
+                // forces hold the range's pairs from `base`). The most frequent path of the
+                // pass: its bounds checks were a fifth of its instructions.
+                unsafe {
+                    if keep {
+                        *pf.get_unchecked_mut(p - base) = force;
+                    }
+                    *f.get_unchecked_mut(j - a) -= force;
+                    if F {
+                        *xr.get_unchecked_mut(p - base) = Vec3::new(lanes.sx[q], lanes.sy[q], lanes.sz[q]);
+                        *t.get_unchecked_mut(j - a) += Vec3::new(lanes.tjx[q], lanes.tjy[q], lanes.tjz[q]);
+                    }
+                }
+            }
+            // 3. the block's rows in order: local pairs' sums, then the rest of each row
             for i in r0..next {
                 let (lo, hi) = (sh.start[i] as usize, sh.start[i + 1] as usize);
                 let (q1, q2) = (sh.cuts[i].0 as usize, sh.cuts[i].1 as usize);
@@ -867,35 +903,11 @@ impl RangeJob<'_> {
                 let mut di = 0.0;
                 // local pairs: both spheres are this range's (Newton's third law)
                 while k < nl && lanes.i[k] as usize == i {
-                    let (p, j) = (lanes.p[k] as usize, lanes.j[k] as usize);
-                    if lanes.sliding[k] > 0.5 && !lanes.capped {
-                        let c = lane_out::<F, R, E, false>(sh, lanes, k, (i, v[i - a], o[i - a]), (j, v[j - a], o[j - a]), xr, base, &mut acc);
-                        keep_force(pf, p - base, c.force);
-                        add_to::<F>(&mut fi, &mut ti, &c, ri, false);
-                        add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
-                        di += c.dissipated;
-                    } else {
-                        // the lane's own results, torques included (the statistics are the block's)
-                        let force = Vec3::new(lanes.fx[k], lanes.fy[k], lanes.fz[k]);
-                        debug_assert!(j > i && j < b && p >= base && (!F || p - base < xr.len()) && (!keep || p - base < pf.len()));
-                        // SAFETY: a local lane's second member is in (i, b) (a half list: j > i ≥ a;
-                        // the screen keeps j < b) and its pair is the range's (springs and pair
-                        // forces hold the range's pairs from `base`). The most frequent path of the
-                        // pass: its bounds checks were a fifth of its instructions.
-                        unsafe {
-                            if keep {
-                                *pf.get_unchecked_mut(p - base) = force;
-                            }
-                            fi += force;
-                            *f.get_unchecked_mut(j - a) -= force;
-                            if F {
-                                *xr.get_unchecked_mut(p - base) = Vec3::new(lanes.sx[k], lanes.sy[k], lanes.sz[k]);
-                                ti += Vec3::new(lanes.tix[k], lanes.tiy[k], lanes.tiz[k]);
-                                *t.get_unchecked_mut(j - a) += Vec3::new(lanes.tjx[k], lanes.tjy[k], lanes.tjz[k]);
-                            }
-                        }
-                        di += lanes.dissipated[k];
+                    fi += Vec3::new(lanes.fx[k], lanes.fy[k], lanes.fz[k]);
+                    if F {
+                        ti += Vec3::new(lanes.tix[k], lanes.tiy[k], lanes.tiz[k]);
                     }
+                    di += lanes.dissipated[k];
                     k += 1;
                 }
                 if long_row {
@@ -1014,6 +1026,29 @@ fn prefetch_partners(sh: &Shared, (v, o, f, t): (&[Vec3], &[Vec3], &[Vec3], &[Ve
     }
 }
 
+/// Whether two runs of vectors hold the same bits (not values: −0 and +0 compare equal).
+fn same_bits(a: &[Vec3], b: &[Vec3]) -> bool {
+    // SAFETY: a Vec3 is three f64 without padding, so a run of n is 3n u64
+    let bits = |v: &[Vec3]| unsafe { std::slice::from_raw_parts(v.as_ptr() as *const u64, 3 * v.len()) };
+    bits(a) == bits(b)
+}
+
+/// Ask for every line of the foreign slots: other threads wrote them in step 1, and read one
+/// by one, each transfer between cores stalls the walk (the range-1 prologue's slot test was
+/// 6 % of its range's samples on the 2-thread quick fault); asked for together, they overlap.
+#[inline(always)]
+fn prefetch_slots(slots: &[Slot]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
+        let (p, bytes) = (slots.as_ptr() as *const i8, std::mem::size_of_val(slots));
+        for off in (0..bytes).step_by(64) {
+            // SAFETY: prefetches never fault; the pointer stays within the slice
+            unsafe { _mm_prefetch::<_MM_HINT_T1>(p.add(off)) };
+        }
+    }
+}
+
 /// Run the pass: forces and torques of all spheres (grains kicked and screened with
 /// `kick`), tangential springs advanced by one step.
 pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
@@ -1026,7 +1061,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let ng = s.n_grains;
     let npairs = nl.nbr.len();
     let NeighborList { start, nbr, first, rev_start, rev_pair, xi, .. } = nl;
-    let State { pos, image, radius, mass, vel, omega, force, torque, .. } = s;
+    let State { pos, image, radius, mass, vel, omega, force, torque, bodies: body_list, .. } = s;
     let drifts = inp.drift.is_some();
     if drifts {
         buf.next_pos.resize(pos.len(), Vec3::ZERO);
@@ -1137,8 +1172,17 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         drift_disp2 = drift_disp2.max(d2);
     }
     if drifts {
-        // the body spheres stay where they are (their bodies move at the start of a step)
-        buf.next_pos[ng..].copy_from_slice(&pos[ng..]);
+        // The drifted buffer becomes the positions. Immobile bodies' spheres must be there too
+        // (stored only where they differ: after the first steps they never do, and their lines
+        // stay clean in every core's cache); moving bodies' spheres need not, since the next
+        // step places them before anything reads them (a drifting pass is never the last
+        // before the state is read).
+        for b in body_list.iter().filter(|b| b.immobile()) {
+            let r = b.first..b.first + b.count();
+            if !same_bits(&buf.next_pos[r.clone()], &pos[r.clone()]) {
+                buf.next_pos[r.clone()].copy_from_slice(&pos[r]);
+            }
+        }
         std::mem::swap(pos, &mut buf.next_pos);
     }
 
