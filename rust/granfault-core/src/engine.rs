@@ -122,6 +122,8 @@ struct Work {
     /// When all grains have one mass: (m_eff, dashpot) of grain–grain pairs, and of a grain with
     /// each body sphere (index j − n_grains). Saves a division and a square root per pair.
     uniform: Option<UniformMasses>,
+    /// R when every sphere, grain or body sphere, has radius R (radii never change).
+    uniform_radius: Option<f64>,
     stats: StepStats,
     /// First grain found non-finite (kind 0) or out of bounds (kind 1) by the final kick.
     bad_grain: Bad,
@@ -207,6 +209,7 @@ impl Engine {
             rotation,
             forces: ForceBuffers::default(),
             uniform: None,
+            uniform_radius: state.radius.first().copied().filter(|&r| state.radius.iter().all(|&x| x.to_bits() == r.to_bits())),
             stats: StepStats::empty(),
             bad_grain: NO_BAD,
             threads,
@@ -867,6 +870,7 @@ impl Engine {
                 uniform: w.uniform.as_ref(),
                 inv_m: &w.inv_mass_contact,
                 inv_diam: &w.inv_diam,
+                radius: w.uniform_radius,
             },
             inv_mass: &w.inv_mass,
             inv_inertia: &w.inv_inertia,

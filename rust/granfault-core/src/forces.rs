@@ -117,6 +117,8 @@ pub(crate) struct PairConsts<'a> {
     pub inv_m: &'a [f64],
     /// 1/(2 R) per sphere (overlaps in diameters of the smaller sphere).
     pub inv_diam: &'a [f64],
+    /// R when every sphere has it (the screens then need not read the radii).
+    pub radius: Option<f64>,
 }
 
 /// What the pass needs besides the state and the list.
@@ -632,12 +634,16 @@ fn screen_span<const F: bool>(
     #[cfg(target_arch = "x86_64")]
     if sh.fill != Isa::Base {
         let k = sh.k;
-        let span = wide::SpanInput { nbr: sh.nbr, first: sh.first, pos: sh.pos, radius: sh.radius, lx: k.lx, ly: k.ly };
+        let span = wide::SpanInput { nbr: sh.nbr, first: sh.first, pos: sh.pos, radius: sh.radius, uniform_radius: k.radius, lx: k.lx, ly: k.ly };
         // SAFETY: `fill` names an instruction set only when the CPU has it and the indices
         // fit; the room is the caller's, and every index comes from the list
         unsafe {
             if sh.fill == Isa::Avx2 {
-                wide4::screen_span::<F>(&span, (p0, p1), limit as u32, body.map(|b| (sh.ng as u32, b)), xi, base, l);
+                let body = body.map(|b| (sh.ng as u32, b));
+                match k.radius {
+                    Some(_) => wide4::screen_span::<F, true>(&span, (p0, p1), limit as u32, body, xi, base, l),
+                    None => wide4::screen_span::<F, false>(&span, (p0, p1), limit as u32, body, xi, base, l),
+                }
                 return;
             }
             // AVX-512: the grain–body lanes are filled by the scalar screen below

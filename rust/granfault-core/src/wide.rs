@@ -21,6 +21,8 @@ pub(crate) struct SpanInput<'a> {
     pub first: &'a [u32],
     pub pos: &'a [Vec3],
     pub radius: &'a [f64],
+    /// R when every sphere has it (read by the AVX2 screen only).
+    pub uniform_radius: Option<f64>,
     pub lx: f64,
     pub ly: f64,
 }

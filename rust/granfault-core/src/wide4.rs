@@ -127,7 +127,7 @@ unsafe fn lanes4(x: __m128i) -> [i32; 4] {
 /// is at most [`CAP`]; every index is in bounds and fits an `i32` times 3.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-pub(crate) unsafe fn screen_span<const F: bool>(
+pub(crate) unsafe fn screen_span<const F: bool, const ONE_R: bool>(
     s: &SpanInput,
     (p0, p1): (usize, usize),
     limit: u32,
@@ -141,6 +141,8 @@ pub(crate) unsafe fn screen_span<const F: bool>(
     let (pb, rb) = (s.pos.as_ptr() as *const f64, s.radius.as_ptr());
     let (lx, ly) = (_mm256_set1_pd(s.lx), _mm256_set1_pd(s.ly));
     let lim = _mm_set1_epi32(limit as i32);
+    debug_assert!(!ONE_R || s.uniform_radius.is_some());
+    let uniform_r = _mm256_set1_pd(s.uniform_radius.unwrap_or(0.0));
     let mut p = p0;
     while p < p1 {
         let (on, bits) = head(p1 - p);
@@ -154,7 +156,8 @@ pub(crate) unsafe fn screen_span<const F: bool>(
         let dy = min_image(_mm256_sub_pd(yi, yj), ly);
         let dz = _mm256_sub_pd(zi, zj);
         let rad = |a: [i32; 4]| _mm256_setr_pd(*rb.add(a[0] as usize), *rb.add(a[1] as usize), *rb.add(a[2] as usize), *rb.add(a[3] as usize));
-        let (ri, rj) = (rad(ia), rad(ja));
+        // `ONE_R`: one radius for all (`uniform_radius`), the same values without the loads
+        let (ri, rj) = if ONE_R { (uniform_r, uniform_r) } else { (rad(ia), rad(ja)) };
         let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
         let rs = _mm256_add_pd(ri, rj);
         let touching = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(rs, rs))) & bits;
@@ -410,7 +413,7 @@ mod tests {
         let xi0: Vec<Vec3> = (0..nbr.len()).map(|_| Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0))).collect();
         let (v, o): (Vec<Vec3>, Vec<Vec3>) = (0..n).map(|_| (Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)), Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)))).unzip();
         let inv_m: Vec<f64> = (0..n).map(|_| u(0.5, 2.0)).collect();
-        let span_input = SpanInput { nbr: &nbr, first: &first, pos: &pos, radius: &radius, lx, ly };
+        let span_input = SpanInput { nbr: &nbr, first: &first, pos: &pos, radius: &radius, uniform_radius: None, lx, ly };
         let (mut tested, mut touching_seen, mut body_seen) = (0, 0, 0);
         let mut r0 = 0;
         while r0 < first_body as usize {
@@ -423,7 +426,7 @@ mod tests {
             let mut xi = xi0.clone();
             let (mut l, mut bl) = (Lanes::new(), Lanes::new());
             // SAFETY: AVX2 checked above; the span holds at most CAP pairs, indices in bounds
-            unsafe { screen_span::<true>(&span_input, (p0, p1), limit, Some((first_body, &mut bl)), &mut xi, 0, &mut l) };
+            unsafe { screen_span::<true, false>(&span_input, (p0, p1), limit, Some((first_body, &mut bl)), &mut xi, 0, &mut l) };
             let (mut want, mut want_body) = (vec![], vec![]);
             for p in p0..p1 {
                 let (i, j) = (first[p] as usize, nbr[p] as usize);
