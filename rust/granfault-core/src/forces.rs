@@ -830,6 +830,7 @@ impl RangeJob<'_> {
         let mut scratch = Vec3::ZERO;
         let mut batch = Touching::new();
         let mut next = a;
+        let has_foreign = !foreign.is_empty();
         let prefetch = ng >= PREFETCH_FROM;
         // the pair forces are kept when the pass does not drift (`pf` is empty otherwise)
         let keep = !pf.is_empty();
@@ -901,11 +902,15 @@ impl RangeJob<'_> {
             }
             // 3. the block's rows in order: local pairs' sums, then the rest of each row
             for i in r0..next {
-                let (lo, hi) = (sh.start[i] as usize, sh.start[i + 1] as usize);
-                let (q1, q2) = (sh.cuts[i].0 as usize, sh.cuts[i].1 as usize);
-                let (pi, ri) = (sh.pos[i], sh.radius[i]);
-                let me = (i, ri, v[i - a], o[i - a]);
-                let (mut fi, mut ti) = (f[i - a], t[i - a]);
+                // SAFETY (the row's own entries below, unchecked): a ≤ i < b ≤ n_grains, so the
+                // per-grain arrays hold i (`start`, n + 1 long, i + 1 too) and the range's
+                // slices i − a; the bounds checks were a tenth of the walk's instructions
+                debug_assert!(a <= i && i < b && b <= ng && v.len() == b - a && o.len() == b - a && f.len() == b - a && t.len() == b - a);
+                let (lo, hi) = unsafe { (at(sh.start, i) as usize, at(sh.start, i + 1) as usize) };
+                let (q1, q2) = unsafe { (at(sh.cuts, i).0 as usize, at(sh.cuts, i).1 as usize) };
+                let (pi, ri) = unsafe { (at(sh.pos, i), at(sh.radius, i)) };
+                let me = unsafe { (i, ri, at(v, i - a), at(o, i - a)) };
+                let (mut fi, mut ti) = unsafe { (at(f, i - a), at(t, i - a)) };
                 let mut di = 0.0;
                 // local pairs: both spheres are this range's (Newton's third law)
                 while k < nl && lanes.i[k] as usize == i {
@@ -932,11 +937,13 @@ impl RangeJob<'_> {
                         }
                     }
                 }
-                // foreign pairs: evaluated in step 1
-                for sl in &foreign[sh.foreign_at[i] as usize..sh.foreign_at[i + 1] as usize] {
-                    if sl.touching {
-                        add_to::<F>(&mut fi, &mut ti, &sl.o, ri, false);
-                        di += sl.o.dissipated;
+                // foreign pairs: evaluated in step 1 (none on one thread)
+                if has_foreign {
+                    for sl in &foreign[sh.foreign_at[i] as usize..sh.foreign_at[i + 1] as usize] {
+                        if sl.touching {
+                            add_to::<F>(&mut fi, &mut ti, &sl.o, ri, false);
+                            di += sl.o.dissipated;
+                        }
                     }
                 }
                 // grain–body pairs: the body sphere's share goes to the list
@@ -966,17 +973,19 @@ impl RangeJob<'_> {
                         }
                     }
                 }
-                fi += sh.inp.gravity * sh.mass[i];
-                f[i - a] = fi;
-                t[i - a] = ti;
+                fi += sh.inp.gravity * unsafe { at(sh.mass, i) };
+                unsafe {
+                    *at_mut(f, i - a) = fi;
+                    *at_mut(t, i - a) = ti;
+                }
                 if E {
                     dr[i - a] = di;
                 }
                 let Some(h) = sh.inp.kick else { continue };
-                let vi = &mut v[i - a];
-                *vi += fi * (h * sh.inp.inv_mass[i]);
+                let vi = unsafe { at_mut(v, i - a) };
+                *vi += fi * (h * unsafe { at(sh.inp.inv_mass, i) });
                 if R {
-                    o[i - a] += ti * (h * sh.inp.inv_inertia[i]);
+                    unsafe { *at_mut(o, i - a) += ti * (h * at(sh.inp.inv_inertia, i)) };
                 }
                 // x·0 is 0 for finite x and NaN otherwise: one test for all nine components
                 let probe = (pi.element_sum() + vi.element_sum() + fi.element_sum()) * 0.0;
@@ -1030,6 +1039,20 @@ fn prefetch_partners(sh: &Shared, (v, o, f, t): (&[Vec3], &[Vec3], &[Vec3], &[Ve
             }
         }
     }
+}
+
+/// `s[k]` without the bounds check: the caller states why `k` is in range (debug builds check).
+#[inline(always)]
+unsafe fn at<T: Copy>(s: &[T], k: usize) -> T {
+    debug_assert!(k < s.len());
+    *s.get_unchecked(k)
+}
+
+/// `&mut s[k]` without the bounds check, as [`at`].
+#[inline(always)]
+unsafe fn at_mut<T>(s: &mut [T], k: usize) -> &mut T {
+    debug_assert!(k < s.len());
+    s.get_unchecked_mut(k)
 }
 
 /// Whether two runs of vectors hold the same bits (not values: −0 and +0 compare equal).
