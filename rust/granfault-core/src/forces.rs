@@ -949,7 +949,7 @@ impl RangeJob<'_> {
                 // grain–body pairs: the body sphere's share goes to the list
                 while kb < nb && bl.i[kb] as usize == i {
                     let (p, j) = (bl.p[kb] as usize, bl.j[kb] as usize);
-                    let c = lane_out::<F, R, E, true>(sh, bl, kb, (i, v[i - a], o[i - a]), (j, vel_b[j - ng], omega_b[j - ng]), xr, base, &mut acc);
+                    let c = lane_out::<F, R, E, true>(sh, bl, kb, (i, me.2, me.3), (j, vel_b[j - ng], omega_b[j - ng]), xr, base, &mut acc);
                     bo.push((j as u32, c));
                     keep_force(pf, p - base, c.force);
                     add_to::<F>(&mut fi, &mut ti, &c, ri, false);
@@ -979,7 +979,8 @@ impl RangeJob<'_> {
                     *at_mut(t, i - a) = ti;
                 }
                 if E {
-                    dr[i - a] = di;
+                    debug_assert!(dr.len() == b - a);
+                    unsafe { *at_mut(dr, i - a) = di };
                 }
                 let Some(h) = sh.inp.kick else { continue };
                 let vi = unsafe { at_mut(v, i - a) };
