@@ -805,7 +805,6 @@ impl RangeJob<'_> {
         let mut bad = NO_BAD;
         let base = sh.start[a] as usize;
         bo.clear();
-        prefetch_slots(foreign);
         // foreign contributions first: they have the lowest pair ids (the first range has none)
         if a == 0 {
             f.fill(Vec3::ZERO);
@@ -907,7 +906,8 @@ impl RangeJob<'_> {
                 // slices i − a; the bounds checks were a tenth of the walk's instructions
                 debug_assert!(a <= i && i < b && b <= ng && v.len() == b - a && o.len() == b - a && f.len() == b - a && t.len() == b - a);
                 let (lo, hi) = unsafe { (at(sh.start, i) as usize, at(sh.start, i + 1) as usize) };
-                let (q1, q2) = unsafe { (at(sh.cuts, i).0 as usize, at(sh.cuts, i).1 as usize) };
+                let (q1, q2) = unsafe { at(sh.cuts, i) };
+                let (q1, q2) = (q1 as usize, q2 as usize);
                 let (pi, ri) = unsafe { (at(sh.pos, i), at(sh.radius, i)) };
                 let me = unsafe { (i, ri, at(v, i - a), at(o, i - a)) };
                 let (mut fi, mut ti) = unsafe { (at(f, i - a), at(t, i - a)) };
@@ -1061,22 +1061,6 @@ fn same_bits(a: &[Vec3], b: &[Vec3]) -> bool {
     // SAFETY: a Vec3 is three f64 without padding, so a run of n is 3n u64
     let bits = |v: &[Vec3]| unsafe { std::slice::from_raw_parts(v.as_ptr() as *const u64, 3 * v.len()) };
     bits(a) == bits(b)
-}
-
-/// Ask for every line of the foreign slots: other threads wrote them in step 1, and read one
-/// by one, each transfer between cores stalls the walk (the range-1 prologue's slot test was
-/// 6 % of its range's samples on the 2-thread quick fault); asked for together, they overlap.
-#[inline(always)]
-fn prefetch_slots(slots: &[Slot]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
-        let (p, bytes) = (slots.as_ptr() as *const i8, std::mem::size_of_val(slots));
-        for off in (0..bytes).step_by(64) {
-            // SAFETY: prefetches never fault; the pointer stays within the slice
-            unsafe { _mm_prefetch::<_MM_HINT_T1>(p.add(off)) };
-        }
-    }
 }
 
 /// Run the pass: forces and torques of all spheres (grains kicked and screened with
