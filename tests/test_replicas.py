@@ -94,6 +94,39 @@ def test_pulse_forces_are_the_reviews_perturbations(loaded):
     assert rep.body(TOP)["external_force"][2] == base
 
 
+def test_branch_laws_are_the_dict_forms_and_bad_laws_raise(loaded):
+    """The branch's native law edits give what editing the law dicts gives, bit for bit."""
+    rep, by_dict = loaded.clone(), loaded.clone()
+    rep.set_drive_velocity(0.0)
+    R.periodic("P-", alpha=0.01, omega=2 * math.pi, tau=2.0).apply(rep)
+    law = by_dict.law(TOP, "x")
+    s, t = law["spring"], by_dict.time
+    s["anchor"], s["t_ref"], s["velocity"] = s["anchor"] + s["velocity"] * (t - s["t_ref"]), t, 0.0
+    by_dict.set_law(TOP, "x", law)
+    z = by_dict.law(TOP, "z")
+    z["pulses"] = [{"amplitude": 0.01 * loaded.params.pressure * loaded.params.area, "omega": 2 * math.pi,
+                    "t_start": t, "duration": 2.0}]
+    by_dict.set_law(TOP, "z", z)
+    assert rep.law(TOP, "x") == by_dict.law(TOP, "x") and rep.law(TOP, "z") == by_dict.law(TOP, "z")
+    rep.steps(50)
+    by_dict.steps(50)
+    _same_state(rep, by_dict)
+    # a fixed plate takes no pulse, a spring-less axis no drive velocity, a pulse must be finite
+    with pytest.raises(InvalidParameterError, match="not free"):
+        rep.add_pulse(0, "z", 1.0, t_start=rep.time, duration=1.0)
+    with pytest.raises(InvalidParameterError, match="no drive spring"):
+        rep.set_spring_velocity(TOP, "z", 0.1)
+    for bad in [dict(duration=0.0), dict(duration=math.inf), dict(omega=math.nan)]:
+        kw = dict(t_start=rep.time, duration=1.0) | bad
+        with pytest.raises(InvalidParameterError, match="pulse"):
+            rep.add_pulse(TOP, "z", 1.0, **kw)
+    with pytest.raises(InvalidParameterError, match="pulse"):
+        rep.add_pulse(TOP, "z", math.nan, t_start=rep.time, duration=1.0)
+    with pytest.raises(InvalidParameterError, match="spring"):
+        rep.set_spring_velocity(TOP, "x", math.inf)
+    assert rep.law(TOP, "z") == by_dict.law(TOP, "z")  # refused edits leave the law as it was
+
+
 @pytest.mark.parametrize("kind", R.PERIODIC_KINDS)
 def test_linear_regime_response_independent_of_alpha(loaded, kind):
     """α → 0: Π (Σ) for α = 1e-3 and 2e-3 agree within 5 % (the stated tolerance); α = 0.5 is

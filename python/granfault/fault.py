@@ -390,12 +390,7 @@ class Fault(Scene):
         """Change V from now on; the spring's far end continues from where it is."""
         if not (math.isfinite(v) and v >= 0):
             raise InvalidParameterError(f"invalid parameter `v`: the drive velocity must be >= 0, got {v}")
-        law = self.law(TOP, "x")
-        s = law["spring"]
-        s["anchor"] = s["anchor"] + s["velocity"] * (self.time - s["t_ref"])
-        s["t_ref"] = self.time
-        s["velocity"] = v
-        self.set_law(TOP, "x", law)
+        self.set_spring_velocity(TOP, "x", v)
 
     def shear_stress(self) -> float:
         """σ = spring force / (Lx Ly) now."""

@@ -192,12 +192,10 @@ class Perturbation:
         if check:
             self.check_resolution(fault.dt)
         axis, amp = self.force_amplitude(fault, sigma=sigma)
-        law = fault.law(TOP, axis)
-        if law.get("kind") != "free":
-            raise InvalidParameterError(f"the top plate's {axis} motion is not free; cannot apply {self.kind}")
-        law["pulses"] = list(law.get("pulses") or []) + [
-            {"amplitude": float(amp), "omega": self.omega, "t_start": float(fault.time), "duration": self.tau}]
-        fault.set_law(TOP, axis, law)
+        try:
+            fault.add_pulse(TOP, axis, amp, t_start=fault.time, duration=self.tau, omega=self.omega)
+        except InvalidParameterError as e:
+            raise InvalidParameterError(f"cannot apply {self.kind} to the top plate's {axis} motion: {e}") from e
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)

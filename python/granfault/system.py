@@ -415,6 +415,20 @@ class System:
             law = spec
         self._sim.set_law(b, axis, law)
 
+    def add_pulse(self, b: int, axis: str, amplitude: float, *, t_start: float, duration: float,
+                  omega: float | None = None) -> None:
+        """Add a force pulse to the free ``axis`` of body ``b``: ``amplitude`` (force units)
+        from ``t_start`` for ``duration`` (time units), a raised cosine
+        ``amplitude (1 - cos ω (t - t_start)) / 2`` of angular frequency ``omega``, or a square
+        pulse for None. Raises :class:`InvalidParameterError` if the axis is not free."""
+        self._sim.add_pulse(b, axis, float(amplitude), float(t_start), float(duration),
+                            None if omega is None else float(omega))
+
+    def set_spring_velocity(self, b: int, axis: str, velocity: float) -> None:
+        """Change the drive velocity (length/time) of the spring on ``axis`` of body ``b`` from
+        now on; the spring's far end continues from where it is now."""
+        self._sim.set_spring_velocity(b, axis, float(velocity))
+
     # -- recording ----------------------------------------------------------------------
     def record(self, names: Sequence[str] | None, *, every: int = 1) -> None:
         """Sample scalar quantities every ``every`` steps (None stops recording).

@@ -74,6 +74,16 @@ pub struct Pulse {
 }
 
 impl Pulse {
+    /// Finite amplitude, start and ω, finite duration > 0.
+    pub fn is_valid(&self) -> bool {
+        let omega = match self.shape {
+            PulseShape::Square => 0.0,
+            PulseShape::Raised { omega } => omega,
+        };
+        [self.amplitude, self.t_start, omega].iter().all(|v| v.is_finite())
+            && self.duration.is_finite()
+            && self.duration > 0.0
+    }
     pub fn value(&self, t: f64) -> f64 {
         let s = t - self.t_start;
         if s < 0.0 || s >= self.duration {
@@ -241,6 +251,12 @@ impl Body {
                                 "spring needs finite k >= 0, anchor and velocity",
                             ));
                         }
+                    }
+                    if !law.pulses.iter().all(Pulse::is_valid) {
+                        return Err(invalid(
+                            &name(axes[k]),
+                            "a pulse needs a finite amplitude, start and omega, and a finite duration > 0",
+                        ));
                     }
                 }
                 Dof::Fixed => {}

@@ -19,7 +19,7 @@
 //! ([`crate::team`]), one share per thread. No result depends on the thread count, on the
 //! shares, or on the Verlet skin (which adapts itself, see `adapt_skin`).
 
-use crate::body::Dof;
+use crate::body::{Dof, ForceLaw, Pulse};
 use crate::contact::ContactConsts;
 use crate::drift::{DriftConsts, DriftJob};
 use crate::forces::{force_pass, plan, split_at_offsets, Bad, Exec, ForceBuffers, PairConsts, PassInput, UniformMasses, NO_BAD};
@@ -311,13 +311,8 @@ impl Engine {
     /// from the current time on. Checked like a new system (vibration resolution ...); the
     /// contact masses follow (a body that becomes free contributes its mass to m_eff).
     pub fn set_body_law(&mut self, b: usize, axis: usize, law: Dof) -> Result<()> {
+        self.body_law(b, axis)?;
         self.checkpoint = None;
-        if b >= self.state.bodies.len() || axis > 3 {
-            return Err(crate::error::invalid(
-                "body",
-                format!("no body {b} or axis {axis}"),
-            ));
-        }
         // try the law in place (a replica's branch sets laws: no copy of the state), and put
         // the old one back if the system is not valid with it
         fn slot(s: &mut State, b: usize, axis: usize) -> &mut Dof {
@@ -352,6 +347,50 @@ impl Engine {
             self.work.uniform = self.uniform_tables();
         }
         Ok(())
+    }
+
+    /// The law of one degree of freedom (`axis` 0–2 for x, y, z, 3 for the rotation).
+    fn body_law(&self, b: usize, axis: usize) -> Result<&Dof> {
+        let body = self.state.bodies.get(b).filter(|_| axis <= 3).ok_or_else(|| {
+            crate::error::invalid("body", format!("no body {b} or axis {axis}"))
+        })?;
+        Ok(if axis < 3 { &body.dofs[axis] } else { &body.rot })
+    }
+
+    /// Change the drive velocity (length/time) of the spring on a free degree of freedom from
+    /// now on; the spring's far end continues from where it is now. What a replica's branch
+    /// does to stop the drive, without a round trip of the law through Python.
+    pub fn set_spring_velocity(&mut self, b: usize, axis: usize, velocity: f64) -> Result<()> {
+        let t = self.state.time;
+        let mut law = self.body_law(b, axis)?.clone();
+        let spring = match &mut law {
+            Dof::Free(ForceLaw { spring: Some(s), .. }) => s,
+            _ => {
+                return Err(crate::error::invalid(
+                    "velocity",
+                    format!("body {b} axis {axis} has no drive spring: its law is not free with a spring"),
+                ))
+            }
+        };
+        spring.anchor = spring.anchor_at(t);
+        spring.t_ref = t;
+        spring.velocity = velocity;
+        self.set_body_law(b, axis, law)
+    }
+
+    /// Add a force pulse to a free degree of freedom (the perturbation protocols' pulses).
+    pub fn add_pulse(&mut self, b: usize, axis: usize, pulse: Pulse) -> Result<()> {
+        let mut law = self.body_law(b, axis)?.clone();
+        match &mut law {
+            Dof::Free(f) => f.pulses.push(pulse),
+            _ => {
+                return Err(crate::error::invalid(
+                    "pulse",
+                    format!("body {b} axis {axis} is not free: a force pulse needs a free degree of freedom"),
+                ))
+            }
+        }
+        self.set_body_law(b, axis, law)
     }
 
     pub fn threads(&self) -> usize {

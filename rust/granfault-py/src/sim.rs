@@ -2,7 +2,7 @@
 
 use crate::conv::*;
 use crate::errors::{bad_type, bad_value, to_py};
-use granfault_core::body::Dof;
+use granfault_core::body::{Dof, Pulse, PulseShape};
 use granfault_core::builder::{BodySpec, Builder};
 use granfault_core::record::Recorder;
 use granfault_core::snapshot;
@@ -481,6 +481,34 @@ impl Simulation {
         let k = axis_index(py, axis)?;
         let d = dof(py, Some(law.clone()), &format!("bodies[{b}].{axis}"))?;
         self.engine.set_body_law(b, k, d).map_err(|e| to_py(py, e))
+    }
+
+    /// Change the drive velocity of the spring on `axis` of body `b` from now on; the
+    /// spring's far end continues from where it is (no round trip of the law as a dict).
+    fn set_spring_velocity(&mut self, py: Python<'_>, b: usize, axis: &str, velocity: f64) -> PyResult<()> {
+        let b = self.body_index(py, b)?;
+        let k = axis_index(py, axis)?;
+        self.engine.set_spring_velocity(b, k, velocity).map_err(|e| to_py(py, e))
+    }
+
+    /// Add a force pulse (force units; a raised cosine of angular frequency `omega`, or a
+    /// square pulse for None) from `t_start` for `duration` to the free `axis` of body `b`.
+    #[pyo3(signature = (b, axis, amplitude, t_start, duration, omega=None))]
+    fn add_pulse(
+        &mut self,
+        py: Python<'_>,
+        b: usize,
+        axis: &str,
+        amplitude: f64,
+        t_start: f64,
+        duration: f64,
+        omega: Option<f64>,
+    ) -> PyResult<()> {
+        let b = self.body_index(py, b)?;
+        let k = axis_index(py, axis)?;
+        let shape = omega.map_or(PulseShape::Square, |omega| PulseShape::Raised { omega });
+        let pulse = Pulse { amplitude, shape, t_start, duration };
+        self.engine.add_pulse(b, k, pulse).map_err(|e| to_py(py, e))
     }
 
     /// Sample the named quantities every `interval` steps (replaces any recorder; None removes it).
