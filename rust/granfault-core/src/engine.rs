@@ -22,10 +22,11 @@
 use crate::body::{Dof, ForceLaw, Pulse};
 use crate::contact::ContactConsts;
 use crate::drift::{DriftConsts, DriftJob};
+use crate::place::PlaceJob;
 use crate::forces::{force_pass, plan, split_at_offsets, Bad, Exec, ForceBuffers, PairConsts, PassInput, UniformMasses, NO_BAD};
 use crate::team::with_team;
 use crate::error::{Error, Instability, Result};
-use crate::math::{min_image, rotate_z, wrap_far, Vec3};
+use crate::math::{min_image, rotate_z, Vec3};
 use crate::neighbor::{BuildInput, NeighborList};
 use crate::record::{Quantity, Recorder};
 use crate::state::{ContactRecord, State};
@@ -734,28 +735,6 @@ impl Engine {
         let refp = &self.work.nl.ref_pos;
         let fresh = refp.len() == s.pos.len();
         let bodies = &s.bodies;
-        // spheres first..first + x.len() of body bi: their largest squared displacement
-        let place = |(bi, first, x, v, o): (usize, usize, &mut [Vec3], &mut [Vec3], &mut [Vec3])| -> f64 {
-            let b = &bodies[bi];
-            let w = Vec3::new(0.0, 0.0, b.omega_z);
-            let offsets = &b.offsets[first - b.first..][..x.len()];
-            let mut disp2: f64 = 0.0;
-            for (k, (((x, v), o), off)) in x.iter_mut().zip(v).zip(o).zip(offsets).enumerate() {
-                let arm = rotate_z(*off, b.angle);
-                let p = b.pos + arm;
-                *x = Vec3::new(wrap_far(p.x, lx), wrap_far(p.y, ly), p.z);
-                *v = b.vel + w.cross(arm);
-                *o = w;
-                if fresh {
-                    let r = refp[first + k];
-                    let d = Vec3::new(min_image(x.x - r.x, lx), min_image(x.y - r.y, ly), x.z - r.z);
-                    disp2 = disp2.max(d.length_squared());
-                } else {
-                    disp2 = f64::INFINITY;
-                }
-            }
-            disp2
-        };
         // with a team, each moving body's spheres in as many pieces as it has threads: a
         // plate's spheres are rewritten every step, and their stores cost most where another
         // core holds the lines (3–8 µs of a ~130 µs 2-thread step of the small fault, serially)
@@ -774,8 +753,12 @@ impl Engine {
         let mut xs = split_at_offsets(&mut s.pos[..], cuts()).into_iter();
         let mut vs = split_at_offsets(&mut s.vel[..], cuts()).into_iter();
         let mut os = split_at_offsets(&mut s.omega[..], cuts()).into_iter();
-        let jobs: Vec<_> = pieces.iter().map(|&(bi, a, _)| (bi, a, xs.next().expect("piece"), vs.next().expect("piece"), os.next().expect("piece"))).collect();
-        exec.map(jobs, place).into_iter().fold(0.0, f64::max)
+        let jobs: Vec<PlaceJob> = pieces
+            .iter()
+            .map(|&(bi, first, _)| PlaceJob { body: &bodies[bi], first, x: xs.next().expect("piece"), v: vs.next().expect("piece"), o: os.next().expect("piece") })
+            .collect();
+        let refp = fresh.then_some(&refp[..]);
+        exec.map(jobs, |job| job.run(lx, ly, refp)).into_iter().fold(0.0, f64::max)
     }
 
     /// Velocities of the spheres of moving bodies after the final kick.

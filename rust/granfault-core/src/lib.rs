@@ -24,6 +24,7 @@ mod drift;
 mod forces;
 pub mod isa;
 mod lanes;
+mod place;
 mod wide;
 mod wide4;
 mod team;
