@@ -68,6 +68,8 @@ pub(crate) struct ForceBuffers {
     /// Rows of the step-1 shares (foreign pairs spread evenly over the threads; from the first
     /// row with a foreign pair to the last).
     pub foreign_rows: Vec<(usize, usize)>,
+    /// Per range, the rows where its blocks start (see [`blocks`]; set with the ranges).
+    pub blocks: Vec<Vec<u32>>,
     /// Per grain row: the first pair whose second member is foreign (in a later range), and the
     /// first with a body sphere (rows are sorted, so local | foreign | body).
     pub cuts: Vec<(u32, u32)>,
@@ -229,6 +231,7 @@ impl Clone for ForceBuffers {
     fn clone(&self) -> Self {
         ForceBuffers {
             ranges: self.ranges.clone(),
+            blocks: self.blocks.clone(),
             foreign_rows: self.foreign_rows.clone(),
             cuts: self.cuts.clone(),
             foreign_at: self.foreign_at.clone(),
@@ -260,6 +263,23 @@ pub(crate) fn foreign_offsets(cuts: &[(u32, u32)]) -> Vec<u32> {
         at.push(at[k] + (q2 - q1));
     }
     at
+}
+
+/// The rows where the blocks of range `a..b` start: whole rows while their listed pairs (all
+/// kinds) add up to at most [`CAP`]; a row with more is a block of its own (evaluated pair by
+/// pair). Fixed between list builds, so planned with the ranges, not found every step.
+pub(crate) fn blocks(start: &[u32], (a, b): (usize, usize)) -> Vec<u32> {
+    let mut out = Vec::new();
+    let mut r = a;
+    while r < b {
+        out.push(r as u32);
+        let mut next = r;
+        while next < b && (start[next + 1] - start[r]) as usize <= CAP {
+            next += 1;
+        }
+        r = next.max(r + 1);
+    }
+    out
 }
 
 /// Where the parallel sections run: here, or one share per thread of a team.
@@ -782,6 +802,8 @@ struct RangeJob<'s> {
     diss: &'s mut [f64],
     lanes: &'s mut Lanes,
     body_lanes: &'s mut Lanes,
+    /// The rows where the range's blocks start.
+    blocks: &'s [u32],
 }
 
 /// What a range returns: its statistics, its first bad grain (index, kind), its wall seconds,
@@ -800,7 +822,7 @@ impl RangeJob<'_> {
     ) -> RangeOutcome {
         let clock = std::time::Instant::now();
         let (a, b, ng) = (self.a, self.b, sh.ng);
-        let RangeJob { x_next, img, f, t, v, o, body: bo, pf, xi: xr, diss: dr, lanes, body_lanes: bl, .. } = self;
+        let RangeJob { x_next, img, f, t, v, o, body: bo, pf, xi: xr, diss: dr, lanes, body_lanes: bl, blocks, .. } = self;
         let mut acc = StepStats::empty();
         let mut bad = NO_BAD;
         let base = sh.start[a] as usize;
@@ -828,25 +850,20 @@ impl RangeJob<'_> {
         let (zlo, zhi) = sh.inp.z_bounds;
         let mut scratch = Vec3::ZERO;
         let mut batch = Touching::new();
-        let mut next = a;
         let has_foreign = !foreign.is_empty();
         let prefetch = ng >= PREFETCH_FROM;
         // the pair forces are kept when the pass does not drift (`pf` is empty otherwise)
         let keep = !pf.is_empty();
-        while next < b {
+        for (nb, &r0) in blocks.iter().enumerate() {
             // 1. a block of rows with at most CAP listed pairs in all, their touching local
             // pairs in the lanes (a row with more is a block of its own, evaluated pair by pair)
-            let r0 = next;
+            let r0 = r0 as usize;
+            let next = blocks.get(nb + 1).map_or(b, |&r| r as usize);
             let (cap_here, cap_body) = (cap_in_lanes(lanes), cap_in_lanes(bl));
             (lanes.n, bl.n) = (0, 0);
             let p0 = sh.start[r0] as usize;
-            while next < b && sh.start[next + 1] as usize - p0 <= CAP {
-                next += 1;
-            }
-            let long_row = next == r0;
-            if long_row {
-                next += 1;
-            } else {
+            let long_row = sh.start[next] as usize - p0 > CAP;
+            if !long_row {
                 if prefetch {
                     prefetch_partners(sh, (&*v, &*o, &*f, &*t), a, b, sh.start[next] as usize);
                 }
@@ -1154,6 +1171,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let mut xs = pieces_if(F, xi, ranges.iter().map(span)).into_iter();
     let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
     let mut bls = buf.body_lanes.iter_mut().map(|l| &mut **l);
+    let mut blks = buf.blocks.iter().map(|b| &b[..]);
     let jobs: Vec<RangeJob> = ranges
         .iter()
         .map(|&(a, b)| RangeJob {
@@ -1171,6 +1189,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
             diss: ds.next().expect("range"),
             lanes: ls.next().expect("range"),
             body_lanes: bls.next().expect("range"),
+            blocks: blks.next().expect("range"),
         })
         .collect();
     let foreign = &buf.foreign[..];
