@@ -45,6 +45,7 @@ const SKIN_MAX: f64 = 0.5;
 const REPLAN_EVERY: u64 = 200;
 
 /// A body's coordinates and forces at the start of a step (energy books).
+#[derive(Clone)]
 struct BodyBooks {
     pos: Vec3,
     angle: f64,
@@ -130,6 +131,12 @@ struct Work {
     bad_grain: Bad,
     /// Threads of `steps` (a spinning team; results do not depend on it).
     threads: usize,
+    /// The pieces (body, first sphere, end) that the placement shares out (scratch).
+    pieces: Vec<(usize, usize, usize)>,
+    /// Positions and forces of the bodies before a step, for the work they exchange (scratch).
+    books_before: Vec<BodyBooks>,
+    /// Plans of the force pass's ranges so far (list builds, thread changes, re-plans).
+    plans: u64,
 }
 
 pub struct Engine {
@@ -214,6 +221,9 @@ impl Engine {
             stats: StepStats::empty(),
             bad_grain: NO_BAD,
             threads,
+            pieces: Vec::new(),
+            books_before: Vec::new(),
+            plans: 0,
         };
         let mut e = Engine {
             state,
@@ -416,6 +426,13 @@ impl Engine {
 
     pub fn neighbor_builds(&self) -> u64 {
         self.work.nl.builds
+    }
+
+    /// How often the force pass's thread ranges were planned: at every list build and thread
+    /// change, and every 200 steps with more than one thread (from their measured times). A
+    /// step between plans allocates nothing.
+    pub fn plans(&self) -> u64 {
+        self.work.plans
     }
 
     pub fn n_pairs(&self) -> usize {
@@ -631,22 +648,27 @@ impl Engine {
                 Exec::Team(_) if !w.forces.ranges.is_empty() => &w.forces.ranges,
                 _ => &whole,
             };
-            let xs = split_at_offsets(&mut s.pos[..ng], cuts.iter().copied());
-            let vs = split_at_offsets(&mut s.vel[..ng], cuts.iter().copied());
-            let os = split_at_offsets(&mut s.omega[..ng], cuts.iter().copied());
-            let is = split_at_offsets(&mut s.image[..], cuts.iter().copied());
-            let jobs: Vec<DriftJob> = cuts
-                .iter()
-                .zip(xs)
-                .zip(vs)
-                .zip(os)
-                .zip(is)
-                .map(|((((c, x), v), o), img)| DriftJob { base: c.0, x, from: None, f: &s.force[c.0..c.1], t: &s.torque[c.0..c.1], v, o, img })
-                .collect();
-            exec.map(jobs, |job| job.run::<R>(&k)).into_iter().fold(0.0, f64::max)
+            let mut xs = split_at_offsets(&mut s.pos[..ng], cuts.iter().copied());
+            let mut vs = split_at_offsets(&mut s.vel[..ng], cuts.iter().copied());
+            let mut os = split_at_offsets(&mut s.omega[..ng], cuts.iter().copied());
+            let mut is = split_at_offsets(&mut s.image[..], cuts.iter().copied());
+            let (force, torque) = (&s.force, &s.torque);
+            let jobs = cuts.iter().map(|&(a, b)| DriftJob {
+                base: a,
+                x: xs.next().expect("range"),
+                from: None,
+                f: &force[a..b],
+                t: &torque[a..b],
+                v: vs.next().expect("range"),
+                o: os.next().expect("range"),
+                img: is.next().expect("range"),
+            });
+            exec.fold(jobs, |job| job.run::<R>(&k), 0.0, f64::max)
         };
         let t_new = self.state.time + dt;
-        let before: Vec<BodyBooks> = if E { self.body_books() } else { Vec::new() };
+        if E {
+            self.keep_body_books();
+        }
         self.move_bodies_first_half(h, dt, t_new);
         self.state.time = t_new;
         self.state.step += 1;
@@ -662,7 +684,7 @@ impl Engine {
         }
         self.kick_bodies_second_half(h, fuse);
         if E {
-            self.book_body_work(&before);
+            self.book_body_work();
         }
         self.guard().map(|()| fuse.then_some(next_disp2))
     }
@@ -739,26 +761,27 @@ impl Engine {
         // plate's spheres are rewritten every step, and their stores cost most where another
         // core holds the lines (3–8 µs of a ~130 µs 2-thread step of the small fault, serially)
         let parts = exec.threads();
-        let pieces: Vec<(usize, usize, usize)> = bodies
-            .iter()
-            .enumerate()
-            .filter(|(_, b)| !(b.immobile() && fresh))
-            .flat_map(|(bi, b)| {
-                let n = b.offsets.len();
-                (0..parts).map(move |k| (bi, b.first + n * k / parts, b.first + n * (k + 1) / parts))
-            })
-            .filter(|p| p.2 > p.1)
-            .collect();
+        let pieces = &mut self.work.pieces;
+        pieces.clear();
+        pieces.extend(
+            bodies
+                .iter()
+                .enumerate()
+                .filter(|(_, b)| !(b.immobile() && fresh))
+                .flat_map(|(bi, b)| {
+                    let n = b.offsets.len();
+                    (0..parts).map(move |k| (bi, b.first + n * k / parts, b.first + n * (k + 1) / parts))
+                })
+                .filter(|p| p.2 > p.1),
+        );
+        let pieces = &pieces[..];
         let cuts = || pieces.iter().map(|&(_, a, b)| (a, b));
-        let mut xs = split_at_offsets(&mut s.pos[..], cuts()).into_iter();
-        let mut vs = split_at_offsets(&mut s.vel[..], cuts()).into_iter();
-        let mut os = split_at_offsets(&mut s.omega[..], cuts()).into_iter();
-        let jobs: Vec<PlaceJob> = pieces
-            .iter()
-            .map(|&(bi, first, _)| PlaceJob { body: &bodies[bi], first, x: xs.next().expect("piece"), v: vs.next().expect("piece"), o: os.next().expect("piece") })
-            .collect();
+        let mut xs = split_at_offsets(&mut s.pos[..], cuts());
+        let mut vs = split_at_offsets(&mut s.vel[..], cuts());
+        let mut os = split_at_offsets(&mut s.omega[..], cuts());
+        let jobs = pieces.iter().map(|&(bi, first, _)| PlaceJob { body: &bodies[bi], first, x: xs.next().expect("piece"), v: vs.next().expect("piece"), o: os.next().expect("piece") });
         let refp = fresh.then_some(&refp[..]);
-        exec.map(jobs, |job| job.run(lx, ly, refp)).into_iter().fold(0.0, f64::max)
+        exec.fold(jobs, |job| job.run(lx, ly, refp), 0.0, f64::max)
     }
 
     /// Velocities of the spheres of moving bodies after the final kick.
@@ -845,6 +868,7 @@ impl Engine {
         (f.ranges, f.cuts, f.foreign_rows) = (ranges, cuts, shares);
         f.range_seconds.clear();
         self.work.steps_since_plan = 0;
+        self.work.plans += 1;
     }
 
     #[inline(always)]
@@ -906,15 +930,6 @@ impl Engine {
         w.nl.ref_pos = ref_pos;
         w.stats = out.stats;
         w.bad_grain = out.bad;
-        // timings of the shares, summed until the next plan (their split changes no result)
-        let acc = &mut w.forces.range_seconds;
-        if acc.len() != out.range_seconds.len() {
-            acc.clear();
-            acc.resize(out.range_seconds.len(), 0.0);
-        }
-        for (a, t) in acc.iter_mut().zip(&out.range_seconds) {
-            *a += t;
-        }
         w.steps_since_plan += 1;
         if E {
             s.dissipated += out.dissipated;
@@ -935,29 +950,28 @@ impl Engine {
         out.drift_disp2
     }
 
-    /// Positions and forces of the bodies before a step (for the work they exchange).
-    fn body_books(&self) -> Vec<BodyBooks> {
+    /// Keep the positions and forces of the bodies before a step (for the work they exchange).
+    fn keep_body_books(&mut self) {
         let t = self.state.time;
-        self.state
-            .bodies
-            .iter()
-            .map(|b| BodyBooks {
-                pos: b.pos,
-                angle: b.angle,
-                ext: b.external_force(t),
-                ext_tz: b.external_torque_z(t),
-                fc: b.contact_force,
-                tc: b.contact_torque_z,
-            })
-            .collect()
+        let books = &mut self.work.books_before;
+        books.clear();
+        books.extend(self.state.bodies.iter().map(|b| BodyBooks {
+            pos: b.pos,
+            angle: b.angle,
+            ext: b.external_force(t),
+            ext_tz: b.external_torque_z(t),
+            fc: b.contact_force,
+            tc: b.contact_torque_z,
+        }));
     }
 
     /// Work done on the system during the step (trapezoid rule): applied forces on free
-    /// degrees of freedom, and prescribed motions pushing the grains (−contact force · Δq).
-    fn book_body_work(&mut self, before: &[BodyBooks]) {
+    /// degrees of freedom, and prescribed motions pushing the grains (−contact force · Δq),
+    /// from the books kept before it.
+    fn book_body_work(&mut self) {
         let t = self.state.time;
         let mut w = 0.0;
-        for (b, old) in self.state.bodies.iter().zip(before) {
+        for (b, old) in self.state.bodies.iter().zip(&self.work.books_before) {
             let ext = b.external_force(t);
             for k in 0..3 {
                 let dq = b.pos[k] - old.pos[k];

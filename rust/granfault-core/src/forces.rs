@@ -150,8 +150,6 @@ pub(crate) struct PassOutcome {
     pub bad: Bad,
     /// Energy dissipated by the pairs this step (energy books only).
     pub dissipated: f64,
-    /// Wall seconds each range took in step 2 (for the balance of the next plan).
-    pub range_seconds: Vec<f64>,
     /// With `drift`: the grains' largest squared displacement since the last list build.
     pub drift_disp2: f64,
 }
@@ -298,11 +296,18 @@ impl Exec<'_> {
         }
     }
 
-    /// `f` over the jobs, results in job order.
-    pub(crate) fn map<J: Send, R: Send>(self, jobs: Vec<J>, f: impl Fn(J) -> R + Sync) -> Vec<R> {
+    /// `f` over the jobs, its results folded into `init` by `add` in job order (so the result
+    /// does not depend on which thread ran what).
+    pub(crate) fn fold<J: Send, R: Send, A>(
+        self,
+        jobs: impl ExactSizeIterator<Item = J>,
+        f: impl Fn(J) -> R + Sync,
+        init: A,
+        add: impl FnMut(A, R) -> A,
+    ) -> A {
         match self {
-            Exec::Team(t) => t.map(jobs, f),
-            Exec::Serial => jobs.into_iter().map(f).collect(),
+            Exec::Team(t) => t.fold(jobs, f, init, add),
+            Exec::Serial => jobs.map(f).fold(init, add),
         }
     }
 }
@@ -327,28 +332,41 @@ fn add_to<const F: bool>(f: &mut Vec3, t: &mut Vec3, o: &PairOut, r: f64, newton
 }
 
 /// The pieces [a, b) of `v` for ascending, non-overlapping `cuts`, as disjoint mutable slices.
-pub(crate) fn split_at_offsets<T>(mut v: &mut [T], cuts: impl Iterator<Item = (usize, usize)>) -> Vec<&mut [T]> {
-    let mut pos = 0;
-    let mut out = Vec::new();
-    for (a, b) in cuts {
-        let rest = std::mem::take(&mut v);
-        let (_, rest) = rest.split_at_mut(a - pos);
-        let (piece, rest) = rest.split_at_mut(b - a);
-        out.push(piece);
-        v = rest;
-        pos = b;
-    }
-    out
+pub(crate) fn split_at_offsets<T, I: Iterator<Item = (usize, usize)>>(v: &mut [T], cuts: I) -> Pieces<'_, T, I> {
+    Pieces { rest: v, pos: 0, cuts, used: true }
 }
 
 /// The pieces of `v` for `cuts` when `used`, else as many empty pieces (the spring list of a
 /// frictionless system, the drift buffer of a pass that does not drift, the pair forces of
 /// one that does).
-fn pieces_if(used: bool, v: &mut [Vec3], cuts: impl Iterator<Item = (usize, usize)>) -> Vec<&mut [Vec3]> {
-    if used {
-        split_at_offsets(v, cuts)
-    } else {
-        cuts.map(|_| <&mut [Vec3]>::default()).collect()
+fn pieces_if<I: Iterator<Item = (usize, usize)>>(used: bool, v: &mut [Vec3], cuts: I) -> Pieces<'_, Vec3, I> {
+    Pieces { rest: v, pos: 0, cuts, used }
+}
+
+/// The disjoint pieces `v[a..b]` for cuts (a, b) in increasing order, one at a time (no
+/// list is allocated: the step allocates nothing between list builds).
+pub(crate) struct Pieces<'a, T, I> {
+    rest: &'a mut [T],
+    /// Index in `v` of `rest[0]`.
+    pos: usize,
+    cuts: I,
+    used: bool,
+}
+
+impl<'a, T, I: Iterator<Item = (usize, usize)>> Iterator for Pieces<'a, T, I> {
+    type Item = &'a mut [T];
+
+    fn next(&mut self) -> Option<&'a mut [T]> {
+        let (a, b) = self.cuts.next()?;
+        if !self.used {
+            return Some(Default::default());
+        }
+        let rest = std::mem::take(&mut self.rest);
+        let (_, rest) = rest.split_at_mut(a - self.pos);
+        let (piece, rest) = rest.split_at_mut(b - a);
+        self.rest = rest;
+        self.pos = b;
+        Some(piece)
     }
 }
 
@@ -1133,25 +1151,20 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     if ranges.len() > 1 {
         let shares = &buf.foreign_rows;
         let at = &buf.foreign_at;
-        let mut slots = split_at_offsets(&mut buf.foreign[..], shares.iter().map(|&(a, b)| (at[a] as usize, at[b] as usize))).into_iter();
-        let mut pfs = pieces_if(!drifts, &mut buf.pair_force, shares.iter().map(span)).into_iter();
-        let mut xs = pieces_if(F, xi, shares.iter().map(span)).into_iter();
+        let mut slots = split_at_offsets(&mut buf.foreign[..], shares.iter().map(|&(a, b)| (at[a] as usize, at[b] as usize)));
+        let mut pfs = pieces_if(!drifts, &mut buf.pair_force, shares.iter().map(span));
+        let mut xs = pieces_if(F, xi, shares.iter().map(span));
         let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
-        let jobs: Vec<ForeignJob> = shares
-            .iter()
-            .map(|&(a, b)| ForeignJob {
-                a,
-                b,
-                slots: slots.next().expect("range"),
-                pf: pfs.next().expect("range"),
-                xi: xs.next().expect("range"),
-                lanes: ls.next().expect("range"),
-            })
-            .collect();
+        let jobs = shares.iter().map(|&(a, b)| ForeignJob {
+            a,
+            b,
+            slots: slots.next().expect("range"),
+            pf: pfs.next().expect("range"),
+            xi: xs.next().expect("range"),
+            lanes: ls.next().expect("range"),
+        });
         let (vel, omega) = (&vel[..], &omega[..]);
-        for st in exec.map(jobs, |job| job.run::<F, R, E>(&sh, vel, omega)) {
-            stats = StepStats::merge(stats, st);
-        }
+        stats = exec.fold(jobs, |job| job.run::<F, R, E>(&sh, vel, omega), stats, StepStats::merge);
     }
 
     // 2. each range: foreign sums, then its rows in order (Newton pairs), kick and screen
@@ -1159,22 +1172,20 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let (omega_g, omega_b) = omega.split_at_mut(ng);
     let bodies = (&*vel_b, &*omega_b);
     let gr = ranges.iter().copied();
-    let mut nexts = pieces_if(drifts, &mut buf.next_pos, gr.clone()).into_iter();
-    let mut imgs = split_at_offsets(&mut image[..ng], gr.clone()).into_iter();
-    let mut fs = split_at_offsets(&mut force[..ng], gr.clone()).into_iter();
-    let mut ts = split_at_offsets(&mut torque[..ng], gr.clone()).into_iter();
-    let mut vs = split_at_offsets(vel_g, gr.clone()).into_iter();
-    let mut os = split_at_offsets(omega_g, gr.clone()).into_iter();
-    let mut ds = split_at_offsets(&mut buf.diss_row[..], gr.clone()).into_iter();
+    let mut nexts = pieces_if(drifts, &mut buf.next_pos, gr.clone());
+    let mut imgs = split_at_offsets(&mut image[..ng], gr.clone());
+    let mut fs = split_at_offsets(&mut force[..ng], gr.clone());
+    let mut ts = split_at_offsets(&mut torque[..ng], gr.clone());
+    let mut vs = split_at_offsets(vel_g, gr.clone());
+    let mut os = split_at_offsets(omega_g, gr.clone());
+    let mut ds = split_at_offsets(&mut buf.diss_row[..], gr.clone());
     let mut bs = buf.body.iter_mut();
-    let mut pfs = pieces_if(!drifts, &mut buf.pair_force, ranges.iter().map(span)).into_iter();
-    let mut xs = pieces_if(F, xi, ranges.iter().map(span)).into_iter();
+    let mut pfs = pieces_if(!drifts, &mut buf.pair_force, ranges.iter().map(span));
+    let mut xs = pieces_if(F, xi, ranges.iter().map(span));
     let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
     let mut bls = buf.body_lanes.iter_mut().map(|l| &mut **l);
     let mut blks = buf.blocks.iter().map(|b| &b[..]);
-    let jobs: Vec<RangeJob> = ranges
-        .iter()
-        .map(|&(a, b)| RangeJob {
+    let jobs = ranges.iter().map(|&(a, b)| RangeJob {
             a,
             b,
             x_next: nexts.next().expect("range"),
@@ -1190,20 +1201,23 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
             lanes: ls.next().expect("range"),
             body_lanes: bls.next().expect("range"),
             blocks: blks.next().expect("range"),
-        })
-        .collect();
+    });
     let foreign = &buf.foreign[..];
-    let mut bad = NO_BAD;
-    let mut range_seconds = Vec::with_capacity(ranges.len());
-    let mut drift_disp2 = 0.0f64;
-    for (st, b, secs, d2) in exec.map(jobs, |job| job.run::<F, R, E>(&sh, foreign, bodies)) {
-        stats = StepStats::merge(stats, st);
-        if bad.0 == usize::MAX {
-            bad = b;
-        }
-        range_seconds.push(secs);
-        drift_disp2 = drift_disp2.max(d2);
+    // the ranges' wall seconds, summed until the next plan (their split changes no result)
+    let seconds = &mut buf.range_seconds;
+    if seconds.len() != ranges.len() {
+        seconds.clear();
+        seconds.resize(ranges.len(), 0.0);
     }
+    let (stats, bad, _, drift_disp2) = exec.fold(
+        jobs,
+        |job| job.run::<F, R, E>(&sh, foreign, bodies),
+        (stats, NO_BAD, 0, 0.0f64),
+        |(stats, bad, k, d2), (st, b, secs, d2_range)| {
+            seconds[k] += secs;
+            (StepStats::merge(stats, st), if bad.0 == usize::MAX { b } else { bad }, k + 1, d2.max(d2_range))
+        },
+    );
     if drifts {
         // The drifted buffer becomes the positions. Immobile bodies' spheres must be there too
         // (stored only where they differ: after the first steps they never do, and their lines
@@ -1227,5 +1241,5 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
         add_to::<F>(&mut force[jj], &mut torque[jj], o, radius[jj], true);
     }
     let dissipated = if E { buf.diss_row.iter().sum() } else { 0.0 };
-    PassOutcome { stats, bad, dissipated, range_seconds, drift_disp2 }
+    PassOutcome { stats, bad, dissipated, drift_disp2 }
 }

@@ -159,24 +159,48 @@ impl Team<'_> {
         assert!(!sh.panicked.load(Ordering::Acquire), "a team thread panicked");
     }
 
-    /// `f` over the jobs, thread `tid` taking jobs tid, tid + threads, ...; results in job
-    /// order.
-    pub(crate) fn map<J: Send, R: Send>(&self, jobs: Vec<J>, f: impl Fn(J) -> R + Sync) -> Vec<R> {
-        if jobs.len() <= 1 || self.threads == 1 {
-            return jobs.into_iter().map(f).collect();
-        }
+    /// `f` over the jobs, thread `tid` taking jobs tid, tid + threads, ...; the results folded
+    /// into `init` by `add` in job order. Up to [`INLINE`] jobs are held on the stack (a step
+    /// allocates nothing), more in a list.
+    pub(crate) fn fold<J: Send, R: Send, A>(
+        &self,
+        jobs: impl ExactSizeIterator<Item = J>,
+        f: impl Fn(J) -> R + Sync,
+        init: A,
+        add: impl FnMut(A, R) -> A,
+    ) -> A {
         let n = jobs.len();
-        let slots: Vec<Mutex<Option<J>>> = jobs.into_iter().map(|j| Mutex::new(Some(j))).collect();
-        let out: Vec<Mutex<Option<R>>> = (0..n).map(|_| Mutex::new(None)).collect();
+        if n <= 1 || self.threads == 1 {
+            return jobs.map(f).fold(init, add);
+        }
+        let mut jobs = jobs.map(|j| Mutex::new(Some(j)));
+        if n <= INLINE {
+            let slots: [Mutex<Option<J>>; INLINE] = std::array::from_fn(|_| jobs.next().unwrap_or_else(|| Mutex::new(None)));
+            let out: [Mutex<Option<R>>; INLINE] = std::array::from_fn(|_| Mutex::new(None));
+            self.run_slots(&slots[..n], &out[..n], &f);
+            out.into_iter().take(n).map(|m| m.into_inner().expect("result slot").expect("every job ran")).fold(init, add)
+        } else {
+            let slots: Vec<Mutex<Option<J>>> = jobs.collect();
+            let out: Vec<Mutex<Option<R>>> = (0..n).map(|_| Mutex::new(None)).collect();
+            self.run_slots(&slots, &out, &f);
+            out.into_iter().map(|m| m.into_inner().expect("result slot").expect("every job ran")).fold(init, add)
+        }
+    }
+
+    /// Run the jobs of `slots` into `out`, thread `tid` taking tid, tid + threads, ...
+    fn run_slots<J: Send, R: Send>(&self, slots: &[Mutex<Option<J>>], out: &[Mutex<Option<R>>], f: &(impl Fn(J) -> R + Sync)) {
         self.run(&|tid| {
-            for k in (tid..n).step_by(self.threads) {
+            for k in (tid..slots.len()).step_by(self.threads) {
                 let j = slots[k].lock().expect("job slot").take().expect("job taken once");
                 *out[k].lock().expect("result slot") = Some(f(j));
             }
         });
-        out.into_iter().map(|m| m.into_inner().expect("result slot").expect("every job ran")).collect()
     }
 }
+
+/// Jobs of a section held on the stack (more than the threads of a small machine times the
+/// moving bodies that share out their spheres).
+const INLINE: usize = 8;
 
 #[cfg(test)]
 mod tests {
@@ -185,17 +209,19 @@ mod tests {
     #[test]
     fn every_thread_runs_its_share_once_per_section() {
         for threads in [1, 2, 3] {
-            let r = with_team(threads, |team| {
-                let mut sums = Vec::new();
+            with_team(threads, |team| {
                 for section in 0..200usize {
-                    // more jobs than threads too: each runs once, results in job order
-                    let jobs: Vec<usize> = (0..threads + 1).map(|t| t + section).collect();
-                    sums.push(team.map(jobs, |x| x * 2).iter().sum::<usize>());
+                    // more jobs than threads too, and more than are held on the stack: each
+                    // runs once, and the results come in job order
+                    let jobs: Vec<usize> = (0..threads + 1 + (section % 2) * INLINE).map(|t| t + section).collect();
+                    let want: Vec<usize> = jobs.iter().map(|x| x * 2).collect();
+                    let got = team.fold(jobs.into_iter(), |x| x * 2, Vec::new(), |mut a, r| {
+                        a.push(r);
+                        a
+                    });
+                    assert_eq!(got, want, "{threads} threads, section {section}");
                 }
-                sums
             });
-            let want: Vec<usize> = (0..200).map(|s| (0..threads + 1).map(|t| 2 * (t + s)).sum()).collect();
-            assert_eq!(r, want);
         }
     }
 }
