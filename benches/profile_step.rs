@@ -140,6 +140,7 @@ fn main() {
     let cpu = cpu_seconds() - c0;
     eprintln!("steal {:.1} % of the machine's CPU time", steal_percent(k0, cpu_ticks()));
     eprintln!("builds/1k {:.1}", 1000.0 * (e.neighbor_builds() - b0) as f64 / steps as f64);
+    eprintln!("team fallbacks to one thread (a busy machine) {}", e.team_fallbacks());
     // a fingerprint of the final state: an optimisation that keeps the bits keeps this
     let mut hasher = std::collections::hash_map::DefaultHasher::new();
     std::hash::Hash::hash(&granfault_core::snapshot::to_bytes(e.state()), &mut hasher);

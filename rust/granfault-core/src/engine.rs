@@ -44,6 +44,14 @@ const SKIN_MAX: f64 = 0.5;
 /// Steps between re-plans of the force pass's shares from their measured times.
 const REPLAN_EVERY: u64 = 200;
 
+/// Steps over which a team's lateness is judged, and the share of its sections' time lost
+/// waiting for threads that were not running above which it falls back (see [`Engine::steps`]).
+const PROBE_STEPS: u64 = 100;
+const LATE_FRACTION: f64 = 1.0 / 3.0;
+/// Steps run on one thread after a team was found late: at first, and at most.
+const BACKOFF_MIN: u64 = 1_000;
+const BACKOFF_MAX: u64 = 64_000;
+
 /// A body's coordinates and forces at the start of a step (energy books).
 #[derive(Clone)]
 struct BodyBooks {
@@ -137,6 +145,13 @@ struct Work {
     books_before: Vec<BodyBooks>,
     /// Plans of the force pass's ranges so far (list builds, thread changes, re-plans).
     plans: u64,
+    /// Steps run on the calling thread alone until this step, the next such stretch, and how
+    /// often the team fell back to it (see `Engine::steps`).
+    serial_until: u64,
+    backoff: u64,
+    fallbacks: u64,
+    /// Consecutive probe windows in which the team lost too much time.
+    late_windows: u32,
 }
 
 pub struct Engine {
@@ -224,6 +239,10 @@ impl Engine {
             pieces: Vec::new(),
             books_before: Vec::new(),
             plans: 0,
+            serial_until: 0,
+            backoff: BACKOFF_MIN,
+            fallbacks: 0,
+            late_windows: 0,
         };
         let mut e = Engine {
             state,
@@ -435,6 +454,12 @@ impl Engine {
         self.work.plans
     }
 
+    /// How often a team of threads found itself waiting for threads that were not running (a
+    /// machine busy with other jobs) and continued on one thread (see [`Engine::steps`]).
+    pub fn team_fallbacks(&self) -> u64 {
+        self.work.fallbacks
+    }
+
     pub fn n_pairs(&self) -> usize {
         self.work.nl.n_pairs()
     }
@@ -533,12 +558,26 @@ impl Engine {
 
     /// Advance `n` steps. On instability the engine is left at the last good step (it replays
     /// from the last checkpoint, which is exact) and the error says where and why.
+    ///
+    /// With more than one thread the steps run on a team of spinning threads. When the machine
+    /// has more runnable threads than cores (other jobs), a team waits a time slice whenever
+    /// one of its threads is not running, and runs slower than one thread. So the team watches
+    /// its sections: when, in two windows of [`PROBE_STEPS`] steps in a row, more than a third
+    /// of their time was spent waiting for a thread beyond what its share took, the steps
+    /// continue on the calling thread alone, for
+    /// [`BACKOFF_MIN`] steps at first and twice as long after each new fallback (at most
+    /// [`BACKOFF_MAX`]), then the team is tried again. The results do not depend on it.
     pub fn steps(&mut self, n: u64) -> Result<()> {
-        if self.work.threads > 1 {
-            with_team(self.work.threads, |team| self.run_steps(n, Exec::Team(team)))
-        } else {
-            self.run_steps(n, Exec::Serial)
+        if self.work.threads == 1 {
+            return self.run_steps(n, Exec::Serial);
         }
+        // the rest of a fallback on this thread, then the team
+        let alone = self.work.serial_until.saturating_sub(self.state.step).min(n);
+        self.run_steps(alone, Exec::Serial)?;
+        if alone == n {
+            return Ok(());
+        }
+        with_team(self.work.threads, |team| self.run_steps(n - alone, Exec::Team(team)))
     }
 
     /// Like [`Engine::steps`] but on the calling thread alone, whatever `threads` says (used
@@ -547,10 +586,13 @@ impl Engine {
         self.run_steps(n, Exec::Serial)
     }
 
-    fn run_steps(&mut self, n: u64, exec: Exec) -> Result<()> {
+    fn run_steps(&mut self, n: u64, mut exec: Exec) -> Result<()> {
         // Some(d²): the grains of this step were kicked and drifted by the last force pass
         let mut drifted = None;
         for k in 0..n {
+            if k % PROBE_STEPS == PROBE_STEPS - 1 {
+                exec = self.watch_team(exec);
+            }
             if self.checkpoint_due(self.state.step) {
                 self.checkpoint = Some(self.export_state());
             }
@@ -571,6 +613,29 @@ impl Engine {
             self.sample();
         }
         Ok(())
+    }
+
+    /// The team's lateness over the last [`PROBE_STEPS`] steps decides whether the steps go on
+    /// with it or on the calling thread alone (see [`Engine::steps`]).
+    fn watch_team<'a>(&mut self, exec: Exec<'a>) -> Exec<'a> {
+        let Exec::Team(team) = exec else { return exec };
+        let w = &mut self.work;
+        // a team that scales 1.5× on a quiet machine breaks even with one thread when it loses
+        // a third of its time; two windows in a row, so that one hiccup of the host does not
+        // count
+        if team.take_lateness() <= LATE_FRACTION {
+            (w.late_windows, w.backoff) = (0, BACKOFF_MIN);
+            return exec;
+        }
+        w.late_windows += 1;
+        if w.late_windows < 2 {
+            return exec;
+        }
+        w.late_windows = 0;
+        w.serial_until = self.state.step + w.backoff;
+        w.backoff = (2 * w.backoff).min(BACKOFF_MAX);
+        w.fallbacks += 1;
+        Exec::Serial
     }
 
     /// Whether a checkpoint is taken before step `step` (none yet, or the last one is

@@ -9,10 +9,10 @@
 //! machine is not burnt by spinning. Work is split by the caller into shares, so which thread
 //! computes what never changes a result.
 
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::thread::Thread;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// A waiting thread spins this often (~150 µs: longer than a section of a step usually makes
 /// a thread wait), then yields [`YIELDS`] times, then parks. (Measured on the quick fault: 256
@@ -31,6 +31,8 @@ struct Shared {
     stop: AtomicBool,
     /// A worker's job panicked (the section still completes; `run` then panics).
     panicked: AtomicBool,
+    /// The longest wall time of a worker's share in the current section, in ns.
+    worker_nanos: AtomicU64,
     /// The current section's job, lifetime erased (valid while `run` waits for it).
     job: Mutex<Option<Job<'static>>>,
     /// Who is parked: the caller, and each worker (index tid); their handles to wake them.
@@ -44,6 +46,12 @@ struct Shared {
 pub(crate) struct Team<'t> {
     shared: &'t Shared,
     threads: usize,
+    /// Wall time of the sections (ns), and the part of it the caller, done with its own share,
+    /// waited beyond the time the slowest worker's share took: time lost to a thread of the
+    /// team that was not running (the machine has more runnable threads than cores), not to
+    /// imbalance. Counted by the caller only.
+    section_nanos: AtomicU64,
+    late_nanos: AtomicU64,
 }
 
 /// Wait for `cond`: spin, yield, then park with `parked` raised (the waker checks it after
@@ -80,6 +88,7 @@ pub(crate) fn with_team<R>(threads: usize, body: impl FnOnce(&Team) -> R) -> R {
         done: AtomicUsize::new(0),
         stop: AtomicBool::new(false),
         panicked: AtomicBool::new(false),
+        worker_nanos: AtomicU64::new(0),
         job: Mutex::new(None),
         main_parked: AtomicBool::new(false),
         worker_parked: (0..threads).map(|_| AtomicBool::new(false)).collect(),
@@ -98,9 +107,11 @@ pub(crate) fn with_team<R>(threads: usize, body: impl FnOnce(&Team) -> R) -> R {
                     }
                     seen = sh.epoch.load(Ordering::Acquire);
                     let job = sh.job.lock().expect("team job").expect("a job is posted");
+                    let start = Instant::now();
                     if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(tid))).is_err() {
                         sh.panicked.store(true, Ordering::Release);
                     }
+                    sh.worker_nanos.fetch_max(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
                     if sh.done.fetch_add(1, Ordering::SeqCst) + 1 == threads - 1 && sh.main_parked.load(Ordering::SeqCst) {
                         sh.main.unpark();
                     }
@@ -108,7 +119,7 @@ pub(crate) fn with_team<R>(threads: usize, body: impl FnOnce(&Team) -> R) -> R {
             });
             shared.workers.lock().expect("team threads").push(handle.thread().clone());
         }
-        let team = Team { shared: &shared, threads };
+        let team = Team { shared: &shared, threads, section_nanos: AtomicU64::new(0), late_nanos: AtomicU64::new(0) };
         // stop the workers also when `body` panics (the scope would wait for them forever)
         struct StopOnDrop<'a>(&'a Shared);
         impl Drop for StopOnDrop<'_> {
@@ -130,6 +141,18 @@ impl Team<'_> {
         self.threads
     }
 
+    /// The fraction of the sections' wall time since the last call that was lost waiting for
+    /// threads that were not running (see [`Team::late_nanos`]); 0 without sections.
+    pub(crate) fn take_lateness(&self) -> f64 {
+        let section = self.section_nanos.swap(0, Ordering::Relaxed);
+        let late = self.late_nanos.swap(0, Ordering::Relaxed);
+        if section == 0 {
+            0.0
+        } else {
+            late as f64 / section as f64
+        }
+    }
+
     /// Call `job(tid)` on every thread of the team (tid 0 here) and wait for all of them.
     pub(crate) fn run(&self, job: &(dyn Fn(usize) + Sync)) {
         if self.threads == 1 {
@@ -143,6 +166,7 @@ impl Team<'_> {
         let erased: Job<'static> = unsafe { std::mem::transmute::<Job<'_>, Job<'static>>(job) };
         *sh.job.lock().expect("team job") = Some(erased);
         sh.done.store(0, Ordering::SeqCst);
+        sh.worker_nanos.store(0, Ordering::Relaxed);
         sh.epoch.fetch_add(1, Ordering::SeqCst);
         for (tid, t) in sh.workers.lock().expect("team threads").iter().enumerate() {
             if sh.worker_parked[tid + 1].load(Ordering::SeqCst) {
@@ -150,8 +174,17 @@ impl Team<'_> {
             }
         }
         // the workers must be done with `job` before this returns, even if it panics here
+        let start = Instant::now();
         let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(0)));
+        let worked = start.elapsed();
         wait_until(|| sh.done.load(Ordering::SeqCst) == self.threads - 1, &sh.main_parked);
+        // the wait beyond what the slowest worker's own share took (its job's wall time: a
+        // larger share is imbalance, not lateness)
+        let section = start.elapsed();
+        let imbalance = Duration::from_nanos(sh.worker_nanos.load(Ordering::Relaxed)).saturating_sub(worked);
+        let late = (section - worked).saturating_sub(imbalance);
+        self.section_nanos.fetch_add(section.as_nanos() as u64, Ordering::Relaxed);
+        self.late_nanos.fetch_add(late.as_nanos() as u64, Ordering::Relaxed);
         *sh.job.lock().expect("team job") = None;
         if let Err(e) = mine {
             std::panic::resume_unwind(e);
@@ -223,5 +256,26 @@ mod tests {
                 }
             });
         }
+    }
+
+    #[test]
+    fn a_larger_share_is_imbalance_not_lateness() {
+        with_team(2, |team| {
+            if team.threads() < 2 {
+                return; // a one-core machine has no team
+            }
+            // the worker's share takes 3 ms, the caller's nothing: the caller waits, but for
+            // work (a thread that is not running would show as a wait beyond the shares)
+            for _ in 0..10 {
+                team.run(&|tid| {
+                    if tid == 1 {
+                        std::thread::sleep(Duration::from_millis(3));
+                    }
+                });
+            }
+            // the caller's own wake-up after parking is lost time, but little of the 30 ms
+            let late = team.take_lateness();
+            assert!(late < 0.25, "{:.0} % of the sections' time counted late", 100.0 * late);
+        });
     }
 }

@@ -1,10 +1,12 @@
 //! Allocation-free stepping: between list builds (and, with a team, between re-plans of its
 //! ranges) a step asks the heap for nothing. A `steps` call with more than one thread starts its
-//! team (spawning threads allocates), once per call. Counted by a global allocator of this test
-//! binary.
+//! team, and spawning a thread allocates (a dozen blocks, once per call, unless the call runs
+//! without a team: a busy machine, see `Engine::steps`). Counted by a global allocator of this
+//! test binary.
 
 mod common;
 use common::*;
+use granfault_core::Engine;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -29,6 +31,17 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// Allocations made by `run`, and whether no list build, plan or checkpoint (a copy of the
+/// state every 1000 steps, for the replay after a failure) happened meanwhile.
+fn counted(e: &mut Engine, run: impl FnOnce(&mut Engine)) -> (usize, bool) {
+    let (b0, p0, s0) = (e.neighbor_builds(), e.plans(), e.state().step);
+    let c0 = CALLS.load(Ordering::Relaxed);
+    run(e);
+    let calls = CALLS.load(Ordering::Relaxed) - c0;
+    let no_checkpoint = (s0..e.state().step).all(|s| s % 1000 != 0);
+    (calls, e.neighbor_builds() == b0 && e.plans() == p0 && no_checkpoint)
+}
+
 #[test]
 fn steps_between_list_builds_allocate_nothing() {
     for threads in [1, 2] {
@@ -36,39 +49,35 @@ fn steps_between_list_builds_allocate_nothing() {
             let mut s = slab(10.0, 6, 42);
             s.config.track_energy = track_energy;
             let mut e = engine(s, threads);
-            // warm up: the buffers reach their sizes (a checkpoint is taken at step 0 and 1000)
+            // warm up: the buffers reach their sizes
             e.steps(1100).unwrap();
-            // what starting a team costs, without a step (none on one thread)
-            let c0 = CALLS.load(Ordering::Relaxed);
-            e.steps(0).unwrap();
-            let team = CALLS.load(Ordering::Relaxed) - c0;
-            assert!(threads > 1 || team == 0, "steps(0) on one thread allocated {team} times");
+            // what starting a team costs: the most a one-step call allocates (none on one thread)
+            let team = (0..10).map(|_| counted(&mut e, |e| e.steps(1).unwrap()).0).max().unwrap();
+            assert!(threads > 1 || team == 0, "a step on one thread allocated {team} times");
             let (mut quiet, mut busy) = (0, 0);
-            for chunk in 0..40 {
-                let (b0, p0) = (e.neighbor_builds(), e.plans());
-                let c0 = CALLS.load(Ordering::Relaxed);
-                // chunks of 20 steps, every fifth a call per step (its last step is not fused)
-                let n_calls = if chunk % 5 == 0 {
-                    (0..20).for_each(|_| e.steps(1).unwrap());
-                    20
-                } else {
-                    e.steps(20).unwrap();
-                    1
-                };
-                let calls = CALLS.load(Ordering::Relaxed) - c0;
-                if e.neighbor_builds() == b0 && e.plans() == p0 {
-                    quiet += 1;
-                    assert_eq!(
-                        calls,
-                        n_calls * team,
-                        "{threads} threads, energy books {track_energy}: chunk {chunk} allocated {calls} times in {n_calls} calls ({team} to start a team)"
-                    );
-                } else {
+            for chunk in 0..24 {
+                // one call of 60 steps, or (one thread) 20 calls of one step: their last steps
+                // are not fused with the next
+                let (calls, clean) = counted(&mut e, |e| {
+                    if threads == 1 && chunk % 4 == 0 {
+                        (0..20).for_each(|_| e.steps(1).unwrap());
+                    } else {
+                        e.steps(60).unwrap();
+                    }
+                });
+                if !clean {
                     busy += 1;
+                    continue;
                 }
+                quiet += 1;
+                // a thread's start varies by a block or two; one allocation per step would add 60
+                assert!(
+                    calls <= team + 2,
+                    "{threads} threads, energy books {track_energy}: chunk {chunk} allocated {calls} times ({team} to start a team)"
+                );
             }
             // the test must see quiet chunks (and, driven at v = 0.5, some rebuilds)
-            assert!(quiet >= 10 && busy >= 1, "{threads} threads: {quiet} quiet chunks, {busy} with a build or plan");
+            assert!(quiet >= 5 && busy >= 1, "{threads} threads: {quiet} quiet chunks, {busy} with a build or plan");
         }
     }
 }
