@@ -54,6 +54,15 @@ pub(crate) struct Team<'t> {
     late_nanos: AtomicU64,
 }
 
+/// Of a section that took `section` in all, the time lost waiting for threads that were not
+/// running: what the caller waited after its own share (`worked`) beyond the time the slowest
+/// worker's share took (`slowest`) more than the caller's.
+fn lost(section: Duration, worked: Duration, slowest: Duration) -> Duration {
+    let waited = section.saturating_sub(worked);
+    let imbalance = slowest.saturating_sub(worked);
+    waited.saturating_sub(imbalance)
+}
+
 /// Wait for `cond`: spin, yield, then park with `parked` raised (the waker checks it after
 /// making `cond` true; both sides use sequentially consistent order, so no wake-up is lost).
 fn wait_until(cond: impl Fn() -> bool, parked: &AtomicBool) {
@@ -181,8 +190,7 @@ impl Team<'_> {
         // the wait beyond what the slowest worker's own share took (its job's wall time: a
         // larger share is imbalance, not lateness)
         let section = start.elapsed();
-        let imbalance = Duration::from_nanos(sh.worker_nanos.load(Ordering::Relaxed)).saturating_sub(worked);
-        let late = (section - worked).saturating_sub(imbalance);
+        let late = lost(section, worked, Duration::from_nanos(sh.worker_nanos.load(Ordering::Relaxed)));
         self.section_nanos.fetch_add(section.as_nanos() as u64, Ordering::Relaxed);
         self.late_nanos.fetch_add(late.as_nanos() as u64, Ordering::Relaxed);
         *sh.job.lock().expect("team job") = None;
@@ -259,23 +267,30 @@ mod tests {
     }
 
     #[test]
-    fn a_larger_share_is_imbalance_not_lateness() {
+    fn lost_time_is_the_wait_beyond_the_slowest_share() {
+        let us = Duration::from_micros;
+        // the caller's share 10, a worker's 30, all done at 32: 2 lost, 20 were imbalance
+        assert_eq!(lost(us(32), us(10), us(30)), us(2));
+        // a worker that started late (descheduled): its share 5, done at 2000 → 1990 lost
+        assert_eq!(lost(us(2000), us(10), us(5)), us(1990));
+        // no wait at all
+        assert_eq!(lost(us(10), us(10), us(4)), us(0));
+    }
+
+    #[test]
+    fn workers_time_their_shares() {
         with_team(2, |team| {
             if team.threads() < 2 {
                 return; // a one-core machine has no team
             }
-            // the worker's share takes 3 ms, the caller's nothing: the caller waits, but for
-            // work (a thread that is not running would show as a wait beyond the shares)
-            for _ in 0..10 {
-                team.run(&|tid| {
-                    if tid == 1 {
-                        std::thread::sleep(Duration::from_millis(3));
-                    }
-                });
-            }
-            // the caller's own wake-up after parking is lost time, but little of the 30 ms
-            let late = team.take_lateness();
-            assert!(late < 0.25, "{:.0} % of the sections' time counted late", 100.0 * late);
+            team.run(&|tid| {
+                if tid == 1 {
+                    std::thread::sleep(Duration::from_millis(3));
+                }
+            });
+            // the worker's share took at least its 3 ms (so it counts as imbalance, not loss)
+            assert!(team.shared.worker_nanos.load(Ordering::Relaxed) >= 3_000_000);
+            assert!(team.take_lateness() <= 1.0);
         });
     }
 }

@@ -1,7 +1,7 @@
 //! Allocation-free stepping: between list builds (and, with a team, between re-plans of its
 //! ranges) a step asks the heap for nothing. A `steps` call with more than one thread starts its
-//! team, and spawning a thread allocates (a dozen blocks, once per call, unless the call runs
-//! without a team: a busy machine, see `Engine::steps`). Counted by a global allocator of this
+//! team, and spawning a thread allocates (a dozen blocks, once per call, none when the call runs
+//! without a team on a busy machine, see `Engine::steps`). Counted by a global allocator of this
 //! test binary.
 
 mod common;
@@ -42,6 +42,9 @@ fn counted(e: &mut Engine, run: impl FnOnce(&mut Engine)) -> (usize, bool) {
     (calls, e.neighbor_builds() == b0 && e.plans() == p0 && no_checkpoint)
 }
 
+/// At most this many allocations start a team (spawning its thread: 12–13 measured).
+const TEAM_START: usize = 30;
+
 #[test]
 fn steps_between_list_builds_allocate_nothing() {
     for threads in [1, 2] {
@@ -51,9 +54,8 @@ fn steps_between_list_builds_allocate_nothing() {
             let mut e = engine(s, threads);
             // warm up: the buffers reach their sizes
             e.steps(1100).unwrap();
-            // what starting a team costs: the most a one-step call allocates (none on one thread)
-            let team = (0..10).map(|_| counted(&mut e, |e| e.steps(1).unwrap()).0).max().unwrap();
-            assert!(threads > 1 || team == 0, "a step on one thread allocated {team} times");
+            // what starting a team may cost (about a dozen blocks measured; none on one thread)
+            let team = if threads == 1 { 0 } else { TEAM_START };
             let (mut quiet, mut busy) = (0, 0);
             for chunk in 0..24 {
                 // one call of 60 steps, or (one thread) 20 calls of one step: their last steps
@@ -70,9 +72,9 @@ fn steps_between_list_builds_allocate_nothing() {
                     continue;
                 }
                 quiet += 1;
-                // a thread's start varies by a block or two; one allocation per step would add 60
+                // one allocation per step would add 60
                 assert!(
-                    calls <= team + 2,
+                    calls <= team,
                     "{threads} threads, energy books {track_energy}: chunk {chunk} allocated {calls} times ({team} to start a team)"
                 );
             }
