@@ -152,6 +152,9 @@ struct Work {
     fallbacks: u64,
     /// Consecutive probe windows in which the team lost too much time.
     late_windows: u32,
+    /// The current probe window: team steps, the sections' wall time and the part of it lost
+    /// waiting for threads that were not running (ns).
+    probe: (u64, u64, u64),
 }
 
 pub struct Engine {
@@ -243,6 +246,7 @@ impl Engine {
             backoff: BACKOFF_MIN,
             fallbacks: 0,
             late_windows: 0,
+            probe: (0, 0, 0),
         };
         let mut e = Engine {
             state,
@@ -590,7 +594,7 @@ impl Engine {
         // Some(d²): the grains of this step were kicked and drifted by the last force pass
         let mut drifted = None;
         for k in 0..n {
-            if k % PROBE_STEPS == PROBE_STEPS - 1 {
+            if self.work.probe.0 >= PROBE_STEPS {
                 exec = self.watch_team(exec);
             }
             if self.checkpoint_due(self.state.step) {
@@ -611,19 +615,35 @@ impl Engine {
                 }
             }
             self.sample();
+            if matches!(exec, Exec::Team(_)) {
+                self.work.probe.0 += 1;
+            }
+        }
+        // a probe window may span calls (a caller that steps in short chunks)
+        if let Exec::Team(team) = exec {
+            self.add_lost(team);
         }
         Ok(())
     }
 
-    /// The team's lateness over the last [`PROBE_STEPS`] steps decides whether the steps go on
-    /// with it or on the calling thread alone (see [`Engine::steps`]).
+    /// Add what the team lost since the last look to the probe window.
+    fn add_lost(&mut self, team: &crate::team::Team) {
+        let (section, late) = team.take_lost();
+        let p = &mut self.work.probe;
+        (p.1, p.2) = (p.1 + section, p.2 + late);
+    }
+
+    /// The team's lateness over the last [`PROBE_STEPS`] team steps decides whether the steps
+    /// go on with it or on the calling thread alone (see [`Engine::steps`]).
     fn watch_team<'a>(&mut self, exec: Exec<'a>) -> Exec<'a> {
         let Exec::Team(team) = exec else { return exec };
+        self.add_lost(team);
         let w = &mut self.work;
+        let (_, section, late) = std::mem::take(&mut w.probe);
         // a team that scales 1.5× on a quiet machine breaks even with one thread when it loses
         // a third of its time; two windows in a row, so that one hiccup of the host does not
         // count
-        if team.take_lateness() <= LATE_FRACTION {
+        if late as f64 <= LATE_FRACTION * section as f64 {
             (w.late_windows, w.backoff) = (0, BACKOFF_MIN);
             return exec;
         }

@@ -150,16 +150,10 @@ impl Team<'_> {
         self.threads
     }
 
-    /// The fraction of the sections' wall time since the last call that was lost waiting for
-    /// threads that were not running (see [`Team::late_nanos`]); 0 without sections.
-    pub(crate) fn take_lateness(&self) -> f64 {
-        let section = self.section_nanos.swap(0, Ordering::Relaxed);
-        let late = self.late_nanos.swap(0, Ordering::Relaxed);
-        if section == 0 {
-            0.0
-        } else {
-            late as f64 / section as f64
-        }
+    /// The sections' wall time since the last call and the part of it lost waiting for
+    /// threads that were not running, in ns (see [`Team::late_nanos`]).
+    pub(crate) fn take_lost(&self) -> (u64, u64) {
+        (self.section_nanos.swap(0, Ordering::Relaxed), self.late_nanos.swap(0, Ordering::Relaxed))
     }
 
     /// Call `job(tid)` on every thread of the team (tid 0 here) and wait for all of them.
@@ -219,12 +213,12 @@ impl Team<'_> {
             let slots: [Mutex<Option<J>>; INLINE] = std::array::from_fn(|_| jobs.next().unwrap_or_else(|| Mutex::new(None)));
             let out: [Mutex<Option<R>>; INLINE] = std::array::from_fn(|_| Mutex::new(None));
             self.run_slots(&slots[..n], &out[..n], &f);
-            out.into_iter().take(n).map(|m| m.into_inner().expect("result slot").expect("every job ran")).fold(init, add)
+            in_order(out.into_iter().take(n)).fold(init, add)
         } else {
             let slots: Vec<Mutex<Option<J>>> = jobs.collect();
             let out: Vec<Mutex<Option<R>>> = (0..n).map(|_| Mutex::new(None)).collect();
             self.run_slots(&slots, &out, &f);
-            out.into_iter().map(|m| m.into_inner().expect("result slot").expect("every job ran")).fold(init, add)
+            in_order(out).fold(init, add)
         }
     }
 
@@ -237,6 +231,11 @@ impl Team<'_> {
             }
         });
     }
+}
+
+/// The results of a section's jobs, in job order (every job has run).
+fn in_order<R>(out: impl IntoIterator<Item = Mutex<Option<R>>>) -> impl Iterator<Item = R> {
+    out.into_iter().map(|m| m.into_inner().expect("result slot").expect("every job ran"))
 }
 
 /// Jobs of a section held on the stack (more than the threads of a small machine times the
@@ -290,7 +289,8 @@ mod tests {
             });
             // the worker's share took at least its 3 ms (so it counts as imbalance, not loss)
             assert!(team.shared.worker_nanos.load(Ordering::Relaxed) >= 3_000_000);
-            assert!(team.take_lateness() <= 1.0);
+            let (section, late) = team.take_lost();
+            assert!(section >= 3_000_000 && late <= section);
         });
     }
 }
