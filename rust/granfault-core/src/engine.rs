@@ -726,7 +726,7 @@ impl Engine {
         } else {
             let s = &mut self.state;
             let w = &self.work;
-            let k = DriftConsts::new(&s.config, &w.inv_mass, &w.inv_inertia, &w.nl.ref_pos, s.pos.len());
+            let k = DriftConsts::new(&s.config, &w.inv_mass, &w.inv_inertia, &w.nl.ref_pos, s.pos.len(), None);
             // the force pass's row ranges: each thread drifts the grains it will sum (in cache)
             let whole = [(0, ng)];
             let cuts: &[(usize, usize)] = match exec {
@@ -748,7 +748,7 @@ impl Engine {
                 o: os.next().expect("range"),
                 img: is.next().expect("range"),
             });
-            exec.fold(jobs, |job| job.run::<R>(&k), 0.0, f64::max)
+            exec.fold(jobs, |job| job.run::<R>(&k).0, 0.0, f64::max)
         };
         let t_new = self.state.time + dt;
         if E {
@@ -1007,7 +1007,7 @@ impl Engine {
             inv_mass: &w.inv_mass,
             inv_inertia: &w.inv_inertia,
             kick,
-            drift: (drift && kick.is_some()).then(|| DriftConsts::new(&s.config, &w.inv_mass, &w.inv_inertia, &ref_pos, s.pos.len())),
+            drift: (drift && kick.is_some()).then(|| DriftConsts::new(&s.config, &w.inv_mass, &w.inv_inertia, &ref_pos, s.pos.len(), Some(s.z_bounds()))),
             z_bounds: s.z_bounds(),
             gravity: s.config.gravity,
         };

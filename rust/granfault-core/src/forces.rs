@@ -11,7 +11,8 @@
 //! their foreign contributions (all of lower pair id than any of the range's own pairs) and
 //! walks its rows like the single thread. The sums, and so the trajectory, are bitwise the
 //! same for every T. A grain's sum is complete once its row is done (later rows only hold
-//! higher spheres), so it is kicked right there, while in cache.
+//! higher spheres), so it can be kicked right there; when the pass drifts, the drift at the
+//! end of the range kicks and screens its grains instead, four at a time (see Drift below).
 //!
 //! Pairs with a body sphere go to a list per range (the touching ones, in pair order):
 //! body-sphere forces are only needed for the body totals, summed afterwards in that order.
@@ -29,12 +30,14 @@
 //! block of its own, evaluated pair by pair. The evaluation order changes no sum.
 //!
 //! Drift. When nothing reads the state before the next step, each range ends by giving its
-//! grains the next step's first half kick and drift ([`crate::drift`]) into a second position
-//! buffer (the other ranges may still read the current positions), swapped in after the pass:
-//! one parallel section per step fewer, the same bits.
+//! grains their final half kick, the guard's screen, and the next step's first half kick and
+//! drift ([`crate::drift`]) into a second position buffer (the other ranges may still read the
+//! current positions), swapped in after the pass: one parallel section per step fewer, the
+//! same bits.
 
 use crate::contact::{hooke_silbert, ContactConsts, PairGeom, PairOut};
-use crate::drift::{DriftConsts, DriftJob};
+pub(crate) use crate::drift::{Bad, NO_BAD};
+use crate::drift::{bad_kind, DriftConsts, DriftJob};
 use crate::engine::StepStats;
 use crate::math::{min_image, Vec3};
 use crate::neighbor::NeighborList;
@@ -135,12 +138,6 @@ pub(crate) struct PassInput<'a> {
     pub z_bounds: (f64, f64),
     pub gravity: Vec3,
 }
-
-/// A grain the final kick found bad: (index, kind, z).
-pub(crate) type Bad = (usize, u8, f64);
-
-/// No bad grain.
-pub(crate) const NO_BAD: Bad = (usize::MAX, 0, 0.0);
 
 /// Results of the pass.
 pub(crate) struct PassOutcome {
@@ -865,7 +862,8 @@ impl RangeJob<'_> {
             f[jj - a] = fj;
             t[jj - a] = tj;
         }
-        let (zlo, zhi) = sh.inp.z_bounds;
+        // the rows kick and screen their grains when the pass does not drift
+        let kick_here = sh.inp.kick.filter(|_| sh.inp.drift.is_none());
         let mut scratch = Vec3::ZERO;
         let mut batch = Touching::new();
         let has_foreign = !foreign.is_empty();
@@ -1017,26 +1015,26 @@ impl RangeJob<'_> {
                     debug_assert!(dr.len() == b - a);
                     unsafe { *at_mut(dr, i - a) = di };
                 }
-                let Some(h) = sh.inp.kick else { continue };
+                // the final kick and the guard's screen, unless the drift below does them
+                let Some(h) = kick_here else { continue };
                 let vi = unsafe { at_mut(v, i - a) };
                 *vi += fi * (h * unsafe { at(sh.inp.inv_mass, i) });
                 if R {
                     unsafe { *at_mut(o, i - a) += ti * (h * at(sh.inp.inv_inertia, i)) };
                 }
-                // x·0 is 0 for finite x and NaN otherwise: one test for all nine components
-                let probe = (pi.element_sum() + vi.element_sum() + fi.element_sum()) * 0.0;
-                if bad.0 == usize::MAX {
-                    if probe != 0.0 {
-                        bad = (i, 0, pi.z);
-                    } else if pi.z < zlo || pi.z > zhi {
-                        bad = (i, 1, pi.z);
-                    }
+                if let (Some(kind), usize::MAX) = (bad_kind(pi, *vi, fi, sh.inp.z_bounds), bad.0) {
+                    bad = (i, kind, pi.z);
                 }
             }
         }
-        // the next step's kick and drift: every pair of this step with the range's grains is done
+        // the final kick, the guard's screen and the next step's kick and drift: every pair of
+        // this step with the range's grains is done
         let disp2 = match &sh.inp.drift {
-            Some(dk) => DriftJob { base: a, x: x_next, from: Some(&sh.pos[a..b]), f: &*f, t: &*t, v, o, img }.run::<R>(dk),
+            Some(dk) => {
+                let (d2, b) = DriftJob { base: a, x: x_next, from: Some(&sh.pos[a..b]), f: &*f, t: &*t, v, o, img }.run::<R>(dk);
+                bad = b;
+                d2
+            }
             None => 0.0,
         };
         (acc, bad, clock.elapsed().as_secs_f64(), disp2)

@@ -7,9 +7,11 @@ use std::sync::atomic::{AtomicU8, Ordering};
 /// [`set_isa`]). The code writes no fused multiply-add and Rust never lets LLVM contract a
 /// product and a sum, so every version computes the same bits (`tests/isa.rs`).
 ///
-/// The default is the widest available. With AVX-512 the lanes are also filled and the grains
-/// drifted by the gather, compress and permute loops of `wide.rs`, with AVX2 by the load,
-/// transpose and table-permute loops of `wide4.rs` (the same bits again). Measured on a Xeon
+/// The default is the widest available. With AVX-512 the lanes are also filled by the gather
+/// and compress loops of `wide.rs`, with AVX2 by the load, transpose and table-permute loops of
+/// `wide4.rs` (the same bits again); the grains are drifted by `wide4.rs` with either (its
+/// AVX-512 drift was left behind when the drift took over the final kick and the guard's
+/// screen: untestable on the AVX2 machine, and a few per cent of a step). Measured on a Xeon
 /// (2 cores; `profile_step`, best of 3–5, alternating, before `wide4.rs`): AVX-512 against
 /// AVX2 1.33× on a 1 546-sphere fault with 1 thread, 1.05× with 2, 1.50× on a 6 184-sphere
 /// fault with 1 thread. On an AMD EPYC (Zen 3, no AVX-512), `wide4.rs` and the grain–body

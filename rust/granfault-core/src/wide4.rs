@@ -297,14 +297,15 @@ unsafe fn deinterleave([a, b, c]: [__m256d; 3]) -> (__m256d, __m256d, __m256d) {
 /// interleaved `Vec3` arrays (each operation is per component, so a register holds mixed
 /// components: per-grain factors are spread by permutes, the wrap and the minimum image take
 /// per-lane box lengths, ∞ for z), the last grains one by one. Returns the largest squared
-/// displacement since the last list build (∞ without reference), as the scalar loop.
+/// displacement since the last list build (∞ without reference) and the first bad grain (with
+/// `finish`), as the scalar loop.
 ///
 /// # Safety
 /// The CPU has AVX2; `k`'s arrays hold every grain of the share, whose slices (and `from`,
 /// if any) have one entry per grain.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: crate::drift::DriftJob) -> f64 {
+pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: crate::drift::DriftJob) -> (f64, crate::drift::Bad) {
     let crate::drift::DriftJob { base, x, from, f: force, t: torque, v, o, img } = share;
     let n = x.len();
     let xp = x.as_mut_ptr() as *mut f64;
@@ -314,8 +315,13 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
     let (h, dt, zero) = (_mm256_set1_pd(k.h), _mm256_set1_pd(k.dt), _mm256_setzero_pd());
     // the x and y lanes (z is not periodic)
     let periodic = box_len.map(|l| _mm256_cmp_pd::<_CMP_NEQ_OQ>(l, _mm256_set1_pd(inf)));
+    // the guard's z bounds per lane (none for x and y)
+    let (zlo, zhi) = k.finish.unwrap_or((-inf, inf));
+    let bound = |z: f64, xy: f64| [_mm256_setr_pd(xy, xy, z, xy), _mm256_setr_pd(xy, z, xy, xy), _mm256_setr_pd(z, xy, xy, z)];
+    let (lo, hi) = (bound(zlo, -inf), bound(zhi, inf));
     let (vp, op) = (v.as_mut_ptr() as *mut f64, o.as_mut_ptr() as *mut f64);
     let mut acc = zero;
+    let mut bad = crate::drift::NO_BAD;
     let mut g = 0;
     while g + 4 <= n {
         let at = |s: *const Vec3, r: usize| (s.add(g) as *const f64).add(4 * r);
@@ -323,15 +329,34 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
         let im = spread(_mm256_mul_pd(h, _mm256_loadu_pd(k.inv_mass.as_ptr().add(base + g))));
         let ii = if R { spread(_mm256_mul_pd(h, _mm256_loadu_pd(k.inv_inertia.as_ptr().add(base + g)))) } else { [zero; 3] };
         let (mut up, mut down) = (0i32, 0i32);
+        // components found not finite, and heights out of bounds (bit 4r + lane)
+        let (mut odd, mut out) = (0i32, 0i32);
+        // the positions before the drift (which may write over them)
+        let mut before = [zero; 3];
         let mut d2 = [zero; 3];
         for r in 0..3 {
-            let vr = _mm256_add_pd(_mm256_loadu_pd(at_mut(vp, r)), _mm256_mul_pd(_mm256_loadu_pd(at(force.as_ptr(), r)), im[r]));
+            let (fr, pr) = (_mm256_loadu_pd(at(force.as_ptr(), r)), _mm256_loadu_pd(src.add(3 * g + 4 * r)));
+            before[r] = pr;
+            let mut vr = _mm256_loadu_pd(at_mut(vp, r));
+            let tr = if R { _mm256_loadu_pd(at(torque.as_ptr(), r)) } else { zero };
+            let mut or = if R { _mm256_loadu_pd(at_mut(op, r)) } else { zero };
+            if k.finish.is_some() {
+                vr = _mm256_add_pd(vr, _mm256_mul_pd(fr, im[r]));
+                if R {
+                    or = _mm256_add_pd(or, _mm256_mul_pd(tr, ii[r]));
+                }
+                // as `bad_kind`: (p + v + f)·0 ≠ 0 (NaN compares unequal), z outside
+                let probe = _mm256_mul_pd(_mm256_add_pd(_mm256_add_pd(pr, vr), fr), zero);
+                odd |= _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(probe, zero)) << (4 * r);
+                let beyond = _mm256_or_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(pr, lo[r]), _mm256_cmp_pd::<_CMP_GT_OQ>(pr, hi[r]));
+                out |= _mm256_movemask_pd(beyond) << (4 * r);
+            }
+            let vr = _mm256_add_pd(vr, _mm256_mul_pd(fr, im[r]));
             _mm256_storeu_pd(at_mut(vp, r), vr);
             if R {
-                let or = _mm256_add_pd(_mm256_loadu_pd(at_mut(op, r)), _mm256_mul_pd(_mm256_loadu_pd(at(torque.as_ptr(), r)), ii[r]));
-                _mm256_storeu_pd(at_mut(op, r), or);
+                _mm256_storeu_pd(at_mut(op, r), _mm256_add_pd(or, _mm256_mul_pd(tr, ii[r])));
             }
-            let xr = _mm256_add_pd(_mm256_loadu_pd(src.add(3 * g + 4 * r)), _mm256_mul_pd(vr, dt));
+            let xr = _mm256_add_pd(pr, _mm256_mul_pd(vr, dt));
             // wrap: x − l where x ≥ l, else x + l where x < 0 (x and y lanes)
             let u = _mm256_and_pd(periodic[r], _mm256_cmp_pd::<_CMP_GE_OQ>(xr, box_len[r]));
             let dn = _mm256_andnot_pd(u, _mm256_and_pd(periodic[r], _mm256_cmp_pd::<_CMP_LT_OQ>(xr, zero)));
@@ -352,6 +377,18 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
                 img[g + q][1] += bit(up, 1) - bit(down, 1);
             }
         }
+        if odd | out != 0 && bad.0 == usize::MAX {
+            // the first grain of the four with a bad component (bits 3q..3q + 3), else with its z
+            // out of bounds (bit 3q + 2)
+            let kind = |q: usize| if (odd >> (3 * q)) & 7 != 0 { Some(0) } else { ((out >> (3 * q + 2)) & 1 != 0).then_some(1) };
+            if let Some((q, kind)) = (0..4).find_map(|q| kind(q).map(|c| (q, c))) {
+                let mut p = [0.0f64; 12];
+                for (r, &x) in before.iter().enumerate() {
+                    _mm256_storeu_pd(p.as_mut_ptr().add(4 * r), x);
+                }
+                bad = (base + g + q, kind, p[3 * q + 2]);
+            }
+        }
         if k.ref_pos.is_some() {
             let (sx, sy, sz) = deinterleave(d2);
             // max(s, acc) keeps acc where s is NaN, as f64::max
@@ -361,17 +398,12 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
     }
     let mut m = [0.0f64; 4];
     _mm256_storeu_pd(m.as_mut_ptr(), acc);
-    let mut best = m.into_iter().fold(0.0f64, f64::max);
-    for q in g..n {
-        if let Some(s) = from {
-            x[q] = s[q];
-        }
-        best = best.max(k.grain::<R>(base + q, (force[q], torque[q]), &mut x[q], &mut v[q], &mut o[q], &mut img[q]));
-    }
+    let best = m.into_iter().fold(0.0f64, f64::max);
+    let (rest, bad_rest) = crate::drift::DriftJob { base, x, from, f: force, t: torque, v, o, img }.each::<R>(k, g);
     if k.ref_pos.is_none() {
-        return f64::INFINITY;
+        return (f64::INFINITY, if bad.0 == usize::MAX { bad_rest } else { bad });
     }
-    best
+    (best.max(rest), if bad.0 == usize::MAX { bad_rest } else { bad })
 }
 
 #[cfg(all(test, target_arch = "x86_64"))]
@@ -473,5 +505,93 @@ mod tests {
             r0 = r1;
         }
         assert!(tested > 100 && touching_seen > 20 && body_seen > 5, "{tested} pairs, {touching_seen} touching, {body_seen} with a body sphere");
+    }
+
+    /// The vector drift against the scalar per-grain update, bit for bit: grains that wrap
+    /// either way along x and y (and none along z), shares whose length is not a multiple of 4,
+    /// with and without rotations, reference positions and the final kick with the guard's
+    /// screen (non-finite grains, grains beyond the z bounds: the first bad one found).
+    #[test]
+    fn drift_gives_the_bits_of_the_scalar_update() {
+        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
+            eprintln!("no AVX2 here: not compared");
+            return;
+        }
+        use crate::drift::{DriftConsts, DriftJob};
+        let (lx, ly) = (7.0, 5.0);
+        let (mut wrapped, mut found) = ([false; 2], [false; 2]);
+        let cases = (0..64u64).map(|s| (s, [1usize, 7, 8, 13, 40][s as usize % 5]));
+        for (seed, n) in cases {
+            let mut rng = seed;
+            let mut u = |a: f64, b: f64| a + (b - a) * uniform(&mut rng);
+            let base = 3;
+            let total = base + n;
+            let mut vec3 = |lo: f64, hi: f64| (0..total).map(|_| Vec3::new(u(lo, hi), u(lo, hi), u(lo, hi))).collect::<Vec<_>>();
+            // each coordinate near 0 or near the far face (3 for z), so that some cross them
+            let far = vec3(0.0, 1.0);
+            let mut x: Vec<Vec3> = vec3(-0.2, 0.2).into_iter().zip(far).map(|(d, c)| d + Vec3::select(c.cmpgt(Vec3::splat(0.5)), Vec3::new(lx, ly, 3.0), Vec3::ZERO)).collect();
+            let (mut v, o, mut f, t, refp) = (vec3(-30.0, 30.0), vec3(-1.0, 1.0), vec3(-50.0, 50.0), vec3(-1.0, 1.0), vec3(-0.3, 7.0));
+            // bad grains: a NaN position, an infinite force, a grain below the floor, a NaN
+            // velocity after an out-of-bounds one (the first is reported)
+            match seed % 4 {
+                0 if n > 5 => x[base + 5].y = f64::NAN,
+                1 if n > 9 => f[base + 9].x = f64::INFINITY,
+                2 if n > 6 => x[base + 6].z = -0.5,
+                3 if n > 12 => {
+                    x[base + 2].z = 3.5;
+                    v[base + 11].z = f64::NAN;
+                }
+                _ => {}
+            }
+            let inv_mass: Vec<f64> = (0..total).map(|_| u(0.5, 2.0)).collect();
+            let inv_inertia: Vec<f64> = (0..total).map(|_| u(5.0, 20.0)).collect();
+            let img0: Vec<[i32; 2]> = (0..total).map(|i| [i as i32, -(i as i32)]).collect();
+            for (with_ref, finish) in [(true, None), (false, None), (true, Some((-0.3, 3.3))), (false, Some((-0.3, 3.3)))] {
+                let k = DriftConsts { h: 0.005, dt: 0.01, lx, ly, inv_mass: &inv_mass, inv_inertia: &inv_inertia, ref_pos: with_ref.then_some(&refp[..]), finish };
+                let run = |vector: bool, rot: bool, out_of_place: bool| {
+                    let (mut x, mut v, mut o, mut img) = (x[base..].to_vec(), v[base..].to_vec(), o[base..].to_vec(), img0[base..].to_vec());
+                    let src = x.clone();
+                    if out_of_place {
+                        x.iter_mut().for_each(|p| *p = Vec3::splat(f64::NAN));
+                    }
+                    let (f, t) = (&f[base..], &t[base..]);
+                    let from = out_of_place.then_some(&src[..]);
+                    let share = DriftJob { base, x: &mut x, from, f, t, v: &mut v, o: &mut o, img: &mut img };
+                    // SAFETY: AVX2 checked above; one entry per grain of the share
+                    let (d2, bad) = match (vector, rot) {
+                        (true, true) => unsafe { drift::<true>(&k, share) },
+                        (true, false) => unsafe { drift::<false>(&k, share) },
+                        (false, true) => share.each::<true>(&k, 0),
+                        (false, false) => share.each::<false>(&k, 0),
+                    };
+                    let bits = |s: &[Vec3]| s.iter().flat_map(|p| p.to_array()).map(f64::to_bits).collect::<Vec<_>>();
+                    (d2.to_bits(), (bad.0, bad.1, bad.2.to_bits()), bits(&x), bits(&v), bits(&o), img)
+                };
+                for rot in [true, false] {
+                    let b = run(false, rot, false);
+                    assert_eq!(run(true, rot, false), b, "seed {seed}, {n} grains, reference {with_ref}, finish {finish:?}, rotation {rot}");
+                    assert_eq!(run(true, rot, true), b, "seed {seed}, {n} grains, reference {with_ref}, finish {finish:?}, rotation {rot}, from other positions");
+                    for (p, q) in b.5.iter().zip(&img0[base..]) {
+                        wrapped[0] |= p[0] > q[0] || p[1] > q[1];
+                        wrapped[1] |= p[0] < q[0] || p[1] < q[1];
+                    }
+                    let bad = b.1;
+                    if finish.is_none() {
+                        assert_eq!(bad.0, usize::MAX, "no screen without the final kick");
+                    } else if bad.0 != usize::MAX {
+                        found[bad.1 as usize] = true;
+                        let want = match seed % 4 {
+                            0 => (5, 0),
+                            1 => (9, 0),
+                            2 => (6, 1),
+                            _ => (2, 1),
+                        };
+                        assert_eq!((bad.0 - base, bad.1), want, "seed {seed}, {n} grains");
+                    }
+                }
+            }
+        }
+        assert!(wrapped[0] && wrapped[1], "the test should wrap both ways");
+        assert!(found[0] && found[1], "the test should find both kinds of bad grain");
     }
 }
