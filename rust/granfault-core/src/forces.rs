@@ -938,11 +938,8 @@ impl RangeJob<'_> {
                 // per-grain arrays hold i (`start`, n + 1 long, i + 1 too) and the range's
                 // slices i − a; the bounds checks were a tenth of the walk's instructions
                 debug_assert!(a <= i && i < b && b <= ng && v.len() == b - a && o.len() == b - a && f.len() == b - a && t.len() == b - a);
-                let (lo, hi) = unsafe { (at(sh.start, i) as usize, at(sh.start, i + 1) as usize) };
-                let (q1, q2) = unsafe { at(sh.cuts, i) };
-                let (q1, q2) = (q1 as usize, q2 as usize);
-                let (pi, ri) = unsafe { (at(sh.pos, i), at(sh.radius, i)) };
-                let me = unsafe { (i, ri, at(v, i - a), at(o, i - a)) };
+                // the row's position, radius and velocities are read where they are needed: read
+                // at the top, they were held on the stack across the row for rare paths
                 let (mut fi, mut ti) = unsafe { (at(f, i - a), at(t, i - a)) };
                 let mut di = 0.0;
                 // local pairs: both spheres are this range's (Newton's third law)
@@ -955,6 +952,9 @@ impl RangeJob<'_> {
                     k += 1;
                 }
                 if long_row {
+                    let (lo, q1) = unsafe { (at(sh.start, i) as usize, at(sh.cuts, i).0 as usize) };
+                    let (pi, ri) = unsafe { (at(sh.pos, i), at(sh.radius, i)) };
+                    let me = unsafe { (i, ri, at(v, i - a), at(o, i - a)) };
                     for lo in (lo..q1).step_by(BATCH) {
                         sh.screen::<F>(lo, (lo + BATCH).min(q1), (pi, ri), xr, base, &mut batch);
                         acc.contacts_gg += batch.n as u64;
@@ -972,6 +972,7 @@ impl RangeJob<'_> {
                 }
                 // foreign pairs: evaluated in step 1 (none on one thread)
                 if has_foreign {
+                    let ri = unsafe { at(sh.radius, i) };
                     for sl in &foreign[sh.foreign_at[i] as usize..sh.foreign_at[i + 1] as usize] {
                         if sl.touching {
                             add_to::<F>(&mut fi, &mut ti, &sl.o, ri, false);
@@ -982,7 +983,8 @@ impl RangeJob<'_> {
                 // grain–body pairs: the body sphere's share goes to the list
                 while kb < nb && bl.i[kb] as usize == i {
                     let (p, j) = (bl.p[kb] as usize, bl.j[kb] as usize);
-                    let c = lane_out::<F, R, E, true>(sh, bl, kb, (i, me.2, me.3), (j, vel_b[j - ng], omega_b[j - ng]), xr, base, &mut acc);
+                    let (ri, me) = unsafe { (at(sh.radius, i), (i, at(v, i - a), at(o, i - a))) };
+                    let c = lane_out::<F, R, E, true>(sh, bl, kb, me, (j, vel_b[j - ng], omega_b[j - ng]), xr, base, &mut acc);
                     bo.push((j as u32, c));
                     keep_force(pf, p - base, c.force);
                     add_to::<F>(&mut fi, &mut ti, &c, ri, false);
@@ -991,6 +993,9 @@ impl RangeJob<'_> {
                 }
                 if long_row {
                     // not in the lanes: pair by pair
+                    let (q2, hi) = unsafe { (at(sh.cuts, i).1 as usize, at(sh.start, i + 1) as usize) };
+                    let (pi, ri) = unsafe { (at(sh.pos, i), at(sh.radius, i)) };
+                    let me = unsafe { (i, ri, at(v, i - a), at(o, i - a)) };
                     for lo in (q2..hi).step_by(BATCH) {
                         sh.screen::<F>(lo, (lo + BATCH).min(hi), (pi, ri), xr, base, &mut batch);
                         acc.contacts_gb += batch.n as u64;
@@ -1017,6 +1022,7 @@ impl RangeJob<'_> {
                 }
                 // the final kick and the guard's screen, unless the drift below does them
                 let Some(h) = kick_here else { continue };
+                let pi = unsafe { at(sh.pos, i) };
                 let vi = unsafe { at_mut(v, i - a) };
                 *vi += fi * (h * unsafe { at(sh.inp.inv_mass, i) });
                 if R {
