@@ -933,104 +933,115 @@ impl RangeJob<'_> {
                 }
             }
             // 3. the block's rows in order: local pairs' sums, then the rest of each row
-            for i in r0..next {
-                // SAFETY (the row's own entries below, unchecked): a ≤ i < b ≤ n_grains, so the
-                // per-grain arrays hold i (`start`, n + 1 long, i + 1 too) and the range's
-                // slices i − a; the bounds checks were a tenth of the walk's instructions
-                debug_assert!(a <= i && i < b && b <= ng && v.len() == b - a && o.len() == b - a && f.len() == b - a && t.len() == b - a);
-                // the row's position, radius and velocities are read where they are needed: read
-                // at the top, they were held on the stack across the row for rare paths
-                let (mut fi, mut ti) = unsafe { (at(f, i - a), at(t, i - a)) };
-                let mut di = 0.0;
-                // local pairs: both spheres are this range's (Newton's third law)
-                while k < nl && lanes.i[k] as usize == i {
-                    fi += Vec3::new(lanes.fx[k], lanes.fy[k], lanes.fz[k]);
-                    if F {
-                        ti += Vec3::new(lanes.tix[k], lanes.tiy[k], lanes.tiz[k]);
+            // one copy of the row loop per case, so that the common one (no long row) carries no
+            // registers for the long row's paths
+            macro_rules! rows {
+                ($long:expr, $foreign:expr) => {
+                for i in r0..next {
+                    // SAFETY (the row's own entries below, unchecked): a ≤ i < b ≤ n_grains, so the
+                    // per-grain arrays hold i (`start`, n + 1 long, i + 1 too) and the range's
+                    // slices i − a; the bounds checks were a tenth of the walk's instructions
+                    debug_assert!(a <= i && i < b && b <= ng && v.len() == b - a && o.len() == b - a && f.len() == b - a && t.len() == b - a);
+                    // the row's position, radius and velocities are read where they are needed: read
+                    // at the top, they were held on the stack across the row for rare paths
+                    let (mut fi, mut ti) = unsafe { (at(f, i - a), at(t, i - a)) };
+                    let mut di = 0.0;
+                    // local pairs: both spheres are this range's (Newton's third law)
+                    while k < nl && lanes.i[k] as usize == i {
+                        fi += Vec3::new(lanes.fx[k], lanes.fy[k], lanes.fz[k]);
+                        if F {
+                            ti += Vec3::new(lanes.tix[k], lanes.tiy[k], lanes.tiz[k]);
+                        }
+                        di += lanes.dissipated[k];
+                        k += 1;
                     }
-                    di += lanes.dissipated[k];
-                    k += 1;
-                }
-                if long_row {
-                    let (lo, q1) = unsafe { (at(sh.start, i) as usize, at(sh.cuts, i).0 as usize) };
-                    let (pi, ri) = unsafe { (at(sh.pos, i), at(sh.radius, i)) };
-                    let me = unsafe { (i, ri, at(v, i - a), at(o, i - a)) };
-                    for lo in (lo..q1).step_by(BATCH) {
-                        sh.screen::<F>(lo, (lo + BATCH).min(q1), (pi, ri), xr, base, &mut batch);
-                        acc.contacts_gg += batch.n as u64;
-                        for tp in batch.iter() {
-                            let p = tp.0;
-                            let j = sh.nbr[p] as usize;
-                            let x = spring_at::<F>(xr, p - base, &mut scratch);
-                            let c = sh.law::<F, R, E, false>(tp, me, (j, v[j - a], o[j - a]), x, &mut acc);
-                            keep_force(pf, p - base, c.force);
-                            add_to::<F>(&mut fi, &mut ti, &c, ri, false);
-                            add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
-                            di += c.dissipated;
+                    if $long {
+                        let (lo, q1) = unsafe { (at(sh.start, i) as usize, at(sh.cuts, i).0 as usize) };
+                        let (pi, ri) = unsafe { (at(sh.pos, i), at(sh.radius, i)) };
+                        let me = unsafe { (i, ri, at(v, i - a), at(o, i - a)) };
+                        for lo in (lo..q1).step_by(BATCH) {
+                            sh.screen::<F>(lo, (lo + BATCH).min(q1), (pi, ri), xr, base, &mut batch);
+                            acc.contacts_gg += batch.n as u64;
+                            for tp in batch.iter() {
+                                let p = tp.0;
+                                let j = sh.nbr[p] as usize;
+                                let x = spring_at::<F>(xr, p - base, &mut scratch);
+                                let c = sh.law::<F, R, E, false>(tp, me, (j, v[j - a], o[j - a]), x, &mut acc);
+                                keep_force(pf, p - base, c.force);
+                                add_to::<F>(&mut fi, &mut ti, &c, ri, false);
+                                add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
+                                di += c.dissipated;
+                            }
                         }
                     }
-                }
-                // foreign pairs: evaluated in step 1 (none on one thread)
-                if has_foreign {
-                    let ri = unsafe { at(sh.radius, i) };
-                    for sl in &foreign[sh.foreign_at[i] as usize..sh.foreign_at[i + 1] as usize] {
-                        if sl.touching {
-                            add_to::<F>(&mut fi, &mut ti, &sl.o, ri, false);
-                            di += sl.o.dissipated;
+                    // foreign pairs: evaluated in step 1 (none on one thread)
+                    if $foreign {
+                        let ri = unsafe { at(sh.radius, i) };
+                        for sl in &foreign[sh.foreign_at[i] as usize..sh.foreign_at[i + 1] as usize] {
+                            if sl.touching {
+                                add_to::<F>(&mut fi, &mut ti, &sl.o, ri, false);
+                                di += sl.o.dissipated;
+                            }
                         }
                     }
-                }
-                // grain–body pairs: the body sphere's share goes to the list
-                while kb < nb && bl.i[kb] as usize == i {
-                    let (p, j) = (bl.p[kb] as usize, bl.j[kb] as usize);
-                    let (ri, me) = unsafe { (at(sh.radius, i), (i, at(v, i - a), at(o, i - a))) };
-                    let c = lane_out::<F, R, E, true>(sh, bl, kb, me, (j, vel_b[j - ng], omega_b[j - ng]), xr, base, &mut acc);
-                    bo.push((j as u32, c));
-                    keep_force(pf, p - base, c.force);
-                    add_to::<F>(&mut fi, &mut ti, &c, ri, false);
-                    di += c.dissipated;
-                    kb += 1;
-                }
-                if long_row {
-                    // not in the lanes: pair by pair
-                    let (q2, hi) = unsafe { (at(sh.cuts, i).1 as usize, at(sh.start, i + 1) as usize) };
-                    let (pi, ri) = unsafe { (at(sh.pos, i), at(sh.radius, i)) };
-                    let me = unsafe { (i, ri, at(v, i - a), at(o, i - a)) };
-                    for lo in (q2..hi).step_by(BATCH) {
-                        sh.screen::<F>(lo, (lo + BATCH).min(hi), (pi, ri), xr, base, &mut batch);
-                        acc.contacts_gb += batch.n as u64;
-                        for tp in batch.iter() {
-                            let p = tp.0;
-                            let j = sh.nbr[p] as usize;
-                            let x = spring_at::<F>(xr, p - base, &mut scratch);
-                            let c = sh.law::<F, R, E, true>(tp, me, (j, vel_b[j - ng], omega_b[j - ng]), x, &mut acc);
-                            bo.push((j as u32, c));
-                            keep_force(pf, p - base, c.force);
-                            add_to::<F>(&mut fi, &mut ti, &c, ri, false);
-                            di += c.dissipated;
+                    // grain–body pairs: the body sphere's share goes to the list
+                    while kb < nb && bl.i[kb] as usize == i {
+                        let (p, j) = (bl.p[kb] as usize, bl.j[kb] as usize);
+                        let (ri, me) = unsafe { (at(sh.radius, i), (i, at(v, i - a), at(o, i - a))) };
+                        let c = lane_out::<F, R, E, true>(sh, bl, kb, me, (j, vel_b[j - ng], omega_b[j - ng]), xr, base, &mut acc);
+                        bo.push((j as u32, c));
+                        keep_force(pf, p - base, c.force);
+                        add_to::<F>(&mut fi, &mut ti, &c, ri, false);
+                        di += c.dissipated;
+                        kb += 1;
+                    }
+                    if $long {
+                        // not in the lanes: pair by pair
+                        let (q2, hi) = unsafe { (at(sh.cuts, i).1 as usize, at(sh.start, i + 1) as usize) };
+                        let (pi, ri) = unsafe { (at(sh.pos, i), at(sh.radius, i)) };
+                        let me = unsafe { (i, ri, at(v, i - a), at(o, i - a)) };
+                        for lo in (q2..hi).step_by(BATCH) {
+                            sh.screen::<F>(lo, (lo + BATCH).min(hi), (pi, ri), xr, base, &mut batch);
+                            acc.contacts_gb += batch.n as u64;
+                            for tp in batch.iter() {
+                                let p = tp.0;
+                                let j = sh.nbr[p] as usize;
+                                let x = spring_at::<F>(xr, p - base, &mut scratch);
+                                let c = sh.law::<F, R, E, true>(tp, me, (j, vel_b[j - ng], omega_b[j - ng]), x, &mut acc);
+                                bo.push((j as u32, c));
+                                keep_force(pf, p - base, c.force);
+                                add_to::<F>(&mut fi, &mut ti, &c, ri, false);
+                                di += c.dissipated;
+                            }
                         }
                     }
+                    fi += sh.inp.gravity * unsafe { at(sh.mass, i) };
+                    unsafe {
+                        *at_mut(f, i - a) = fi;
+                        *at_mut(t, i - a) = ti;
+                    }
+                    if E {
+                        debug_assert!(dr.len() == b - a);
+                        unsafe { *at_mut(dr, i - a) = di };
+                    }
+                    // the final kick and the guard's screen, unless the drift below does them
+                    let Some(h) = kick_here else { continue };
+                    let pi = unsafe { at(sh.pos, i) };
+                    let vi = unsafe { at_mut(v, i - a) };
+                    *vi += fi * (h * unsafe { at(sh.inp.inv_mass, i) });
+                    if R {
+                        unsafe { *at_mut(o, i - a) += ti * (h * at(sh.inp.inv_inertia, i)) };
+                    }
+                    if let (Some(kind), usize::MAX) = (bad_kind(pi, *vi, fi, sh.inp.z_bounds), bad.0) {
+                        bad = (i, kind, pi.z);
+                    }
                 }
-                fi += sh.inp.gravity * unsafe { at(sh.mass, i) };
-                unsafe {
-                    *at_mut(f, i - a) = fi;
-                    *at_mut(t, i - a) = ti;
-                }
-                if E {
-                    debug_assert!(dr.len() == b - a);
-                    unsafe { *at_mut(dr, i - a) = di };
-                }
-                // the final kick and the guard's screen, unless the drift below does them
-                let Some(h) = kick_here else { continue };
-                let pi = unsafe { at(sh.pos, i) };
-                let vi = unsafe { at_mut(v, i - a) };
-                *vi += fi * (h * unsafe { at(sh.inp.inv_mass, i) });
-                if R {
-                    unsafe { *at_mut(o, i - a) += ti * (h * at(sh.inp.inv_inertia, i)) };
-                }
-                if let (Some(kind), usize::MAX) = (bad_kind(pi, *vi, fi, sh.inp.z_bounds), bad.0) {
-                    bad = (i, kind, pi.z);
-                }
+                };
+            }
+            match (long_row, has_foreign) {
+                (false, false) => rows!(false, false),
+                (false, true) => rows!(false, true),
+                (true, _) => rows!(true, has_foreign),
             }
         }
         // the final kick, the guard's screen and the next step's kick and drift: every pair of
