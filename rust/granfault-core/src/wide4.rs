@@ -293,6 +293,13 @@ unsafe fn deinterleave([a, b, c]: [__m256d; 3]) -> (__m256d, __m256d, __m256d) {
     (_mm256_permute4x64_pd::<0b01_10_11_00>(x), _mm256_permute4x64_pd::<0b10_11_00_01>(y), _mm256_permute4x64_pd::<0b11_00_01_10>(z))
 }
 
+/// The lanes of `p` below `lo` or above `hi`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn outside(p: __m256d, (lo, hi): (__m256d, __m256d)) -> __m256d {
+    _mm256_or_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(p, lo), _mm256_cmp_pd::<_CMP_GT_OQ>(p, hi))
+}
+
 /// [`DriftConsts::grain`](crate::drift::DriftConsts::grain) four grains at a time on the
 /// interleaved `Vec3` arrays (each operation is per component, so a register holds mixed
 /// components: per-grain factors are spread by permutes, the wrap and the minimum image take
@@ -319,6 +326,7 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
     let (zlo, zhi) = k.finish.unwrap_or((-inf, inf));
     let bound = |z: f64, xy: f64| [_mm256_setr_pd(xy, xy, z, xy), _mm256_setr_pd(xy, z, xy, xy), _mm256_setr_pd(z, xy, xy, z)];
     let (lo, hi) = (bound(zlo, -inf), bound(zhi, inf));
+    let bounded = zlo > -inf || zhi < inf;
     let (vp, op) = (v.as_mut_ptr() as *mut f64, o.as_mut_ptr() as *mut f64);
     let mut acc = zero;
     let mut bad = crate::drift::NO_BAD;
@@ -329,10 +337,9 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
         let im = spread(_mm256_mul_pd(h, _mm256_loadu_pd(k.inv_mass.as_ptr().add(base + g))));
         let ii = if R { spread(_mm256_mul_pd(h, _mm256_loadu_pd(k.inv_inertia.as_ptr().add(base + g)))) } else { [zero; 3] };
         let (mut up, mut down) = (0i32, 0i32);
-        // components found not finite, and heights out of bounds (bit 4r + lane)
-        let (mut odd, mut out) = (0i32, 0i32);
-        // the positions before the drift (which may write over them)
-        let mut before = [zero; 3];
+        // per register the positions before the drift (which may write over them) and the
+        // sums p + v + f after the final kick; the lanes out of the z bounds
+        let (mut before, mut sums, mut beyond) = ([zero; 3], [zero; 3], zero);
         let mut d2 = [zero; 3];
         for r in 0..3 {
             let (fr, pr) = (_mm256_loadu_pd(at(force.as_ptr(), r)), _mm256_loadu_pd(src.add(3 * g + 4 * r)));
@@ -345,11 +352,10 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
                 if R {
                     or = _mm256_add_pd(or, _mm256_mul_pd(tr, ii[r]));
                 }
-                // as `bad_kind`: (p + v + f)·0 ≠ 0 (NaN compares unequal), z outside
-                let probe = _mm256_mul_pd(_mm256_add_pd(_mm256_add_pd(pr, vr), fr), zero);
-                odd |= _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(probe, zero)) << (4 * r);
-                let beyond = _mm256_or_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(pr, lo[r]), _mm256_cmp_pd::<_CMP_GT_OQ>(pr, hi[r]));
-                out |= _mm256_movemask_pd(beyond) << (4 * r);
+                sums[r] = _mm256_add_pd(_mm256_add_pd(pr, vr), fr);
+                if bounded {
+                    beyond = _mm256_or_pd(beyond, outside(pr, (lo[r], hi[r])));
+                }
             }
             let vr = _mm256_add_pd(vr, _mm256_mul_pd(fr, im[r]));
             _mm256_storeu_pd(at_mut(vp, r), vr);
@@ -377,9 +383,18 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
                 img[g + q][1] += bit(up, 1) - bit(down, 1);
             }
         }
-        if odd | out != 0 && bad.0 == usize::MAX {
-            // the first grain of the four with a bad component (bits 3q..3q + 3), else with its z
-            // out of bounds (bit 3q + 2)
+        // the guard's screen, as `bad_kind`. A component is bad when (p + v + f)·0 ≠ 0 (NaN
+        // compares unequal); the sum of the three registers' sums has a non-finite lane if any
+        // of their lanes is (±∞ stays ±∞ or becomes NaN, NaN stays): one test for the four
+        // grains, the components looked at only when it fails (or a finite sum overflowed)
+        let any = _mm256_mul_pd(_mm256_add_pd(_mm256_add_pd(sums[0], sums[1]), sums[2]), zero);
+        let flagged = _mm256_or_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(any, zero), beyond);
+        if k.finish.is_some() && _mm256_movemask_pd(flagged) != 0 && bad.0 == usize::MAX {
+            // component masks, bit 4r + lane: the first grain of the four with a bad component
+            // (bits 3q..3q + 3), else with its z out of bounds (bit 3q + 2)
+            let bits = |m: &dyn Fn(usize) -> __m256d| (0..3).fold(0, |acc, r| acc | _mm256_movemask_pd(m(r)) << (4 * r));
+            let odd = bits(&|r| _mm256_cmp_pd::<_CMP_NEQ_UQ>(_mm256_mul_pd(sums[r], zero), zero));
+            let out = bits(&|r| outside(before[r], (lo[r], hi[r])));
             let kind = |q: usize| if (odd >> (3 * q)) & 7 != 0 { Some(0) } else { ((out >> (3 * q + 2)) & 1 != 0).then_some(1) };
             if let Some((q, kind)) = (0..4).find_map(|q| kind(q).map(|c| (q, c))) {
                 let mut p = [0.0f64; 12];
@@ -546,7 +561,8 @@ mod tests {
             let inv_mass: Vec<f64> = (0..total).map(|_| u(0.5, 2.0)).collect();
             let inv_inertia: Vec<f64> = (0..total).map(|_| u(5.0, 20.0)).collect();
             let img0: Vec<[i32; 2]> = (0..total).map(|i| [i as i32, -(i as i32)]).collect();
-            for (with_ref, finish) in [(true, None), (false, None), (true, Some((-0.3, 3.3))), (false, Some((-0.3, 3.3)))] {
+            let (bounds, open) = ((-0.3, 3.3), (f64::NEG_INFINITY, f64::INFINITY));
+            for (with_ref, finish) in [(true, None), (false, None), (true, Some(bounds)), (false, Some(bounds)), (true, Some(open))] {
                 let k = DriftConsts { h: 0.005, dt: 0.01, lx, ly, inv_mass: &inv_mass, inv_inertia: &inv_inertia, ref_pos: with_ref.then_some(&refp[..]), finish };
                 let run = |vector: bool, rot: bool, out_of_place: bool| {
                     let (mut x, mut v, mut o, mut img) = (x[base..].to_vec(), v[base..].to_vec(), o[base..].to_vec(), img0[base..].to_vec());
@@ -576,17 +592,20 @@ mod tests {
                         wrapped[1] |= p[0] < q[0] || p[1] < q[1];
                     }
                     let bad = b.1;
+                    // what was planted, in the grains there are (the z bounds only when bounded)
+                    let want = match (seed % 4, finish == Some(bounds)) {
+                        (0, _) if n > 5 => Some((5, 0)),
+                        (1, _) if n > 9 => Some((9, 0)),
+                        (2, true) if n > 6 => Some((6, 1)),
+                        (3, true) if n > 12 => Some((2, 1)),
+                        (3, false) if n > 12 => Some((11, 0)),
+                        _ => None,
+                    };
                     if finish.is_none() {
                         assert_eq!(bad.0, usize::MAX, "no screen without the final kick");
-                    } else if bad.0 != usize::MAX {
-                        found[bad.1 as usize] = true;
-                        let want = match seed % 4 {
-                            0 => (5, 0),
-                            1 => (9, 0),
-                            2 => (6, 1),
-                            _ => (2, 1),
-                        };
-                        assert_eq!((bad.0 - base, bad.1), want, "seed {seed}, {n} grains");
+                    } else {
+                        assert_eq!((bad.0 != usize::MAX).then(|| (bad.0 - base, bad.1)), want, "seed {seed}, {n} grains, finish {finish:?}");
+                        found[bad.1 as usize] |= bad.0 != usize::MAX;
                     }
                 }
             }
