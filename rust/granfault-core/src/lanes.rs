@@ -18,6 +18,7 @@ pub(crate) const LANES: usize = 32;
 /// than 64 on 1 thread, 10 % on 2; 128 no faster); a foreign block stops once [`LANES`] are
 /// filled, taking a row only if its foreign pairs fit in what is left.
 pub(crate) const CAP: usize = 96;
+const _: () = assert!(CAP % 8 == 0, "the law's loop runs over whole groups of 8 lanes");
 
 /// Inputs and outputs of up to [`CAP`] touching pairs (pair order), and the rows they came from.
 #[derive(Debug)]
@@ -178,7 +179,14 @@ impl LawJob<'_> {
 /// same expressions, so the same rounding).
 #[inline(always)]
 pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
-    let n = l.n.min(CAP);
+    // Up to a whole number of vectors (8 lanes with AVX-512, else 4): the loop then needs no
+    // scalar remainder, which cost as much per lane as the vector body per four lanes (15 % of
+    // the law). The lanes past `n` hold what an earlier block left there (or zeros): they give
+    // junk that nothing reads.
+    let width = if crate::isa::isa() == crate::isa::Isa::Avx512 { 8 } else { 4 };
+    let n = l.n.min(CAP).next_multiple_of(width).min(CAP);
+    // SAFETY: CAP is a multiple of 8 (checked at compile time)
+    unsafe { std::hint::assert_unchecked(n % 4 == 0) };
     let (kn, kt, gamma_t, mu) = (c.kn, c.kt, c.gamma_t, c.mu);
     // every array cut to n first, so that the loop has no bounds checks and vectorises
     let (dx, dy, dz, r2) = (&l.dx[..n], &l.dy[..n], &l.dz[..n], &l.r2[..n]);
