@@ -143,77 +143,88 @@ pub(crate) unsafe fn screen_span<const F: bool, const ONE_R: bool>(
     let lim = _mm_set1_epi32(limit as i32);
     debug_assert!(!ONE_R || s.uniform_radius.is_some());
     let uniform_r = _mm256_set1_pd(s.uniform_radius.unwrap_or(0.0));
+    // one quad of listed pairs from `p`: lanes `on` (a mask; `bits` as bits) of the span
+    macro_rules! quad {
+        ($p:expr, $on:expr, $bits:expr) => {{
+            let (p, on, bits) = ($p, $on, $bits);
+            // lanes past the span read sphere 0 and are masked out below
+            let jv = _mm_maskload_epi32(s.nbr.as_ptr().add(p) as *const i32, on);
+            let iv = _mm_maskload_epi32(s.first.as_ptr().add(p) as *const i32, on);
+            let (ia, ja) = (lanes4(iv), lanes4(jv));
+            let (xi_, yi, zi) = load4(pb, ia);
+            let (xj, yj, zj) = load4(pb, ja);
+            let dx = min_image(_mm256_sub_pd(xi_, xj), lx);
+            let dy = min_image(_mm256_sub_pd(yi, yj), ly);
+            let dz = _mm256_sub_pd(zi, zj);
+            let rad = |a: [i32; 4]| _mm256_setr_pd(*rb.add(a[0] as usize), *rb.add(a[1] as usize), *rb.add(a[2] as usize), *rb.add(a[3] as usize));
+            // `ONE_R`: one radius for all (`uniform_radius`), the same values without the loads
+            let (ri, rj) = if ONE_R { (uniform_r, uniform_r) } else { (rad(ia), rad(ja)) };
+            let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
+            let rs = _mm256_add_pd(ri, rj);
+            let touching = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(rs, rs))) & bits;
+            let keep = (touching & _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(lim, jv)))) as usize;
+            let store = |out: &mut Lanes, keep: usize| {
+                let n = out.n;
+                let (c64, c32) = (&COMPRESS[keep].0, &COMPRESS[keep].1);
+                let (c64, c32) = (_mm256_loadu_si256(c64.as_ptr() as *const __m256i), _mm256_loadu_si256(c32.as_ptr() as *const __m256i));
+                let put = |dst: *mut f64, x: __m256d| _mm256_storeu_pd(dst, _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(x), c64)));
+                let put32 = |dst: *mut u32, x: __m128i| _mm_storeu_si128(dst as *mut __m128i, _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(x), c32)));
+                put32(out.p.as_mut_ptr().add(n), _mm_add_epi32(_mm_set1_epi32(p as i32), _mm_setr_epi32(0, 1, 2, 3)));
+                put32(out.i.as_mut_ptr().add(n), iv);
+                put32(out.j.as_mut_ptr().add(n), jv);
+                put(out.dx.as_mut_ptr().add(n), dx);
+                put(out.dy.as_mut_ptr().add(n), dy);
+                put(out.dz.as_mut_ptr().add(n), dz);
+                put(out.r2.as_mut_ptr().add(n), r2);
+                put(out.ri.as_mut_ptr().add(n), ri);
+                put(out.rj.as_mut_ptr().add(n), rj);
+                out.n = n + keep.count_ones() as usize;
+            };
+            store(out, keep);
+            if let Some((first_body, bl)) = body.as_mut() {
+                let with_body = _mm_cmpgt_epi32(jv, _mm_set1_epi32(*first_body as i32 - 1));
+                let keep_body = (touching & _mm_movemask_ps(_mm_castsi128_ps(with_body))) as usize;
+                if keep_body != 0 {
+                    store(bl, keep_body);
+                }
+            }
+            let clear = (bits & !touching) as usize;
+            if F && clear != 0 {
+                let x = xi.as_mut_ptr().add(p - base) as *mut f64;
+                if bits == 0xf {
+                    // Most of these springs are zero already (the pair did not touch last step
+                    // either): store only where one is not, so those lines stay clean. A bitwise
+                    // AND-NOT, not a blend: LLVM makes a blend of a loaded value stored back a
+                    // masked store (vmaskmovpd), slow on AMD cores.
+                    let m = |r: usize| _mm256_loadu_pd(CLEAR[clear].as_ptr().add(4 * r) as *const f64);
+                    let old = |r: usize| _mm256_loadu_pd(x.add(4 * r));
+                    let (m0, m1, m2) = (m(0), m(1), m(2));
+                    let (x0, x1, x2) = (old(0), old(1), old(2));
+                    let cleared = _mm256_or_pd(_mm256_or_pd(_mm256_and_pd(m0, x0), _mm256_and_pd(m1, x1)), _mm256_and_pd(m2, x2));
+                    let cleared = _mm256_castpd_si256(cleared);
+                    if _mm256_testz_si256(cleared, cleared) == 0 {
+                        _mm256_storeu_pd(x, _mm256_andnot_pd(m0, x0));
+                        _mm256_storeu_pd(x.add(4), _mm256_andnot_pd(m1, x1));
+                        _mm256_storeu_pd(x.add(8), _mm256_andnot_pd(m2, x2));
+                    }
+                } else {
+                    // the span's last pairs: the springs after them are not the span's
+                    for k in (0..4).filter(|k| clear & (1 << k) != 0) {
+                        *(x as *mut Vec3).add(k) = Vec3::ZERO;
+                    }
+                }
+            }
+        }};
+    }
+    // whole quads with constant masks, then the span's last pairs
     let mut p = p0;
-    while p < p1 {
-        let (on, bits) = head(p1 - p);
-        // lanes past the span read sphere 0 and are masked out below
-        let jv = _mm_maskload_epi32(s.nbr.as_ptr().add(p) as *const i32, on);
-        let iv = _mm_maskload_epi32(s.first.as_ptr().add(p) as *const i32, on);
-        let (ia, ja) = (lanes4(iv), lanes4(jv));
-        let (xi_, yi, zi) = load4(pb, ia);
-        let (xj, yj, zj) = load4(pb, ja);
-        let dx = min_image(_mm256_sub_pd(xi_, xj), lx);
-        let dy = min_image(_mm256_sub_pd(yi, yj), ly);
-        let dz = _mm256_sub_pd(zi, zj);
-        let rad = |a: [i32; 4]| _mm256_setr_pd(*rb.add(a[0] as usize), *rb.add(a[1] as usize), *rb.add(a[2] as usize), *rb.add(a[3] as usize));
-        // `ONE_R`: one radius for all (`uniform_radius`), the same values without the loads
-        let (ri, rj) = if ONE_R { (uniform_r, uniform_r) } else { (rad(ia), rad(ja)) };
-        let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
-        let rs = _mm256_add_pd(ri, rj);
-        let touching = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(rs, rs))) & bits;
-        let keep = (touching & _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(lim, jv)))) as usize;
-        let store = |out: &mut Lanes, keep: usize| {
-            let n = out.n;
-            let (c64, c32) = (&COMPRESS[keep].0, &COMPRESS[keep].1);
-            let (c64, c32) = (_mm256_loadu_si256(c64.as_ptr() as *const __m256i), _mm256_loadu_si256(c32.as_ptr() as *const __m256i));
-            let put = |dst: *mut f64, x: __m256d| _mm256_storeu_pd(dst, _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(x), c64)));
-            let put32 = |dst: *mut u32, x: __m128i| _mm_storeu_si128(dst as *mut __m128i, _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(x), c32)));
-            put32(out.p.as_mut_ptr().add(n), _mm_add_epi32(_mm_set1_epi32(p as i32), _mm_setr_epi32(0, 1, 2, 3)));
-            put32(out.i.as_mut_ptr().add(n), iv);
-            put32(out.j.as_mut_ptr().add(n), jv);
-            put(out.dx.as_mut_ptr().add(n), dx);
-            put(out.dy.as_mut_ptr().add(n), dy);
-            put(out.dz.as_mut_ptr().add(n), dz);
-            put(out.r2.as_mut_ptr().add(n), r2);
-            put(out.ri.as_mut_ptr().add(n), ri);
-            put(out.rj.as_mut_ptr().add(n), rj);
-            out.n = n + keep.count_ones() as usize;
-        };
-        store(out, keep);
-        if let Some((first_body, bl)) = body.as_mut() {
-            let with_body = _mm_cmpgt_epi32(jv, _mm_set1_epi32(*first_body as i32 - 1));
-            let keep_body = (touching & _mm_movemask_ps(_mm_castsi128_ps(with_body))) as usize;
-            if keep_body != 0 {
-                store(bl, keep_body);
-            }
-        }
-        let clear = (bits & !touching) as usize;
-        if F && clear != 0 {
-            let x = xi.as_mut_ptr().add(p - base) as *mut f64;
-            if bits == 0xf {
-                // Most of these springs are zero already (the pair did not touch last step
-                // either): store only where one is not, so those lines stay clean. A bitwise
-                // AND-NOT, not a blend: LLVM makes a blend of a loaded value stored back a
-                // masked store (vmaskmovpd), slow on AMD cores.
-                let m = |r: usize| _mm256_loadu_pd(CLEAR[clear].as_ptr().add(4 * r) as *const f64);
-                let old = |r: usize| _mm256_loadu_pd(x.add(4 * r));
-                let (m0, m1, m2) = (m(0), m(1), m(2));
-                let (x0, x1, x2) = (old(0), old(1), old(2));
-                let cleared = _mm256_or_pd(_mm256_or_pd(_mm256_and_pd(m0, x0), _mm256_and_pd(m1, x1)), _mm256_and_pd(m2, x2));
-                let cleared = _mm256_castpd_si256(cleared);
-                if _mm256_testz_si256(cleared, cleared) == 0 {
-                    _mm256_storeu_pd(x, _mm256_andnot_pd(m0, x0));
-                    _mm256_storeu_pd(x.add(4), _mm256_andnot_pd(m1, x1));
-                    _mm256_storeu_pd(x.add(8), _mm256_andnot_pd(m2, x2));
-                }
-            } else {
-                // the span's last pairs: the springs after them are not the span's
-                for k in (0..4).filter(|k| clear & (1 << k) != 0) {
-                    *(x as *mut Vec3).add(k) = Vec3::ZERO;
-                }
-            }
-        }
+    while p + 4 <= p1 {
+        quad!(p, _mm_set1_epi32(-1), 0xf);
         p += 4;
+    }
+    if p < p1 {
+        let (on, bits) = head(p1 - p);
+        quad!(p, on, bits);
     }
 }
 
@@ -235,42 +246,52 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
 ) {
     let (vb, ob, xb) = (v.as_ptr() as *const f64, o.as_ptr() as *const f64, xi.as_ptr() as *const f64);
     let (av, bv) = (_mm_set1_epi32(a as i32), _mm_set1_epi32(base as i32));
-    let mut q = 0;
-    while q < l.n {
-        let (on, _) = head(l.n - q);
-        // lanes past the count read the range's first sphere and pair (offset 0)
-        let rel = |x: &[u32], from: __m128i| lanes4(_mm_and_si128(_mm_sub_epi32(_mm_maskload_epi32(x.as_ptr().add(q) as *const i32, on), from), on));
-        let (ia, ja) = (rel(&l.i, av), rel(&l.j, av));
-        let st = |dst: &mut [f64; CAP], x: __m256d| _mm256_storeu_pd(dst.as_mut_ptr().add(q), x);
-        let st3 = |(dx, dy, dz): (&mut [f64; CAP], &mut [f64; CAP], &mut [f64; CAP]), (x, y, z)| {
-            st(dx, x);
-            st(dy, y);
-            st(dz, z);
-        };
-        let (xi_, yi, zi) = load4(vb, ia);
-        let (xj, yj, zj) = load4(vb, ja);
-        st(&mut l.vx, _mm256_sub_pd(xi_, xj));
-        st(&mut l.vy, _mm256_sub_pd(yi, yj));
-        st(&mut l.vz, _mm256_sub_pd(zi, zj));
-        if R {
-            st3((&mut l.oix, &mut l.oiy, &mut l.oiz), load4(ob, ia));
-            st3((&mut l.ojx, &mut l.ojy, &mut l.ojz), load4(ob, ja));
-        }
-        if F {
-            st3((&mut l.sx, &mut l.sy, &mut l.sz), load4(xb, rel(&l.p, bv)));
-        }
-        let (meff, dash) = match uniform {
-            Some((me, da)) => (_mm256_set1_pd(me), _mm256_set1_pd(da)),
-            None => {
-                let abs = |x: &[u32]| lanes4(_mm_maskload_epi32(x.as_ptr().add(q) as *const i32, on));
-                let m = |s: [i32; 4]| _mm256_setr_pd(inv_m[s[0] as usize], inv_m[s[1] as usize], inv_m[s[2] as usize], inv_m[s[3] as usize]);
-                let me = _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_add_pd(m(abs(&l.i)), m(abs(&l.j))));
-                (me, _mm256_mul_pd(_mm256_set1_pd(damp), _mm256_sqrt_pd(_mm256_mul_pd(_mm256_set1_pd(kn), me))))
+    // the lanes from `q`: those of mask `on`
+    macro_rules! quad {
+        ($q:expr, $on:expr) => {{
+            let (q, on) = ($q, $on);
+            // lanes past the count read the range's first sphere and pair (offset 0)
+            let rel = |x: &[u32], from: __m128i| lanes4(_mm_and_si128(_mm_sub_epi32(_mm_maskload_epi32(x.as_ptr().add(q) as *const i32, on), from), on));
+            let (ia, ja) = (rel(&l.i, av), rel(&l.j, av));
+            let st = |dst: &mut [f64; CAP], x: __m256d| _mm256_storeu_pd(dst.as_mut_ptr().add(q), x);
+            let st3 = |(dx, dy, dz): (&mut [f64; CAP], &mut [f64; CAP], &mut [f64; CAP]), (x, y, z)| {
+                st(dx, x);
+                st(dy, y);
+                st(dz, z);
+            };
+            let (xi_, yi, zi) = load4(vb, ia);
+            let (xj, yj, zj) = load4(vb, ja);
+            st(&mut l.vx, _mm256_sub_pd(xi_, xj));
+            st(&mut l.vy, _mm256_sub_pd(yi, yj));
+            st(&mut l.vz, _mm256_sub_pd(zi, zj));
+            if R {
+                st3((&mut l.oix, &mut l.oiy, &mut l.oiz), load4(ob, ia));
+                st3((&mut l.ojx, &mut l.ojy, &mut l.ojz), load4(ob, ja));
             }
-        };
-        st(&mut l.meff, meff);
-        st(&mut l.dashpot, dash);
+            if F {
+                st3((&mut l.sx, &mut l.sy, &mut l.sz), load4(xb, rel(&l.p, bv)));
+            }
+            let (meff, dash) = match uniform {
+                Some((me, da)) => (_mm256_set1_pd(me), _mm256_set1_pd(da)),
+                None => {
+                    let abs = |x: &[u32]| lanes4(_mm_maskload_epi32(x.as_ptr().add(q) as *const i32, on));
+                    let m = |s: [i32; 4]| _mm256_setr_pd(inv_m[s[0] as usize], inv_m[s[1] as usize], inv_m[s[2] as usize], inv_m[s[3] as usize]);
+                    let me = _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_add_pd(m(abs(&l.i)), m(abs(&l.j))));
+                    (me, _mm256_mul_pd(_mm256_set1_pd(damp), _mm256_sqrt_pd(_mm256_mul_pd(_mm256_set1_pd(kn), me))))
+                }
+            };
+            st(&mut l.meff, meff);
+            st(&mut l.dashpot, dash);
+        }};
+    }
+    // whole quads with a constant mask, then the last lanes
+    let mut q = 0;
+    while q + 4 <= l.n {
+        quad!(q, _mm_set1_epi32(-1));
         q += 4;
+    }
+    if q < l.n {
+        quad!(q, head(l.n - q).0);
     }
 }
 
