@@ -950,6 +950,7 @@ impl Engine {
         let (ranges, cuts, shares) = plan(&nl.start, &nl.nbr, ng, self.work.threads, &f.row_cost);
         f.foreign_at = crate::forces::foreign_offsets(&cuts);
         f.blocks = ranges.iter().map(|&r| crate::forces::blocks(&nl.start, r)).collect();
+        f.foreign_to = crate::forces::foreign_ends(&nl.nbr, &cuts, &ranges);
         (f.ranges, f.cuts, f.foreign_rows) = (ranges, cuts, shares);
         f.range_seconds.clear();
         self.work.steps_since_plan = 0;

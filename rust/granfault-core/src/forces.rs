@@ -73,6 +73,9 @@ pub(crate) struct ForceBuffers {
     pub foreign_rows: Vec<(usize, usize)>,
     /// Per range, the rows where its blocks start (see [`blocks`]; set with the ranges).
     pub blocks: Vec<Vec<u32>>,
+    /// Per range, the end of its first spheres that are second members of foreign pairs (see
+    /// [`foreign_ends`]; set with the ranges).
+    pub foreign_to: Vec<usize>,
     /// Per grain row: the first pair whose second member is foreign (in a later range), and the
     /// first with a body sphere (rows are sorted, so local | foreign | body).
     pub cuts: Vec<(u32, u32)>,
@@ -227,6 +230,7 @@ impl Clone for ForceBuffers {
         ForceBuffers {
             ranges: self.ranges.clone(),
             blocks: self.blocks.clone(),
+            foreign_to: self.foreign_to.clone(),
             foreign_rows: self.foreign_rows.clone(),
             cuts: self.cuts.clone(),
             foreign_at: self.foreign_at.clone(),
@@ -258,6 +262,21 @@ pub(crate) fn foreign_offsets(cuts: &[(u32, u32)]) -> Vec<u32> {
         at.push(at[k] + (q2 - q1));
     }
     at
+}
+
+/// Per range of `ranges`, one past its last sphere that is the second member of a foreign pair
+/// (whose first member lies in an earlier range; `a` if none): only the spheres before it start
+/// their sums with foreign contributions. Pairs of row i from `cuts[i].0` to `cuts[i].1` are
+/// the foreign ones.
+pub(crate) fn foreign_ends(nbr: &[u32], cuts: &[(u32, u32)], ranges: &[(usize, usize)]) -> Vec<usize> {
+    let mut end: Vec<usize> = ranges.iter().map(|r| r.0).collect();
+    for &(q1, q2) in cuts {
+        for &j in &nbr[q1 as usize..q2 as usize] {
+            let k = ranges.partition_point(|r| r.1 <= j as usize);
+            end[k] = end[k].max(j as usize + 1);
+        }
+    }
+    end
 }
 
 /// The rows where the blocks of range `a..b` start: whole rows while their listed pairs (all
@@ -819,6 +838,8 @@ struct RangeJob<'s> {
     body_lanes: &'s mut Lanes,
     /// The rows where the range's blocks start.
     blocks: &'s [u32],
+    /// The end of the range's spheres with foreign contributions (see [`foreign_ends`]).
+    foreign_to: usize,
 }
 
 /// What a range returns: its statistics, its first bad grain (index, kind), its wall seconds,
@@ -837,17 +858,17 @@ impl RangeJob<'_> {
     ) -> RangeOutcome {
         let clock = std::time::Instant::now();
         let (a, b, ng) = (self.a, self.b, sh.ng);
-        let RangeJob { x_next, img, f, t, v, o, body: bo, pf, xi: xr, diss: dr, lanes, body_lanes: bl, blocks, .. } = self;
+        let RangeJob { x_next, img, f, t, v, o, body: bo, pf, xi: xr, diss: dr, lanes, body_lanes: bl, blocks, foreign_to, .. } = self;
         let mut acc = StepStats::empty();
         let mut bad = NO_BAD;
         let base = sh.start[a] as usize;
         bo.clear();
         // foreign contributions first: they have the lowest pair ids (the first range has none)
-        if a == 0 {
-            f.fill(Vec3::ZERO);
-            t.fill(Vec3::ZERO);
-        }
-        for jj in (a..b).filter(|_| a > 0) {
+        // (the spheres past `foreign_to` have none)
+        let to = if a == 0 { a } else { foreign_to.clamp(a, b) };
+        f[to - a..].fill(Vec3::ZERO);
+        t[to - a..].fill(Vec3::ZERO);
+        for jj in a..to {
             let (mut fj, mut tj) = (Vec3::ZERO, Vec3::ZERO);
             for &p in &sh.rev_pair[sh.rev_start[jj] as usize..sh.rev_start[jj + 1] as usize] {
                 let i = sh.first[p as usize] as usize;
@@ -1038,10 +1059,12 @@ impl RangeJob<'_> {
                 }
                 };
             }
-            match (long_row, has_foreign) {
+            // foreign pairs in the block's rows (a layer's worth of the range's last rows)
+            let foreign_here = has_foreign && sh.foreign_at[r0] != sh.foreign_at[next];
+            match (long_row, foreign_here) {
                 (false, false) => rows!(false, false),
                 (false, true) => rows!(false, true),
-                (true, _) => rows!(true, has_foreign),
+                (true, _) => rows!(true, foreign_here),
             }
         }
         // the final kick, the guard's screen and the next step's kick and drift: every pair of
@@ -1200,7 +1223,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
     let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
     let mut bls = buf.body_lanes.iter_mut().map(|l| &mut **l);
     let mut blks = buf.blocks.iter().map(|b| &b[..]);
-    let jobs = ranges.iter().map(|&(a, b)| RangeJob {
+    let jobs = ranges.iter().enumerate().map(|(k, &(a, b))| RangeJob {
             a,
             b,
             x_next: nexts.next().expect("range"),
@@ -1216,6 +1239,7 @@ pub(crate) fn force_pass<const F: bool, const R: bool, const E: bool>(
             lanes: ls.next().expect("range"),
             body_lanes: bls.next().expect("range"),
             blocks: blks.next().expect("range"),
+            foreign_to: buf.foreign_to.get(k).copied().unwrap_or(b),
     });
     let foreign = &buf.foreign[..];
     // the ranges' wall seconds, summed until the next plan (their split changes no result)
