@@ -4,7 +4,8 @@ Prints
 - replicas per second for a τ = 10 perturbation (P− at ω = 2π), a batch of replicas advanced
   together by ``granfault.run_many`` with 1 and 2 threads (wall time of the run only);
 - the cost of branching a replica (clone + stopping the drive + adding the pulse; and, for the
-  Dask path, restoring from state bytes) relative to one time step of the fault.
+  Dask path, restoring from state bytes) relative to one time step of the fault (the branch
+  and the step each the best of 5 rounds, taken in turn).
 
 - with ``--lammps``: the same replica in LAMMPS, the way one branches there: the state written
   once (a data file, as a restart file would be), then per replica a process that reads it and
@@ -60,20 +61,22 @@ def main() -> None:
               f"{rates[threads]:.2f} replicas/s ({args.replicas * steps_per_replica / wall:.0f} steps/s)")
     print(f"speed-up 2 vs 1 threads: {rates[2] / rates[1]:.2f}")
 
-    # one time step of the fault, single-threaded, from a replica with the drive stopped
+    # one time step of the fault, single-threaded, from a replica with the drive stopped, and
+    # one branch: each the best of 5 rounds, taken in turn (this VM's timings scatter by up to
+    # 2x between rounds; a single round compared a slow branch with a fast step, or back)
     probe = R.branch(fault)
     probe.threads = 1
-    n = 400
-    w = time.perf_counter()
-    probe.steps(n)
-    step = (time.perf_counter() - w) / n
-
-    k = 50
-    w = time.perf_counter()
-    for _ in range(k):
-        r = R.branch(fault)
-        pert.apply(r)
-    branch_cost = (time.perf_counter() - w) / k
+    n, k = 400, 50
+    step = branch_cost = float("inf")
+    for _ in range(5):
+        w = time.perf_counter()
+        probe.steps(n)
+        step = min(step, (time.perf_counter() - w) / n)
+        w = time.perf_counter()
+        for _ in range(k):
+            r = R.branch(fault)
+            pert.apply(r)
+        branch_cost = min(branch_cost, (time.perf_counter() - w) / k)
     data = fault.to_bytes()
     w = time.perf_counter()
     for _ in range(k):

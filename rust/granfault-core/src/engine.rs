@@ -189,7 +189,7 @@ impl Clone for Engine {
         Engine {
             state: self.state.clone(),
             work: self.work.clone(),
-            recorder: self.recorder.as_ref().map(|r| Recorder { columns: vec![Vec::new(); r.columns.len()], ..r.clone() }),
+            recorder: self.recorder.as_ref().map(Recorder::settings),
             checkpoint: None,
         }
     }

@@ -135,6 +135,17 @@ impl Recorder {
         })
     }
 
+    /// A recorder with these settings and no samples (what an engine's clone records with:
+    /// the samples are not copied, not even on the way).
+    pub fn settings(&self) -> Recorder {
+        Recorder {
+            interval: self.interval,
+            names: self.names.clone(),
+            quantities: self.quantities.clone(),
+            columns: vec![Vec::new(); self.columns.len()],
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.columns.first().map_or(0, Vec::len)
     }
