@@ -489,6 +489,40 @@ impl Shared<'_> {
         out.n = n;
     }
 
+    /// Row `i`'s listed pairs `lo..hi` one by one (a row too long for the lanes), in pair order:
+    /// screened `BATCH` at a time, each touching pair's law (`BODY`: with a body sphere, j's
+    /// velocity and spin from `vel_j(j)`) kept in `pf` and handed to `take(p, j, out)`; the
+    /// springs of pairs `base..` in `xi`. Returns how many touch.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn row_by_pairs<const F: bool, const R: bool, const E: bool, const BODY: bool>(
+        &self,
+        i: usize,
+        (lo, hi): (usize, usize),
+        (vi, oi): (Vec3, Vec3),
+        (xi, pf, base): (&mut [Vec3], &mut [Vec3], usize),
+        acc: &mut StepStats,
+        vel_j: impl Fn(usize) -> (Vec3, Vec3),
+        mut take: impl FnMut(usize, usize, &PairOut),
+    ) -> u64 {
+        let (pi, ri) = (self.pos[i], self.radius[i]);
+        let (mut batch, mut scratch, mut touching) = (Touching::new(), Vec3::ZERO, 0);
+        for from in (lo..hi).step_by(BATCH) {
+            self.screen::<F>(from, (from + BATCH).min(hi), (pi, ri), xi, base, &mut batch);
+            touching += batch.n as u64;
+            for tp in batch.iter() {
+                let p = tp.0;
+                let j = self.nbr[p] as usize;
+                let (vj, oj) = vel_j(j);
+                let x = spring_at::<F>(xi, p - base, &mut scratch);
+                let c = self.law::<F, R, E, BODY>(tp, (i, ri, vi, oi), (j, vj, oj), x, acc);
+                keep_force(pf, p - base, c.force);
+                take(p, j, &c);
+            }
+        }
+        touching
+    }
+
     /// [`Self::screen`] of row `i`'s listed pairs `lo..hi` into the lanes after those taken
     /// with their radii (room for all of them is the caller's to check).
     #[inline(always)]
@@ -757,7 +791,6 @@ impl ForeignJob<'_> {
         // `base`: the share's first pair (springs, pair forces); `fbase`: its first foreign slot
         let (base, fbase) = (sh.start[self.a] as usize, sh.foreign_at[self.a] as usize);
         let slot = |i: usize, p: usize| sh.foreign_slot(i, p) - fbase;
-        let mut scratch = Vec3::ZERO;
         let ForeignJob { a, b, slots, pf, xi, lanes } = self;
         let mut next = a;
         while next < b {
@@ -786,23 +819,9 @@ impl ForeignJob<'_> {
                 let i = next;
                 next += 1;
                 let (q1, q2) = (sh.cuts[i].0 as usize, sh.cuts[i].1 as usize);
-                let (pi, ri) = (sh.pos[i], sh.radius[i]);
-                let me = (i, ri, vel[i], omega[i]);
-                let mut batch = Touching::new();
-                for lo in (q1..q2).step_by(BATCH) {
-                    let hi = (lo + BATCH).min(q2);
-                    untouch(&mut slots[slot(i, lo)..slot(i, hi)]);
-                    sh.screen::<F>(lo, hi, (pi, ri), xi, base, &mut batch);
-                    acc.contacts_gg += batch.n as u64;
-                    for t in batch.iter() {
-                        let p = t.0;
-                        let j = sh.nbr[p] as usize;
-                        let x = spring_at::<F>(xi, p - base, &mut scratch);
-                        let c = sh.law::<F, R, E, false>(t, me, (j, vel[j], omega[j]), x, &mut acc);
-                        slots[slot(i, p)] = Slot { o: c, touching: true };
-                        keep_force(pf, p - base, c.force);
-                    }
-                }
+                untouch(&mut slots[slot(i, q1)..slot(i, q2)]);
+                let take = |p: usize, _: usize, c: &PairOut| slots[slot(i, p)] = Slot { o: *c, touching: true };
+                acc.contacts_gg += sh.row_by_pairs::<F, R, E, false>(i, (q1, q2), (vel[i], omega[i]), (&mut *xi, &mut *pf, base), &mut acc, |j| (vel[j], omega[j]), take);
                 continue;
             }
             acc.contacts_gg += lanes.n as u64;
@@ -885,8 +904,6 @@ impl RangeJob<'_> {
         }
         // the rows kick and screen their grains when the pass does not drift
         let kick_here = sh.inp.kick.filter(|_| sh.inp.drift.is_none());
-        let mut scratch = Vec3::ZERO;
-        let mut batch = Touching::new();
         let has_foreign = !foreign.is_empty();
         let prefetch = ng >= PREFETCH_FROM;
         // the pair forces are kept when the pass does not drift (`pf` is empty otherwise)
@@ -977,23 +994,14 @@ impl RangeJob<'_> {
                         k += 1;
                     }
                     if $long {
-                        let (lo, q1) = unsafe { (at(sh.start, i) as usize, at(sh.cuts, i).0 as usize) };
-                        let (pi, ri) = unsafe { (at(sh.pos, i), at(sh.radius, i)) };
-                        let me = unsafe { (i, ri, at(v, i - a), at(o, i - a)) };
-                        for lo in (lo..q1).step_by(BATCH) {
-                            sh.screen::<F>(lo, (lo + BATCH).min(q1), (pi, ri), xr, base, &mut batch);
-                            acc.contacts_gg += batch.n as u64;
-                            for tp in batch.iter() {
-                                let p = tp.0;
-                                let j = sh.nbr[p] as usize;
-                                let x = spring_at::<F>(xr, p - base, &mut scratch);
-                                let c = sh.law::<F, R, E, false>(tp, me, (j, v[j - a], o[j - a]), x, &mut acc);
-                                keep_force(pf, p - base, c.force);
-                                add_to::<F>(&mut fi, &mut ti, &c, ri, false);
-                                add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
-                                di += c.dissipated;
-                            }
-                        }
+                        let (lo, q1, ri) = (sh.start[i] as usize, sh.cuts[i].0 as usize, sh.radius[i]);
+                        let (vs, os) = (&*v, &*o);
+                        let take = |_: usize, j: usize, c: &PairOut| {
+                            add_to::<F>(&mut fi, &mut ti, c, ri, false);
+                            add_to::<F>(&mut f[j - a], &mut t[j - a], c, sh.radius[j], true);
+                            di += c.dissipated;
+                        };
+                        acc.contacts_gg += sh.row_by_pairs::<F, R, E, false>(i, (lo, q1), (vs[i - a], os[i - a]), (&mut *xr, &mut *pf, base), &mut acc, |j| (vs[j - a], os[j - a]), take);
                     }
                     // foreign pairs: evaluated in step 1 (none on one thread)
                     if $foreign {
@@ -1018,23 +1026,13 @@ impl RangeJob<'_> {
                     }
                     if $long {
                         // not in the lanes: pair by pair
-                        let (q2, hi) = unsafe { (at(sh.cuts, i).1 as usize, at(sh.start, i + 1) as usize) };
-                        let (pi, ri) = unsafe { (at(sh.pos, i), at(sh.radius, i)) };
-                        let me = unsafe { (i, ri, at(v, i - a), at(o, i - a)) };
-                        for lo in (q2..hi).step_by(BATCH) {
-                            sh.screen::<F>(lo, (lo + BATCH).min(hi), (pi, ri), xr, base, &mut batch);
-                            acc.contacts_gb += batch.n as u64;
-                            for tp in batch.iter() {
-                                let p = tp.0;
-                                let j = sh.nbr[p] as usize;
-                                let x = spring_at::<F>(xr, p - base, &mut scratch);
-                                let c = sh.law::<F, R, E, true>(tp, me, (j, vel_b[j - ng], omega_b[j - ng]), x, &mut acc);
-                                bo.push((j as u32, c));
-                                keep_force(pf, p - base, c.force);
-                                add_to::<F>(&mut fi, &mut ti, &c, ri, false);
-                                di += c.dissipated;
-                            }
-                        }
+                        let (q2, hi, ri) = (sh.cuts[i].1 as usize, sh.start[i + 1] as usize, sh.radius[i]);
+                        let take = |_: usize, j: usize, c: &PairOut| {
+                            bo.push((j as u32, *c));
+                            add_to::<F>(&mut fi, &mut ti, c, ri, false);
+                            di += c.dissipated;
+                        };
+                        acc.contacts_gb += sh.row_by_pairs::<F, R, E, true>(i, (q2, hi), (v[i - a], o[i - a]), (&mut *xr, &mut *pf, base), &mut acc, |j| (vel_b[j - ng], omega_b[j - ng]), take);
                     }
                     fi += sh.inp.gravity * unsafe { at(sh.mass, i) };
                     unsafe {

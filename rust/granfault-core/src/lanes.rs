@@ -18,7 +18,7 @@ pub(crate) const LANES: usize = 32;
 /// than 64 on 1 thread, 10 % on 2; 128 no faster); a foreign block stops once [`LANES`] are
 /// filled, taking a row only if its foreign pairs fit in what is left.
 pub(crate) const CAP: usize = 96;
-const _: () = assert!(CAP % 8 == 0, "the law's loop runs over whole groups of 8 lanes");
+const _: () = assert!(CAP.is_multiple_of(8), "the law's loop runs over whole groups of 8 lanes");
 
 /// Inputs and outputs of up to [`CAP`] touching pairs (pair order), and the rows they came from.
 #[derive(Debug)]
