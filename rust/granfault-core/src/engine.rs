@@ -992,6 +992,7 @@ impl Engine {
         let s = &mut self.state;
         // the fused drift reads the list's reference positions while the pass holds the list
         let ref_pos = std::mem::take(&mut w.nl.ref_pos);
+        let z_bounds = s.z_bounds();
         let inp = PassInput {
             k: PairConsts {
                 lx: s.config.lx,
@@ -1008,8 +1009,8 @@ impl Engine {
             inv_mass: &w.inv_mass,
             inv_inertia: &w.inv_inertia,
             kick,
-            drift: (drift && kick.is_some()).then(|| DriftConsts::new(&s.config, &w.inv_mass, &w.inv_inertia, &ref_pos, s.pos.len(), Some(s.z_bounds()))),
-            z_bounds: s.z_bounds(),
+            drift: (drift && kick.is_some()).then(|| DriftConsts::new(&s.config, &w.inv_mass, &w.inv_inertia, &ref_pos, s.pos.len(), Some(z_bounds))),
+            z_bounds,
             gravity: s.config.gravity,
         };
         let out = force_pass::<F, R, E>(&inp, s, &mut w.nl, &mut w.forces, exec);

@@ -436,10 +436,8 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
     _mm256_storeu_pd(m.as_mut_ptr(), acc);
     let best = m.into_iter().fold(0.0f64, f64::max);
     let (rest, bad_rest) = crate::drift::DriftJob { base, x, from, f: force, t: torque, v, o, img }.each::<R>(k, g);
-    if k.ref_pos.is_none() {
-        return (f64::INFINITY, if bad.0 == usize::MAX { bad_rest } else { bad });
-    }
-    (best.max(rest), if bad.0 == usize::MAX { bad_rest } else { bad })
+    let d2 = if k.ref_pos.is_none() { f64::INFINITY } else { best.max(rest) };
+    (d2, if bad.0 == usize::MAX { bad_rest } else { bad })
 }
 
 #[cfg(all(test, target_arch = "x86_64"))]
