@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 import granfault as gf
-from granfault import scan as S
+from granfault.replicas import scan as S
 from granfault.tables import write_parquet
 
 OUT = Path(__file__).parent / "results"

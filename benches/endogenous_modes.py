@@ -2,7 +2,7 @@
 
 For cached branch states of a fault run (``RUN/branch_states``), a V = 0 replica is sampled for
 ``--window`` time units and the spectra of the top plate's velocity components are taken
-(quadratic detrend + Hann, :mod:`granfault.analysis.velocity_correlation`); the amplitude of the
+(quadratic detrend + Hann, :mod:`granfault.endogenous.velocity_correlation`); the amplitude of the
 grains' v_x and v_z at each line is averaged over five height bins (the mode shape). A second
 replica gets the pressure raised by 2 % (a step, the plate rings in z) for the vertical line.
 
@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
-from granfault import rundir
-from granfault.analysis.velocity_correlation import detrend, spectral_peak, spectrum
-from granfault.fault import BOTTOM, TOP, params_from_dict
-from granfault.replicas import branch_from_bytes
+from granfault.cli import rundir
+from granfault.endogenous.velocity_correlation import detrend, spectral_peak, spectrum
+from granfault.fault.scene import BOTTOM, TOP, params_from_dict
+from granfault.replicas.protocol import branch_from_bytes
 from granfault.tables import write_parquet
 
 BAND = (0.3 * math.pi, 4 * math.pi)

@@ -36,7 +36,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import granfault as gf
-from granfault.fault import FaultParams
+from granfault.fault.scene import FaultParams
 
 sys.path.insert(0, str(Path(__file__).parent))
 from fault_vs_lammps import _bodies, _steal, _ticks  # noqa: E402  (the same System rebuild; steal time)

@@ -3,7 +3,7 @@
     python benches/fault_vs_lammps.py [--sizes 10 20] [--steps 20000] [--out benches/results]
 
 For each box size L (L × L × W=10 fault) it prepares the fault with granfault, exports it as a
-LAMMPS data file (``granfault.lammps.export_system``), runs LAMMPS (`pair gran/hooke/history`,
+LAMMPS data file (``granfault.interop.lammps.export_system``), runs LAMMPS (`pair gran/hooke/history`,
 1 and 2 MPI ranks) and granfault (1 and 2 threads) for the same number of steps from the same
 state, checks both show the same physics over a short window (plate height and contact count
 agree closely before chaos sets in), and prints a throughput table with ratios. granfault runs
@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 
 import granfault as gf
-from granfault import lammps
+from granfault.interop import lammps
 from granfault.contact import gamma_n, restitution_for
-from granfault.fault import TOP, FaultParams
+from granfault.fault.scene import TOP, FaultParams
 
 
 def lammps_equivalent(fault: gf.Fault, track_energy: bool | None = None) -> tuple[gf.Fault, float]:

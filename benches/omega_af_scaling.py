@@ -3,7 +3,7 @@
 For each fault (6 × 6 box — a choice to keep it cheap — short preparation, seed 1, then max(50, 10 W)
 time units at rest with V = 0) the ringing
 spectrum after a δt = 0.1 pressure drop of α = 0.01 is measured on a replica with the drive
-stopped (:func:`granfault.replicas.ringing_spectrum`), and its peak compared with
+stopped (:func:`granfault.replicas.protocol.ringing_spectrum`), and its peak compared with
 ω_AF = (π/W) sqrt(k_n/(6ρd)), ρ = 6/π. The k_n series uses W = 10 as in the review; dt is scaled
 as 5e-3·sqrt(2000/k_n) (capped at 5e-3) to keep ~10 steps per contact.
 
@@ -22,9 +22,9 @@ from pathlib import Path
 import polars as pl
 
 import granfault as gf
-from granfault import replicas as R
-from granfault.analysis.response import omega_af_eq41, peak_frequency
-from granfault.fault import FaultParams
+from granfault.replicas import protocol as R
+from granfault.replicas.response import omega_af_eq41, peak_frequency
+from granfault.fault.scene import FaultParams
 from granfault.tables import write_parquet
 
 OUT = Path(__file__).parent / "results"

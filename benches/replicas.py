@@ -24,8 +24,8 @@ import platform
 import time
 
 import granfault as gf
-from granfault import replicas as R
-from granfault.fault import FaultParams
+from granfault.replicas import protocol as R
+from granfault.fault.scene import FaultParams
 
 
 def main() -> None:
@@ -104,7 +104,7 @@ def lammps_replica_seconds(fault, steps: int, repeats: int = 3) -> float:
     import tempfile
     from pathlib import Path
 
-    from granfault import lammps
+    from granfault.interop import lammps
     from granfault.contact import gamma_n
 
     p = fault.params

@@ -2,7 +2,7 @@
 
 1. Lift-off of one grain on the vibrating plate: Γ at which the contact first opens, found by
    bisection (to 1e-4 in Γ/Γ_c) for several f, against the rigid threshold 1 and the soft-contact
-   Γ_c of granfault.theory.liftoff_gamma (k_n = 2000, e = 0.8).
+   Γ_c of granfault.vibration.theory.liftoff_gamma (k_n = 2000, e = 0.8).
 2. Jamming threshold of the cross (no vibration): the force F at which the probe starts to
    move (|v| > 1e-3 over a 100-time-unit window after a 20-unit transient), bracketed on a grid
    of F for seeds 0–2 of the default bed; the same for the vane's torque.
@@ -15,9 +15,9 @@ from pathlib import Path
 import polars as pl
 
 import granfault as gf
-from granfault.shaken_bed import ShakenBed, single_grain_on_plate
+from granfault.vibration.bed import ShakenBed, single_grain_on_plate
 from granfault.tables import write_parquet
-from granfault.theory import liftoff_gamma
+from granfault.vibration.theory import liftoff_gamma
 
 OUT = Path(__file__).parent / "results"
 

@@ -11,9 +11,10 @@ from pathlib import Path
 import polars as pl
 
 from granfault.cli import main
-from granfault.plots_vibration import bed_figures, plot_mu_f, save
+from granfault.figures import save_figure
+from granfault.vibration.plots import bed_figures, plot_mu_f
 from granfault.tables import read_parquet, write_parquet
-from granfault.vibration_scan import transitions_table
+from granfault.vibration.scan import transitions_table
 
 R = Path(__file__).parent / "results"
 
@@ -41,4 +42,6 @@ if __name__ == "__main__":
         print(tr.select("A", "e_g", "e_b", "kn", "f1_theory", "f1_measured_over_theory", "f2_measured",
                         "f2_over_f1", "v_max"))
     df, meta = read_parquet(R / "vibrated_fault" / "mu_scan.parquet")
-    print(save(lambda ax: plot_mu_f(df, meta.get("detected"), ax=ax), R / "figures" / "vibrated_fault_mu_f.png"))
+    fig = plot_mu_f(df, meta.get("detected"))
+    fig.tight_layout()
+    print(save_figure(fig, R / "figures" / "vibrated_fault_mu_f.png"))

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import granfault as gf
-from granfault import accuracy, stability
+from granfault.accuracy import integrator as accuracy
+from granfault.accuracy import stability
 from conftest import lattice
 
 

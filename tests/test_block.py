@@ -17,12 +17,12 @@ from granfault.block import (
     phase_diagram,
     recovery_frequency,
     reentrant_amplitudes,
-    register_cli,
     simulate,
     stick_slip_reference,
     unloading_amplitude,
     work_precision,
 )
+from granfault.block.cli import register_cli
 from granfault.errors import InvalidParameterError
 from granfault.tables import read_parquet
 

@@ -6,7 +6,7 @@ import inspect
 
 import pytest
 
-MODULES = ["granfault.io", "granfault.lammps", "granfault.frames"]
+MODULES = ["granfault.interop.io", "granfault.interop.lammps", "granfault.interop.frames"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 import granfault as gf
-from granfault import endogenous as E
-from granfault.analysis import rattlers as R
-from granfault.analysis.velocity_angles import angle_histogram, velocity_angles
-from granfault.analysis.velocity_correlation import autocorrelation, detrend, relative_to_layers, spectral_peak, \
+from granfault.endogenous import protocol as E
+from granfault.endogenous import rattlers as R
+from granfault.endogenous.velocity_angles import angle_histogram, velocity_angles
+from granfault.endogenous.velocity_correlation import autocorrelation, detrend, relative_to_layers, spectral_peak, \
     spectrum
-from granfault.analysis.orbits import axis_histogram, orbit_axes
-from granfault.endogenous_trajectories import choose_grains, orbits, trajectories
+from granfault.endogenous.orbits import axis_histogram, orbit_axes
+from granfault.endogenous.trajectories import choose_grains, orbits, trajectories
 from conftest import TINY_FAULT
 
 

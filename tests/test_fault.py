@@ -9,7 +9,7 @@ import pytest
 
 import granfault as gf
 from granfault.cli import main
-from granfault.fault import BOTTOM, TOP
+from granfault.fault.scene import BOTTOM, TOP
 from granfault.tables import read_parquet, write_parquet
 from conftest import TINY_FAULT
 
@@ -120,7 +120,7 @@ def _cli(*args) -> int:
 
 @pytest.fixture
 def tiny_preset(monkeypatch):
-    from granfault import fault_cli
+    from granfault.fault import cli as fault_cli
     monkeypatch.setitem(fault_cli.PRESETS, "tiny", {"params": {k: v for k, v in TINY_FAULT.items() if k != "seed"},
                                                     "until": 30.0})
 

@@ -5,7 +5,7 @@ import pytest
 
 import granfault as gf
 from granfault.errors import InvalidParameterError, InvalidTypeError
-from granfault.frames import FrameWriter, run_with_frames
+from granfault.interop.frames import FrameWriter, run_with_frames
 
 
 def _plain_dump_frames(path):
@@ -111,7 +111,7 @@ def test_extxyz_frames_open_in_ase(tmp_path, sheared):
 
 
 def test_frames_of_granfault_read_back_by_its_own_reader_too(tmp_path, gas):
-    from granfault.io import read_lammps_dump
+    from granfault.interop.io import read_lammps_dump
 
     path = tmp_path / "gas.dump"
     w = FrameWriter(path, every=0.01)

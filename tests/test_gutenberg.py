@@ -4,14 +4,14 @@ import numpy as np
 import polars as pl
 import pytest
 
-from granfault.analysis import (
+from granfault.fault import (
     fit_power_law,
     gutenberg_richter,
     large_slip_stats,
     size_distribution,
 )
-from granfault.analysis.gutenberg import DISTRIBUTION_SCHEMA
-from granfault.analysis.slips import SLIP_SCHEMA
+from granfault.fault.gutenberg import DISTRIBUTION_SCHEMA
+from granfault.fault.slips import SLIP_SCHEMA
 from granfault.errors import InvalidParameterError, InvalidTypeError
 
 

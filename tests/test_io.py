@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from granfault.errors import InvalidParameterError, InvalidTypeError
-from granfault.io import read_lammps_dump, write_extxyz, write_lammps_dump
+from granfault.interop.io import read_lammps_dump, write_extxyz, write_lammps_dump
 
 
 @pytest.fixture

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from granfault.errors import InvalidParameterError, InvalidTypeError
-from granfault.io import read_lammps_dump
-from granfault.lammps import (
+from granfault.interop.io import read_lammps_dump
+from granfault.interop.lammps import (
     LammpsError,
     LammpsNotFoundError,
     demo_fault,

@@ -5,7 +5,7 @@ import pytest
 
 import granfault as gf
 from granfault.errors import InvalidParameterError, InvalidTypeError
-from granfault.lammps import export_system, read_data, system_from_data, write_data
+from granfault.interop.lammps import export_system, read_data, system_from_data, write_data
 
 
 def test_exported_fault_comes_back_as_a_system(tmp_path, tiny_fault):

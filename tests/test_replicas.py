@@ -8,10 +8,10 @@ import polars as pl
 import pytest
 
 import granfault as gf
-from granfault import replicas as R
-from granfault.analysis.response import omega_af_eq41, omega_max, time_advance
+from granfault.replicas import protocol as R
+from granfault.replicas.response import omega_af_eq41, omega_max, time_advance
 from granfault.errors import InvalidParameterError
-from granfault.fault import TOP
+from granfault.fault.scene import TOP
 from conftest import TINY_FAULT
 
 #: The tiny fault, loaded near its threshold and driven fast: one complete slip, t_s ≈ 15.8 to

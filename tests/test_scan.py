@@ -8,9 +8,10 @@ import polars as pl
 import pytest
 
 import granfault as gf
-from granfault import scan as S
+from granfault.replicas import scan as S
 from granfault.cli import main
 from granfault.errors import InvalidParameterError
+from granfault.sweep import dask_client
 from granfault.tables import read_parquet, write_parquet
 from test_replicas import SLIPPY
 
@@ -21,7 +22,8 @@ GRID = S.ResponseGrid(kinds=("P+", "P-", "sigma+", "sigma-"), alphas=(0.0, 0.02)
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     """A run directory of the slippy tiny fault to t = 45 (one complete slip, t_s ≈ 15.8 to 25.8)."""
-    from granfault import fault_cli, rundir
+    from granfault.cli import rundir
+    from granfault.fault import cli as fault_cli
 
     out = rundir.create(tmp_path_factory.mktemp("run") / "tiny")
     f = gf.Fault(**SLIPPY)
@@ -72,7 +74,7 @@ def test_response_table_rows_ids_and_physics(points):
 def test_dask_and_local_scans_give_identical_tables(points, tmp_path):
     pytest.importorskip("distributed")
     local = _scan(points)
-    client = S.dask_client("local", n_workers=2)
+    client = dask_client("local", n_workers=2)
     try:
         remote = _scan(points, client=client, threads=1)
         pts, info, slip = points

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import granfault as gf
-from granfault.shaken_bed import BedParams, ShakenBed, single_grain_on_plate
-from granfault.theory import f1_detachment, liftoff_gamma
+from granfault.vibration.bed import BedParams, ShakenBed, single_grain_on_plate
+from granfault.vibration.theory import f1_detachment, liftoff_gamma
 
 
 @pytest.fixture(scope="module")
@@ -154,11 +154,11 @@ def test_bad_drive_is_refused(cross_bed):
 def test_scan_table_and_dask_backend_match_local():
     # the scan's two backends run the same steps: local run_many and Dask workers restoring
     # System.to_bytes() must give bitwise the same measurement
-    from granfault.vibration_scan import ScanSpec, scan_bed, transitions_table
+    from granfault.vibration.scan import ScanSpec, scan_bed, transitions_table
 
     base = BedParams(n_grains=170, settle_time=30.0, preload_time=5.0)
     spec = ScanSpec(ratios=(0.5, 3.0), amplitudes=(0.05,), seeds=(0,), transient=2.0, window=4.0)
-    local = scan_bed(base, spec, threads=2)
+    local = scan_bed(base, spec, workers=2)
     assert set(local.columns) >= {"f", "A", "e_g", "e_b", "v", "v_err", "v_over_vmax", "f_over_f1",
                                   "energy_input_rate", "dissipation_rate"}
     assert local.get_column("f_over_f1").to_list() == pytest.approx([0.5, 3.0])
@@ -166,13 +166,13 @@ def test_scan_table_and_dask_backend_match_local():
     assert transitions_table(local).height == 1
     distributed = pytest.importorskip("distributed")
     with distributed.Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as client:
-        remote = scan_bed(base, spec, backend="dask", client=client)
+        remote = scan_bed(base, spec, client=client)
     assert remote.get_column("v").to_list() == local.get_column("v").to_list()
     assert remote.get_column("energy_input_rate").to_list() == local.get_column("energy_input_rate").to_list()
 
 
 def test_transition_detection_on_a_known_curve():
-    from granfault.vibration_scan import detect_transitions
+    from granfault.vibration.scan import detect_transitions
 
     f = [0.5, 1.0, 2.0, 4.0, 8.0, 16.0]
     v = [0.0, 0.06, 0.5, 1.0, 0.5, 0.0]

@@ -14,15 +14,15 @@ import numpy as np
 import polars as pl
 import pytest
 
-from granfault.analysis import (
+from granfault.fault import (
     detect_slips,
     empty_catalogue,
     gutenberg_richter,
     slip_criterion,
 )
-from granfault.analysis.slips import SLIP_SCHEMA
+from granfault.fault.slips import SLIP_SCHEMA
 from granfault.errors import InvalidParameterError, InvalidTypeError
-from granfault.plots import fault_figures, plot_friction, plot_size_distribution, plot_staircase
+from granfault.fault.plots import fault_figures, plot_friction, plot_size_distribution, plot_staircase
 from granfault.tables import read_parquet, write_parquet
 
 V = 0.01
@@ -207,17 +207,18 @@ def test_fault_figures_write_pngs(tmp_path):
         "staircase.png", "friction.png"]
 
 
-def test_plot_functions_return_axes_with_marks():
+def test_plot_functions_return_figures_with_marks():
     import matplotlib.pyplot as plt
 
     ts = staircase(EVENTS, 700.0)
     cat = detect_slips(ts)
-    ax = plot_staircase(ts, cat)
+    ax = plot_staircase(ts, cat).axes[0]
     labels = [line.get_label() for line in ax.get_lines()]
     assert labels == ["top plate", "micro slips (3)", "large slips (1)"]
     assert len(ax.patches) == 1  # the shaded large slip
-    assert plot_friction(ts).get_ylabel() == r"friction $\sigma/P$"
+    assert plot_friction(ts).axes[0].get_ylabel() == r"friction $\sigma/P$"
     gr = gutenberg_richter(cat, s_min=0.01)
-    ax = plot_size_distribution(gr.distribution, gr.fit, large_size=0.5)
+    ax = plot_size_distribution(gr.distribution, gr.fit, large_size=0.5).axes[0]
     assert ax.get_xscale() == "log"
+    assert plt.get_fignums() == []  # the library draws outside pyplot
     plt.close("all")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import granfault as gf
-from granfault import theory
+from granfault.vibration import theory
 
 
 def test_f1_is_where_the_peak_acceleration_reaches_g():

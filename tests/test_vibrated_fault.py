@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import granfault as gf
-from granfault.fault import BOTTOM
-from granfault.theory import capozza_f1
-from granfault.vibrated_fault import (SMALL_FAULT, detect_friction_drop, prepare_vibrated, masses, measure_friction, theory_frequencies,
+from granfault.fault.scene import BOTTOM
+from granfault.vibration.theory import capozza_f1
+from granfault.vibration.vibrated_fault import (SMALL_FAULT, detect_friction_drop, prepare_vibrated, masses, measure_friction, theory_frequencies,
                                       vibrate_bottom)
 
 

@@ -1,6 +1,14 @@
 """granfault: discrete-element simulations of granular faults and vibrated granular media.
 
 Units everywhere: grain mass m = 1, grain diameter d = 1, time sqrt(m/k_d) = 1.
+
+The shared parts sit at the top (:mod:`granfault.system`, :mod:`granfault.laws`,
+:mod:`granfault.contact`, :mod:`granfault.tables`, :mod:`granfault.sweep`,
+:mod:`granfault.errors`); each study is a subpackage holding its scene, protocol, analysis,
+plots and command line: :mod:`granfault.fault`, :mod:`granfault.replicas`,
+:mod:`granfault.endogenous`, :mod:`granfault.vibration`, :mod:`granfault.block`,
+:mod:`granfault.accuracy`, with :mod:`granfault.interop` (LAMMPS, OVITO files) and
+:mod:`granfault.cli` (the ``granfault`` command).
 """
 
 from importlib.metadata import PackageNotFoundError, version as _version
@@ -10,6 +18,7 @@ try:
 except PackageNotFoundError:  # running from a source tree without an install
     __version__ = "0.0.0+unknown"
 
+from granfault.contact import Contact  # noqa: E402
 from granfault.errors import (  # noqa: E402
     GranfaultError,
     InstabilityError,
@@ -18,6 +27,10 @@ from granfault.errors import (  # noqa: E402
     InvalidTypeError,
     SnapshotError,
 )
+from granfault.fault.scene import Fault, FaultParams  # noqa: E402
+from granfault.laws import Fixed, Free, Spring, Vibration  # noqa: E402
+from granfault.system import Body, System, run_many  # noqa: E402
+from granfault.vibration.bed import BedParams, ShakenBed  # noqa: E402
 
 __all__ = [
     "__version__",
@@ -27,12 +40,16 @@ __all__ = [
     "InvalidParameterError",
     "InvalidTypeError",
     "SnapshotError",
+    "run_many",
+    "Body",
+    "Contact",
+    "Fixed",
+    "Free",
+    "Spring",
+    "System",
+    "Vibration",
+    "Fault",
+    "FaultParams",
+    "BedParams",
+    "ShakenBed",
 ]
-
-from granfault.system import Body, Contact, Fixed, Free, Spring, System, Vibration, run_many  # noqa: E402
-from granfault.fault import Fault, FaultParams  # noqa: E402
-
-__all__ += ["run_many", "Body", "Contact", "Fixed", "Free", "Spring", "System", "Vibration", "Fault", "FaultParams"]
-from granfault.shaken_bed import BedParams, ShakenBed  # noqa: E402
-
-__all__ += ["BedParams", "ShakenBed"]

@@ -1,4 +1,5 @@
-"""The contact law's closed forms (MODEL.md §1), in Python for analysis and checks.
+"""The contact law: its parameters (:class:`Contact`) and closed forms (MODEL.md §1), in Python
+for analysis and checks.
 
 For a binary collision of effective mass m_eff on a spring k_n with dashpot m_eff γ_n:
 e = exp(−γ_n t_c / 2) and t_c = π / sqrt(k_n/m_eff − γ_n²/4). The engine derives γ_n from e the
@@ -8,6 +9,34 @@ same way (``granfault_core::contact``).
 from __future__ import annotations
 
 import math
+from dataclasses import asdict, dataclass
+
+__all__ = ["Contact", "contact_time", "gamma_n", "restitution_for"]
+
+
+@dataclass(frozen=True)
+class Contact:
+    """Parameters of the Hooke–Silbert contact law for one contact class.
+
+    kn : normal stiffness k_n (default 2000, review §2a).
+    kt : tangential stiffness k_t (default None → 2/7 k_n, LAMMPS's default — a choice).
+    restitution : normal restitution e in (0, 1] (default 0.8); γ_n is derived from it per
+        contact so a binary collision has exactly this e (a choice; see MODEL.md §1).
+    gamma_t : tangential damping γ_t (default 0, review §2a).
+    mu : Coulomb friction coefficient μ (default 0.2). μ = 0 removes the tangential history.
+    """
+
+    kn: float = 2000.0
+    kt: float | None = None
+    restitution: float = 0.8
+    gamma_t: float = 0.0
+    mu: float = 0.2
+
+    def to_dict(self) -> dict[str, float]:
+        d = asdict(self)
+        if d["kt"] is None:
+            d["kt"] = 2.0 / 7.0 * self.kn
+        return d
 
 
 def gamma_n(restitution: float, kn: float, meff: float) -> float:

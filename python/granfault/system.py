@@ -21,104 +21,24 @@ from __future__ import annotations
 import copy
 import os
 import warnings
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
 from granfault import _core
+from granfault.contact import Contact
 from granfault.errors import InvalidParameterError, InvalidTypeError
+from granfault.laws import Fixed, Free, Law, Vibration
+
+__all__ = ["AXES", "Body", "CoarseTimeStepWarning", "Scene", "System", "run_many"]
 
 AXES = ("x", "y", "z", "rotation")
 
 
 class CoarseTimeStepWarning(UserWarning):
     """dt resolves a contact with fewer than ~10 steps: results are accurate to a few percent."""
-
-
-@dataclass(frozen=True)
-class Contact:
-    """Parameters of the Hooke–Silbert contact law for one contact class.
-
-    kn : normal stiffness k_n (default 2000, review §2a).
-    kt : tangential stiffness k_t (default None → 2/7 k_n, LAMMPS's default — a choice).
-    restitution : normal restitution e in (0, 1] (default 0.8); γ_n is derived from it per
-        contact so a binary collision has exactly this e (a choice; see MODEL.md §1).
-    gamma_t : tangential damping γ_t (default 0, review §2a).
-    mu : Coulomb friction coefficient μ (default 0.2). μ = 0 removes the tangential history.
-    """
-
-    kn: float = 2000.0
-    kt: float | None = None
-    restitution: float = 0.8
-    gamma_t: float = 0.0
-    mu: float = 0.2
-
-    def to_dict(self) -> dict[str, float]:
-        d = asdict(self)
-        if d["kt"] is None:
-            d["kt"] = 2.0 / 7.0 * self.kn
-        return d
-
-
-@dataclass(frozen=True)
-class Fixed:
-    """The degree of freedom does not move."""
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"kind": "fixed"}
-
-
-@dataclass(frozen=True)
-class Vibration:
-    """Prescribed motion q(t) = base + velocity·t + amplitude·sin(2π·frequency·t + phase).
-
-    amplitude : A ≥ 0 (units of d); frequency : f ≥ 0 (cycles per unit time, not angular);
-    base : None → the body's initial coordinate; velocity : constant drift (default 0).
-    """
-
-    amplitude: float = 0.0
-    frequency: float = 0.0
-    base: float | None = None
-    phase: float = 0.0
-    velocity: float = 0.0
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"kind": "prescribed", **asdict(self)}
-
-
-@dataclass(frozen=True)
-class Spring:
-    """Drive spring F = k (anchor + velocity·(t − t_ref) − q).
-
-    k : stiffness (default 1 = k_d); velocity : speed of the far end (default 0);
-    anchor : None → the body's initial coordinate; t_ref : default 0.
-    """
-
-    k: float = 1.0
-    velocity: float = 0.0
-    anchor: float | None = None
-    t_ref: float = 0.0
-
-
-@dataclass(frozen=True)
-class Free:
-    """The degree of freedom moves under the contact forces plus an applied force.
-
-    force : constant applied force (or torque for ``rotation``), default 0.
-    spring : optional :class:`Spring` drive.
-    """
-
-    force: float = 0.0
-    spring: Spring | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        spring = None if self.spring is None else asdict(self.spring)
-        return {"kind": "free", "constant": float(self.force), "spring": spring, "pulses": []}
-
-
-Law = Fixed | Vibration | Free
 
 
 @dataclass

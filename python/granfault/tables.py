@@ -18,7 +18,11 @@ import numpy as np
 import polars as pl
 import pyarrow.parquet as pq
 
+from granfault.errors import InvalidParameterError, InvalidTypeError
+
 METADATA_KEY = b"granfault"
+
+__all__ = ["METADATA_KEY", "read_metadata", "read_parquet", "require_columns", "to_markdown", "write_parquet"]
 
 
 def _jsonable(value: Any) -> Any:
@@ -98,3 +102,15 @@ def to_markdown(df: pl.DataFrame, *, floatfmt: str = ".3g") -> str:
     lines = ["| " + " | ".join(df.columns) + " |", "|" + "---|" * len(df.columns)]
     lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in df.iter_rows()]
     return "\n".join(lines)
+
+
+def require_columns(df: pl.DataFrame, columns: tuple[str, ...], where: str, hint: str) -> None:
+    """Raise a clear error unless ``df`` is a polars DataFrame holding ``columns``.
+
+    ``where`` names the calling function, ``hint`` says how to get a suitable table.
+    """
+    if not isinstance(df, pl.DataFrame):
+        raise InvalidTypeError(f"{where}: expected a polars DataFrame, got {type(df)}")
+    missing = [c for c in columns if c not in df.columns]
+    if missing:
+        raise InvalidParameterError(f"{where}: the table lacks column(s) {missing}; {hint}")

@@ -1,0 +1,53 @@
+"""The ``granfault`` command line.
+
+Each study's ``cli`` module registers its own sub-commands through ``register_cli(subparsers)``; this
+file only assembles them, so a topic's options live next to the code they drive.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+__all__ = ["COMMAND_MODULES", "build_parser", "main"]
+
+#: Modules that contribute sub-commands, in the order ``granfault --help`` lists them.
+COMMAND_MODULES = (
+    "granfault.fault.cli",
+    "granfault.replicas.cli",
+    "granfault.endogenous.cli",
+    "granfault.vibration.cli",
+    "granfault.block.cli",
+    "granfault.accuracy.cli",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from granfault import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="granfault",
+        description="Discrete-element simulations of granular faults and vibrated granular media.",
+    )
+    parser.add_argument("--version", action="version", version=f"granfault {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register_cli(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from granfault.errors import GranfaultError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except GranfaultError as exc:
+        print(f"granfault: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

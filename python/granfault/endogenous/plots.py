@@ -1,0 +1,164 @@
+"""Figures of the endogenous oscillations (review Figs. 10–12) from the tables of
+:func:`granfault.endogenous.protocol.endogenous_scan` (see that module for their columns)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import polars as pl
+
+PI = math.pi
+
+
+def _save(fig, path: Path, paths: list[Path]) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    paths.append(path)
+
+
+def spectrum_figures(spectrum: pl.DataFrame, correlation: pl.DataFrame, out: Path, *,
+                     omega_marks: dict[str, float]) -> list[Path]:
+    """Fig. 10: contour map of log10 |Ĉ(t, ω)| (review's C, component ``xyz``), |Ĉ| at π, each
+    of ``omega_marks`` (label → ω) and 2π against t_s − t, C(t, t') at three leads, and the
+    lead-averaged spectrum of each component."""
+    from matplotlib.figure import Figure
+
+    paths: list[Path] = []
+    spec = spectrum.filter(pl.col("component") == "xyz").sort(["lead", "omega"])
+    leads = np.sort(spec["lead"].unique().to_numpy())
+    omegas = np.sort(spec["omega"].unique().to_numpy())
+    grid = spec.pivot(on="omega", index="lead", values="C_hat").sort("lead").drop("lead").to_numpy()
+
+    fig = Figure(figsize=(6, 4))
+    ax = fig.subplots()
+    cs = ax.contourf(omegas / PI, leads, np.log10(np.maximum(grid, 1e-6)), levels=20, cmap="viridis")
+    fig.colorbar(cs, ax=ax, label="log10 |Ĉ(t, ω)|")
+    for (label, w), ls in zip(omega_marks.items(), ("--", ":", "-.")):
+        ax.axvline(w / PI, color="w", ls=ls, lw=1, label=f"{label} = {w / PI:.2f}π")
+    ax.set_xlabel("ω / π")
+    ax.set_ylabel("t_s − t")
+    ax.set_xlim(0, 4)
+    ax.legend(fontsize=7)
+    _save(fig, out / "chat_map.png", paths)
+
+    fig = Figure(figsize=(6, 3.5))
+    ax = fig.subplots()
+    for w, label in ((PI, "ω = π"), *((w, k) for k, w in omega_marks.items()), (2 * PI, "ω = 2π")):
+        k = int(np.argmin(np.abs(omegas - w)))
+        ax.plot(leads, grid[:, k], "o-", ms=3, label=f"{label} ({omegas[k] / PI:.2f}π)")
+    ax.set_xlabel("t_s − t")
+    ax.set_ylabel("|Ĉ(t, ω)|")
+    ax.set_yscale("log")
+    ax.invert_xaxis()
+    ax.legend(fontsize=7)
+    _save(fig, out / "chat_vs_lead.png", paths)
+
+    corr = correlation.filter(pl.col("component") == "xyz")
+    fig = Figure(figsize=(9, 3))
+    axes = fig.subplots(1, 3, sharey=True)
+    for ax, lead in zip(axes, (leads[-1], leads[len(leads) // 2], leads[0])):
+        d = corr.filter(pl.col("lead") == lead)
+        ax.plot(d["t_prime"] - d["t"], d["C"], lw=0.8)
+        ax.set_title(f"t_s − t = {lead:g}", fontsize=9)
+        ax.set_xlabel("t' − t")
+    axes[0].set_ylabel("C(t, t')")
+    _save(fig, out / "correlation.png", paths)
+
+    fig = Figure(figsize=(7, 4))
+    axes = fig.subplots(2, 1, sharex=True)
+    for ax, (title, sel) in zip(axes, (("t_s − t > 20", pl.col("lead") > 20), ("t_s − t ≤ 20", pl.col("lead") <= 20))):
+        for comp in ("xyz", "z", "plate_x", "plate_z"):
+            m = (spectrum.filter(sel & (pl.col("component") == comp)).group_by("omega")
+                 .agg(pl.col("C_hat").mean()).sort("omega"))
+            if m.height:
+                ax.plot(m["omega"] / PI, m["C_hat"] / m["C_hat"].max(), lw=0.9, label=comp)
+        for w in omega_marks.values():
+            ax.axvline(w / PI, color="k", ls=":", lw=0.8)
+        ax.set_title(title, fontsize=9)
+        ax.set_ylabel("mean |Ĉ| / max")
+        ax.set_xlim(0, 4)
+    axes[0].legend(fontsize=7, ncol=4)
+    axes[1].set_xlabel("ω / π")
+    _save(fig, out / "spectrum_components.png", paths)
+    return paths
+
+
+def angle_figure(angles: pl.DataFrame, out: Path, *, grains: str = "backbone", reference: str = "global") -> list[Path]:
+    """Fig. 12: P(θ) at every lead of the perturbed replicas, unperturbed (left) and under P+
+    (right), beside the isotropic sin θ / 2."""
+    from matplotlib.figure import Figure
+
+    a = angles.filter((pl.col("grains") == grains) & (pl.col("reference") == reference))
+    kinds = [k for k in ("none", "P+") if k in a["perturbation"].unique().to_list()]
+    leads = sorted(a.filter(pl.col("perturbation") == kinds[-1])["lead"].unique().to_list(), reverse=True)
+    fig = Figure(figsize=(4.5 * len(kinds), 3.5))
+    axes = np.atleast_1d(fig.subplots(1, len(kinds), sharey=True))
+    for ax, kind in zip(axes, kinds):
+        for lead in leads:
+            d = a.filter((pl.col("perturbation") == kind) & ((pl.col("lead") - lead).abs() < 1e-6))
+            if d.height:
+                ax.errorbar(d["theta_deg"], d["p"], yerr=d["p_err"], fmt="o-", ms=3, label=f"t_s − t = {lead:g}")
+        ax.plot(d["theta_deg"], d["isotropic"], "k--", label="isotropic: sin θ / 2")
+        ax.set_title("unperturbed (V = 0)" if kind == "none" else "P+ at ω_AF, α = 0.05", fontsize=9)
+        ax.set_xlabel("θ [deg] (velocity vs z)")
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel(f"P(θ) [1/rad], {grains}, v − ⟨v⟩_{reference}")
+    paths: list[Path] = []
+    _save(fig, out / f"angles_{reference}.png", paths)
+    return paths
+
+
+def trajectory_figure(traj: pl.DataFrame, out: Path) -> list[Path]:
+    """Fig. 11: layer-relative displacements dx, dy, dz against t' − t of the chosen grains, one
+    row per lead; each grain's curves are centred on their mean."""
+    from matplotlib.figure import Figure
+
+    leads = sorted(traj["lead"].unique().to_list(), reverse=True)
+    fig = Figure(figsize=(10, 2.4 * len(leads)))
+    axes = np.atleast_2d(fig.subplots(len(leads), 3, sharex=True))
+    for row, lead in zip(axes, leads):
+        d = traj.filter(pl.col("lead") == lead)
+        for g in d["grain"].unique(maintain_order=True).to_list():
+            dg = d.filter(pl.col("grain") == g)
+            for ax, c in zip(row, ("dx", "dy", "dz")):
+                y = dg[c].to_numpy()
+                ax.plot(dg["t_rel"], y - y.mean(), lw=0.8, ls="-" if dg["role"][0] == "backbone" else "--",
+                        label=f"{g} ({dg['role'][0]})")
+        for ax, c in zip(row, ("x", "y", "z")):
+            ax.set_title(f"t_s − t = {lead:g}: {c} − layer", fontsize=9)
+        row[0].set_ylabel("displacement [d]")
+    axes[0, 0].legend(fontsize=6)
+    for ax in axes[-1]:
+        ax.set_xlabel("t' − t")
+    paths: list[Path] = []
+    _save(fig, out / "trajectories.png", paths)
+    return paths
+
+
+def orbit_figure(orbits: pl.DataFrame, out: Path, *, role: str = "backbone") -> list[Path]:
+    """Orbit orientation: P(θ) of the major axes of the ``role`` grains' orbits against z, per
+    lead, beside the isotropic sin θ (left); their flatness (right)."""
+    from matplotlib.figure import Figure
+
+    from granfault.endogenous.orbits import axis_histogram
+
+    d = orbits.filter(pl.col("role") == role)
+    fig = Figure(figsize=(9, 3.5))
+    a1, a2 = fig.subplots(1, 2)
+    for lead in sorted(d["lead"].unique().to_list(), reverse=True):
+        dl = d.filter(pl.col("lead") == lead)
+        h = axis_histogram(dl["theta_deg"].to_numpy())
+        a1.errorbar(h["theta_deg"], h["p"], yerr=h["p_err"], fmt="o-", ms=3, label=f"t_s − t = {lead:g}")
+        a2.hist(dl["flatness"].to_numpy(), bins=20, range=(0, 1), histtype="step", label=f"t_s − t = {lead:g}")
+    a1.plot(h["theta_deg"], h["isotropic"], "k--", label="isotropic: sin θ")
+    a1.set_xlabel("θ of the orbit's major axis vs z [deg]")
+    a1.set_ylabel(f"P(θ) [1/rad], {role}")
+    a2.set_xlabel("flatness sqrt(λ2/λ1) (0 line, 1 circle)")
+    a2.set_ylabel("grains")
+    a1.legend(fontsize=7)
+    a2.legend(fontsize=7)
+    paths: list[Path] = []
+    _save(fig, out / "orbits.png", paths)
+    return paths

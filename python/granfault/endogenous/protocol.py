@@ -1,0 +1,254 @@
+"""Endogenous acoustic oscillations (review §4c "Endogenous activation", §4d "Mechanisms").
+
+From a running fault, a replica with the drive stopped (V = 0) is branched at time t and sampled
+every ``sample_every`` steps over t' ∈ [t, t + window]: grain velocities, the top plate's
+velocity, and every ``snapshot_every`` samples the contacts (for the rattlers). Optionally the
+replica carries a perturbation (P+ of :mod:`granfault.replicas.protocol`) or records grain positions (for
+trajectories: per-grain positions are sampled only when asked).
+
+Per branch time (:func:`analyse`):
+
+- C(t, t') and |Ĉ(t, ω)| (:mod:`granfault.endogenous.velocity_correlation`) for four
+  *components*: ``xyz`` the review's C of the full grain velocities, ``z`` the vertical
+  components only (the standing wave of Eq. 4.1 is vertical), ``plate_x`` and ``plate_z`` the
+  top plate's velocity components (a check). Grain velocities are relative to the mean velocity
+  of their height layer (**choice**, see that module). The plate's C is normalised by its mean
+  square over the window, not by its value at t (**choice**: one component may vanish at t).
+- P(θ) of θ_i = angle(v_i, z) (:mod:`granfault.endogenous.velocity_angles`), pooled over the
+  samples every ``snapshot_every`` in t' ∈ [t, t + ANGLE_WINDOW] (**choice**: ANGLE_WINDOW = 10,
+  the duration τ of the P+ perturbation, so perturbed and unperturbed replicas are compared over
+  the time the perturbation acts; pooling gives ~20 × N angles, and the counting errors are
+  optimistic because successive samples are correlated). Two *references*: ``global`` (v minus
+  the mean grain velocity, which keeps the collective vertical motion a pressure pulse drives) and
+  ``layer`` (v relative to its layer). For all grains and for the backbone.
+- rattlers (:mod:`granfault.endogenous.rattlers`) by both criteria.
+
+:func:`endogenous_scan` runs this at branch times t_s − lead before a slip of a run directory
+and returns the tables (written as Parquet with metadata by ``granfault endogenous run``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import polars as pl
+
+from granfault.endogenous import rattlers as R
+from granfault.endogenous.velocity_angles import angle_histogram, velocity_angles
+from granfault.endogenous.velocity_correlation import autocorrelation, detrend, relative_to_layers, spectrum, \
+    spectral_peak
+from granfault.errors import InvalidParameterError
+
+#: Time span of pooled angles after the branch time (choice: τ of the P+ perturbation).
+ANGLE_WINDOW = 10.0
+#: Band searched for the measured ω_AF, rad per time unit.
+PEAK_BAND = (0.5 * math.pi, 10 * math.pi)
+#: Largest lead t_s − t of the branch times averaged for the measured ω_AF (choice: the review
+#: sees the AF peak build up near slips).
+PEAK_LEADS = 20.0
+COMPONENTS = ("xyz", "z", "plate_x", "plate_z")
+
+
+@dataclass
+class VelocityRecord:
+    """A sampled V = 0 replica.
+
+    ``t0`` branch time; ``t`` (n,) sample times; ``v`` (n, N, 3) grain velocities; ``z0`` (N,)
+    grain heights at t0; ``plate_v`` (n, 3) top-plate velocity; ``snapshots`` (K,) sample indices
+    of the contact snapshots, ``held`` (K, N) and ``contacts`` (K, N) their held masks and touching
+    counts; ``positions`` (n, N, 3) unwrapped, or None; ``perturbation`` its kind or "none".
+    """
+
+    t0: float
+    t: np.ndarray
+    v: np.ndarray
+    z0: np.ndarray
+    plate_v: np.ndarray
+    snapshots: np.ndarray
+    held: np.ndarray
+    contacts: np.ndarray
+    positions: np.ndarray | None = None
+    perturbation: str = "none"
+
+
+def _positive_int(value: Any, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise InvalidParameterError(f"invalid parameter `{name}`: an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def sample_velocities(fault, *, window: float = 40.0, sample_every: int = 4, snapshot_every: int = 25,
+                      positions: bool = False, perturbation=None, threads: int = 1) -> VelocityRecord:
+    """Branch a V = 0 replica at the fault's time and sample it (the fault is not advanced).
+
+    window : time span sampled (default 40 — a choice: ~25 periods at ω_AF ≈ 1.3π, resolution
+        2π/40 = 0.05π).
+    sample_every : steps between samples (default 4 = 0.02 time units: resolves ω up to ~157).
+    snapshot_every : samples between contact snapshots (default 25 = 0.5 time units).
+    positions : also record unwrapped grain positions (default False).
+    perturbation : a :class:`granfault.replicas.protocol.Perturbation` applied from the branch time, or None.
+    """
+    from granfault.fault.scene import BOTTOM, TOP
+    from granfault.replicas.protocol import branch
+
+    if not (isinstance(window, (int, float)) and math.isfinite(window) and window > 0):
+        raise InvalidParameterError(f"invalid parameter `window`: must be > 0, got {window}")
+    sample_every = _positive_int(sample_every, "sample_every")
+    snapshot_every = _positive_int(snapshot_every, "snapshot_every")
+    rep = branch(fault)
+    rep.threads = threads
+    if perturbation is not None:
+        perturbation.apply(rep)
+    n = int(round(window / (fault.dt * sample_every))) + 1
+    ng = rep.n_particles
+    t, v, pv = np.empty(n), np.empty((n, ng, 3)), np.empty((n, 3))
+    pos = np.empty((n, ng, 3)) if positions else None
+    z0 = rep.positions()[:, 2] - rep.body(BOTTOM)["pos"][2]
+    snaps, held, counts = [], [], []
+    for k in range(n):
+        if k:
+            rep.steps(sample_every)
+        t[k], v[k], pv[k] = rep.time, rep.velocities(), rep.body(TOP)["vel"]
+        if pos is not None:
+            pos[k] = rep.positions(unwrapped=True)
+        if k % snapshot_every == 0:
+            c = rep.contacts()
+            snaps.append(k)
+            held.append(R.held(c, ng))
+            counts.append(R.contact_counts(c, ng))
+    return VelocityRecord(t0=fault.time, t=t, v=v, z0=z0, plate_v=pv, snapshots=np.array(snaps),
+                          held=np.array(held), contacts=np.array(counts), positions=pos,
+                          perturbation="none" if perturbation is None else perturbation.kind)
+
+
+def correlations(rec: VelocityRecord) -> dict[str, np.ndarray]:
+    """C(t, t') of each of :data:`COMPONENTS` (see the module doc)."""
+    vl = relative_to_layers(rec.v, rec.z0)
+    out = {"xyz": autocorrelation(vl), "z": autocorrelation(vl[:, :, 2:3])}
+    for name, a in (("plate_x", 0), ("plate_z", 2)):
+        p = rec.plate_v[:, a]
+        ms = float(np.mean(p * p))
+        out[name] = p[0] * p / ms if ms > 0 else np.zeros_like(p)
+    return out
+
+
+def angle_tables(rec: VelocityRecord, backbone: np.ndarray, *, bins: int = 18) -> pl.DataFrame:
+    """P(θ) pooled over the snapshots in [t, t + ANGLE_WINDOW], for all grains and the backbone,
+    with velocities relative to the global mean and to their layer."""
+    k = rec.snapshots[rec.t[rec.snapshots] <= rec.t0 + ANGLE_WINDOW + 1e-9]
+    refs = {"global": rec.v[k] - rec.v[k].mean(axis=1, keepdims=True), "layer": relative_to_layers(rec.v[k], rec.z0)}
+    parts = []
+    for ref, v in refs.items():
+        for grains, mask in (("all", np.ones(len(backbone), bool)), ("backbone", backbone)):
+            parts.append(angle_histogram(velocity_angles(v[:, mask]), bins=bins).with_columns(
+                pl.lit(grains).alias("grains"), pl.lit(ref).alias("reference")))
+    return pl.concat(parts).with_columns(pl.lit(rec.t0).alias("t"), pl.lit(rec.perturbation).alias("perturbation"))
+
+
+def analyse(rec: VelocityRecord, *, lead: float, omegas: np.ndarray, bins: int = 18) -> dict[str, pl.DataFrame]:
+    """The tables of one branch time: correlation, spectrum, angles, rattlers (module doc)."""
+    h = float(rec.t[1] - rec.t[0]) if len(rec.t) > 1 else 1.0
+    corr, spec = [], []
+    for comp, c in correlations(rec).items():
+        om, amp = spectrum(detrend(c), h, omegas=omegas)
+        corr.append(pl.DataFrame({"t_prime": rec.t, "C": c}).with_columns(pl.lit(comp).alias("component")))
+        spec.append(pl.DataFrame({"omega": om, "C_hat": amp}).with_columns(pl.lit(comp).alias("component")))
+    old = R.rattlers_by_contacts(rec.contacts.mean(axis=0))
+    new = R.rattlers_by_holding(rec.held)
+    stamp = [pl.lit(rec.t0).alias("t"), pl.lit(float(lead)).alias("lead")]
+    return {
+        "correlation": pl.concat(corr).with_columns(stamp),
+        "spectrum": pl.concat(spec).with_columns(stamp),
+        "angles": angle_tables(rec, ~new, bins=bins).with_columns(pl.lit(float(lead)).alias("lead")),
+        "rattlers": pl.DataFrame([{"t": rec.t0, "lead": float(lead), "perturbation": rec.perturbation,
+                                   "fraction_contacts": float(old.mean()), "fraction_held": float(new.mean()),
+                                   "held_mean": float(rec.held.mean()),
+                                   "mean_contacts": float(rec.contacts.mean()), "n_grains": len(new)}]),
+    }
+
+
+def measured_peaks(spec: pl.DataFrame, *, max_lead: float = PEAK_LEADS, band=PEAK_BAND) -> dict[str, float]:
+    """Per component: the ω of the peak of |Ĉ| averaged over the branch times with lead ≤
+    ``max_lead`` (default 20), searched in ``band`` (default 0.5π–10π); NaN without a peak."""
+    out = {}
+    near = spec.filter(pl.col("lead") <= max_lead)
+    for comp in COMPONENTS:
+        mean = near.filter(pl.col("component") == comp).group_by("omega").agg(pl.col("C_hat").mean()).sort("omega")
+        out[comp] = (spectral_peak(mean["omega"].to_numpy(), mean["C_hat"].to_numpy(), band=band)
+                     if mean.height else float("nan"))
+    return out
+
+
+def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], perturbed_leads: Sequence[float] = (20.0, 5.0),
+                    trajectory_leads: Sequence[float] = (), omega_p: float | None = None, alpha_p: float = 0.05,
+                    window: float = 40.0, sample_every: int = 4, omegas: np.ndarray | None = None,
+                    threads: int = 1, progress: bool = True) -> dict[str, Any]:
+    """V = 0 replicas branched at t_s − lead before slip ``slip`` of a run directory.
+
+    leads : t_s − t of the unperturbed replicas (C, Ĉ, P(θ), rattlers).
+    perturbed_leads : where a second replica gets P+ (α = ``alpha_p``, default 0.05; ω =
+        ``omega_p``, default Eq. 4.1 of the run's W and k_n; τ = 10) for P(θ) (default 20 and 5).
+    trajectory_leads : where grain positions are recorded too (default none), for the tables
+        ``trajectories`` (:mod:`granfault.endogenous.trajectories`; the grains are chosen at the
+        largest of these leads and followed at all of them) and ``orbits`` (every grain's orbit
+        axes, :mod:`granfault.endogenous.orbits`).
+    Returns the tables of :func:`analyse` concatenated over the leads (angles and rattlers of the
+    perturbed replicas too), ``trajectories`` and ``orbits`` when asked, ``omega_af`` (per component,
+    :func:`measured_peaks`), ``omega_p``, ``alpha_p`` and the slip.
+    """
+    from granfault.replicas.response import omega_af_eq41
+    from granfault.fault.scene import params_from_dict
+    from granfault.replicas.protocol import branch_from_bytes, periodic
+    from granfault.replicas.scan import branch_times, slip_info, states_from_run
+    from granfault.tables import read_parquet
+
+    slips = read_parquet(Path(run_dir) / "slips.parquet")[0]
+    info_slip = slip_info(slips, slip)
+    all_leads = sorted({float(x) for x in (*leads, *perturbed_leads, *trajectory_leads)})
+    times = branch_times(info_slip["t_s"], all_leads)
+    points, info = states_from_run(run_dir, times, threads=threads, progress=progress)
+    params = params_from_dict(info["params"])
+    if omega_p is None:
+        omega_p = omega_af_eq41(width=params.width, kn=params.kn)
+    pplus = periodic("P+", alpha=alpha_p, omega=omega_p)
+    om = np.linspace(0.05, 12 * math.pi, 480) if omegas is None else np.asarray(omegas, dtype=float)
+    parts: dict[str, list[pl.DataFrame]] = {"correlation": [], "spectrum": [], "angles": [], "rattlers": []}
+    traj: dict[float, VelocityRecord] = {}
+    near = lambda x, xs: any(abs(x - y) < 1e-6 for y in xs)  # noqa: E731
+    for k, bp in enumerate(points):
+        lead = info_slip["t_s"] - bp.t
+        lead_key = min(all_leads, key=lambda x: abs(x - lead))
+        fault = branch_from_bytes(bp.state, params, info["preparation"], stop_drive=False)
+        runs = [(None, near(lead_key, trajectory_leads))] if near(lead_key, (*leads, *trajectory_leads)) else []
+        if near(lead_key, perturbed_leads):
+            runs.append((pplus, False))
+        for pert, with_pos in runs:
+            rec = sample_velocities(fault, window=window, sample_every=sample_every, positions=with_pos,
+                                    perturbation=pert, threads=threads)
+            tabs = analyse(rec, lead=lead, omegas=om)
+            names = ("angles", "rattlers") if pert is not None or not near(lead_key, leads) else tuple(parts)
+            for name in names:
+                parts[name].append(tabs[name])
+            if with_pos:
+                traj[lead_key] = rec
+        if progress:
+            print(f"\rgranfault: branch {k + 1}/{len(points)} (t = {bp.t:.1f})", end="", flush=True)
+    if progress:
+        print()
+    out: dict[str, Any] = {name: pl.concat(dfs) for name, dfs in parts.items() if dfs}
+    out["omega_af"] = measured_peaks(out["spectrum"]) if "spectrum" in out else {}
+    if traj:
+        from granfault.endogenous.trajectories import choose_grains, orbits, trajectories
+
+        far = traj[max(traj)]
+        grains = choose_grains(far.positions[0], ~R.rattlers_by_holding(far.held), lx=params.lx, ly=params.ly)
+        out["trajectories"] = pl.concat([trajectories(rec, grains, lead=lead, backbone=~R.rattlers_by_holding(rec.held))
+                                         for lead, rec in sorted(traj.items())])
+        out["orbits"] = pl.concat([orbits(rec, lead=lead, backbone=~R.rattlers_by_holding(rec.held))
+                                   for lead, rec in sorted(traj.items())])
+    out.update(omega_p=float(omega_p), alpha_p=float(alpha_p), slip=info_slip)
+    return out

@@ -1,0 +1,143 @@
+"""The executor of every scan: run one task per grid point, locally or on a Dask cluster.
+
+:func:`sweep` calls ``task(*args)`` for each ``args`` of a list and returns the results in the
+order of the list, whatever ran them:
+
+* ``workers=1`` (default), no client: in this process, one task after the other (a task may
+  itself use several engine threads, e.g. :func:`granfault.run_many` over replicas);
+* ``workers=N > 1``: a pool of N worker processes on this machine (started with ``spawn``, so a
+  script that sweeps with workers must guard its entry point with ``if __name__ == "__main__":``);
+* ``client=``: a ``distributed.Client`` (``pip install granfault[dask]``; :func:`dask_client`
+  makes one), one Dask task per point.
+
+A task receives plain data (state bytes, parameter dicts, numbers: never a live simulation) and
+the engine is deterministic whatever the thread count, so every backend gives the same results
+bit for bit, hence the same table rows in the same order. ``progress=True`` shows one refreshed
+line on stderr (points done, elapsed time, ETA).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import as_completed as pool_completed
+from typing import Any, Callable, Sequence, TypeVar
+
+from granfault.errors import InvalidParameterError, InvalidTypeError
+
+__all__ = ["close_client", "dask_client", "sweep"]
+
+T = TypeVar("T")
+
+
+def sweep(task: Callable[..., T], argsets: Sequence[Sequence[Any]], *, workers: int = 1, client: Any = None,
+          progress: bool = False, label: str = "points", weights: Sequence[float] | None = None) -> list[T]:
+    """``[task(*args) for args in argsets]``, run in this process, a process pool or on Dask.
+
+    Parameters
+    ----------
+    task : callable
+        A module-level function (picklable: it is shipped to the workers by reference).
+    argsets : sequence of tuples
+        The arguments of each call; plain, picklable data.
+    workers : int
+        Local worker processes (default 1: run in this process, in order).
+    client : distributed.Client, optional
+        Run on this Dask client instead (``workers`` must then be 1).
+    progress : bool
+        Show a progress line on stderr (default False).
+    label : str
+        What a unit of work is called on the progress line (default ``"points"``).
+    weights : sequence of float, optional
+        Units of work per call for the progress line (default 1 each, e.g. replicas per
+        branch point).
+
+    Returns the results in the order of ``argsets``. The first exception a task raises is
+    raised here; the calls not yet started are cancelled.
+
+    Example::
+
+        >>> from granfault.sweep import sweep
+        >>> sweep(pow, [(2, 3), (3, 2)])
+        [8, 9]
+    """
+    from granfault.cli.progress import Progress
+
+    calls = [tuple(a) for a in argsets]
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InvalidParameterError(f"invalid parameter `workers`: expected an integer >= 1, got {workers!r}")
+    if client is not None and workers != 1:
+        raise InvalidParameterError("invalid parameter `workers`: give local workers or a Dask client, not both")
+    if not callable(task):
+        raise InvalidTypeError(f"invalid argument `task`: expected a function, got {type(task)}")
+    units = [1.0] * len(calls) if weights is None else [float(w) for w in weights]
+    if len(units) != len(calls):
+        raise InvalidParameterError(f"invalid parameter `weights`: {len(units)} weights for {len(calls)} calls")
+    results: list[Any] = [None] * len(calls)
+    bar = Progress(sum(units), label=label, enabled=bool(progress))
+    done = 0.0
+
+    def finish(k: int, value: Any) -> None:
+        nonlocal done
+        results[k] = value
+        done += units[k]
+        bar.update(done)
+
+    if client is not None:
+        from distributed import as_completed
+
+        futures = {client.submit(task, *args, pure=False): k for k, args in enumerate(calls)}
+        try:
+            for fut in as_completed(list(futures)):
+                finish(futures[fut], fut.result())
+        except BaseException:
+            client.cancel(list(futures))
+            raise
+    elif workers == 1 or len(calls) <= 1:
+        for k, args in enumerate(calls):
+            finish(k, task(*args))
+    else:
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(calls)), mp_context=multiprocessing.get_context("spawn"))
+        try:
+            pending = {pool.submit(task, *args): k for k, args in enumerate(calls)}
+            for fut in pool_completed(pending):
+                finish(pending[fut], fut.result())
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+    bar.close()
+    return results
+
+
+def dask_client(address: str | None = None, *, n_workers: int = 2) -> Any:
+    """A ``distributed.Client``: to ``address``, or (None / ``"local"``) to a new ``LocalCluster``
+    of ``n_workers`` single-threaded worker processes (default 2). Close it with
+    :func:`close_client` when done.
+
+    Example::
+
+        client = dask_client("local", n_workers=2)
+        try:
+            rows = sweep(task, argsets, client=client)
+        finally:
+            close_client(client)
+    """
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise InvalidParameterError(
+            "a Dask scan needs the `distributed` package: pip install 'granfault[dask]'") from None
+    if address in (None, "local"):
+        cluster = LocalCluster(n_workers=int(n_workers), threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        return Client(cluster)
+    return Client(address)
+
+
+def close_client(client: Any) -> None:
+    """Close a client of :func:`dask_client` and, if it started one, its local cluster (None: nothing)."""
+    if client is None:
+        return
+    cluster = getattr(client, "cluster", None)
+    client.close()
+    if cluster is not None:
+        cluster.close()
