@@ -25,11 +25,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+from lammps_runner import run_lammps
 
 import granfault as gf
-from granfault.interop import lammps
 from granfault.contact import gamma_n, restitution_for
 from granfault.fault.scene import TOP, FaultParams
+from granfault.interop import lammps
 
 
 def lammps_equivalent(fault: gf.Fault, track_energy: bool | None = None) -> tuple[gf.Fault, float]:
@@ -109,7 +110,7 @@ def compare(fault: gf.Fault, bare: gf.Fault, gamma: float, steps: int, work: Pat
     out = {"N_spheres": fault.n_spheres, "N_grains": fault.n_particles}
     for ranks in (1, 2):
         t0 = _ticks()
-        run = lammps.run_lammps(script, work / f"r{ranks}", ranks=ranks)
+        run = run_lammps(script, work / f"r{ranks}", ranks=ranks)
         out[f"steal_lammps_{ranks}"] = _steal(t0)
         out[f"lammps_{ranks}"] = run.particle_steps_per_second
         if ranks == 1:

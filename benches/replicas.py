@@ -104,8 +104,10 @@ def lammps_replica_seconds(fault, steps: int, repeats: int = 3) -> float:
     import tempfile
     from pathlib import Path
 
-    from granfault.interop import lammps
+    from lammps_runner import run_lammps
+
     from granfault.contact import gamma_n
+    from granfault.interop import lammps
 
     p = fault.params
     with tempfile.TemporaryDirectory() as tmp:
@@ -119,7 +121,7 @@ def lammps_replica_seconds(fault, steps: int, repeats: int = 3) -> float:
         best = float("inf")
         for k in range(repeats):
             w = time.perf_counter()
-            lammps.run_lammps(script, work / f"r{k}")
+            run_lammps(script, work / f"r{k}")
             best = min(best, time.perf_counter() - w)
     return best
 
