@@ -29,7 +29,7 @@ def sample(rep, n: int, every: int):
     v, pv = np.empty((n, rep.n_particles, 3)), np.empty((n, 3))
     for k in range(n):
         rep.steps(every)
-        v[k], pv[k] = rep.velocities(), rep.body(TOP)["vel"]
+        v[k], pv[k] = rep.velocities(), rep.body(TOP).vel
     return v, pv
 
 
@@ -49,14 +49,15 @@ def main() -> None:
     for t in a.times:
         data = (Path(a.run) / "branch_states" / f"t{t:.6f}.gfs").read_bytes()
         rep = branch_from_bytes(data, params, info["preparation"], threads=1)
-        z = rep.positions()[:, 2] - rep.body(BOTTOM)["pos"][2]
+        z = rep.positions()[:, 2] - rep.body(BOTTOM).pos[2]
         bins = np.minimum((5 * (z - z.min()) / np.ptp(z)).astype(int), 4)
         v, pv = sample(rep, n, every)
         step = branch_from_bytes(data, params, info["preparation"], threads=1)
         step.set_pressure(1.02 * params.pressure)
         _, pv_step = sample(step, n, every)
         w = np.hanning(n)
-        for what, series in (("plate_vx", pv[:, 0]), ("plate_vz", pv[:, 2]), ("plate_vz_after_2pc_step", pv_step[:, 2])):
+        for what, series in (("plate_vx", pv[:, 0]), ("plate_vz", pv[:, 2]),
+                             ("plate_vz_after_2pc_step", pv_step[:, 2])):
             o, amp = spectrum(detrend(series), h, omegas=om)
             peak = spectral_peak(o, amp, band=BAND)
             e = np.exp(-1j * peak * np.arange(n) * h) * w

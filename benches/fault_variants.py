@@ -4,7 +4,8 @@
                                      [--instructions]
 
 One fault at the paper defaults (L × L × W = 10) is prepared once; every variant starts from its
-state and runs the same steps on 1 and 2 threads (best of ``--repeats`` rounds in which the variants run in turn, wall clock):
+state and runs the same steps on 1 and 2 threads (best of ``--repeats`` rounds in which the variants
+run in turn, wall clock):
 
 - ``full``: the Fault as `granfault run fault` runs it (friction, energy books, all recorder
   groups every 20 steps);
@@ -39,7 +40,7 @@ import granfault as gf
 from granfault.fault.scene import FaultParams
 
 sys.path.insert(0, str(Path(__file__).parent))
-from fault_vs_lammps import _bodies, _steal, _ticks  # noqa: E402  (the same System rebuild; steal time)
+from fault_vs_lammps import _bodies, _steal, _ticks
 
 
 def rebuilt(fault: gf.Fault, *, mu: float | None = None, rotation: bool | None = None,
@@ -97,15 +98,17 @@ def _instructions(path: str, steps: int) -> int:
     """Instructions inside the engine's stepping of a process that restores the pickled fault
     and runs ``steps`` steps (callgrind)."""
     env = {**os.environ, "PYTHONHASHSEED": "0", "POLARS_MAX_THREADS": "1", "RAYON_NUM_THREADS": "1"}
-    out = subprocess.run(["valgrind", "--tool=callgrind", f"--toggle-collect={_ENGINE_STEPS}", "--callgrind-out-file=/dev/null",
-                          sys.executable, "-c", _COUNT, path, str(steps)], capture_output=True, text=True, check=True, env=env)
+    out = subprocess.run(["valgrind", "--tool=callgrind", f"--toggle-collect={_ENGINE_STEPS}",
+                          "--callgrind-out-file=/dev/null", sys.executable, "-c", _COUNT, path, str(steps)],
+                         capture_output=True, text=True, check=True, env=env)
     n = int(re.search(r"Collected : (\d+)", out.stderr).group(1))
     if n == 0:
         raise RuntimeError(f"no instructions counted inside {_ENGINE_STEPS}: was it renamed or inlined?")
     return n
 
 
-def instructions_per_particle_step(faults: dict[str, gf.Fault], steps: tuple[int, int] = (300, 900)) -> dict[str, float]:
+def instructions_per_particle_step(faults: dict[str, gf.Fault],
+                                   steps: tuple[int, int] = (300, 900)) -> dict[str, float]:
     """Instructions per particle-step of each fault on 1 thread (two valgrind runs each, two at a
     time)."""
     with tempfile.TemporaryDirectory() as tmp:

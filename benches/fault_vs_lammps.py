@@ -37,8 +37,8 @@ def lammps_equivalent(fault: gf.Fault, track_energy: bool | None = None) -> tupl
     """A copy of ``fault`` whose grain–plate e matches LAMMPS's single γ_n; returns (copy, γ_n).
     ``track_energy``: energy books on or off in the copy (default: as in ``fault``)."""
     p = fault.params
-    gamma = gamma_n(p.restitution, p.kn, 0.5)
-    e_wall = restitution_for(gamma, p.kn, 1.0)
+    gamma = gamma_n(p.kn, 0.5, p.restitution)
+    e_wall = restitution_for(p.kn, 1.0, gamma)
     sim = fault.clone()
     cfg = sim.config
     cfg["grain_body"]["restitution"] = e_wall
@@ -56,19 +56,9 @@ def _bodies(sim: gf.System) -> list[gf.Body]:
     sph = sim.sphere_bodies()
     bodies = []
     for b in range(sim.n_bodies):
-        laws = {ax: _law(sim.law(b, ax)) for ax in ("x", "y", "z")}
-        bodies.append(gf.Body(pos[sph == b], mass=sim.body(b)["mass"], **laws))
+        laws = {ax: sim.law(b, ax) for ax in ("x", "y", "z")}
+        bodies.append(gf.Body(pos[sph == b], mass=sim.body(b).mass, **laws))
     return bodies
-
-
-def _law(d: dict):
-    if d["kind"] == "fixed":
-        return gf.Fixed()
-    if d["kind"] == "free":
-        s = d["spring"]
-        spring = None if s is None else gf.Spring(k=s["k"], velocity=s["velocity"], anchor=s["anchor"], t_ref=s["t_ref"])
-        return gf.Free(force=d["constant"], spring=spring)
-    raise ValueError(d)
 
 
 def _ticks() -> tuple[float, float]:
@@ -97,7 +87,8 @@ def run_granfault(fault: gf.Fault, steps: int, threads: int, every: int) -> tupl
     sim.steps(steps)
     wall = time.perf_counter() - t0
     r = sim.recorded()
-    return sim.n_spheres * steps / wall, np.column_stack([r["body1.x"], r["body1.z"], r["contacts_gg"] + r["contacts_gb"]])
+    trajectory = np.column_stack([r["body1.x"], r["body1.z"], r["contacts_gg"] + r["contacts_gb"]])
+    return sim.n_spheres * steps / wall, trajectory
 
 
 def compare(fault: gf.Fault, bare: gf.Fault, gamma: float, steps: int, work: Path, every: int) -> dict:
@@ -125,8 +116,8 @@ def compare(fault: gf.Fault, bare: gf.Fault, gamma: float, steps: int, work: Pat
     _, ours = run_granfault(fault, 2000, 1, every)
     k = min(len(ours), len(lmp_traj) - 1)
     lmp = lmp_traj[1:k + 1]
-    x0_l, x0_g = lmp_traj[0, 0], fault.body(TOP)["pos"][0]
-    out["max_dz_plate"] = float(np.abs((ours[:k, 1] - fault.body(TOP)["pos"][2]) - (lmp[:, 1] - lmp_traj[0, 1])).max())
+    x0_l, x0_g = lmp_traj[0, 0], fault.body(TOP).pos[0]
+    out["max_dz_plate"] = float(np.abs((ours[:k, 1] - fault.body(TOP).pos[2]) - (lmp[:, 1] - lmp_traj[0, 1])).max())
     out["max_dx_plate"] = float(np.abs((ours[:k, 0] - x0_g) - (lmp[:, 0] - x0_l)).max())
     out["contacts_granfault"] = float(ours[k - 1, 2])
     out["contacts_lammps"] = float(lmp[-1, 2])
@@ -158,13 +149,15 @@ def main(argv=None) -> int:
              f"{'bare 1':>10} {'bare 2':>10} {'gf1/L1':>7} {'gf2/L2':>7} {'bare1/L1':>8} {'bare2/L2':>8} "
              f"{'gf2/gf1':>7} {'|dz|max':>8} {'|dx|max':>8} {'contacts gf/lmp':>16}  steal% L1/L2/gf1/gf2"]
     for r in rows:
-        lines.append(f"{r['L']:4.0f} {r['N_grains']:7d} {r['N_spheres']:8d} {r['lammps_1']:10.3e} {r['lammps_2']:10.3e} "
+        lines.append(f"{r['L']:4.0f} {r['N_grains']:7d} {r['N_spheres']:8d} "
+                     f"{r['lammps_1']:10.3e} {r['lammps_2']:10.3e} "
                      f"{r['granfault_1']:10.3e} {r['granfault_2']:10.3e} {r['bare_1']:10.3e} {r['bare_2']:10.3e} "
                      f"{r['granfault_1'] / r['lammps_1']:7.2f} {r['granfault_2'] / r['lammps_2']:7.2f} "
                      f"{r['bare_1'] / r['lammps_1']:8.2f} {r['bare_2'] / r['lammps_2']:8.2f} "
                      f"{r['granfault_2'] / r['granfault_1']:7.2f} {r['max_dz_plate']:8.1e} {r['max_dx_plate']:8.1e} "
                      f"{r['contacts_granfault']:7.0f}/{r['contacts_lammps']:<7.0f}  "
-                     + "/".join(f"{r[k]:.0f}" for k in ("steal_lammps_1", "steal_lammps_2", "steal_granfault_1", "steal_granfault_2")))
+                     + "/".join(f"{r[k]:.0f}" for k in ("steal_lammps_1", "steal_lammps_2",
+                                                          "steal_granfault_1", "steal_granfault_2")))
     text = "\n".join(lines)
     print(text)
     out = Path(args.out)

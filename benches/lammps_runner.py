@@ -61,7 +61,7 @@ class LammpsRun:
         Sum of atoms x steps over all runs divided by ``loop_time``.
     log_path : pathlib.Path or None
         The log file parsed.
-    
+
     Example: ``run = run_lammps(script, "work"); run.thermo.select("Time", "v_xtop")``.
     """
 
@@ -99,7 +99,7 @@ def parse_log(text, log_path=None):
     (``Per MPI rank memory ...``, older LAMMPS ``Memory usage per processor ...``) to
     ``Loop time``; lines that are not numeric rows of the header's width (warnings) are
     skipped. Raises LammpsError if the log holds no completed run.
-    
+
     Parameters
     ----------
     text : str
@@ -153,7 +153,7 @@ def find_lammps(lmp=None):
     ``lmp`` (path or name) if given, else ``$GRANFAULT_LAMMPS``, else the first of
     :data:`LAMMPS_NAMES` on PATH (Debian's ``lammps`` package installs ``lmp``).
     Raises LammpsNotFoundError if none exists.
-    
+
     Example: ``find_lammps()`` → ``'/usr/bin/lmp'`` with Debian's lammps package installed;
     ``find_lammps("lmp_mpi")`` looks for that name only.
     """
@@ -205,7 +205,7 @@ def run_lammps(script_text, workdir, *, ranks=1, lmp=None, timeout=None):
 
     Returns a :class:`LammpsRun`. Raises LammpsNotFoundError if LAMMPS (or mpirun) is
     missing and LammpsError, with the log tail, if LAMMPS fails or times out.
-    
+
     Example (needs LAMMPS)::
 
         >>> import os, tempfile
@@ -213,7 +213,7 @@ def run_lammps(script_text, workdir, *, ranks=1, lmp=None, timeout=None):
         >>> work = tempfile.mkdtemp()
         >>> write_data(os.path.join(work, "fault.data"), **demo_fault())   # doctest: +SKIP
         >>> script = fault_input_script("fault.data", steps=200, dt=5e-3, kn=2000.0, kt=571.4,
-        ...     gamma_n=gamma_n_from_restitution(0.8, 2000.0, 0.5), gamma_t=0.0, mu=0.2, pressure=1.0,
+        ...     gamma_n=gamma_n_from_restitution(2000.0, 0.5, 0.8), gamma_t=0.0, mu=0.2, pressure=1.0,
         ...     lx=10.0, ly=10.0, k_drive=1.0, v_drive=0.01)                  # doctest: +SKIP
         >>> run_lammps(script, work).thermo.height                           # doctest: +SKIP
         3

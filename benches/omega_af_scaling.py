@@ -22,9 +22,9 @@ from pathlib import Path
 import polars as pl
 
 import granfault as gf
+from granfault.fault.scene import FaultParams
 from granfault.replicas import protocol as R
 from granfault.replicas.response import omega_af_eq41, peak_frequency
-from granfault.fault.scene import FaultParams
 from granfault.tables import write_parquet
 
 OUT = Path(__file__).parent / "results"
@@ -42,7 +42,8 @@ def main() -> None:
                         relax_time=30.0, seed=1)
         t0 = time.perf_counter()
         f = R.branch(gf.Fault.from_params(p, threads=2))  # drive stopped
-        f.run(until=max(SETTLE, 10.0 * width))  # let the freshly prepared packing settle: its slow relaxation hides the line
+        # let the freshly prepared packing settle: its slow relaxation hides the line
+        f.run(until=max(SETTLE, 10.0 * width))
         spec = R.ringing_spectrum(f, alpha=0.01, window=40.0, sample_every=max(1, round(0.02 / dt)), threads=2)
         w_meas = peak_frequency(spec["omega"], spec["power"], band=(0.3, 80.0))
         w_eq = omega_af_eq41(width=width, kn=kn)
@@ -63,7 +64,8 @@ def main() -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(4.5, 4))
-    for label, sel, mk in (("W varied (k_n = 2000)", df["kn"] == 2000, "s"), ("k_n varied (W = 10)", df["width"] == 10, "o")):
+    for label, sel, mk in (("W varied (k_n = 2000)", df["kn"] == 2000, "s"),
+                           ("k_n varied (W = 10)", df["width"] == 10, "o")):
         g = df.filter(sel)
         ax.plot(g["omega_af_eq41"] / math.pi, g["omega_af_measured"] / math.pi, mk, mfc="none", ms=8, label=label)
     lim = [0.2, 6]

@@ -24,8 +24,8 @@ import platform
 import time
 
 import granfault as gf
-from granfault.replicas import protocol as R
 from granfault.fault.scene import FaultParams
+from granfault.replicas import protocol as R
 
 
 def main() -> None:
@@ -115,7 +115,7 @@ def lammps_replica_seconds(fault, steps: int, repeats: int = 3) -> float:
         lammps.export_system(fault, work / "state.data")
         script = lammps.fault_input_script(
             str((work / "state.data").resolve()), steps=steps, dt=p.dt, kn=p.kn, kt=2 / 7 * p.kn,
-            gamma_n=gamma_n(p.restitution, p.kn, 0.5), gamma_t=0.0, mu=p.mu, pressure=p.pressure, lx=p.lx,
+            gamma_n=gamma_n(p.kn, 0.5, p.restitution), gamma_t=0.0, mu=p.mu, pressure=p.pressure, lx=p.lx,
             ly=p.ly, k_drive=p.k_drive, v_drive=0.0, thermo_every=steps, skin=fault.config["skin"],
             top_moves_in_y=False)
         best = float("inf")

@@ -15,8 +15,8 @@ from pathlib import Path
 import polars as pl
 
 import granfault as gf
-from granfault.vibration.bed import ShakenBed, single_grain_on_plate
 from granfault.tables import write_parquet
+from granfault.vibration.bed import ShakenBed, single_grain_on_plate
 from granfault.vibration.theory import liftoff_gamma
 
 OUT = Path(__file__).parent / "results"

@@ -12,8 +12,8 @@ import polars as pl
 
 from granfault.cli import main
 from granfault.figures import save_figure
-from granfault.vibration.plots import bed_figures, plot_mu_f
 from granfault.tables import read_parquet, write_parquet
+from granfault.vibration.plots import bed_figures, plot_mu_f
 from granfault.vibration.scan import transitions_table
 
 R = Path(__file__).parent / "results"

@@ -4,11 +4,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import lattice
 
 import granfault as gf
 from granfault.accuracy import integrator as accuracy
 from granfault.accuracy import stability
-from conftest import lattice
 
 
 def test_collision_error_falls_with_resolution():
@@ -40,7 +40,7 @@ def test_stiff_system_runs_with_automatic_dt_and_conserves_momentum():
     pos = lattice(4)
     rng = np.random.default_rng(0)
     sim = gf.System(pos, lx=4.8, ly=4.8, velocities=rng.normal(0, 1, pos.shape), grain_grain=gf.Contact(kn=2e5))
-    assert sim.contact_scales()[0]["steps_per_contact"] == pytest.approx(10.0)
+    assert sim.contact_scales()[0].steps_per_contact == pytest.approx(10.0)
     p0 = sim.momentum()
     sim.run(until=0.5)
     assert np.allclose(sim.momentum(), p0, atol=1e-11)

@@ -1,4 +1,5 @@
-"""The examples in the docstrings of the interoperability modules run, and every public function has one."""
+"""The examples in the docstrings of the interoperability modules and the sweep executor run, and every
+public function has one."""
 
 import doctest
 import importlib
@@ -6,7 +7,7 @@ import inspect
 
 import pytest
 
-MODULES = ["granfault.interop.io", "granfault.interop.lammps", "granfault.interop.frames"]
+MODULES = ["granfault.interop.io", "granfault.interop.lammps", "granfault.interop.frames", "granfault.sweep"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -4,16 +4,21 @@ import math
 
 import numpy as np
 import pytest
+from conftest import TINY_FAULT
 
 import granfault as gf
 from granfault.endogenous import protocol as E
 from granfault.endogenous import rattlers as R
-from granfault.endogenous.velocity_angles import angle_histogram, velocity_angles
-from granfault.endogenous.velocity_correlation import autocorrelation, detrend, relative_to_layers, spectral_peak, \
-    spectrum
 from granfault.endogenous.orbits import axis_histogram, orbit_axes
 from granfault.endogenous.trajectories import choose_grains, orbits, trajectories
-from conftest import TINY_FAULT
+from granfault.endogenous.velocity_angles import angle_histogram, velocity_angles
+from granfault.endogenous.velocity_correlation import (
+    autocorrelation,
+    detrend,
+    relative_to_layers,
+    spectral_peak,
+    spectrum,
+)
 
 
 def _peaks(om, amp, floor):

@@ -6,12 +6,12 @@ import math
 import numpy as np
 import polars as pl
 import pytest
+from conftest import TINY_FAULT
 
 import granfault as gf
 from granfault.cli import main
 from granfault.fault.scene import BOTTOM, TOP
 from granfault.tables import read_parquet, write_parquet
-from conftest import TINY_FAULT
 
 
 def test_plates_are_rough_closed_and_counted(tiny_fault):
@@ -32,13 +32,13 @@ def test_plates_are_rough_closed_and_counted(tiny_fault):
 
 def test_no_overlaps_and_pressure_balance_after_preparation(tiny_fault):
     f = tiny_fault
-    assert f.stats()["max_overlap"] < 0.02
-    fz = f.body(TOP)["contact_force"][2]
+    assert f.stats().max_overlap < 0.02
+    fz = f.body(TOP).contact_force[2]
     load = f.params.pressure * f.params.area
     # at rest under P0 the grains carry the plate: within 5 % (residual motion after relax)
     assert fz == pytest.approx(load, rel=0.05)
     z = f.positions()[:, 2]
-    assert (z > f.body(BOTTOM)["pos"][2]).all() and (z < f.body(TOP)["pos"][2] + 1).all()
+    assert (z > f.body(BOTTOM).pos[2]).all() and (z < f.body(TOP).pos[2] + 1).all()
 
 
 def test_preparation_is_reproducible_from_the_seed(tiny_fault):
@@ -54,8 +54,8 @@ def test_spring_drive_and_controls(tiny_fault):
     ts = f.timeseries()
     assert ts.height == 20.0 / (f.params.record_every * f.dt)
     # the spring force follows k (V t − x) and σ = F / (Lx Ly)
-    s = f.law(TOP, "x")["spring"]
-    expect = s["k"] * (s["anchor"] + s["velocity"] * ts["t"] - ts["plate_x"])
+    s = f.law(TOP, "x").spring
+    expect = s.k * (s.anchor + s.velocity * ts["t"] - ts["plate_x"])
     assert np.allclose(ts["spring_force"], expect, rtol=0, atol=1e-12)
     assert np.allclose(ts["shear_stress"], ts["spring_force"] / f.params.area)
     assert np.allclose(ts["pressure"], f.params.pressure)
@@ -157,9 +157,9 @@ def test_error_indicators_are_recorded_and_small(tiny_fault):
     f.run(until=20.0)
     err = f.error_indicators()
     # the energy balance closes to a few percent at dt = 5e-3 (first order in dt, see the Rust tests)
-    assert abs(err["energy_residual_relative"]) < 0.05
-    assert err["work_in"] != 0.0 and err["dissipated"] > 0.0 and 0 < err["max_overlap"] < 0.05
-    assert err["wall_seconds"] > 0
+    assert abs(err.energy_residual_relative) < 0.05
+    assert err.work_in != 0.0 and err.dissipated > 0.0 and 0 < err.max_overlap < 0.05
+    assert err.wall_seconds > 0
     ts = f.timeseries()
     assert {"energy_residual", "work_in", "dissipated"} <= set(ts.columns)
-    assert f.metadata()["error_indicators"]["energy_residual"] == err["energy_residual"]
+    assert f.metadata()["error_indicators"]["energy_residual"] == err.energy_residual

@@ -130,7 +130,7 @@ def test_frames_of_granfault_read_back_by_its_own_reader_too(tmp_path, gas):
 def test_bad_writer_arguments(tmp_path, gas):
     with pytest.raises(InvalidParameterError, match="format"):
         FrameWriter(tmp_path / "a", format="pdb")
-    with pytest.raises(InvalidParameterError, match="fields.*unknown"):
+    with pytest.raises(InvalidParameterError, match=r"fields.*unknown"):
         FrameWriter(tmp_path / "a", fields=("positions", "colour"))
     with pytest.raises(InvalidTypeError, match="fields"):
         FrameWriter(tmp_path / "a", fields="positions")

@@ -4,6 +4,7 @@ import numpy as np
 import polars as pl
 import pytest
 
+from granfault.errors import InvalidParameterError, InvalidTypeError
 from granfault.fault import (
     fit_power_law,
     gutenberg_richter,
@@ -12,7 +13,6 @@ from granfault.fault import (
 )
 from granfault.fault.gutenberg import DISTRIBUTION_SCHEMA
 from granfault.fault.slips import SLIP_SCHEMA
-from granfault.errors import InvalidParameterError, InvalidTypeError
 
 
 def power_law(rng, tau, n, s_min=1.0, s_max=np.inf):

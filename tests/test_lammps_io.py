@@ -94,12 +94,12 @@ def test_reads_other_atom_styles_as_error(tmp_path):
 
 
 def test_gamma_n_gives_the_restitution():
-    gamma = gamma_n_from_restitution(0.8, KN, 0.5)
+    gamma = gamma_n_from_restitution(KN, 0.5, 0.8)
     beta, omega0 = gamma / 2, math.sqrt(KN / 0.5)
     assert math.exp(-math.pi * beta / math.sqrt(omega0 ** 2 - beta ** 2)) == pytest.approx(0.8, rel=1e-12)
-    assert gamma_n_from_restitution(1.0, KN, 0.5) == 0.0
+    assert gamma_n_from_restitution(KN, 0.5, 1.0) == 0.0
     with pytest.raises(InvalidParameterError, match="restitution"):
-        gamma_n_from_restitution(0.0, KN, 0.5)
+        gamma_n_from_restitution(KN, 0.5, 0.0)
 
 
 def test_fault_script_text_and_bad_parameters():

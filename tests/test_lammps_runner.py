@@ -10,11 +10,11 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benches"))
 
-from lammps_runner import LammpsError, LammpsNotFoundError, find_lammps, parse_log, run_lammps  # noqa: E402
-from test_lammps_io import KN, _system  # noqa: E402
+from lammps_runner import LammpsError, LammpsNotFoundError, find_lammps, parse_log, run_lammps
+from test_lammps_io import KN, _system
 
-from granfault.interop.io import read_lammps_dump  # noqa: E402
-from granfault.interop.lammps import demo_fault, fault_input_script, gamma_n_from_restitution, read_data, write_data  # noqa: E402
+from granfault.interop.io import read_lammps_dump
+from granfault.interop.lammps import demo_fault, fault_input_script, gamma_n_from_restitution, read_data, write_data
 
 try:
     LMP = find_lammps()
@@ -81,7 +81,7 @@ def test_fault_script_runs_and_the_plate_comes_down(tmp_path):
     write_data(tmp_path / "fault.data", **demo_fault())
     k_drive, v_drive, steps = 10.0, 0.1, 200
     script = fault_input_script(
-        "fault.data", steps=steps, dt=5e-3, kn=KN, kt=2 / 7 * KN, gamma_n=gamma_n_from_restitution(0.8, KN, 0.5),
+        "fault.data", steps=steps, dt=5e-3, kn=KN, kt=2 / 7 * KN, gamma_n=gamma_n_from_restitution(KN, 0.5, 0.8),
         gamma_t=0.0, mu=0.2, pressure=1.0, lx=10.0, ly=10.0, k_drive=k_drive, v_drive=v_drive,
         thermo_every=50, dump_every=100, final_data_file="final.data")
     run = run_lammps(script, tmp_path)
@@ -140,7 +140,8 @@ def test_effective_mass_convention(tmp_path):
     for name, m_eff in (("bottom", 1.0), ("top", m_top / (1.0 + m_top))):
         script = fault_input_script(
             tmp_path / "pair.data", steps=600, dt=5e-4, kn=KN, kt=2 / 7 * KN,
-            gamma_n=gamma_n_from_restitution(0.8, KN, m_eff), gamma_t=0.0, mu=0.2, pressure=0.0, lx=10.0, ly=10.0, k_drive=0.0, v_drive=0.0, thermo_every=600,
+            gamma_n=gamma_n_from_restitution(KN, m_eff, 0.8), gamma_t=0.0, mu=0.2, pressure=0.0, lx=10.0, ly=10.0,
+            k_drive=0.0, v_drive=0.0, thermo_every=600,
             final_data_file="final.data")
         run_lammps(script, tmp_path / name)
         results[name] = read_data(tmp_path / name / "final.data")["velocities"][:, 2]

@@ -22,8 +22,8 @@ def test_exported_fault_comes_back_as_a_system(tmp_path, tiny_fault):
     np.testing.assert_array_equal(sim.velocities(), f.velocities())
     np.testing.assert_array_equal(sim.omegas(), f.omegas())
     for b in range(f.n_bodies):
-        assert sim.body(b)["mass"] == pytest.approx(f.body(b)["mass"], rel=1e-12)
-        np.testing.assert_allclose(sim.body(b)["pos"], f.body(b)["pos"], rtol=0, atol=1e-12)
+        assert sim.body(b).mass == pytest.approx(f.body(b).mass, rel=1e-12)
+        np.testing.assert_allclose(sim.body(b).pos, f.body(b).pos, rtol=0, atol=1e-12)
     assert sim.config["lx"] == f.config["lx"] and sim.config["ly"] == f.config["ly"]
     # it runs: plates fixed (default), grains moving between them
     before = sim.positions(grains_only=False)
@@ -32,7 +32,7 @@ def test_exported_fault_comes_back_as_a_system(tmp_path, tiny_fault):
     ng = sim.n_particles
     assert np.abs(after[:ng] - before[:ng]).max() > 0
     np.testing.assert_array_equal(after[ng:], before[ng:])
-    assert np.isfinite(sim.kinetic_energy()) and sim.stats()["contacts_gb"] > 0
+    assert np.isfinite(sim.kinetic_energy()) and sim.stats().contacts_gb > 0
 
 
 def test_mixed_radii_and_masses_and_free_bodies(tmp_path):
@@ -55,11 +55,11 @@ def test_mixed_radii_and_masses_and_free_bodies(tmp_path):
     np.testing.assert_array_equal(sim.masses(), data["masses"][:20])
     np.testing.assert_allclose(sim.masses(), masses[:20], rtol=3e-16)  # within 1 ulp
     np.testing.assert_array_equal(sim.velocities(), vel[:20])
-    assert sim.body(0)["mass"] == pytest.approx(36 * 3.0) and sim.body(1)["mass"] == pytest.approx(1.4)
-    z0 = sim.body(1)["pos"][2]
+    assert sim.body(0).mass == pytest.approx(36 * 3.0) and sim.body(1).mass == pytest.approx(1.4)
+    z0 = sim.body(1).pos[2]
     sim.run(until=1.0)
-    assert sim.body(0)["pos"][2] == 0.0  # type 2 fixed by default
-    assert sim.body(1)["pos"][2] == pytest.approx(z0 - 0.5, abs=0.02)  # type 3 falls freely under g = 1
+    assert sim.body(0).pos[2] == 0.0  # type 2 fixed by default
+    assert sim.body(1).pos[2] == pytest.approx(z0 - 0.5, abs=0.02)  # type 3 falls freely under g = 1
 
 
 def test_box_offset_and_bad_input(tmp_path):
@@ -78,7 +78,7 @@ def test_box_offset_and_bad_input(tmp_path):
         system_from_data(path, bodies={2: {"spin": 1}}, dt=5e-3)
     with pytest.raises(InvalidTypeError, match="bodies"):
         system_from_data(path, bodies=[2], dt=5e-3)
-    with pytest.raises(InvalidParameterError, match="positions.*from the"):
+    with pytest.raises(InvalidParameterError, match=r"positions.*from the"):
         system_from_data(path, positions=np.zeros((1, 3)))
     with pytest.raises(InvalidParameterError, match="lx"):
         system_from_data(path, lx=-1.0)

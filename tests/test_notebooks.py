@@ -24,8 +24,10 @@ def test_the_three_notebooks_exist():
 @pytest.mark.notebook
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_executes(path, tmp_path):
-    nbformat = pytest.importorskip("nbformat", reason="executing the notebooks needs nbformat (pip install granfault[test])")
-    nbclient = pytest.importorskip("nbclient", reason="executing the notebooks needs nbclient (pip install granfault[test])")
+    nbformat = pytest.importorskip("nbformat",
+                                   reason="executing the notebooks needs nbformat (pip install granfault[test])")
+    nbclient = pytest.importorskip("nbclient",
+                                   reason="executing the notebooks needs nbclient (pip install granfault[test])")
     pytest.importorskip("ipykernel", reason="executing the notebooks needs a python3 kernel (pip install ipykernel)")
     nb = nbformat.read(path, as_version=4)
     assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code"), \

@@ -2,17 +2,18 @@
 
 import math
 import warnings
+from dataclasses import replace
 
 import numpy as np
 import polars as pl
 import pytest
+from conftest import TINY_FAULT
 
 import granfault as gf
-from granfault.replicas import protocol as R
-from granfault.replicas.response import omega_af_eq41, omega_max, time_advance
 from granfault.errors import InvalidParameterError
 from granfault.fault.scene import TOP
-from conftest import TINY_FAULT
+from granfault.replicas import protocol as R
+from granfault.replicas.response import omega_af_eq41, omega_max, time_advance
 
 #: The tiny fault, loaded near its threshold and driven fast: one complete slip, t_s ≈ 15.8 to
 #: 25.8 (the seed is picked for that; the trajectory, and so the slip, depends on every bit).
@@ -32,7 +33,7 @@ def _same_state(a, b):
     assert np.array_equal(a.positions(grains_only=False), b.positions(grains_only=False))
     assert np.array_equal(a.velocities(grains_only=False), b.velocities(grains_only=False))
     assert np.array_equal(a.omegas(grains_only=False), b.omegas(grains_only=False))
-    assert a.body(TOP)["pos"] == b.body(TOP)["pos"]
+    assert a.body(TOP).pos == b.body(TOP).pos
 
 
 def test_unperturbed_replica_reproduces_its_original_bitwise(loaded):
@@ -42,7 +43,7 @@ def test_unperturbed_replica_reproduces_its_original_bitwise(loaded):
     original.run(until=loaded.time + 3.0)
     replica.run(until=loaded.time + 3.0)
     _same_state(original, replica)
-    assert replica.law(TOP, "x")["spring"]["velocity"] == loaded.params.v_drive
+    assert replica.law(TOP, "x").spring.velocity == loaded.params.v_drive
     # with the drive stopped, the protocol's reference replica is the original with V = 0
     direct = loaded.clone()
     direct.set_drive_velocity(0.0)
@@ -51,7 +52,7 @@ def test_unperturbed_replica_reproduces_its_original_bitwise(loaded):
     gf.run_many([ref], until=loaded.time + 2.0, threads=2)
     _same_state(direct, ref)
     r = R.response(loaded, R.periodic("P-", alpha=0.01, omega=2 * math.pi, tau=2.0), threads=2)
-    assert r["x_ref"] == direct.body(TOP)["pos"][0]
+    assert r["x_ref"] == direct.body(TOP).pos[0]
     assert abs(loaded.time - 8.0) < loaded.dt  # the source did not move
 
 
@@ -72,40 +73,40 @@ def test_pulse_forces_are_the_reviews_perturbations(loaded):
     for kind, axis, amp in [("P+", 2, -alpha * p0 * area), ("P-", 2, alpha * p0 * area),
                             ("sigma+", 0, alpha * sigma * area), ("sigma-", 0, -alpha * sigma * area)]:
         rep = R.branch(loaded)
-        base = rep.body(TOP)["external_force"][axis] if axis == 2 else None
+        base = rep.body(TOP).external_force[axis] if axis == 2 else None
         R.periodic(kind, alpha=alpha, omega=w, tau=2.0).apply(rep)
         t0 = rep.time
         rep.steps(37)
         s = rep.time - t0
-        ext = rep.body(TOP)["external_force"][axis]
+        ext = rep.body(TOP).external_force[axis]
         want = 0.5 * amp * (1 - math.cos(w * s))
         if axis == 2:
             assert ext - base == pytest.approx(want, rel=1e-9, abs=1e-9)
         else:  # spring force k(anchor − x) plus the pulse
-            spring = rep.law(TOP, "x")["spring"]
-            assert ext - spring["k"] * (spring["anchor"] - rep.body(TOP)["pos"][0]) == pytest.approx(want, rel=1e-9)
+            spring = rep.law(TOP, "x").spring
+            assert ext - spring.k * (spring.anchor - rep.body(TOP).pos[0]) == pytest.approx(want, rel=1e-9)
     # the pressure drop is square: +α P0 A for δt = 0.1, then nothing
     rep = R.branch(loaded)
-    base = rep.body(TOP)["external_force"][2]
+    base = rep.body(TOP).external_force[2]
     R.pressure_drop(0.03).apply(rep)
     rep.steps(5)
-    assert rep.body(TOP)["external_force"][2] - base == pytest.approx(0.03 * p0 * area)
+    assert rep.body(TOP).external_force[2] - base == pytest.approx(0.03 * p0 * area)
     rep.steps(20)
-    assert rep.body(TOP)["external_force"][2] == base
+    assert rep.body(TOP).external_force[2] == base
 
 
-def test_branch_laws_are_the_dict_forms_and_bad_laws_raise(loaded):
-    """The branch's native law edits give what editing the law dicts gives, bit for bit."""
+def test_branch_laws_are_the_law_objects_and_bad_laws_raise(loaded):
+    """The branch's native law edits give what editing the law objects gives, bit for bit."""
     rep, by_dict = loaded.clone(), loaded.clone()
     rep.set_drive_velocity(0.0)
     R.periodic("P-", alpha=0.01, omega=2 * math.pi, tau=2.0).apply(rep)
     law = by_dict.law(TOP, "x")
-    s, t = law["spring"], by_dict.time
-    s["anchor"], s["t_ref"], s["velocity"] = s["anchor"] + s["velocity"] * (t - s["t_ref"]), t, 0.0
-    by_dict.set_law(TOP, "x", law)
+    s, t = law.spring, by_dict.time
+    s = replace(s, anchor=s.anchor + s.velocity * (t - s.t_ref), t_ref=t, velocity=0.0)
+    by_dict.set_law(TOP, "x", replace(law, spring=s))
     z = by_dict.law(TOP, "z")
-    z["pulses"] = [{"amplitude": 0.01 * loaded.params.pressure * loaded.params.area, "omega": 2 * math.pi,
-                    "t_start": t, "duration": 2.0}]
+    z = replace(z, pulses=(gf.Pulse(amplitude=0.01 * loaded.params.pressure * loaded.params.area, omega=2 * math.pi,
+                                    t_start=t, duration=2.0),))
     by_dict.set_law(TOP, "z", z)
     assert rep.law(TOP, "x") == by_dict.law(TOP, "x") and rep.law(TOP, "z") == by_dict.law(TOP, "z")
     rep.steps(50)

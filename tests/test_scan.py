@@ -6,14 +6,14 @@ from dataclasses import asdict
 import numpy as np
 import polars as pl
 import pytest
+from test_replicas import SLIPPY
 
 import granfault as gf
-from granfault.replicas import scan as S
 from granfault.cli import main
 from granfault.errors import InvalidParameterError
+from granfault.replicas import scan as S
 from granfault.sweep import dask_client
 from granfault.tables import read_parquet, write_parquet
-from test_replicas import SLIPPY
 
 GRID = S.ResponseGrid(kinds=("P+", "P-", "sigma+", "sigma-"), alphas=(0.0, 0.02), omegas=(2 * math.pi, 6 * math.pi),
                       taus=(1.0,))
@@ -52,7 +52,7 @@ def _scan(points, client=None, threads=2):
 
 def test_response_table_rows_ids_and_physics(points):
     df = _scan(points)
-    pts, info, slip = points
+    _pts, _info, _slip = points
     n = len(GRID.perturbations())
     assert df.height == 3 * n and df.columns == list(S.RESPONSE_SCHEMA)
     assert df["replica"].to_list() == list(range(3 * n))
@@ -94,7 +94,7 @@ def test_dask_and_local_scans_give_identical_tables(points, tmp_path):
 
 
 def test_states_from_run_are_cached_and_checked(run_dir, points):
-    pts, info, slip = points
+    pts, _info, _slip = points
     cached = sorted((run_dir / "branch_states").glob("*.gfs"))
     assert len(cached) == 3
     again, _ = S.states_from_run(run_dir, [p.t for p in pts], progress=False)
@@ -109,7 +109,7 @@ def test_states_from_run_are_cached_and_checked(run_dir, points):
 
 
 def test_scan_bad_inputs(points):
-    pts, info, slip = points
+    pts, info, _slip = points
     cat = pl.DataFrame({"t_start": [10.0], "size": [1.0], "kind": ["large"], "complete": [True]})
     with pytest.raises(InvalidParameterError, match=r"`slip`: index 3 is not in the catalogue.*0\.\.0"):
         S.slip_info(cat, 3)

@@ -70,35 +70,35 @@ def test_vane_torque_balance(vane_bed):
     b = vane_bed.clone()
     b.start(amplitude=0.0)
     b.run(until=b.time + 5.0)
-    assert abs(b.body(1)["omega"]) < 1e-2
+    assert abs(b.body(1).omega) < 1e-2
     # averaged over 200 steps: the vane still creeps and rings a little (|ω| < 1e-2)
     torques = []
     for _ in range(200):
         b.steps(1)
-        torques.append(b.body(1)["contact_torque_z"])
+        torques.append(b.body(1).contact_torque_z)
     assert np.mean(torques) == pytest.approx(-8.0, rel=2e-3)
     # dynamic: in the vibrated bed I Δω = ∫ (τ + τ_contact) dt step by step (velocity Verlet:
     # trapezoidal in the torque), to round-off relative to the applied impulse τT
     c = vane_bed.clone()
     c.start(amplitude=0.05, frequency=3 * f1_detachment(0.05, 1.0), torque=8.0)
     c.run(until=c.time + 5.0)
-    inertia = c.body(1)["inertia_z"]
+    inertia = c.body(1).inertia_z
     assert inertia == pytest.approx(c._inertia())
-    w0 = c.body(1)["omega"]
-    taus = [c.body(1)["contact_torque_z"]]
+    w0 = c.body(1).omega
+    taus = [c.body(1).contact_torque_z]
     for _ in range(400):
         c.steps(1)
-        taus.append(c.body(1)["contact_torque_z"])
+        taus.append(c.body(1).contact_torque_z)
     taus = np.array(taus)
     impulse = c.dt * np.sum(8.0 + 0.5 * (taus[1:] + taus[:-1]))
     assert np.abs(taus).max() > 1.0  # the grains do push on it
-    assert inertia * (c.body(1)["omega"] - w0) == pytest.approx(impulse, abs=1e-9 * 8.0 * 400 * c.dt)
+    assert inertia * (c.body(1).omega - w0) == pytest.approx(impulse, abs=1e-9 * 8.0 * 400 * c.dt)
 
 
 def test_energy_bookkeeping_elastic_bed_dissipates_nothing():
     # e_g = e_b = 1, μ = 0: nothing dissipates, so the plate's input goes into the bed's energy:
     # D = P_in − ΔE/T vanishes up to the sampling of P_in at whole steps (< 1 % of P_in)
-    b = ShakenBed(e_g=1.0, e_b=1.0, probe=None, n_grains=100, seed=2, settle_time=30.0)
+    b = ShakenBed(restitution=1.0, restitution_bottom=1.0, probe=None, n_grains=100, seed=2, settle_time=30.0)
     b.start(amplitude=0.05, frequency=2.0)
     m = b.measure(transient=2.0, window=8.0)
     assert m["energy_input_rate"] > 1.0
@@ -113,22 +113,23 @@ def test_energy_bookkeeping_elastic_bed_dissipates_nothing():
 def test_plate_starts_smoothly_and_follows_the_law(cross_bed):
     # the frictionless bed carries no tangential history and no spring drive
     assert not cross_bed.has_history and cross_bed._sim.history_bytes == 0
-    assert all(cross_bed.law(1, ax).get("spring") is None for ax in ("x", "y", "z") if cross_bed.law(1, ax)["kind"] == "free")
+    laws = [cross_bed.law(1, ax) for ax in ("x", "y", "z")]
+    assert all(law.spring is None for law in laws if isinstance(law, gf.Free))
     b = cross_bed.clone()
-    z0, t0 = b.body(0)["pos"][2], b.time
+    z0, t0 = b.body(0).pos[2], b.time
     f = 1.3
     b.start(amplitude=0.05, frequency=f)
     b.steps(1)
     t = b.time - t0
-    assert b.body(0)["pos"][2] == pytest.approx(z0 + 0.05 * math.sin(2 * math.pi * f * t), abs=1e-12)
+    assert b.body(0).pos[2] == pytest.approx(z0 + 0.05 * math.sin(2 * math.pi * f * t), abs=1e-12)
 
 
 @pytest.mark.parametrize("kwargs, name", [
     (dict(amplitude=-0.1), "amplitude"),
     (dict(frequency=-1.0), "frequency"),
     (dict(gravity=-1.0), "gravity"),
-    (dict(e_g=0.0), "e_g"),
-    (dict(e_b=1.2), "e_b"),
+    (dict(restitution=0.0), "restitution"),
+    (dict(restitution_bottom=1.2), "restitution_bottom"),
     (dict(probe="ball"), "probe"),
     (dict(probe_height=0.5), "probe_height"),     # the cross would cut into the plate
     (dict(probe_height=6.0), "probe_height"),     # sticks out of the settled bed

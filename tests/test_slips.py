@@ -14,15 +14,15 @@ import numpy as np
 import polars as pl
 import pytest
 
+from granfault.errors import InvalidParameterError, InvalidTypeError
 from granfault.fault import (
     detect_slips,
     empty_catalogue,
     gutenberg_richter,
     slip_criterion,
 )
-from granfault.fault.slips import SLIP_SCHEMA
-from granfault.errors import InvalidParameterError, InvalidTypeError
 from granfault.fault.plots import fault_figures, plot_friction, plot_size_distribution, plot_staircase
+from granfault.fault.slips import SLIP_SCHEMA
 from granfault.tables import read_parquet, write_parquet
 
 V = 0.01

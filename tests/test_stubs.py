@@ -15,3 +15,26 @@ def test_stubs_match_the_native_module():
 def test_package_is_typed():
     import importlib.resources
     assert importlib.resources.files("granfault").joinpath("py.typed").is_file()
+
+
+def test_boundary_names():
+    """The engine's law accessor is ``law`` (no ``get_`` prefix) and every public module lists
+    its names in ``__all__`` (each of them defined)."""
+    import importlib
+    import pkgutil
+
+    import granfault
+    from granfault import _core
+
+    assert hasattr(_core.Simulation, "law") and not hasattr(_core.Simulation, "get_law")
+    missing = []
+    for info in pkgutil.walk_packages(granfault.__path__, "granfault."):
+        if info.name.rsplit(".", 1)[-1].startswith("_"):
+            continue
+        module = importlib.import_module(info.name)
+        names = getattr(module, "__all__", None)
+        if names is None:
+            missing.append(info.name)
+            continue
+        assert all(hasattr(module, n) for n in names), info.name
+    assert not missing, f"modules without __all__: {missing}"

@@ -1,15 +1,15 @@
 """The general System: construction, running, exact copies, bad input, the guard."""
 
+import _thread
 import pickle
 import threading
-import _thread
 import time
 
 import numpy as np
 import pytest
+from conftest import lattice
 
 import granfault as gf
-from conftest import lattice
 
 
 def same(a: gf.System, b: gf.System) -> bool:
@@ -154,8 +154,8 @@ def test_vibrating_body_follows_its_law():
                     z=gf.Vibration(amplitude=0.1, frequency=2.0))
     sim = gf.System(np.array([[3.0, 3.0, 3.0]]), lx=6, ly=6, bodies=[plate], dt=1e-3)
     sim.run(until=0.125)  # a quarter period: z = A
-    assert sim.body(0)["pos"][2] == pytest.approx(0.1, abs=1e-12)
-    assert sim.body(0)["vel"][2] == pytest.approx(0.0, abs=1e-9)
+    assert sim.body(0).pos[2] == pytest.approx(0.1, abs=1e-12)
+    assert sim.body(0).vel[2] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_run_many_matches_individual_runs(gas):
@@ -175,6 +175,7 @@ def test_run_many_matches_individual_runs(gas):
 
 def test_coarse_dt_warns_and_paper_dt_does_not():
     import warnings
+
     from granfault.system import CoarseTimeStepWarning
     pos = lattice(3)
     with pytest.warns(CoarseTimeStepWarning, match="steps"):
@@ -182,3 +183,42 @@ def test_coarse_dt_warns_and_paper_dt_does_not():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         gf.System(pos, lx=6, ly=6, dt=5e-3)
+
+
+def test_the_boundary_is_typed():
+    """body(), stats(), energy_books(), contact_scales() are frozen dataclasses; contacts() and
+    recorded() are polars DataFrames; law() gives the law object back, and setting it again
+    changes nothing."""
+    import dataclasses
+
+    import polars as pl
+
+    from granfault.state import BodyState, ContactScale, ContactStats, EnergyBooks
+
+    plate = gf.Body(np.array([[x + 0.5, y + 0.5, 0.0] for x in range(6) for y in range(6)], float),
+                    z=gf.Free(force=-1.0, spring=gf.Spring(k=2.0, velocity=0.1)))
+    sim = gf.System(lattice(3, spacing=1.05) + [1.5, 1.5, 1.0], lx=6, ly=6, bodies=[plate], gravity=1.0,
+                    dt=1e-3, track_energy=True)
+    sim.record(["time", "body0.z", "contacts_gb"], every=5)
+    sim.add_pulse(0, "z", 0.5, t_start=0.0, duration=0.05, omega=20.0)
+    sim.steps(100)
+    body = sim.body(0)
+    assert isinstance(body, BodyState) and len(body.pos) == 3 and body.n_spheres == 36
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        body.mass = 2.0  # type: ignore[misc]
+    assert isinstance(sim.stats(), ContactStats) and isinstance(sim.energy_books(), EnergyBooks)
+    assert all(isinstance(c, ContactScale) for c in sim.contact_scales())
+    c = sim.contacts()
+    assert isinstance(c, pl.DataFrame) and c.columns == ["i", "j", "overlap", "fx", "fy", "fz"]
+    assert c.schema["i"] == pl.Int64 and c.height == sim.stats().contacts_gg + sim.stats().contacts_gb
+    rec = sim.recorded()
+    assert isinstance(rec, pl.DataFrame) and rec.columns == ["time", "body0.z", "contacts_gb"] and rec.height == 20
+    law = sim.law(0, "z")
+    assert isinstance(law, gf.Free) and law.force == -1.0 and law.spring.k == 2.0 and len(law.pulses) == 1
+    assert law.pulses[0] == gf.Pulse(amplitude=0.5, t_start=0.0, duration=0.05, omega=20.0)
+    twin = sim.clone()
+    twin.set_law(0, "z", twin.law(0, "z"))
+    assert twin.law(0, "z") == law and isinstance(sim.law(0, "x"), gf.Fixed)
+    sim.steps(50)
+    twin.steps(50)
+    assert same(sim, twin) and sim.body(0) == twin.body(0)

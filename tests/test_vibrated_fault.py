@@ -3,24 +3,30 @@
 import math
 
 import numpy as np
-
 import pytest
 
 import granfault as gf
 from granfault.fault.scene import BOTTOM
 from granfault.vibration.theory import capozza_f1
-from granfault.vibration.vibrated_fault import (SMALL_FAULT, detect_friction_drop, prepare_vibrated, masses, measure_friction, theory_frequencies,
-                                      vibrate_bottom)
+from granfault.vibration.vibrated_fault import (
+    SMALL_FAULT,
+    detect_friction_drop,
+    masses,
+    measure_friction,
+    prepare_vibrated,
+    theory_frequencies,
+    vibrate_bottom,
+)
 
 
 def test_bottom_plate_vibrates_from_where_it_is(tiny_fault):
     f = tiny_fault.clone()
     f.run(until=1.0)
-    z0, t0 = f.body(BOTTOM)["pos"][2], f.time
+    z0, t0 = f.body(BOTTOM).pos[2], f.time
     vibrate_bottom(f, amplitude=0.1, frequency=0.5)
     f.run(until=t0 + 0.5)  # a quarter period: Z = z0 + A
-    assert f.body(BOTTOM)["pos"][2] == pytest.approx(z0 + 0.1 * math.sin(2 * math.pi * 0.5 * (f.time - t0)), abs=1e-12)
-    assert f.body(BOTTOM)["pos"][2] == pytest.approx(z0 + 0.1, abs=1e-3)
+    assert f.body(BOTTOM).pos[2] == pytest.approx(z0 + 0.1 * math.sin(2 * math.pi * 0.5 * (f.time - t0)), abs=1e-12)
+    assert f.body(BOTTOM).pos[2] == pytest.approx(z0 + 0.1, abs=1e-3)
 
 
 def test_theory_uses_the_fault_masses_and_load(tiny_fault):
@@ -79,9 +85,9 @@ def test_gap_bounds_follow_the_plates_of_a_vibrated_fault():
     f = prepare_vibrated(params)
     assert f.config["z_relative_to"] == (0, 1)
     vibrate_bottom(f, amplitude=0.05, frequency=1.0)
-    z0 = f.body(1)["pos"][2]
+    z0 = f.body(1).pos[2]
     f.run(until=5.0)
-    assert np.isfinite(f.positions()).all() and f.body(1)["pos"][2] != z0
+    assert np.isfinite(f.positions()).all() and f.body(1).pos[2] != z0
 
 
 def test_cli_vibrated_fault_scan_and_figure(tmp_path):

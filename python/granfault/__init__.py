@@ -11,15 +11,16 @@ plots and command line: :mod:`granfault.fault`, :mod:`granfault.replicas`,
 :mod:`granfault.cli` (the ``granfault`` command).
 """
 
-from importlib.metadata import PackageNotFoundError, version as _version
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _version
 
 try:
     __version__ = _version("granfault")
 except PackageNotFoundError:  # running from a source tree without an install
     __version__ = "0.0.0+unknown"
 
-from granfault.contact import Contact  # noqa: E402
-from granfault.errors import (  # noqa: E402
+from granfault.contact import Contact
+from granfault.errors import (
     GranfaultError,
     InstabilityError,
     Interrupted,
@@ -27,29 +28,30 @@ from granfault.errors import (  # noqa: E402
     InvalidTypeError,
     SnapshotError,
 )
-from granfault.fault.scene import Fault, FaultParams  # noqa: E402
-from granfault.laws import Fixed, Free, Spring, Vibration  # noqa: E402
-from granfault.system import Body, System, run_many  # noqa: E402
-from granfault.vibration.bed import BedParams, ShakenBed  # noqa: E402
+from granfault.fault.scene import Fault, FaultParams
+from granfault.laws import Fixed, Free, Pulse, Spring, Vibration
+from granfault.system import Body, System, run_many
+from granfault.vibration.bed import BedParams, ShakenBed
 
 __all__ = [
-    "__version__",
+    "BedParams",
+    "Body",
+    "Contact",
+    "Fault",
+    "FaultParams",
+    "Fixed",
+    "Free",
     "GranfaultError",
     "InstabilityError",
     "Interrupted",
     "InvalidParameterError",
     "InvalidTypeError",
+    "Pulse",
+    "ShakenBed",
     "SnapshotError",
-    "run_many",
-    "Body",
-    "Contact",
-    "Fixed",
-    "Free",
     "Spring",
     "System",
     "Vibration",
-    "Fault",
-    "FaultParams",
-    "BedParams",
-    "ShakenBed",
+    "__version__",
+    "run_many",
 ]

@@ -39,8 +39,17 @@ class Contact:
         return d
 
 
-def gamma_n(restitution: float, kn: float, meff: float) -> float:
-    """γ_n (per unit mass) giving restitution e: −2 ln e · ω₀ / sqrt(π² + ln² e), ω₀ = sqrt(k_n/m_eff)."""
+def gamma_n(kn: float, meff: float, restitution: float) -> float:
+    """γ_n (1/time, per unit mass) giving restitution e at stiffness k_n and effective mass m_eff:
+    −2 ln e · ω₀ / sqrt(π² + ln² e), ω₀ = sqrt(k_n/m_eff).
+
+    Every closed form here takes (kn, meff, <e or γ_n>) in this order.
+
+    Example::
+
+        >>> round(gamma_n(2000.0, 0.5, 0.8), 4)
+        8.9619
+    """
     if not 0 < restitution <= 1:
         from granfault.errors import InvalidParameterError
         raise InvalidParameterError(f"invalid parameter `restitution`: must lie in (0, 1], got {restitution}")
@@ -49,12 +58,13 @@ def gamma_n(restitution: float, kn: float, meff: float) -> float:
 
 
 def contact_time(kn: float, meff: float, restitution: float) -> float:
-    """Contact duration t_c = π / sqrt(k_n/m_eff − γ_n²/4)."""
-    g = gamma_n(restitution, kn, meff)
+    """Contact duration t_c = π / sqrt(k_n/m_eff − γ_n²/4) (time units) with γ_n of :func:`gamma_n`."""
+    g = gamma_n(kn, meff, restitution)
     return math.pi / math.sqrt(kn / meff - 0.25 * g * g)
 
 
-def restitution_for(gamma: float, kn: float, meff: float) -> float:
-    """The restitution a fixed γ_n (per unit mass) gives at effective mass m_eff."""
+def restitution_for(kn: float, meff: float, gamma: float) -> float:
+    """The restitution a fixed γ_n (``gamma``, 1/time per unit mass) gives at stiffness k_n and
+    effective mass m_eff."""
     wd = math.sqrt(kn / meff - 0.25 * gamma * gamma)
     return math.exp(-gamma * math.pi / wd / 2.0)

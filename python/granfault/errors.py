@@ -5,6 +5,11 @@ are also ``ValueError`` or ``TypeError`` so generic code can catch them the usua
 The native module raises the same classes (they are created here and handed to it).
 """
 
+__all__ = [
+    "GranfaultError", "InstabilityError", "Interrupted", "InvalidParameterError", "InvalidTypeError",
+    "SnapshotError",
+]
+
 
 class GranfaultError(Exception):
     """Base class of every granfault error."""

@@ -17,7 +17,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["axes_or_new", "figure_or_new", "save_figure"]
+__all__ = ["axes_or_new", "figure_of", "figure_or_new", "save_figure"]
 
 
 def figure_or_new(fig: Figure | None = None, *, size: tuple[float, float] = (6.4, 4.4)) -> Figure:
@@ -32,6 +32,14 @@ def figure_or_new(fig: Figure | None = None, *, size: tuple[float, float] = (6.4
 def axes_or_new(ax: Axes | None = None, *, size: tuple[float, float] = (6.4, 4.4)) -> Axes:
     """``ax``, or the single axes of a new figure of ``size`` inches (see :func:`figure_or_new`)."""
     return ax if ax is not None else figure_or_new(size=size).add_subplot()
+
+
+def figure_of(ax: Axes) -> Figure:
+    """The figure ``ax`` draws on (the root figure when ``ax`` sits in a subfigure)."""
+    from matplotlib.figure import Figure
+
+    fig = ax.figure
+    return fig if isinstance(fig, Figure) else fig.figure
 
 
 def save_figure(fig: Figure, path: str | Path, *, dpi: int = 130, **savefig: Any) -> Path:

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
-__all__ = ["Fixed", "Free", "Law", "Spring", "Vibration"]
+__all__ = ["Fixed", "Free", "Law", "Pulse", "Spring", "Vibration", "law_from_dict"]
 
 
 @dataclass(frozen=True)
@@ -54,20 +54,55 @@ class Spring:
 
 
 @dataclass(frozen=True)
+class Pulse:
+    """A force pulse of ``amplitude`` (force units) from ``t_start`` for ``duration`` (time
+    units): a raised cosine ``amplitude (1 - cos ω (t - t_start)) / 2`` of angular frequency
+    ``omega``, or a square pulse for None (default)."""
+
+    amplitude: float
+    t_start: float
+    duration: float
+    omega: float | None = None
+
+
+@dataclass(frozen=True)
 class Free:
     """The degree of freedom moves under the contact forces plus an applied force.
 
     force : constant applied force (or torque for ``rotation``), default 0.
     spring : optional :class:`Spring` drive.
+    pulses : force pulses added on top (:class:`Pulse`, default none; see ``System.add_pulse``).
     """
 
     force: float = 0.0
     spring: Spring | None = None
+    pulses: tuple[Pulse, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         spring = None if self.spring is None else asdict(self.spring)
-        return {"kind": "free", "constant": float(self.force), "spring": spring, "pulses": []}
+        return {"kind": "free", "constant": float(self.force), "spring": spring,
+                "pulses": [asdict(p) for p in self.pulses]}
 
 
 #: Any law a degree of freedom can follow.
 Law = Fixed | Vibration | Free
+
+
+def law_from_dict(d: dict[str, Any]) -> Law:
+    """The law object of the engine's dict form (``kind`` fixed, prescribed or free), exact:
+    ``System.set_law(b, axis, law_from_dict(d))`` reinstates the same law."""
+    kind = d["kind"]
+    if kind == "fixed":
+        return Fixed()
+    if kind == "prescribed":
+        return Vibration(amplitude=d["amplitude"], frequency=d["frequency"], base=d["base"], phase=d["phase"],
+                         velocity=d["velocity"])
+    if kind == "free":
+        s = d.get("spring")
+        spring = None if s is None else Spring(k=s["k"], velocity=s["velocity"], anchor=s["anchor"], t_ref=s["t_ref"])
+        pulses = tuple(Pulse(amplitude=q["amplitude"], t_start=q["t_start"], duration=q["duration"], omega=q["omega"])
+                       for q in d.get("pulses") or ())
+        return Free(force=d["constant"], spring=spring, pulses=pulses)
+    from granfault.errors import InvalidParameterError
+
+    raise InvalidParameterError(f"invalid parameter `kind`: {kind!r}; the engine knows fixed, prescribed and free")

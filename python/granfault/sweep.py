@@ -19,9 +19,10 @@ line on stderr (points done, elapsed time, ETA).
 from __future__ import annotations
 
 import multiprocessing
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures import as_completed as pool_completed
-from typing import Any, Callable, Sequence, TypeVar
+from typing import Any, TypeVar
 
 from granfault.errors import InvalidParameterError, InvalidTypeError
 
@@ -97,7 +98,8 @@ def sweep(task: Callable[..., T], argsets: Sequence[Sequence[Any]], *, workers: 
         for k, args in enumerate(calls):
             finish(k, task(*args))
     else:
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(calls)), mp_context=multiprocessing.get_context("spawn"))
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(calls)),
+                                   mp_context=multiprocessing.get_context("spawn"))
         try:
             pending = {pool.submit(task, *args): k for k, args in enumerate(calls)}
             for fut in pool_completed(pending):
@@ -134,7 +136,10 @@ def dask_client(address: str | None = None, *, n_workers: int = 2) -> Any:
 
 
 def close_client(client: Any) -> None:
-    """Close a client of :func:`dask_client` and, if it started one, its local cluster (None: nothing)."""
+    """Close a client of :func:`dask_client` and, if it started one, its local cluster (None: nothing).
+
+    Example: ``close_client(dask_client("local"))``; ``close_client(None)`` does nothing.
+    """
     if client is None:
         return
     cluster = getattr(client, "cluster", None)

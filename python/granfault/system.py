@@ -21,20 +21,27 @@ from __future__ import annotations
 import copy
 import os
 import warnings
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Literal, TypeVar
 
 import numpy as np
+import polars as pl
 
 from granfault import _core
 from granfault.contact import Contact
 from granfault.errors import InvalidParameterError, InvalidTypeError
-from granfault.laws import Fixed, Free, Law, Vibration
+from granfault.laws import Fixed, Free, Law, Vibration, law_from_dict
+from granfault.state import BodyState, ContactScale, ContactStats, EnergyBooks
 
-__all__ = ["AXES", "Body", "CoarseTimeStepWarning", "Scene", "System", "run_many"]
+__all__ = ["AXES", "Axis", "Body", "CoarseTimeStepWarning", "Scene", "System", "run_many"]
 
+#: The degrees of freedom of a body (translations and the rotation about z).
 AXES = ("x", "y", "z", "rotation")
+Axis = Literal["x", "y", "z", "rotation"]
+S = TypeVar("S", bound="System")
+SceneT = TypeVar("SceneT", bound="Scene")
 
 
 class CoarseTimeStepWarning(UserWarning):
@@ -125,12 +132,14 @@ class System:
                  grain_body: Contact | None = None, gravity: float | Sequence[float] = 0.0,
                  dt: float | None = None, skin: float = 0.15, rotation: bool = True,
                  z_bounds: tuple[float, float] | None = None, max_overlap: float = 0.2,
-                 z_relative_to: tuple[int, int] | None = None, track_energy: bool = False, min_contact_steps: float = 5.0, seed: int = 0, threads: int = 1):
+                 z_relative_to: tuple[int, int] | None = None, track_energy: bool = False,
+                 min_contact_steps: float = 5.0, seed: int = 0, threads: int = 1):
         pos = _as_float_array(positions, "positions")
         if pos.ndim != 2 or pos.shape[1] != 3:
             raise InvalidTypeError(f"invalid argument `positions`: expected shape (n, 3), got {pos.shape}")
         n = len(pos)
-        radii = np.broadcast_to(_as_float_array(radius, "radius"), (n,)).copy() if np.ndim(radius) == 0 else _as_float_array(radius, "radius")
+        radii = (np.broadcast_to(_as_float_array(radius, "radius"), (n,)).copy() if np.ndim(radius) == 0
+                 else _as_float_array(radius, "radius"))
         masses = 8.0 * radii**3 if mass is None else (
             np.full(n, float(mass)) if np.ndim(mass) == 0 else _as_float_array(mass, "mass"))
         if isinstance(gravity, (int, float)):
@@ -149,8 +158,9 @@ class System:
             "lx": float(lx), "ly": float(ly), "gravity": gvec,
             "grain_grain": grain_grain.to_dict(),
             "grain_body": (grain_body or grain_grain).to_dict(),
-            "dt": dt, "skin": skin, "rotation": bool(rotation), "z_min": zmin, "z_max": zmax, "z_relative_to": z_relative_to,
-            "max_overlap": max_overlap, "track_energy": bool(track_energy), "min_contact_steps": min_contact_steps, "seed": int(seed),
+            "dt": dt, "skin": skin, "rotation": bool(rotation), "z_min": zmin, "z_max": zmax,
+            "z_relative_to": z_relative_to, "max_overlap": max_overlap, "track_energy": bool(track_energy),
+            "min_contact_steps": min_contact_steps, "seed": int(seed),
         }
         bodies_d = [b.to_dict(k) for k, b in enumerate(bodies)]
         self._sim = _core.Simulation.build(config, pos, radii, masses, velocities=velocities, omegas=omegas,
@@ -160,7 +170,7 @@ class System:
 
     # -- construction from the native handle -------------------------------------------
     @classmethod
-    def _wrap(cls, sim: _core.Simulation) -> "System":
+    def _wrap(cls: type[S], sim: _core.Simulation) -> S:
         obj = cls.__new__(cls)
         obj._sim = sim
         return obj
@@ -264,12 +274,13 @@ class System:
         """Body index of each sphere (−1 for grains), as int64."""
         return self._sim.sphere_bodies().astype(np.int64)
 
-    def contacts(self) -> dict[str, np.ndarray]:
-        """Touching pairs: ``i``, ``j`` (int64 sphere indices, i < j), ``overlap``, ``force`` on i (n, 3)."""
+    def contacts(self) -> pl.DataFrame:
+        """Touching pairs, one row each: ``i``, ``j`` (Int64 sphere indices, i < j), ``overlap``
+        (d) and the force on i, ``fx``, ``fy``, ``fz``."""
         c = self._sim.contacts()
-        c["i"] = c["i"].astype(np.int64)
-        c["j"] = c["j"].astype(np.int64)
-        return c
+        f = c["force"].reshape(-1, 3)
+        return pl.DataFrame({"i": c["i"].astype(np.int64), "j": c["j"].astype(np.int64), "overlap": c["overlap"],
+                             "fx": f[:, 0], "fy": f[:, 1], "fz": f[:, 2]})
 
     def set_velocities(self, velocities, *, omegas=None) -> None:
         """Overwrite grain velocities (and spins), e.g. to quench a packing."""
@@ -288,11 +299,10 @@ class System:
         """Σ ½ k_n δ² + ½ k_t |ξ|² over touching pairs."""
         return self._sim.elastic_energy()
 
-    def energy_books(self) -> dict[str, float]:
-        """The energy balance: ``energy`` (kinetic + elastic + gravitational), ``work_in`` (by applied
-        forces and prescribed motions), ``dissipated``, ``residual`` = E − E(0) − W + D and ``scale``
-        = max(|W|, D, |E(0)|). The residual is first order in dt; NaN unless ``track_energy``."""
-        return self._sim.energy_books()
+    def energy_books(self) -> EnergyBooks:
+        """The energy balance (:class:`~granfault.state.EnergyBooks`: energy, work_in, dissipated,
+        residual, scale); the residual is NaN unless ``track_energy``."""
+        return EnergyBooks.from_dict(self._sim.energy_books())
 
     def momentum(self) -> np.ndarray:
         return np.array(self._sim.momentum())
@@ -300,42 +310,51 @@ class System:
     def angular_momentum(self) -> np.ndarray:
         return np.array(self._sim.angular_momentum())
 
-    def stats(self) -> dict[str, float]:
-        """contacts_gg, contacts_gb, sliding and max_overlap at the last force evaluation."""
-        return self._sim.stats()
+    def stats(self) -> ContactStats:
+        """Contacts at the last force evaluation (:class:`~granfault.state.ContactStats`:
+        contacts_gg, contacts_gb, sliding, max_overlap)."""
+        return ContactStats.from_dict(self._sim.stats())
 
-    def contact_scales(self) -> list[dict[str, Any]]:
-        """Per contact class: m_eff, t_c, t_0 = π sqrt(m_eff/k_n), γ_n and steps per contact."""
-        return self._sim.contact_scales()
+    def contact_scales(self) -> list[ContactScale]:
+        """Per contact class (:class:`~granfault.state.ContactScale`): m_eff, t_c,
+        t_0 = π sqrt(m_eff/k_n), γ_n and steps per contact."""
+        return [ContactScale.from_dict(d) for d in self._sim.contact_scales()]
 
     def dt_warnings(self) -> list[str]:
         """Warnings when dt resolves a contact with fewer than 10 steps."""
         return self._sim.dt_warnings()
 
     # -- bodies -------------------------------------------------------------------------
-    def body(self, b: int) -> dict[str, Any]:
-        """State of body ``b``: pos, vel, angle, omega, mass, contact_force, external_force ..."""
-        return self._sim.body(b)
+    def body(self, b: int) -> BodyState:
+        """State of body ``b`` (:class:`~granfault.state.BodyState`: pos, vel, angle, omega, mass,
+        contact_force, external_force ...)."""
+        return BodyState.from_dict(self._sim.body(b))
 
-    def law(self, b: int, axis: str) -> dict[str, Any]:
-        """The law moving ``axis`` (x, y, z, rotation) of body ``b``, as a dict."""
-        return self._sim.get_law(b, axis)
+    def law(self, b: int, axis: Axis) -> Law:
+        """The law moving ``axis`` (x, y, z, rotation) of body ``b``: a :class:`~granfault.laws.Fixed`,
+        :class:`~granfault.laws.Vibration` or :class:`~granfault.laws.Free` with every field set
+        (base, spring anchor and t_ref, pulses), so ``set_law(b, axis, law(b, axis))`` changes nothing."""
+        return law_from_dict(self._sim.law(b, axis))
 
-    def set_law(self, b: int, axis: str, law: dict[str, Any] | Law) -> None:
-        """Replace a law from the current time on (a :class:`Fixed`/:class:`Vibration`/:class:`Free`
-        or the dict form returned by :meth:`law`)."""
-        if isinstance(law, (Fixed, Vibration, Free)):
-            spec = law.to_dict()
-            here = self.body(b)["angle"] if axis == "rotation" else self.body(b)["pos"]["xyz".index(axis)]
-            if spec["kind"] == "prescribed" and spec["base"] is None:
-                spec["base"] = here
-            if spec["kind"] == "free" and spec["spring"] is not None and spec["spring"]["anchor"] is None:
-                spec["spring"]["anchor"] = here
-                spec["spring"]["t_ref"] = self.time
-            law = spec
-        self._sim.set_law(b, axis, law)
+    def set_law(self, b: int, axis: Axis, law: Law) -> None:
+        """Replace a law from the current time on (a :class:`~granfault.laws.Fixed`,
+        :class:`~granfault.laws.Vibration` or :class:`~granfault.laws.Free`). A vibration's
+        ``base`` of None is the coordinate now; a spring's ``anchor`` of None is the coordinate
+        now, with ``t_ref`` = now."""
+        if not isinstance(law, (Fixed, Vibration, Free)):
+            raise InvalidTypeError(
+                f"invalid argument `law`: expected Fixed(), Vibration(...) or Free(...), got {law!r}")
+        spec = law.to_dict()
+        state = self.body(b)
+        here = state.angle if axis == "rotation" else state.pos["xyz".index(axis)]
+        if spec["kind"] == "prescribed" and spec["base"] is None:
+            spec["base"] = here
+        if spec["kind"] == "free" and spec["spring"] is not None and spec["spring"]["anchor"] is None:
+            spec["spring"]["anchor"] = here
+            spec["spring"]["t_ref"] = self.time
+        self._sim.set_law(b, axis, spec)
 
-    def add_pulse(self, b: int, axis: str, amplitude: float, *, t_start: float, duration: float,
+    def add_pulse(self, b: int, axis: Axis, amplitude: float, *, t_start: float, duration: float,
                   omega: float | None = None) -> None:
         """Add a force pulse to the free ``axis`` of body ``b``: ``amplitude`` (force units)
         from ``t_start`` for ``duration`` (time units), a raised cosine
@@ -344,7 +363,7 @@ class System:
         self._sim.add_pulse(b, axis, float(amplitude), float(t_start), float(duration),
                             None if omega is None else float(omega))
 
-    def set_spring_velocity(self, b: int, axis: str, velocity: float) -> None:
+    def set_spring_velocity(self, b: int, axis: Axis, velocity: float) -> None:
         """Change the drive velocity (length/time) of the spring on ``axis`` of body ``b`` from
         now on; the spring's far end continues from where it is now."""
         self._sim.set_spring_velocity(b, axis, float(velocity))
@@ -361,12 +380,13 @@ class System:
         """
         self._sim.set_recorder(int(every), None if names is None else list(names))
 
-    def recorded(self, *, clear: bool = False) -> dict[str, np.ndarray]:
-        """What the recorder holds, as numpy columns."""
-        return self._sim.recorded(clear)
+    def recorded(self, *, clear: bool = False) -> pl.DataFrame:
+        """What the recorder holds, one Float64 column per recorded name, one row per sample;
+        ``clear=True`` empties the recorder."""
+        return pl.DataFrame(self._sim.recorded(clear))
 
     # -- copies and files ---------------------------------------------------------------
-    def clone(self) -> "System":
+    def clone(self: S) -> S:
         """An exact copy: unperturbed, it continues bit for bit like the original."""
         new = copy.copy(self)
         new._sim = self._sim.clone()
@@ -382,7 +402,7 @@ class System:
         return self._sim.to_bytes()
 
     @classmethod
-    def from_bytes(cls, data: bytes, *, threads: int = 1) -> "System":
+    def from_bytes(cls: type[S], data: bytes, *, threads: int = 1) -> S:
         """Restore a state written by :meth:`to_bytes`; raises :class:`granfault.SnapshotError`
         for corrupted, truncated or foreign bytes."""
         return cls._wrap(_core.Simulation.from_bytes(bytes(data), threads))
@@ -396,7 +416,7 @@ class System:
         return path
 
     @classmethod
-    def load(cls, path: str | os.PathLike, *, threads: int = 1) -> "System":
+    def load(cls: type[S], path: str | os.PathLike, *, threads: int = 1) -> S:
         return cls.from_bytes(Path(path).read_bytes(), threads=threads)
 
     def __reduce__(self):
@@ -440,7 +460,7 @@ class Scene(System):
     params: Any
 
     def __init__(self, *, threads: int = 1, **kwargs: Any):
-        known = set(self.Params.__dataclass_fields__)
+        known = {f.name for f in fields(self.Params)}
         unknown = set(kwargs) - known
         if unknown:
             raise InvalidParameterError(
@@ -448,8 +468,13 @@ class Scene(System):
         self._prepare(self.Params(**kwargs), threads)
 
     @classmethod
-    def from_params(cls, params: Any, *, threads: int = 1) -> "Scene":
+    def from_params(cls: type[SceneT], params: Any, *, threads: int = 1) -> SceneT:
         """Prepare the scene from a parameter object."""
         obj = cls.__new__(cls)
         obj._prepare(params, threads)
         return obj
+
+    def _prepare(self, params: Any, threads: int) -> None:
+        """Run the preparation protocol of ``params`` on ``threads`` threads: set ``self.params``
+        and ``self._sim`` (each scene implements it)."""
+        raise NotImplementedError(f"{type(self).__name__} does not define its preparation")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import polars as pl
@@ -83,7 +83,7 @@ def read_parquet(path: str | os.PathLike) -> tuple[pl.DataFrame, dict[str, Any]]
     table = pq.read_table(path)
     raw = (table.schema.metadata or {}).get(METADATA_KEY)
     meta = json.loads(raw) if raw else {}
-    return pl.from_arrow(table), meta
+    return cast(pl.DataFrame, pl.from_arrow(table)), meta
 
 
 def read_metadata(path: str | os.PathLike) -> dict[str, Any]:

@@ -7,6 +7,8 @@ import time
 
 from granfault.cli import rundir
 
+__all__ = ["cmd_accuracy", "cmd_stability", "register_cli"]
+
 
 def register_cli(sub: argparse._SubParsersAction) -> None:
     a = sub.add_parser("accuracy", help="error against run time: work-precision tables and figures")

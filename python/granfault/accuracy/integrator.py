@@ -18,7 +18,7 @@ No second scheme is offered yet: the note of the accuracy issue says why.
 from __future__ import annotations
 
 import time
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import polars as pl
@@ -26,6 +26,16 @@ import polars as pl
 import granfault as gf
 from granfault import _core
 from granfault.contact import contact_time
+
+__all__ = [
+    "STEPS_PER_CONTACT",
+    "collisions",
+    "divergence",
+    "elastic_drift",
+    "expected_first_order",
+    "fault_observables",
+    "lyapunov_rate",
+]
 
 #: Default resolutions t_c/dt of the studies.
 STEPS_PER_CONTACT = (5, 7, 10, 14, 20, 35, 50, 100)
@@ -79,19 +89,19 @@ def elastic_drift(steps_per_contact: Sequence[float] = STEPS_PER_CONTACT, *, t_e
     max_error (max over samples of |E − E0|/E0), wall [s].
     """
     base = _packing(n_side)
-    t0c = base.contact_scales()[0]["t_0"]
+    t0c = base.contact_scales()[0].t_0
     rows = []
     for s in steps_per_contact:
         sim = gf.System.from_bytes(base.to_bytes())
         sim.dt = t0c / s
-        e0 = sim.energy_books()["energy"]
+        e0 = sim.energy_books().energy
         worst = 0.0
         t0 = time.perf_counter()
         for k in range(1, 11):
             sim.run(until=t_end * k / 10)
-            worst = max(worst, abs(sim.energy_books()["energy"] / e0 - 1))
+            worst = max(worst, abs(sim.energy_books().energy / e0 - 1))
         wall = time.perf_counter() - t0
-        drift = abs(sim.energy_books()["energy"] / e0 - 1) / t_end
+        drift = abs(sim.energy_books().energy / e0 - 1) / t_end
         rows.append({"steps_per_contact": float(s), "dt": sim.dt, "drift_per_time": drift, "max_error": worst,
                      "wall": wall})
     return pl.DataFrame(rows)
@@ -123,7 +133,7 @@ def fault_observables(dts: Sequence[float] = (5e-3, 2.5e-3, 1.25e-3), *, seeds: 
             v = f.params.v_drive
             stick = ts.filter(pl.col("plate_vx").abs() < 0.1 * v)["friction"].mean()
             sl = f.slips(min_size=0.1).filter(pl.col("complete"))
-            rows.append({"dt": dt, "steps_per_contact": f.contact_scales()[0]["t_0"] / dt, "seed": seed,
+            rows.append({"dt": dt, "steps_per_contact": f.contact_scales()[0].t_0 / dt, "seed": seed,
                          "stick_friction": stick, "mean_slip": sl["size"].mean() if len(sl) else float("nan"),
                          "recurrence": float(np.diff(sl["t_start"].to_numpy()).mean()) if len(sl) > 1 else float("nan"),
                          "n_slips": len(sl), "wall": wall})
@@ -165,7 +175,7 @@ def divergence(*, nudge: float = 1e-12, until: float = 200.0, every: float = 1.0
         d = a.positions(unwrapped=True) - b.positions(unwrapped=True)
         r = np.linalg.norm(d, axis=1)
         rows.append({"t": a.time, "max_separation": float(r.max()), "rms_separation": float(np.sqrt((r**2).mean())),
-                     "plate_dx": a.body(1)["pos"][0] - b.body(1)["pos"][0]})
+                     "plate_dx": a.body(1).pos[0] - b.body(1).pos[0]})
     del pos
     return pl.DataFrame(rows)
 

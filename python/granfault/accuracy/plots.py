@@ -19,8 +19,8 @@ def plot_work_precision(coll: pl.DataFrame, drift: pl.DataFrame, *, t_end: float
     """Log-log error against wall time, one point per t_c/dt.
 
     The cost axis is what that time step costs a real run: wall seconds per unit of simulated
-    time of the dense packing of :func:`~granfault.accuracy.integrator.elastic_drift` (a two-grain collision costs nothing
-    measurable). Left: the spread over onset phases of e and the error of t_c; right: the
+    time of the dense packing of :func:`~granfault.accuracy.integrator.elastic_drift` (a two-grain
+    collision costs nothing measurable). Left: the spread over onset phases of e and the error of t_c; right: the
     packing's energy drift. Returns the figure.
     """
     cost = dict(zip(drift["steps_per_contact"].to_list(), (drift["wall"] / t_end).to_list()))

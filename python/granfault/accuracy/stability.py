@@ -21,16 +21,18 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterable
 from dataclasses import replace
-from typing import Any, Iterable
+from typing import Any
 
 import polars as pl
-
-from granfault.tables import to_markdown
 
 import granfault as gf
 from granfault.errors import GranfaultError, InstabilityError, InvalidParameterError
 from granfault.fault.scene import BOTTOM, FaultParams
+from granfault.tables import to_markdown
+
+__all__ = ["AXES", "BASE", "CORNERS", "VIBRATION_FRACTIONS", "cells", "matrix", "render", "run_cell"]
 
 #: The values the issue asks for, per parameter (baseline: the review's values).
 AXES: dict[str, tuple[float, ...]] = {
@@ -84,15 +86,15 @@ def run_cell(cell: dict[str, Any], *, until: float = 10.0, residual_limit: float
     try:
         f = gf.Fault.from_params(params, threads=threads)
         row["dt"] = f.dt
-        row["steps_per_contact"] = min(c["steps_per_contact"] for c in f.contact_scales())
+        row["steps_per_contact"] = min(c.steps_per_contact for c in f.contact_scales())
         if vib is not None:
             f_max = 1.0 / (10.0 * f.dt)
             f.set_law(BOTTOM, "z", gf.Vibration(amplitude=0.01, frequency=vib * f_max))
         f.run(until=until)
         err = f.error_indicators()
-        rel = err["energy_residual_relative"]
+        rel = err.energy_residual_relative
         row["energy_residual_relative"] = rel
-        row["max_overlap"] = err["max_overlap"]
+        row["max_overlap"] = err.max_overlap
         ok = math.isfinite(rel) and abs(rel) < residual_limit
         row["status"] = "stable" if ok else "drifting"
         row["reason"] = "" if ok else f"energy residual {rel:.2g} of the energy scale (limit {residual_limit})"

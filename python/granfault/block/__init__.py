@@ -34,9 +34,24 @@ from granfault.block.run import (
 from granfault.block.theory import detachment_amplitude, recovery_frequency, unloading_amplitude
 
 __all__ = [
-    "MODELS", "BlockParams", "BlockRun", "simulate", "stick_slip_reference", "stick_slip_reset_times",
+    "MODELS",
+    "PHI_STICK_SLIP",
+    "BlockParams",
+    "BlockRun",
+    "PhaseDiagram",
+    "PhaseProtocol",
     "bouncing_reference",
-    "PHI_STICK_SLIP", "PhaseProtocol", "PhaseDiagram", "phase_diagram", "sliding_onset",
-    "reentrant_amplitudes", "work_precision", "detachment_amplitude", "unloading_amplitude",
-    "recovery_frequency", "plot_phase_diagram", "plot_trajectory", "plot_work_precision",
+    "detachment_amplitude",
+    "phase_diagram",
+    "plot_phase_diagram",
+    "plot_trajectory",
+    "plot_work_precision",
+    "recovery_frequency",
+    "reentrant_amplitudes",
+    "simulate",
+    "sliding_onset",
+    "stick_slip_reference",
+    "stick_slip_reset_times",
+    "unloading_amplitude",
+    "work_precision",
 ]

@@ -17,13 +17,16 @@ Wall time is the native loop's (best of ``repeats``). Table schema (``kind =
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import polars as pl
 
 from granfault.block.params import BlockParams
-from granfault.block.run import bouncing_reference, simulate, stick_slip_reference
+from granfault.block.run import Scheme, bouncing_reference, simulate, stick_slip_reference
 from granfault.errors import InvalidParameterError
+
+__all__ = ["CASES", "DEFAULT_DTS", "SAMPLE_EVERY", "work_precision"]
 
 #: Step sizes of the study (each divides the 0.5 sampling interval).
 DEFAULT_DTS = (2e-2, 1e-2, 5e-3, 2e-3, 1e-3, 5e-4, 2e-4, 1e-4)
@@ -58,17 +61,17 @@ def work_precision(cases=CASES, dts=DEFAULT_DTS, *, repeats: int = 3) -> tuple[p
         if not (dt > 0 and abs(k - round(k)) < 1e-9):
             raise InvalidParameterError(
                 f"invalid parameter `dts`: {dt!r} must be > 0 and divide {SAMPLE_EVERY}")
-    rows, meta = [], {"sample_every": SAMPLE_EVERY, "repeats": int(repeats), "cases": {}}
+    rows: list[dict[str, Any]] = []
+    meta: dict[str, Any] = {"sample_every": SAMPLE_EVERY, "repeats": int(repeats), "cases": {}}
+    schemes: tuple[Scheme, ...] = ("fixed", "event")
     for case in cases:
         p, t_end, col, ref, info = _case(case)
         meta["cases"][case] = {"params": p.to_dict(), "t_end": t_end, "compared": col, **info}
-        for scheme in ("fixed", "event"):
+        for scheme in schemes:
             for dt in dts:
-                best, run = math.inf, None
-                for _ in range(int(repeats)):
-                    run = simulate(p, dt=dt, t_end=t_end, t_transient=0.0, scheme=scheme,
-                                   record_every=int(round(SAMPLE_EVERY / dt)))
-                    best = min(best, run.wall_seconds)
+                runs = [simulate(p, dt=dt, t_end=t_end, t_transient=0.0, scheme=scheme,
+                                 record_every=round(SAMPLE_EVERY / dt)) for _ in range(int(repeats))]
+                best, run = min(r.wall_seconds for r in runs), runs[-1]
                 err = float(np.max(np.abs(run.trajectory[col].to_numpy() - ref)))
                 rows.append({"case": case, "scheme": f"{scheme}_rk4", "dt": dt, "error": err,
                              "wall_seconds": best, "n_rhs": int(run.summary["n_rhs"])})

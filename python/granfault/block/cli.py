@@ -19,6 +19,8 @@ from pathlib import Path
 
 from granfault.errors import InvalidParameterError
 
+__all__ = ["register_cli"]
+
 
 def _params(args, **extra):
     from granfault.block.params import BlockParams
@@ -84,8 +86,8 @@ def _cmd_accuracy(args) -> int:
 
 def _cmd_run(args) -> int:
     from granfault.block.plots import plot_trajectory
-    from granfault.figures import save_figure
     from granfault.block.run import simulate
+    from granfault.figures import save_figure
     from granfault.tables import write_parquet
 
     params = _params(args, amp=args.amp, freq=args.freq)

@@ -14,6 +14,8 @@ from dataclasses import asdict, dataclass, field, replace
 
 from granfault.errors import InvalidParameterError
 
+__all__ = ["MODELS", "BlockParams"]
+
 MODELS = ("A", "B", "C")
 
 
@@ -126,7 +128,7 @@ class BlockParams:
             raise InvalidParameterError(
                 f"invalid parameter `p_l` = {self.p_l!r}: model C needs a confining force > 0")
 
-    def replace(self, **changes) -> "BlockParams":
+    def replace(self, **changes) -> BlockParams:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
 

@@ -40,6 +40,19 @@ from granfault.block.theory import detachment_amplitude, unloading_amplitude
 from granfault.errors import InvalidParameterError
 from granfault.tables import write_parquet
 
+__all__ = [
+    "DEFAULT_AMPS",
+    "DEFAULT_FREQS",
+    "PHI_STICK_SLIP",
+    "REENTRY_MARGIN",
+    "PhaseDiagram",
+    "PhaseProtocol",
+    "log_grid",
+    "phase_diagram",
+    "reentrant_amplitudes",
+    "sliding_onset",
+]
+
 #: φ at or above which a point is called stick-slip (choice: a block that is stuck a fraction s
 #: of the time already gives φ ≥ s, and the unvibrated stick-slip at the defaults has φ ≈ 6.5,
 #: while sliding gives φ ≲ 0.1).

@@ -9,7 +9,7 @@ import numpy as np
 import polars as pl
 
 from granfault.block.phase import PHI_STICK_SLIP
-from granfault.figures import axes_or_new, figure_or_new
+from granfault.figures import axes_or_new, figure_of, figure_or_new
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -26,7 +26,7 @@ def plot_phase_diagram(table: pl.DataFrame, *, title: str | None = None, ax: Axe
     t = table.sort(["freq", "amp"])
     phi = t["phi"].to_numpy().reshape(freqs.size, amps.size).T
     ax = axes_or_new(ax, size=(5.6, 4.4))
-    fig = ax.figure
+    fig = figure_of(ax)
     mesh = ax.pcolormesh(freqs, amps, np.log10(np.maximum(phi, 1e-4)), shading="nearest",
                          cmap="viridis", vmin=-4, vmax=2)
     fig.colorbar(mesh, ax=ax, label=r"$\log_{10}\,\phi$")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import polars as pl
@@ -17,7 +18,19 @@ from granfault import _core
 from granfault.block.params import BlockParams
 from granfault.errors import InvalidParameterError
 
-SCHEMES = ("event", "fixed")
+__all__ = [
+    "SCHEMES",
+    "BlockRun",
+    "Scheme",
+    "bouncing_reference",
+    "simulate",
+    "stick_slip_reference",
+    "stick_slip_reset_times",
+]
+
+#: The integrators: event-located RK4 (default) or fixed-step RK4.
+Scheme = Literal["event", "fixed"]
+SCHEMES: tuple[Scheme, ...] = ("event", "fixed")
 
 
 @dataclass(frozen=True)
@@ -63,7 +76,7 @@ def _check_run(dt: float, t_end: float, t_transient: float, scheme: str) -> None
 
 
 def simulate(params: BlockParams, *, dt: float = 2e-3, t_end: float = 500.0,
-             t_transient: float = 100.0, scheme: str = "event", record_every: int = 0,
+             t_transient: float = 100.0, scheme: Scheme = "event", record_every: int = 0,
              record_events: bool = False, root_tol: float = 1e-12) -> BlockRun:
     """Integrate one block from rest (x' = 0, static overlap, moving with the plate).
 

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["detachment_amplitude", "recovery_frequency", "unloading_amplitude"]
+
 
 def detachment_amplitude(freq, g_eff: float = 1.0):
     """A = g_eff/(2πf)² (units of length; ``freq`` in cycles per unit time)."""

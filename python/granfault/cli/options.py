@@ -14,7 +14,8 @@ def float_list(text: str, name: str) -> tuple[float, ...]:
     try:
         return tuple(float(x) for x in text.split(",") if x.strip())
     except ValueError:
-        raise InvalidParameterError(f"invalid parameter `{name}`: {text!r} is not a comma-separated list of numbers") from None
+        raise InvalidParameterError(
+            f"invalid parameter `{name}`: {text!r} is not a comma-separated list of numbers") from None
 
 
 def say(args: argparse.Namespace, msg: str) -> None:

@@ -21,6 +21,8 @@ from typing import Any
 
 from granfault.errors import InvalidParameterError
 
+__all__ = ["RUN_JSON", "STATE", "create", "read_run", "write_json"]
+
 RUN_JSON = "run.json"
 STATE = "state.gfs"
 

@@ -10,8 +10,11 @@ import argparse
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 from granfault.cli.options import float_list
+
+__all__ = ["FIGURES", "TABLES", "cmd_figure", "cmd_run", "draw", "register_cli"]
 
 #: Tables written by ``run`` and the figures drawn from each.
 TABLES = ("correlation", "spectrum", "angles", "rattlers", "trajectories", "orbits")
@@ -64,7 +67,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             "sample_every": args.sample_every, "omega_af_measured": res["omega_af"],
             "omega_af_eq41": omega_af_eq41(width=p["width"], kn=p["kn"]), "omega_p": res["omega_p"],
             "alpha_p": res["alpha_p"], "angle_window": endogenous.ANGLE_WINDOW,
-            "rattlers": {"min_contacts": rattlers.MIN_CONTACTS, "min_mean_contacts": rattlers.MIN_MEAN_CONTACTS, "force_fraction": rattlers.FORCE_FRACTION,
+            "rattlers": {"min_contacts": rattlers.MIN_CONTACTS, "min_mean_contacts": rattlers.MIN_MEAN_CONTACTS,
+                         "force_fraction": rattlers.FORCE_FRACTION,
                          "min_held_fraction": rattlers.MIN_HELD_FRACTION},
             "wall_seconds": time.perf_counter() - t0}
     for name in TABLES:
@@ -85,7 +89,8 @@ def draw(out: Path, only: str | None = None) -> list[Path]:
     from granfault.tables import read_parquet
 
     out = Path(out)
-    tabs, meta = {}, {}
+    tabs: dict[str, Any] = {}
+    meta: dict[str, Any] = {}
     for name in TABLES:
         if (out / f"{name}.parquet").is_file():
             tabs[name], meta = read_parquet(out / f"{name}.parquet")

@@ -21,6 +21,8 @@ import polars as pl
 
 from granfault.errors import InvalidParameterError
 
+__all__ = ["axis_histogram", "orbit_axes"]
+
 
 def orbit_axes(disp: np.ndarray, t: np.ndarray) -> pl.DataFrame:
     """Orbit axes of every grain of a displacement record ``disp`` (n, N, 3) at times ``t`` (n,).

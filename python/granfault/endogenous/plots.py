@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
+__all__ = ["PI", "angle_figure", "orbit_figure", "spectrum_figures", "trajectory_figure"]
+
 PI = math.pi
 
 

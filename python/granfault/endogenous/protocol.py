@@ -30,18 +30,38 @@ and returns the tables (written as Parquet with metadata by ``granfault endogeno
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import polars as pl
 
 from granfault.endogenous import rattlers as R
 from granfault.endogenous.velocity_angles import angle_histogram, velocity_angles
-from granfault.endogenous.velocity_correlation import autocorrelation, detrend, relative_to_layers, spectrum, \
-    spectral_peak
+from granfault.endogenous.velocity_correlation import (
+    autocorrelation,
+    detrend,
+    relative_to_layers,
+    spectral_peak,
+    spectrum,
+)
 from granfault.errors import InvalidParameterError
+
+__all__ = [
+    "ANGLE_WINDOW",
+    "COMPONENTS",
+    "PEAK_BAND",
+    "PEAK_LEADS",
+    "VelocityRecord",
+    "analyse",
+    "angle_tables",
+    "correlations",
+    "endogenous_scan",
+    "measured_peaks",
+    "sample_velocities",
+]
 
 #: Time span of pooled angles after the branch time (choice: τ of the P+ perturbation).
 ANGLE_WINDOW = 10.0
@@ -103,16 +123,16 @@ def sample_velocities(fault, *, window: float = 40.0, sample_every: int = 4, sna
     rep.threads = threads
     if perturbation is not None:
         perturbation.apply(rep)
-    n = int(round(window / (fault.dt * sample_every))) + 1
+    n = round(window / (fault.dt * sample_every)) + 1
     ng = rep.n_particles
     t, v, pv = np.empty(n), np.empty((n, ng, 3)), np.empty((n, 3))
     pos = np.empty((n, ng, 3)) if positions else None
-    z0 = rep.positions()[:, 2] - rep.body(BOTTOM)["pos"][2]
+    z0 = rep.positions()[:, 2] - rep.body(BOTTOM).pos[2]
     snaps, held, counts = [], [], []
     for k in range(n):
         if k:
             rep.steps(sample_every)
-        t[k], v[k], pv[k] = rep.time, rep.velocities(), rep.body(TOP)["vel"]
+        t[k], v[k], pv[k] = rep.time, rep.velocities(), rep.body(TOP).vel
         if pos is not None:
             pos[k] = rep.positions(unwrapped=True)
         if k % snapshot_every == 0:
@@ -200,9 +220,9 @@ def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], perturbed_lea
     perturbed replicas too), ``trajectories`` and ``orbits`` when asked, ``omega_af`` (per component,
     :func:`measured_peaks`), ``omega_p``, ``alpha_p`` and the slip.
     """
-    from granfault.replicas.response import omega_af_eq41
     from granfault.fault.scene import params_from_dict
     from granfault.replicas.protocol import branch_from_bytes, periodic
+    from granfault.replicas.response import omega_af_eq41
     from granfault.replicas.scan import branch_times, slip_info, states_from_run
     from granfault.tables import read_parquet
 
@@ -223,7 +243,8 @@ def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], perturbed_lea
         lead = info_slip["t_s"] - bp.t
         lead_key = min(all_leads, key=lambda x: abs(x - lead))
         fault = branch_from_bytes(bp.state, params, info["preparation"], stop_drive=False)
-        runs = [(None, near(lead_key, trajectory_leads))] if near(lead_key, (*leads, *trajectory_leads)) else []
+        runs: list[tuple[Any, bool]] = ([(None, near(lead_key, trajectory_leads))]
+                                        if near(lead_key, (*leads, *trajectory_leads)) else [])
         if near(lead_key, perturbed_leads):
             runs.append((pplus, False))
         for pert, with_pos in runs:
@@ -245,6 +266,8 @@ def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], perturbed_lea
         from granfault.endogenous.trajectories import choose_grains, orbits, trajectories
 
         far = traj[max(traj)]
+        if far.positions is None:
+            raise InvalidParameterError("the trajectory replicas were sampled without positions")
         grains = choose_grains(far.positions[0], ~R.rattlers_by_holding(far.held), lx=params.lx, ly=params.ly)
         out["trajectories"] = pl.concat([trajectories(rec, grains, lead=lead, backbone=~R.rattlers_by_holding(rec.held))
                                          for lead, rec in sorted(traj.items())])

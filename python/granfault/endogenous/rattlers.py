@@ -27,11 +27,22 @@ the first ``n_grains`` spheres, plate spheres follow) and ``overlap``.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from granfault.errors import InvalidParameterError
+
+__all__ = [
+    "FORCE_FRACTION",
+    "MIN_CONTACTS",
+    "MIN_HELD_FRACTION",
+    "MIN_MEAN_CONTACTS",
+    "contact_counts",
+    "held",
+    "rattlers_by_contacts",
+    "rattlers_by_holding",
+]
 
 #: Fewest force-bearing contacts of a held grain (choice: d = 3 for frictional spheres, see above).
 MIN_CONTACTS = 3

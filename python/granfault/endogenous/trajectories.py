@@ -21,6 +21,8 @@ import polars as pl
 from granfault.endogenous.velocity_correlation import LAYER_THICKNESS
 from granfault.errors import InvalidParameterError
 
+__all__ = ["choose_grains", "layer_displacements", "orbits", "trajectories"]
+
 
 def choose_grains(positions: np.ndarray, backbone: np.ndarray, *, lx: float, ly: float,
                   n_backbone: int = 3) -> list[int]:
@@ -52,7 +54,8 @@ def layer_displacements(rec) -> np.ndarray:
     """(n, N, 3) displacement of every grain from its position at t minus the mean displacement
     of its height layer (see module doc)."""
     if rec.positions is None:
-        raise InvalidParameterError("invalid parameter `rec`: the record has no positions; sample it with positions=True")
+        raise InvalidParameterError(
+            "invalid parameter `rec`: the record has no positions; sample it with positions=True")
     layer = np.floor((rec.z0 - rec.z0.min()) / LAYER_THICKNESS).astype(np.int64)
     disp = rec.positions - rec.positions[0]
     rel = np.empty_like(disp)

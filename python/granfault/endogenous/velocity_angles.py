@@ -11,6 +11,8 @@ import polars as pl
 
 from granfault.errors import InvalidParameterError
 
+__all__ = ["angle_histogram", "velocity_angles"]
+
 
 def velocity_angles(v: np.ndarray) -> np.ndarray:
     """θ_i in degrees, in [0°, 180°], between each velocity (…, 3) and the z axis; grains at rest

@@ -20,6 +20,15 @@ import numpy as np
 
 from granfault.errors import InvalidParameterError
 
+__all__ = [
+    "LAYER_THICKNESS",
+    "autocorrelation",
+    "detrend",
+    "relative_to_layers",
+    "spectral_peak",
+    "spectrum",
+]
+
 #: Thickness of the height layers of :func:`relative_to_layers`, in d (choice: one grain).
 LAYER_THICKNESS = 1.0
 

@@ -21,7 +21,6 @@ __all__ = [
     "TOP",
     "Fault",
     "FaultParams",
-    "params_from_dict",
     "GutenbergRichter",
     "LargeSlipStats",
     "PowerLawFit",
@@ -31,6 +30,7 @@ __all__ = [
     "fit_power_law",
     "gutenberg_richter",
     "large_slip_stats",
+    "params_from_dict",
     "size_distribution",
     "slip_criterion",
 ]

@@ -18,6 +18,8 @@ from granfault.cli import rundir
 from granfault.cli.options import say
 from granfault.errors import InvalidParameterError
 
+__all__ = ["PRESETS", "cmd_resume", "cmd_run_fault", "register_cli"]
+
 #: Presets: fault parameters and the default end time.
 PRESETS: dict[str, dict[str, Any]] = {
     # a few minutes on 2 cores: the review's geometry with the spring pre-stretched near the
@@ -107,8 +109,8 @@ def _checkpoint(fault, out: Path, info: dict[str, Any]) -> None:
 
 
 def _drive(fault, out: Path, info: dict[str, Any], args: argparse.Namespace) -> int:
-    from granfault.errors import InstabilityError, Interrupted
     from granfault.cli.progress import Progress
+    from granfault.errors import InstabilityError, Interrupted
 
     until = float(info["until"])
     bar = Progress(until, enabled=not args.quiet)
@@ -126,8 +128,8 @@ def _drive(fault, out: Path, info: dict[str, Any], args: argparse.Namespace) -> 
                 n_slips = len(fault.slips())
             err = fault.error_indicators()
             bar.update(fault.time, steps=fault.step - steps0, particles=fault.n_spheres,
-                       extra=f"slips {n_slips} | energy residual {err['energy_residual_relative']:.1e} | "
-                             f"max overlap {err['max_overlap']:.1e}")
+                       extra=f"slips {n_slips} | energy residual {err.energy_residual_relative:.1e} | "
+                             f"max overlap {err.max_overlap:.1e}")
     except Interrupted:
         _checkpoint(fault, out, info)
         bar.close(f"granfault: interrupted at t = {fault.time:.1f}; `granfault resume {out}` continues")
@@ -142,7 +144,7 @@ def _drive(fault, out: Path, info: dict[str, Any], args: argparse.Namespace) -> 
     figures = _finish(fault, out)
     info["status"] = "done"
     info["wall_seconds_last_leg"] = wall
-    info["error_indicators"] = fault.error_indicators()
+    info["error_indicators"] = asdict(fault.error_indicators())
     rundir.write_json(out / rundir.RUN_JSON, info)
     slips = fault.slips()
     n_large = int((slips["kind"] == "large").sum()) if len(slips) else 0
@@ -154,8 +156,8 @@ def _drive(fault, out: Path, info: dict[str, Any], args: argparse.Namespace) -> 
 def _finish(fault, out: Path) -> list[Path]:
     """Slip catalogue, Gutenberg–Richter table and figures of a finished (or stopped) run."""
     from granfault.fault.gutenberg import gutenberg_richter
-    from granfault.fault.slips import slip_criterion
     from granfault.fault.plots import fault_figures
+    from granfault.fault.slips import slip_criterion
     from granfault.tables import write_parquet
 
     ts = fault.timeseries()

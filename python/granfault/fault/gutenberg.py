@@ -30,14 +30,28 @@ and the truncated likelihood is the one that matches it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import polars as pl
 
+from granfault.errors import InvalidParameterError, InvalidTypeError
+from granfault.fault.slips import DEFAULT_LARGE_SIZE
 from granfault.tables import require_columns
 
-from granfault.fault.slips import DEFAULT_LARGE_SIZE
-from granfault.errors import InvalidParameterError, InvalidTypeError
+__all__ = [
+    "DEFAULT_BINS_PER_DECADE",
+    "DEFAULT_MAX_CANDIDATES",
+    "DEFAULT_MIN_TAIL",
+    "DISTRIBUTION_SCHEMA",
+    "GutenbergRichter",
+    "LargeSlipStats",
+    "PowerLawFit",
+    "fit_power_law",
+    "gutenberg_richter",
+    "large_slip_stats",
+    "size_distribution",
+]
 
 #: Fewest tail points a KS candidate for s_min may leave (choice, see module docstring).
 DEFAULT_MIN_TAIL = 50
@@ -144,7 +158,7 @@ class GutenbergRichter:
             "large_mean_recurrence": self.large.mean_recurrence,
             "large_std_recurrence": self.large.std_recurrence,
         }
-        schema = {k: (pl.Int64 if k.startswith("n_") else pl.Float64) for k in row}
+        schema: dict[str, Any] = {k: (pl.Int64 if k.startswith("n_") else pl.Float64) for k in row}
         schema["s_min_method"] = pl.String
         return pl.DataFrame([row], schema=schema, orient="row")
 

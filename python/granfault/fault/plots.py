@@ -9,14 +9,14 @@ run. Units: lengths in d, times in sqrt(m/k_d).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import polars as pl
 
 from granfault.fault.gutenberg import PowerLawFit, gutenberg_richter
 from granfault.fault.slips import DEFAULT_LARGE_SIZE
-from granfault.figures import axes_or_new, figure_or_new, save_figure
+from granfault.figures import axes_or_new, figure_of, figure_or_new, save_figure
 from granfault.tables import require_columns
 
 if TYPE_CHECKING:
@@ -44,8 +44,9 @@ def plot_staircase(ts: pl.DataFrame, slips: pl.DataFrame | None = None, ax: Axes
     ax.plot(t, x, color="k", lw=1.0, label="top plate")
     if slips is not None and slips.height:
         _need(slips, ("t_start", "t_end", "kind"), "plot_staircase")
-        for kind, style in (("micro", dict(marker=".", color="0.45", ms=5)),
-                            ("large", dict(marker="^", color="tab:red", ms=7))):
+        styles: tuple[tuple[str, dict[str, Any]], ...] = (("micro", {"marker": ".", "color": "0.45", "ms": 5}),
+                                                          ("large", {"marker": "^", "color": "tab:red", "ms": 7}))
+        for kind, style in styles:
             sel = slips.filter(pl.col("kind") == kind)
             if sel.height == 0:
                 continue
@@ -58,7 +59,7 @@ def plot_staircase(ts: pl.DataFrame, slips: pl.DataFrame | None = None, ax: Axes
         ax.legend(loc="upper left", frameon=False)
     ax.set_xlabel(r"time $t$  [$\sqrt{m/k_d}$]")
     ax.set_ylabel(r"plate position $x$  [$d$]")
-    return ax.figure
+    return figure_of(ax)
 
 
 def plot_friction(ts: pl.DataFrame, ax: Axes | None = None) -> Figure:
@@ -69,7 +70,7 @@ def plot_friction(ts: pl.DataFrame, ax: Axes | None = None) -> Figure:
             color="tab:blue", lw=0.8)
     ax.set_xlabel(r"time $t$  [$\sqrt{m/k_d}$]")
     ax.set_ylabel(r"friction $\sigma/P$")
-    return ax.figure
+    return figure_of(ax)
 
 
 def plot_size_distribution(dist_table: pl.DataFrame, fit: PowerLawFit | None = None, ax: Axes | None = None,
@@ -87,7 +88,7 @@ def plot_size_distribution(dist_table: pl.DataFrame, fit: PowerLawFit | None = N
                 yerr=nz.get_column("density_err").to_numpy(), fmt="o", color="k", ms=4,
                 capsize=2, label="slips")
     if fit is not None:
-        hi = fit.s_max if np.isfinite(fit.s_max) else dist_table.get_column("s_hi").max()
+        hi = fit.s_max if np.isfinite(fit.s_max) else float(np.max(dist_table.get_column("s_hi").to_numpy()))
         s = np.geomspace(fit.s_min, hi, 200)
         total = dist_table.get_column("count").sum()
         ax.plot(s, fit.pdf(s) * fit.n_tail / total, color="tab:red",
@@ -99,7 +100,7 @@ def plot_size_distribution(dist_table: pl.DataFrame, fit: PowerLawFit | None = N
     ax.set_xlabel(r"slip size $\Delta x$  [$d$]")
     ax.set_ylabel(r"$P(\Delta x)$  [$d^{-1}$]")
     ax.legend(frameon=False)
-    return ax.figure
+    return figure_of(ax)
 
 
 def fault_figures(ts: pl.DataFrame, slips: pl.DataFrame, out_dir, *,

@@ -31,17 +31,20 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
 import polars as pl
 
-from granfault.errors import InvalidParameterError
 from granfault.contact import Contact
+from granfault.errors import InvalidParameterError
 from granfault.laws import Fixed, Free, Spring
 from granfault.system import Body, Scene, System
 
+__all__ = ["BOTTOM", "RECORD_GROUPS", "TOP", "ErrorIndicators", "Fault", "FaultParams", "params_from_dict"]
+
+#: Body indices of the bottom and top plates.
 BOTTOM, TOP = 0, 1
 
 #: Recorder groups and the engine quantities each needs.
@@ -142,7 +145,25 @@ class FaultParams:
 
     def n_grains(self) -> int:
         """Grains for a compressed gouge of width W at packing fraction 0.6."""
-        return int(round(0.6 * self.area * self.width / (math.pi / 6.0)))
+        return round(0.6 * self.area * self.width / (math.pi / 6.0))
+
+
+@dataclass(frozen=True)
+class ErrorIndicators:
+    """A fault run's error indicators (:meth:`Fault.error_indicators`).
+
+    energy_residual : E − E(0) − W + D, the energy balance's residual (energy units; first
+        order in dt). energy_residual_relative : the residual over max(|W|, D, |E(0)|) (0 when
+        that scale is 0). work_in, dissipated : W and D so far. max_overlap : the largest
+        overlap at the last step (fraction of d). wall_seconds : wall time spent running (s).
+    """
+
+    energy_residual: float
+    energy_residual_relative: float
+    work_in: float
+    dissipated: float
+    max_overlap: float
+    wall_seconds: float
 
 
 def _plate(p: FaultParams, rng: np.random.Generator, z_base: float, toward: float) -> tuple[np.ndarray, int]:
@@ -150,7 +171,7 @@ def _plate(p: FaultParams, rng: np.random.Generator, z_base: float, toward: floa
 
     Returns the sphere positions and how many of them belong to the rough layer.
     """
-    n = int(round(p.area))
+    n = round(p.area)
     rough = np.column_stack([rng.uniform(0, p.lx, n), rng.uniform(0, p.ly, n),
                              z_base + toward * rng.uniform(0.0, 0.5, n)])
     nx, ny = math.ceil(p.lx), math.ceil(p.ly)
@@ -276,10 +297,11 @@ class Fault(Scene):
         c = sim.contacts()
         sph = sim.sphere_bodies()
         ng = sim.n_particles
-        on_plate = c["j"] >= ng
+        on_plate = c["j"].to_numpy() >= ng
         if not on_plate.any():
             return sim, [0, 0]
-        i, j, f = c["i"][on_plate], c["j"][on_plate], c["force"][on_plate]
+        i, j = c["i"].to_numpy()[on_plate], c["j"].to_numpy()[on_plate]
+        f = c.select("fx", "fy", "fz").to_numpy()[on_plate]
         allpos = sim.positions(grains_only=False)
         n = allpos[i] - allpos[j]
         n[:, 0] -= p.lx * np.round(n[:, 0] / p.lx)
@@ -338,8 +360,8 @@ class Fault(Scene):
         if not self._sim.n_recorded():
             return
         raw = self.recorded(clear=True)
-        if raw and len(raw["time"]):
-            self._series.append(self._raw_to_frame(raw))
+        if raw.height:
+            self._series.append(self._raw_to_frame({k: raw[k].to_numpy() for k in raw.columns}))
 
     def timeseries(self) -> pl.DataFrame:
         """The recorded time series (schema: see :data:`TIMESERIES_COLUMNS`)."""
@@ -378,15 +400,16 @@ class Fault(Scene):
     # -- controls -----------------------------------------------------------------------
     def gap(self) -> float:
         """Distance between the plates' reference points along z."""
-        return self.body(TOP)["pos"][2] - self.body(BOTTOM)["pos"][2]
+        return self.body(TOP).pos[2] - self.body(BOTTOM).pos[2]
 
     def set_pressure(self, pressure: float) -> None:
         """Change P0 from now on (the top plate's vertical load)."""
         if not (math.isfinite(pressure) and pressure > 0):
             raise InvalidParameterError(f"invalid parameter `pressure`: must be > 0, got {pressure}")
         law = self.law(TOP, "z")
-        law["constant"] = -pressure * self.params.area
-        self.set_law(TOP, "z", law)
+        if not isinstance(law, Free):
+            raise InvalidParameterError("invalid parameter `pressure`: the top plate's z is not free")
+        self.set_law(TOP, "z", replace(law, force=-pressure * self.params.area))
 
     def set_drive_velocity(self, v: float) -> None:
         """Change V from now on; the spring's far end continues from where it is."""
@@ -397,29 +420,31 @@ class Fault(Scene):
     def shear_stress(self) -> float:
         """σ = spring force / (Lx Ly) now."""
         law = self.law(TOP, "x")
-        s = law["spring"]
-        return s["k"] * (s["anchor"] + s["velocity"] * (self.time - s["t_ref"]) - self.body(TOP)["pos"][0]) / self.params.area
+        s = law.spring if isinstance(law, Free) else None
+        if s is None or s.anchor is None:
+            raise InvalidParameterError("the top plate's x has no drive spring")
+        return s.k * (s.anchor + s.velocity * (self.time - s.t_ref) - self.body(TOP).pos[0]) / self.params.area
 
-    def error_indicators(self) -> dict[str, float]:
-        """The run's error indicators: the energy balance residual (absolute and relative to
-        max(|W|, D, |E0|)) and the largest overlap at the last step, as fractions of d."""
+    def error_indicators(self) -> ErrorIndicators:
+        """The run's error indicators (:class:`ErrorIndicators`): the energy balance residual
+        (absolute and relative to max(|W|, D, |E0|)) and the largest overlap at the last step."""
         books = self.energy_books()
-        rel = books["residual"] / books["scale"] if books["scale"] > 0 else 0.0
-        return {"energy_residual": books["residual"], "energy_residual_relative": rel,
-                "work_in": books["work_in"], "dissipated": books["dissipated"],
-                "max_overlap": self.stats()["max_overlap"], "wall_seconds": getattr(self, "wall_seconds", 0.0)}
+        rel = books.residual / books.scale if books.scale > 0 else 0.0
+        return ErrorIndicators(energy_residual=books.residual, energy_residual_relative=rel,
+                               work_in=books.work_in, dissipated=books.dissipated,
+                               max_overlap=self.stats().max_overlap, wall_seconds=getattr(self, "wall_seconds", 0.0))
 
     def metadata(self) -> dict[str, Any]:
         """Run metadata for tables: parameters, seed, preparation facts, state, error indicators."""
         return {"scene": "fault", "params": asdict(self.params), "seed": self.params.seed,
                 "preparation": self.preparation, "time": self.time, "step": self.step,
-                "error_indicators": self.error_indicators()}
+                "error_indicators": asdict(self.error_indicators())}
 
     def _extra_state(self) -> dict[str, Any]:
         self._drain()
         return super()._extra_state()
 
-    def clone(self) -> "Fault":
+    def clone(self) -> Fault:
         self._drain()
         new = super().clone()
         new._series = list(self._series)
@@ -427,7 +452,7 @@ class Fault(Scene):
 
     @classmethod
     def restore(cls, data: bytes, params: FaultParams, preparation: dict[str, Any], *,
-                series: pl.DataFrame | None = None, threads: int = 1) -> "Fault":
+                series: pl.DataFrame | None = None, threads: int = 1) -> Fault:
         """A fault from saved state bytes and its parameters (what ``granfault resume`` uses).
 
         ``series`` is the time series recorded before the save; recording continues after it.

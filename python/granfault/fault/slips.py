@@ -48,13 +48,25 @@ Float64; ``kind`` String (``"large"``/``"micro"``); ``complete`` Boolean.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 import polars as pl
 
+from granfault.errors import InvalidParameterError
 from granfault.tables import require_columns
 
-from granfault.errors import InvalidParameterError
+__all__ = [
+    "DEFAULT_DRIVE_VELOCITY",
+    "DEFAULT_LARGE_SIZE",
+    "DEFAULT_MERGE_GAP",
+    "REQUIRED_COLUMNS",
+    "SLIP_SCHEMA",
+    "SlipCriterion",
+    "detect_slips",
+    "empty_catalogue",
+    "slip_criterion",
+]
 
 #: Drive velocity V of the baseline fault (MODEL.md §2), d per time unit.
 DEFAULT_DRIVE_VELOCITY = 0.01
@@ -170,7 +182,9 @@ def _slip_brackets(vx: np.ndarray, t: np.ndarray, crit: SlipCriterion
     starts = np.maximum(first - 1, 0)
     ends = np.minimum(last + 1, n - 1)
     complete = (first > 0) & (last < n - 1)
-    merged_s, merged_e, merged_c = [], [], []
+    merged_s: list[Any] = []
+    merged_e: list[Any] = []
+    merged_c: list[Any] = []
     for s, e, c in zip(starts, ends, complete):
         if merged_s and t[s] - t[merged_e[-1]] < crit.merge_gap:
             merged_e[-1] = e

@@ -36,8 +36,9 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -158,10 +159,10 @@ class FrameWriter:
         self.wrap = bool(wrap)
         self.frames_written = 0
         self._fh = None
-        self._n = None
+        self._n: int | None = None
 
     # -- file handling ------------------------------------------------------------------
-    def __enter__(self) -> "FrameWriter":
+    def __enter__(self) -> FrameWriter:
         return self
 
     def __exit__(self, *exc: Any) -> None:
@@ -275,7 +276,8 @@ def run_with_frames(sim, *, until: float, writer: FrameWriter, first: bool = Tru
     if writer.every is None and writer.every_steps is None:
         raise InvalidParameterError("invalid parameter `writer`: it has no interval; build it with every= "
                                     "(time units) or every_steps= (steps)")
-    if isinstance(until, bool) or not isinstance(until, (int, float, np.integer, np.floating)) or not math.isfinite(until):
+    if (isinstance(until, bool) or not isinstance(until, (int, float, np.integer, np.floating))
+            or not math.isfinite(until)):
         raise InvalidParameterError(f"invalid parameter `until`: expected a finite end time, got {until!r}")
     until = float(until)
     written = 0

@@ -141,7 +141,7 @@ def write_lammps_dump(path_or_file, *, step, box, ids, types, positions, radii, 
         Periodicity, written in ``ITEM: BOX BOUNDS`` as ``pp`` or ``ff``.
     append : bool
         Append to a path instead of overwriting (default False).
-    
+
     Example
     -------
     >>> import io
@@ -259,7 +259,7 @@ def read_lammps_dump(path):
     one array (N,) per column (integers for :data:`DUMP_INT_COLUMNS`), and ``positions``,
     ``velocities``, ``omegas``, ``forces`` (N, 3) where all three columns are present.
     Rows are in file order.
-    
+
     Parameters
     ----------
     path : str or PathLike
@@ -369,7 +369,7 @@ def write_extxyz(path_or_file, *, box, positions, species=None, types=None, radi
         ``pbc="T T F"`` by default.
     append : bool
         Append to a path instead of overwriting (default False).
-    
+
     Example
     -------
     >>> import io
@@ -377,7 +377,8 @@ def write_extxyz(path_or_file, *, box, positions, species=None, types=None, radi
     >>> write_extxyz(buf, box=(4.0, 4.0, 0.0, 2.0), positions=[[1.0, 1.0, 1.0]], types=[1], radii=[0.5],
     ...              time=0.5, step=100)
     >>> print(buf.getvalue().splitlines()[1])
-    Lattice="4.0 0.0 0.0 0.0 4.0 0.0 0.0 0.0 2.0" Origin="0.0 0.0 0.0" Properties=pos:R:3:type:I:1:radius:R:1 Time=0.5 Step=100 pbc="T T F"
+    Lattice="4.0 0.0 0.0 0.0 4.0 0.0 0.0 0.0 2.0" Origin="0.0 0.0 0.0"
+    Properties=pos:R:3:type:I:1:radius:R:1 Time=0.5 Step=100 pbc="T T F"
     """
     pos = _vector("positions", positions, len(np.asarray(positions)))
     n = len(pos)

@@ -145,7 +145,7 @@ def write_data(path, *, positions, radii, masses, body_ids, box, velocities=None
 
     Atom ids are ``1..N`` in array order. Floats are written with 17 significant digits, so
     everything reads back bit for bit, masses exactly or within 1 ulp (see :func:`_exact_density`).
-    
+
     Example
     -------
     Two unit grains above a one-sphere wall (rigid body 0, type 2)::
@@ -263,7 +263,7 @@ def read_data(path):
 
     Other sections (Masses, Pair Coeffs ...) are skipped. Raises InvalidParameterError for
     another atom style, a triclinic box or a malformed file.
-    
+
     Parameters
     ----------
     path : str or PathLike
@@ -329,8 +329,8 @@ def read_data(path):
 # contact parameters
 
 
-def gamma_n_from_restitution(restitution, kn, m_eff):
-    """LAMMPS ``gamma_n`` [1/time] giving restitution ``restitution`` for a pair of mass ``m_eff``.
+def gamma_n_from_restitution(kn, m_eff, restitution):
+    """LAMMPS ``gamma_n`` [1/time] for stiffness ``kn``, a pair of mass ``m_eff`` and restitution ``restitution``.
 
     For ``m_eff x'' = -kn x - m_eff gamma_n x'`` the restitution coefficient is
     ``e = exp(-pi beta / sqrt(kn/m_eff - beta^2))`` with ``beta = gamma_n / 2``, hence
@@ -338,26 +338,29 @@ def gamma_n_from_restitution(restitution, kn, m_eff):
 
     Parameters
     ----------
-    restitution : float in (0, 1]
     kn : float > 0, normal stiffness [m / time^2]
     m_eff : float > 0, effective mass of the pair [m] (0.5 for two grains of mass 1)
+    restitution : float in (0, 1]
+
+    The order (kn, m_eff, restitution) is that of :func:`granfault.contact.gamma_n` and
+    :func:`granfault.contact.contact_time`.
 
     Because LAMMPS damps per unit effective mass, a grain hitting the frozen plate
     (``m_eff`` = 1) with the same ``gamma_n`` has a lower restitution than two grains.
     The formula is the continuous-time one: with ~10-15 steps per contact (dt = 5e-3,
     kn = 2000) LAMMPS's velocity Verlet, which damps with the half-step velocity, gives
     e = 0.82-0.84 for a target of 0.8 (measured 0.8247 for a grain on the frozen plate).
-    
+
     Example
     -------
     Two unit grains (m_eff = 0.5), granfault's k_n = 2000 and e = 0.8::
 
-        >>> round(gamma_n_from_restitution(0.8, 2000.0, 0.5), 4)
+        >>> round(gamma_n_from_restitution(2000.0, 0.5, 0.8), 4)
         8.9619
     """
     if kn <= 0 or m_eff <= 0:
         raise InvalidParameterError(f"kn = {kn!r} and m_eff = {m_eff!r} must be > 0")
-    return gamma_n(restitution, kn, m_eff)
+    return gamma_n(kn, m_eff, restitution)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -443,7 +446,7 @@ def fault_input_script(data_file, *, steps, dt, kn, kt, gamma_n, gamma_t, mu, pr
     being applied with ``fix addforce`` as equal shares on its spheres, so the body's
     centre of mass feels their totals. Pairs inside one plate are excluded from the neighbour
     list. Contacts are counted with ``compute contact/atom`` (sum / 2).
-    
+
     Example
     -------
     >>> text = fault_input_script("fault.data", steps=1000, dt=5e-3, kn=2000.0, kt=2000.0 * 2 / 7,
@@ -555,7 +558,7 @@ def demo_fault(*, lx=10.0, ly=10.0, gap=12.0, plate_per_side=10, grains_per_side
 
     Returns the keyword arguments of :func:`write_data` (positions, radii, masses, body_ids,
     box); the box spans z from 0 to 1 above the top plate.
-    
+
     Example
     -------
     >>> kw = demo_fault()
@@ -587,7 +590,7 @@ def export_system(sim, path, *, zlo=None, zhi=None):
 
     Body spheres get the per-sphere mass body_mass / n_spheres so that a LAMMPS rigid body has
     the same total mass. ``zlo``/``zhi`` default to the sphere extent ± 2 d. Returns the path.
-    
+
     Parameters
     ----------
     sim : System
@@ -612,7 +615,7 @@ def export_system(sim, path, *, zlo=None, zhi=None):
     om = sim.omegas(grains_only=False)
     for b in range(sim.n_bodies):
         info = sim.body(b)
-        masses[body == b] = info["mass"] / info["n_spheres"]
+        masses[body == b] = info.mass / info.n_spheres
     cfg = sim.config
     lo = float(pos[:, 2].min()) - 2.0 if zlo is None else zlo
     hi = float(pos[:, 2].max()) + 2.0 if zhi is None else zhi

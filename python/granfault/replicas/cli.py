@@ -24,6 +24,11 @@ from pathlib import Path
 from granfault.cli.options import say
 from granfault.errors import InvalidParameterError
 
+__all__ = [
+    "cmd_figure_omega_max", "cmd_figure_response", "cmd_figure_susceptibility", "cmd_scan_response",
+    "cmd_scan_susceptibility", "parse_values", "register_cli",
+]
+
 
 def _number(text: str, name: str) -> float:
     t = text.strip().lower()
@@ -196,8 +201,8 @@ def _dt(args) -> float:
 
 
 def _measure_af(point, params, info, args) -> dict:
-    from granfault.replicas.response import omega_af_eq41, peak_frequency
     from granfault.replicas.protocol import branch_from_bytes, ringing_spectrum
+    from granfault.replicas.response import omega_af_eq41, peak_frequency
 
     f = branch_from_bytes(point.state, params, info["preparation"], stop_drive=False)
     spec = ringing_spectrum(f, threads=args.threads)
@@ -235,11 +240,11 @@ def cmd_scan_susceptibility(args: argparse.Namespace) -> int:
 
 
 def cmd_figure_response(args: argparse.Namespace) -> int:
+    import polars as pl
+
     from granfault.figures import save_figure
     from granfault.replicas.plots import figure_pi, figure_time_advance
     from granfault.tables import read_parquet
-
-    import polars as pl
 
     loaded = [(Path(t), *read_parquet(t)) for t in args.tables]
     if args.combine:
@@ -273,9 +278,9 @@ def cmd_figure_susceptibility(args: argparse.Namespace) -> int:
 
 
 def cmd_figure_omega_max(args: argparse.Namespace) -> int:
-    from granfault.replicas.response import RHO_GRAIN
     from granfault.figures import save_figure
     from granfault.replicas.plots import figure_omega_max
+    from granfault.replicas.response import RHO_GRAIN
     from granfault.tables import read_parquet
 
     tables = [read_parquet(t) for t in args.tables]

@@ -7,14 +7,14 @@ Each ``figure_*`` draws on ``fig`` (default None: a new figure outside pyplot, s
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import polars as pl
 
 from granfault.figures import figure_or_new
-from granfault.replicas.response import (ADVANCE_FRACTION, RHO_GRAIN, omega_max_vs_af, pi_table,
-                                         time_advance)
+from granfault.replicas.response import ADVANCE_FRACTION, RHO_GRAIN, omega_max_vs_af, pi_table, time_advance
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -44,7 +44,7 @@ def figure_pi(table: pl.DataFrame, *, meta: dict[str, Any] | None = None, alpha:
     from matplotlib import colormaps
 
     df = pi_table(table)
-    tau = float(df["tau"].min()) if tau is None else tau
+    tau = float(np.min(df["tau"].to_numpy())) if tau is None else tau
     df = df.filter((pl.col("tau") == tau) & (pl.col("alpha") > 0))
     if alpha is None:
         df = df.filter(pl.col("alpha") == pl.col("alpha").min().over("kind"))
@@ -82,7 +82,7 @@ def figure_time_advance(table: pl.DataFrame, *, meta: dict[str, Any] | None = No
     fig = figure_or_new(fig, size=(5.5, 3.8))
     ax = fig.add_subplot()
     markers = {"P+": "o", "P-": "s", "sigma+": "^", "sigma-": "v"}
-    for (kind, alpha, tau, t_obs), g in adv.group_by(["kind", "alpha", "tau", "t_obs"], maintain_order=True):
+    for (kind, alpha, tau, _t_obs), g in adv.group_by(["kind", "alpha", "tau", "t_obs"], maintain_order=True):
         g = g.sort("omega")
         line, = ax.plot(g["omega"] / math.pi, g["dt_a"], marker=markers.get(kind, "o"), ms=4, lw=1,
                         label=f"{LABELS.get(kind, kind)} α={alpha:g} τ={tau:g}")
@@ -130,7 +130,7 @@ def figure_omega_max(tables: Sequence[tuple[pl.DataFrame, dict[str, Any]]], *, r
 
 def figure_chi(table: pl.DataFrame, *, fig: Figure | None = None) -> Figure:
     """χ_α(t) against t_s − t for several α, one panel per slip kind (micro, large)."""
-    kinds = [k for k in ("micro", "large") if k in table["slip_kind"].unique().to_list()] or [None]
+    kinds: list[str | None] = [k for k in ("micro", "large") if k in table["slip_kind"].unique().to_list()] or [None]
     fig = figure_or_new(fig, size=(4.5 * len(kinds), 3.6))
     axes = fig.subplots(1, len(kinds), squeeze=False)
     for ax, sk in zip(axes[0], kinds):

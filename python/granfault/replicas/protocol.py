@@ -44,12 +44,37 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from granfault.errors import InvalidParameterError, InvalidTypeError
+
+__all__ = [
+    "DEFAULT_TAU",
+    "DROP",
+    "DROP_DURATION",
+    "KINDS",
+    "MIN_STEPS_PER_PERIOD",
+    "PERIODIC_KINDS",
+    "WARN_STEPS_PER_PERIOD",
+    "Perturbation",
+    "RestCriterion",
+    "UnderResolvedWarning",
+    "branch",
+    "branch_from_bytes",
+    "chi_from_positions",
+    "periodic",
+    "plate_x",
+    "pressure_drop",
+    "response",
+    "responses",
+    "ringing_spectrum",
+    "susceptibilities",
+    "susceptibility",
+]
 
 #: Periodic kinds of perturbation (MODEL.md §3) and the pressure drop of the susceptibility.
 PERIODIC_KINDS = ("P+", "P-", "sigma+", "sigma-")
@@ -153,6 +178,8 @@ class Perturbation:
                 f"invalid parameter `tau`: the duration {self.tau} is shorter than one time step "
                 f"dt = {dt}; the perturbation would not act")
         n = self.steps_per_period(dt)
+        if self.omega is None:  # the square drop: no period to resolve
+            return n
         if n < min_steps:
             raise InvalidParameterError(
                 f"invalid parameter `omega`: ω = {self.omega:.6g} ({self.omega / math.pi:.4g}π) gives a period "
@@ -254,7 +281,7 @@ def plate_x(fault) -> float:
     """x of the top plate (unwrapped: it keeps counting past Lx)."""
     from granfault.fault.scene import TOP
 
-    return float(fault.body(TOP)["pos"][0])
+    return float(fault.body(TOP).pos[0])
 
 
 # -- responses ------------------------------------------------------------------------------
@@ -354,7 +381,7 @@ class RestCriterion:
 
         v = fault.velocities()
         med = float(np.median(np.linalg.norm(v, axis=1))) if len(v) else 0.0
-        return med, float(np.linalg.norm(fault.body(TOP)["vel"]))
+        return med, float(np.linalg.norm(fault.body(TOP).vel))
 
     def at_rest(self, fault) -> bool:
         rms, vp = self.speeds(fault)
@@ -447,7 +474,7 @@ def ringing_spectrum(fault, *, alpha: float = 0.05, duration: float = DROP_DURAT
     ref = branch(fault)
     pert = ref.clone()
     pressure_drop(alpha, duration=duration).apply(pert)
-    n = int(round(window / (fault.dt * sample_every)))
+    n = round(window / (fault.dt * sample_every))
     rows = []
     from granfault.system import run_many
 

@@ -30,12 +30,26 @@ does not depend on ρ.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import polars as pl
 
 from granfault.errors import InvalidParameterError
+
+__all__ = [
+    "ADVANCE_FRACTION",
+    "GROUP",
+    "RHO_GRAIN",
+    "chi_table",
+    "omega_af_eq41",
+    "omega_max",
+    "omega_max_vs_af",
+    "peak_frequency",
+    "pi_table",
+    "time_advance",
+]
 
 #: Mass density of the grains, m/(π d³/6) with m = d = 1: the ρ used in Eq. 4.1 (a choice).
 RHO_GRAIN = 6.0 / math.pi
@@ -111,7 +125,7 @@ def time_advance(table: pl.DataFrame, *, fraction: float = ADVANCE_FRACTION,
     for key, g in table.group_by(GROUP, maintain_order=True):
         dta, cens = _advance(g["lead"].to_numpy(), g["dx"].to_numpy(), thr)
         rows.append(dict(zip(GROUP, key), dt_a=dta, censored=cens, threshold=thr, n_leads=g.height,
-                         max_dx=float(g["dx"].max())))
+                         max_dx=float(np.max(g["dx"].to_numpy()))))
     return pl.DataFrame(rows).sort(GROUP)
 
 

@@ -26,9 +26,10 @@ a mismatch is an error. States are cached in ``RUN_DIR/branch_states/`` for late
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import polars as pl
@@ -45,6 +46,21 @@ from granfault.replicas.protocol import (
     susceptibilities,
 )
 from granfault.sweep import sweep
+
+__all__ = [
+    "RESPONSE_SCHEMA",
+    "SUSCEPTIBILITY_SCHEMA",
+    "BranchPoint",
+    "ResponseGrid",
+    "branch_states",
+    "branch_times",
+    "geometric_omegas",
+    "load_states",
+    "scan_response",
+    "scan_susceptibility",
+    "slip_info",
+    "states_from_run",
+]
 
 #: Columns of the response table written by :func:`scan_response` (one row per perturbed replica).
 RESPONSE_SCHEMA: dict[str, Any] = {

@@ -43,10 +43,24 @@ from typing import Any
 
 import numpy as np
 
-from granfault.errors import InvalidParameterError
 from granfault.contact import Contact
-from granfault.laws import Fixed, Free, Vibration
+from granfault.errors import InvalidParameterError
+from granfault.laws import Fixed, Free, Law, Vibration
 from granfault.system import Body, Scene, System
+
+__all__ = [
+    "DEFAULT_BLOCKS",
+    "PLATE",
+    "PROBE",
+    "BedParams",
+    "ShakenBed",
+    "cross_offsets",
+    "flat_lattice",
+    "rough_plate",
+    "single_grain_on_plate",
+    "vane_inertia",
+    "vane_offsets",
+]
 
 PLATE, PROBE = 0, 1
 #: Default number of blocks for the error bar of a window mean (a choice: 10 blocks).
@@ -65,7 +79,9 @@ class BedParams:
     gravity : g along −z (default 1: the gravitational time sqrt(d/g) is 1, and the weight
         of the bed, ~5 m g per column, loads a contact by δ/d ≈ 5 g/k_n ≈ 2.5e-3).
     kn : normal stiffness (default 2000, the review's §2a value).
-    e_g, e_b : grain–grain and grain–body restitution (default 0.8 both, §2a).
+    restitution : grain–grain restitution e_g (default 0.8, §2a).
+    restitution_bottom : grain–body restitution e_b, against the plate, the probe and the lid
+        (default 0.8, §2a). The scan tables keep the review's names, columns ``e_g`` and ``e_b``.
     mu : friction, the same for both classes (default 0: see the module docstring).
     amplitude, frequency : the plate's vibration A (d) and f (cycles per unit time) used by
         :meth:`ShakenBed.start` (default A = 0.5, f = 0: no vibration).
@@ -98,8 +114,8 @@ class BedParams:
     n_grains: int = 170
     gravity: float = 1.0
     kn: float = 2000.0
-    e_g: float = 0.8
-    e_b: float = 0.8
+    restitution: float = 0.8
+    restitution_bottom: float = 0.8
     mu: float = 0.0
     amplitude: float = 0.5
     frequency: float = 0.0
@@ -121,7 +137,8 @@ class BedParams:
             if not cond:
                 raise InvalidParameterError(f"invalid parameter `{name}`: {msg}, got {getattr(self, name)!r}")
 
-        for name in ("lx", "ly", "gravity", "kn", "e_g", "e_b", "mu", "amplitude", "frequency", "probe_height",
+        for name in ("lx", "ly", "gravity", "kn", "restitution", "restitution_bottom", "mu", "amplitude", "frequency",
+                     "probe_height",
                      "probe_arm", "force", "torque", "settle_time", "quench_interval", "preload_time"):
             v = getattr(self, name)
             need(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v), name,
@@ -131,8 +148,9 @@ class BedParams:
         need(isinstance(self.n_grains, int) and self.n_grains >= 1, "n_grains", "must be an integer >= 1")
         need(self.gravity >= 0, "gravity", "g must be >= 0 (it points along -z); use 0 for no gravity")
         need(self.kn > 0, "kn", "must be > 0")
-        need(0 < self.e_g <= 1, "e_g", "the grain-grain restitution must lie in (0, 1]")
-        need(0 < self.e_b <= 1, "e_b", "the grain-body restitution must lie in (0, 1]")
+        need(0 < self.restitution <= 1, "restitution", "the grain-grain restitution e_g must lie in (0, 1]")
+        need(0 < self.restitution_bottom <= 1, "restitution_bottom",
+             "the grain-body restitution e_b must lie in (0, 1]")
         need(self.mu >= 0, "mu", "must be >= 0")
         need(self.amplitude >= 0, "amplitude", "the vibration amplitude A must be >= 0 (use 0 for no vibration)")
         need(self.frequency >= 0, "frequency", "the vibration frequency f must be >= 0 (cycles per unit time)")
@@ -276,8 +294,8 @@ class ShakenBed(Scene):
         if len(probe):
             bodies.append(Body(probe, mass=float(len(probe)),
                                inertia_z=vane_inertia(probe - probe.mean(axis=0)) if p.probe == "vane" else None))
-        contact_gg = Contact(kn=p.kn, restitution=p.e_g, mu=p.mu)
-        contact_gb = Contact(kn=p.kn, restitution=p.e_b, mu=p.mu)
+        contact_gg = Contact(kn=p.kn, restitution=p.restitution, mu=p.mu)
+        contact_gb = Contact(kn=p.kn, restitution=p.restitution_bottom, mu=p.mu)
         sim = System(grains, lx=p.lx, ly=p.ly, bodies=bodies, grain_grain=contact_gg, grain_body=contact_gb,
                      gravity=p.gravity, dt=p.dt, seed=p.seed, threads=threads)
         t_quench = 0.5 * p.settle_time
@@ -292,7 +310,8 @@ class ShakenBed(Scene):
         if len(probe) and probe[:, 2].max() + 0.5 > bed_top + 0.5:
             raise InvalidParameterError(
                 f"invalid parameter `probe_height`: the probe's top (z = {probe[:, 2].max() + 0.5:.3f}) sticks out "
-                f"of the settled bed (top z = {bed_top:.3f}) by more than half a grain; lower probe_height or add grains (n_grains)")
+                f"of the settled bed (top z = {bed_top:.3f}) by more than half a grain; lower probe_height or add "
+                "grains (n_grains)")
         if p.lid_gap is not None:
             lid = flat_lattice(p.lx, p.ly, bed_top + p.lid_gap + 0.5)
             bodies.append(Body(lid, mass=float(len(lid))))
@@ -309,7 +328,7 @@ class ShakenBed(Scene):
             "settle_kinetic_energy": sim.kinetic_energy(), "lid_z": None if lid is None else float(lid[0, 2]),
             "packing_fraction": self.n_particles * math.pi / 6.0 / (p.area * (bed_top - plate_top)),
         }
-        self._started = None
+        self._started: float | None = None
         if self.has_probe and p.preload_time > 0:
             self._drive_probe(p)
             self.run(until=self.time + p.preload_time)
@@ -329,15 +348,15 @@ class ShakenBed(Scene):
         return 2 if self.has_probe else 1
 
     def start(self, *, amplitude: float | None = None, frequency: float | None = None,
-              force: float | None = None, torque: float | None = None) -> "ShakenBed":
+              force: float | None = None, torque: float | None = None) -> ShakenBed:
         """Start the drive now: the plate vibrates as Z = base + A sin(2πf (t − t_now)) and the
         probe feels its force (cross) or torque (vane). Values default to the parameters'.
         Returns self (the parameters are updated to the values used).
         """
         p = self.params
-        upd = {k: v for k, v in dict(amplitude=amplitude, frequency=frequency, force=force, torque=torque).items()
-               if v is not None}
-        q = replace(p, **upd)
+        q = replace(p, amplitude=p.amplitude if amplitude is None else amplitude,
+                    frequency=p.frequency if frequency is None else frequency,
+                    force=p.force if force is None else force, torque=p.torque if torque is None else torque)
         q.validate()
         if q.amplitude > 0 and q.frequency <= 0:
             raise InvalidParameterError(
@@ -345,7 +364,8 @@ class ShakenBed(Scene):
                 f"(cycles per unit time), got {q.frequency}")
         self.params = q
         t0 = self.time
-        base = self.body(PLATE)["pos"][2]
+        base = self.body(PLATE).pos[2]
+        law: Law
         if q.amplitude > 0:
             law = Vibration(amplitude=q.amplitude, frequency=q.frequency, base=base,
                             phase=-2.0 * math.pi * q.frequency * t0)
@@ -371,9 +391,9 @@ class ShakenBed(Scene):
         e += p.gravity * float((self.masses() * self.positions()[:, 2]).sum())
         if self.has_probe:
             b = self.body(PROBE)
-            e += 0.5 * b["mass"] * float(np.dot(b["vel"], b["vel"]))
+            e += 0.5 * b.mass * float(np.dot(b.vel, b.vel))
             if p.probe == "vane":
-                e += 0.5 * b["inertia_z"] * b["omega"] ** 2
+                e += 0.5 * b.inertia_z * b.omega ** 2
         return e
 
     def _inertia(self) -> float:
@@ -386,7 +406,7 @@ class ShakenBed(Scene):
         if not self.has_probe:
             return 0.0
         b = self.body(PROBE)
-        return float(b["angle"] if self.params.probe == "vane" else b["pos"][0])
+        return float(b.angle if self.params.probe == "vane" else b.pos[0])
 
     def begin_window(self) -> dict[str, float]:
         """Start a measurement window now: the per-step recorder of the window replaces any
@@ -409,7 +429,8 @@ class ShakenBed(Scene):
         probe_power = F v (or τ ω), dissipation_rate = P_in + P_probe − ΔE/T.
         """
         p = self.params
-        rec = self.recorded(clear=True)
+        frame = self.recorded(clear=True)
+        rec = {c: frame[c].to_numpy() for c in frame.columns}
         self.record(None)
         T = self.time - start["t"]
         if T <= 0:
@@ -442,7 +463,8 @@ class ShakenBed(Scene):
         measurements (keys ``rate``/``rate_err`` are v/v_err for the cross, ω/ω_err for the vane)."""
         if not (transient >= 0 and window > 0):
             raise InvalidParameterError(
-                f"invalid parameter `window`/`transient`: need transient >= 0 and window > 0, got {transient}, {window}")
+                "invalid parameter `window`/`transient`: need transient >= 0 and window > 0, "
+                f"got {transient}, {window}")
         t0 = self.time
         self.run(until=t0 + transient)
         start = self.begin_window()

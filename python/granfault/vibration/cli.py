@@ -20,6 +20,16 @@ from typing import Any
 from granfault.cli.options import float_list, say
 from granfault.errors import InvalidParameterError
 
+__all__ = [
+    "BED_PRESETS",
+    "FAULT_PRESETS",
+    "cmd_bed_figure",
+    "cmd_bed_scan",
+    "cmd_fault_figure",
+    "cmd_fault_scan",
+    "register_cli",
+]
+
 _R = (0.5, 0.7, 0.85, 1.0, 1.2, 1.5, 2.0, 3.0, 4.0, 5.5, 7.0, 9.0, 11.0, 14.0)
 
 #: Bed scan presets: (bed parameters, ScanSpec keywords). Each is a choice sized for 2 cores.
@@ -47,7 +57,8 @@ BED_PRESETS: dict[str, dict[str, Any]] = {
 #: Vibrated-fault presets: fault keywords, amplitude, frequencies (choices).
 FAULT_PRESETS: dict[str, dict[str, Any]] = {
     "quick": {"amplitude": 0.1, "frequencies": (0.2, 0.6), "transient": 10.0, "window": 40.0},
-    "demo": {"amplitude": 0.1, "frequencies": (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.0),
+    "demo": {"amplitude": 0.1,
+             "frequencies": (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.0),
              "transient": 50.0, "window": 300.0},
 }
 
@@ -99,13 +110,14 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
 
 def cmd_bed_scan(args: argparse.Namespace) -> int:
     from granfault.cli import rundir
-    from granfault.vibration.bed import BedParams
-    from granfault.tables import write_parquet
     from granfault.sweep import close_client, dask_client
+    from granfault.tables import write_parquet
+    from granfault.vibration.bed import BedParams
     from granfault.vibration.scan import ScanSpec, timed_scan, transitions_table, write_scan
 
     if args.preset not in BED_PRESETS:
-        raise InvalidParameterError(f"invalid parameter `--preset`: unknown {args.preset!r}; choose {sorted(BED_PRESETS)}")
+        raise InvalidParameterError(
+            f"invalid parameter `--preset`: unknown {args.preset!r}; choose {sorted(BED_PRESETS)}")
     if args.threads < 1 or args.threads > 2:
         raise InvalidParameterError(f"invalid parameter `--threads`: use 1 or 2 on this machine, got {args.threads}")
     pre = BED_PRESETS[args.preset]
@@ -158,8 +170,8 @@ def cmd_bed_scan(args: argparse.Namespace) -> int:
 def cmd_bed_figure(args: argparse.Namespace) -> int:
     import polars as pl
 
-    from granfault.vibration.plots import bed_figures
     from granfault.tables import read_parquet
+    from granfault.vibration.plots import bed_figures
 
     frames = []
     for d in args.dirs:
@@ -195,7 +207,8 @@ def cmd_fault_scan(args: argparse.Namespace) -> int:
     from granfault.vibration.vibrated_fault import SMALL_FAULT, detect_friction_drop, scan_fault
 
     if args.preset not in FAULT_PRESETS:
-        raise InvalidParameterError(f"invalid parameter `--preset`: unknown {args.preset!r}; choose {sorted(FAULT_PRESETS)}")
+        raise InvalidParameterError(
+            f"invalid parameter `--preset`: unknown {args.preset!r}; choose {sorted(FAULT_PRESETS)}")
     pre = dict(FAULT_PRESETS[args.preset])
     amp = pre["amplitude"] if args.amplitude is None else args.amplitude
     freqs = pre["frequencies"] if args.frequencies is None else float_list(args.frequencies, "--frequencies")
@@ -220,8 +233,8 @@ def cmd_fault_scan(args: argparse.Namespace) -> int:
 
 def cmd_fault_figure(args: argparse.Namespace) -> int:
     from granfault.figures import save_figure
-    from granfault.vibration.plots import plot_mu_f
     from granfault.tables import read_parquet
+    from granfault.vibration.plots import plot_mu_f
 
     p = Path(args.dir) / "mu_scan.parquet"
     if not p.is_file():

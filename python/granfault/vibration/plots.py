@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import polars as pl
 
-from granfault.figures import axes_or_new, save_figure
+from granfault.figures import axes_or_new, figure_of, save_figure
 from granfault.vibration.scan import CURVE_KEYS, ONSET_LEVEL, averaged, transitions_table
 from granfault.vibration.theory import dissipation_factor, fit_f2_dissipation
 
@@ -61,7 +61,7 @@ def plot_fig6(df: pl.DataFrame, ax: Axes | None = None, *, probe: str = "cross",
     ax.set_xlabel("$f/f_1$,   $2\\pi f_1=\\sqrt{g/A}$ (Eq. 3.11)")
     ax.set_ylabel("$v/v_{max}$")
     ax.legend(fontsize=7, loc="upper left")
-    return ax.figure
+    return figure_of(ax)
 
 
 def plot_f2_dissipation(df: pl.DataFrame, ax: Axes | None = None, *, probe: str = "cross") -> Figure:
@@ -95,14 +95,14 @@ def plot_f2_dissipation(df: pl.DataFrame, ax: Axes | None = None, *, probe: str 
         ax.legend(fontsize=7)
     else:
         ax.text(0.5, 0.5, "no recovery (f2) within the scanned range", ha="center", transform=ax.transAxes)
-    return ax.figure
+    return figure_of(ax)
 
 
 def plot_energy_rates(df: pl.DataFrame, ax: Axes | None = None, *, probe: str = "cross") -> Figure:
     """Energy input rate (filled) and dissipation rate (open) of the whole bed against f/f1."""
     ax = axes_or_new(ax)
     src = averaged(df.filter(pl.col("probe") == probe))
-    for (a, eg, eb, kn), g in src.group_by(CURVE_KEYS, maintain_order=True):
+    for (a, eg, eb, _kn), g in src.group_by(CURVE_KEYS, maintain_order=True):
         g = g.sort("f")
         line = ax.plot(g.get_column("f_over_f1"), g.get_column("energy_input_rate"), "o-", ms=3,
                        label=f"A={a:g}, $e_g$={eg:g}, $e_b$={eb:g}")[0]
@@ -113,14 +113,14 @@ def plot_energy_rates(df: pl.DataFrame, ax: Axes | None = None, *, probe: str = 
     ax.set_xlabel("$f/f_1$")
     ax.set_ylabel("rate (energy / time): input ●, dissipation □")
     ax.legend(fontsize=7)
-    return ax.figure
+    return figure_of(ax)
 
 
 def plot_vane(df: pl.DataFrame, ax: Axes | None = None) -> Figure:
     """The vane's mean angular velocity ω against f, f1 (Eq. 3.11) dashed."""
     ax = axes_or_new(ax)
     src = averaged(df.filter(pl.col("probe") == "vane"))
-    for (a, eg, eb, kn), g in src.group_by(CURVE_KEYS, maintain_order=True):
+    for (a, eg, eb, _kn), g in src.group_by(CURVE_KEYS, maintain_order=True):
         g = g.sort("f")
         line = ax.errorbar(g.get_column("f"), g.get_column("v"), yerr=g.get_column("v_err"), marker="o", ms=4,
                            capsize=2, label=f"A={a:g}, $e_g$={eg:g}, $e_b$={eb:g}")
@@ -129,7 +129,7 @@ def plot_vane(df: pl.DataFrame, ax: Axes | None = None) -> Figure:
     ax.set_xlabel("f (cycles per unit time)")
     ax.set_ylabel("vane ω (rad per unit time)")
     ax.legend(fontsize=7)
-    return ax.figure
+    return figure_of(ax)
 
 
 def plot_mu_f(df: pl.DataFrame, detected: dict | None = None, ax: Axes | None = None) -> Figure:
@@ -156,7 +156,7 @@ def plot_mu_f(df: pl.DataFrame, detected: dict | None = None, ax: Axes | None = 
     ax.set_xlabel("f (cycles per unit time)")
     ax.set_ylabel("$\\langle\\mu\\rangle = F_L/F_N$")
     ax.legend(fontsize=7)
-    return ax.figure
+    return figure_of(ax)
 
 
 def bed_figures(df: pl.DataFrame, out: Path) -> list[Path]:

@@ -39,6 +39,22 @@ from granfault.errors import InvalidParameterError
 from granfault.vibration.bed import BedParams, ShakenBed
 from granfault.vibration.theory import f1_detachment
 
+__all__ = [
+    "CURVE_KEYS",
+    "DEFAULT_TRANSIENT",
+    "DEFAULT_WINDOW",
+    "DETECT_LEVEL",
+    "ONSET_LEVEL",
+    "ScanSpec",
+    "averaged",
+    "detect_transitions",
+    "finish_table",
+    "scan_bed",
+    "timed_scan",
+    "transitions_table",
+    "write_scan",
+]
+
 #: Level of v/v_max that defines f2 on a measured curve: the last fall through half the
 #: maximum, i.e. the highest f beyond which v stays below v_max/2 (a choice: the midpoint of
 #: the recovery; taking the last crossing ignores dips of a noisy plateau).
@@ -60,7 +76,8 @@ CURVE_KEYS = ["A", "e_g", "e_b", "kn"]
 @dataclass(frozen=True)
 class ScanSpec:
     """What to scan. ``ratios`` are f/f1 (f1 from Eq. 3.11 for each A); give ``frequencies``
-    instead to scan absolute f. ``pairs`` are (e_g, e_b). Times in units of sqrt(m/k_d)."""
+    instead to scan absolute f. ``pairs`` are (e_g, e_b): ``BedParams.restitution`` and
+    ``restitution_bottom``. Times in units of sqrt(m/k_d)."""
 
     ratios: tuple[float, ...] | None = (0.6, 0.8, 1.0, 1.2, 1.5, 2.0, 3.0, 4.0, 5.5, 7.0, 9.0, 12.0)
     frequencies: tuple[float, ...] | None = None
@@ -93,13 +110,13 @@ def _points(base: BedParams, spec: ScanSpec) -> list[dict[str, Any]]:
         for seed in spec.seeds:
             for a in spec.amplitudes:
                 f1 = f1_detachment(a, base.gravity)
-                fs = [r * f1 for r in spec.ratios] if spec.ratios is not None else list(spec.frequencies)
+                fs = [r * f1 for r in spec.ratios] if spec.ratios is not None else list(spec.frequencies or ())
                 for f in fs:
                     pts.append({"e_g": eg, "e_b": eb, "seed": seed, "A": a, "f": f, "f1": f1})
     return pts
 
 
-def _row(pt: dict[str, Any], m: dict[str, float], base: BedParams) -> dict[str, Any]:
+def _row(pt: dict[str, Any], m: dict[str, Any], base: BedParams) -> dict[str, Any]:
     return {**pt, "kn": base.kn, "f_over_f1": pt["f"] / pt["f1"],
             "gamma": pt["A"] * (2 * math.pi * pt["f"]) ** 2 / base.gravity if base.gravity > 0 else math.inf,
             "v": m["rate"], "v_err": m["rate_err"], "energy_input_rate": m["energy_input_rate"],
@@ -137,7 +154,8 @@ def scan_bed(base: BedParams, spec: ScanSpec, *, workers: int = 1, client: Any =
              progress: bool = False) -> pl.DataFrame:
     """Run a scan (see the module docstring) and return its table with v_max and v/v_max.
 
-    base : the bed (its amplitude, frequency, e_g, e_b and seed are overridden by the scan).
+    base : the bed (its amplitude, frequency, restitution (e_g), restitution_bottom (e_b) and seed are
+        overridden by the scan).
     workers, client : where the points run (:func:`granfault.sweep.sweep`: default one after the
         other in this process; ``workers`` local processes; or a ``distributed.Client``); the
         table is bitwise the same.
@@ -152,7 +170,7 @@ def scan_bed(base: BedParams, spec: ScanSpec, *, workers: int = 1, client: Any =
     for pt in pts:
         key = (pt["e_g"], pt["e_b"], pt["seed"])
         if key not in beds:
-            beds[key] = ShakenBed.from_params(replace(base, e_g=key[0], e_b=key[1], seed=key[2]))
+            beds[key] = ShakenBed.from_params(replace(base, restitution=key[0], restitution_bottom=key[1], seed=key[2]))
     argsets = []
     for pt in pts:
         bed = beds[(pt["e_g"], pt["e_b"], pt["seed"])].clone().start(amplitude=pt["A"], frequency=pt["f"])
@@ -198,7 +216,8 @@ def averaged(df: pl.DataFrame) -> pl.DataFrame:
 def detect_transitions(f, v, *, level: float = DETECT_LEVEL, onset: float = ONSET_LEVEL) -> dict[str, float]:
     """f1 and f2 of one curve v(f): f1 is where v/v_max first rises through ``onset`` coming
     from the lowest f (the unjamming), f2 where v/v_max falls through ``level`` for the last
-    time (beyond it v stays below level·v_max: the recovery); both interpolated linearly in f. Also ``f_half_rise``, the last
+    time (beyond it v stays below level·v_max: the recovery); both interpolated linearly in f.
+    Also ``f_half_rise``, the last
     rise through ``level`` below the peak. NaN when the curve does not cross (e.g. no recovery
     in range). These are **choices** of rule (ONSET_LEVEL, DETECT_LEVEL); the review fixes none.
     """
@@ -237,7 +256,7 @@ def transitions_table(df: pl.DataFrame, *, level: float = DETECT_LEVEL) -> pl.Da
         f1t = float(g.get_column("f1")[0])
         rows.append({"A": a, "e_g": eg, "e_b": eb, "kn": kn, "f1_theory": f1t, "f1_measured": d["f1"],
                      "f2_measured": d["f2"], "f_peak": d["f_peak"], "f_half_rise": d["f_half_rise"],
-                     "v_max": float(g.get_column("v").max()),
+                     "v_max": float(np.max(g.get_column("v").to_numpy())),
                      "f1_measured_over_theory": d["f1"] / f1t, "f2_over_f1": d["f2"] / f1t,
                      "f2_over_f1_measured": d["f2"] / d["f1"]})
     return pl.DataFrame(rows).sort(CURVE_KEYS)

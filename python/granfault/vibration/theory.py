@@ -29,11 +29,17 @@ import numpy as np
 
 from granfault.errors import InvalidParameterError
 
+__all__ = [
+    "capozza_f1", "capozza_f2", "damping_rate", "dissipation_factor", "f1_detachment",
+    "f2_over_f1_dissipation", "fit_f2_dissipation", "gamma", "liftoff_gamma",
+]
+
 
 def _pos(name: str, value: float, *, allow_zero: bool = False) -> float:
     v = float(value)
     if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise InvalidParameterError(f"invalid parameter `{name}`: must be {'>= 0' if allow_zero else '> 0'}, got {value}")
+        bound = ">= 0" if allow_zero else "> 0"
+        raise InvalidParameterError(f"invalid parameter `{name}`: must be {bound}, got {value}")
     return v
 
 

@@ -16,8 +16,9 @@ its dissipation is in the contacts).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import polars as pl
@@ -27,9 +28,23 @@ from granfault.fault.scene import BOTTOM, TOP, Fault, FaultParams
 from granfault.laws import Vibration
 from granfault.vibration.theory import capozza_f1, capozza_f2
 
+__all__ = [
+    "DEFAULT_TRANSIENT",
+    "DEFAULT_WINDOW",
+    "SMALL_FAULT",
+    "detect_friction_drop",
+    "friction_stats",
+    "masses",
+    "measure_friction",
+    "prepare_vibrated",
+    "scan_fault",
+    "theory_frequencies",
+    "vibrate_bottom",
+]
+
 #: Default fault of the scans (a choice: the conftest-sized 5 × 5, W = 3 fault with the quick
 #: preset's pre-stretch, ~300 spheres: a point costs a few seconds on one core).
-SMALL_FAULT = dict(lx=5.0, ly=5.0, width=3.0, compress_time=10.0, thermalize_time=10.0, relax_time=10.0,
+SMALL_FAULT: dict[str, Any] = dict(lx=5.0, ly=5.0, width=3.0, compress_time=10.0, thermalize_time=10.0, relax_time=10.0,
                    kick_interval=5.0, prestretch=0.9)
 #: Default transient and window (time units; a choice: the spring end travels V·window = 3 d,
 #: several microslip cycles of the small fault, and the transient lets the drive settle).
@@ -51,18 +66,18 @@ def vibrate_bottom(fault: Fault, *, amplitude: float, frequency: float) -> Fault
     if not (math.isfinite(amplitude) and amplitude >= 0):
         raise InvalidParameterError(f"invalid parameter `amplitude`: A must be >= 0, got {amplitude}")
     if not (math.isfinite(frequency) and frequency > 0):
-        raise InvalidParameterError(f"invalid parameter `frequency`: f must be > 0 (cycles per unit time), got {frequency}")
-    z0 = fault.body(BOTTOM)["pos"][2]
+        raise InvalidParameterError(
+            f"invalid parameter `frequency`: f must be > 0 (cycles per unit time), got {frequency}")
+    z0 = fault.body(BOTTOM).pos[2]
     fault.set_law(BOTTOM, "z", Vibration(amplitude=amplitude, frequency=frequency, base=z0,
                                          phase=-2 * math.pi * frequency * fault.time))
-    fault.vibration = {"amplitude": amplitude, "frequency": frequency, "t_start": fault.time}
     return fault
 
 
 def masses(fault: Fault) -> dict[str, float]:
     """M_p (gouge), M_top and F_N = P0 Lx Ly of a fault."""
     p = fault.params
-    return {"mass_layer": float(fault.masses().sum()), "mass_top": float(fault.body(TOP)["mass"]),
+    return {"mass_layer": float(fault.masses().sum()), "mass_top": float(fault.body(TOP).mass),
             "normal_force": p.pressure * p.area}
 
 

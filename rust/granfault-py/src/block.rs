@@ -1,7 +1,7 @@
 //! Bindings of the single-block models: conversion and error mapping only.
 //!
 //! Parameters cross as a dict with every field of `BlockParams` (the Python dataclass
-//! `granfault.blockmodels.BlockParams` builds it); results come back as dicts of numpy arrays.
+//! `granfault.block.BlockParams` builds it); results come back as dicts of numpy arrays.
 use granfault_core::block::{
     bouncing_reference, integrate::EventRecord, phase_diagram, run, stick_slip_reference,
     validate_grid, BlockError, BlockParams, Model, PhaseConfig, PhasePoint, RunConfig, Scheme,

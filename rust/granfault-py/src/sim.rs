@@ -462,7 +462,7 @@ impl Simulation {
     }
 
     /// The law of one degree of freedom of body `b` (`axis` in x, y, z, rotation) as a dict.
-    fn get_law<'py>(&self, py: Python<'py>, b: usize, axis: &str) -> PyResult<Bound<'py, PyDict>> {
+    fn law<'py>(&self, py: Python<'py>, b: usize, axis: &str) -> PyResult<Bound<'py, PyDict>> {
         let b = self.body_index(py, b)?;
         let k = axis_index(py, axis)?;
         let body = &self.engine.state().bodies[b];
