@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
-__all__ = ["float_list", "say"]
+__all__ = ["float_list", "preset", "say"]
 
 
 def float_list(text: str, name: str) -> tuple[float, ...]:
@@ -22,3 +23,13 @@ def say(args: argparse.Namespace, msg: str) -> None:
     """Print ``msg`` (flushed) unless the command ran with ``--quiet``."""
     if not getattr(args, "quiet", False):
         print(msg, flush=True)
+
+
+def preset(presets: dict[str, dict[str, Any]], name: str) -> dict[str, Any]:
+    """A copy of the preset ``name`` of ``presets``; an unknown name is an error naming the choices."""
+    from granfault.errors import InvalidParameterError
+
+    if name not in presets:
+        raise InvalidParameterError(f"invalid parameter `--preset`: unknown preset {name!r}; "
+                                    f"choose one of {sorted(presets)}")
+    return dict(presets[name])

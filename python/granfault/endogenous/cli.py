@@ -85,7 +85,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def draw(out: Path, only: str | None = None) -> list[Path]:
     """Draw the figures of the tables in ``out`` into ``out/figures`` (``only`` one group)."""
-    from granfault.endogenous import plots as P
+    from granfault.endogenous.plots import endogenous_figures
     from granfault.tables import read_parquet
 
     out = Path(out)
@@ -94,23 +94,7 @@ def draw(out: Path, only: str | None = None) -> list[Path]:
     for name in TABLES:
         if (out / f"{name}.parquet").is_file():
             tabs[name], meta = read_parquet(out / f"{name}.parquet")
-    fig_dir = out / "figures"
-    fig_dir.mkdir(exist_ok=True)
-    paths: list[Path] = []
-    if only in (None, "spectrum") and "spectrum" in tabs:
-        marks = {"ω_AF Eq. 4.1": float(meta["omega_af_eq41"])}
-        measured = float(meta["omega_af_measured"].get("xyz", "nan"))
-        if measured == measured:
-            marks["|Ĉ| peak"] = measured
-        paths += P.spectrum_figures(tabs["spectrum"], tabs["correlation"], fig_dir, omega_marks=marks)
-    if only in (None, "angles") and "angles" in tabs:
-        for ref in ("global", "layer"):
-            paths += P.angle_figure(tabs["angles"], fig_dir, reference=ref)
-    if only in (None, "trajectories") and "trajectories" in tabs:
-        paths += P.trajectory_figure(tabs["trajectories"], fig_dir)
-    if only in (None, "orbits") and "orbits" in tabs:
-        paths += P.orbit_figure(tabs["orbits"], fig_dir)
-    return paths
+    return endogenous_figures(tabs, meta, out / "figures", only=only)
 
 
 def cmd_figure(args: argparse.Namespace) -> int:

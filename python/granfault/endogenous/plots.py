@@ -1,40 +1,49 @@
 """Figures of the endogenous oscillations (review Figs. 10–12) from the tables of
-:func:`granfault.endogenous.protocol.endogenous_scan` (see that module for their columns)."""
+:func:`granfault.endogenous.protocol.endogenous_scan` (see that module for their columns).
+
+Each ``plot_*`` draws on ``ax``/``fig`` (default None: a new figure outside pyplot, see
+:mod:`granfault.figures`) and returns the figure; :func:`endogenous_figures` writes the PNGs
+of a run's tables. Frequencies ω in rad per time unit, leads t_s − t in time units.
+"""
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import polars as pl
 
-__all__ = ["PI", "angle_figure", "orbit_figure", "spectrum_figures", "trajectory_figure"]
+from granfault.figures import axes_or_new, figure_of, figure_or_new, save_figure
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "PI", "endogenous_figures", "plot_angles", "plot_chat_map", "plot_chat_vs_lead", "plot_correlation",
+    "plot_orbits", "plot_spectrum_components", "plot_trajectories",
+]
 
 PI = math.pi
 
 
-def _save(fig, path: Path, paths: list[Path]) -> None:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    paths.append(path)
-
-
-def spectrum_figures(spectrum: pl.DataFrame, correlation: pl.DataFrame, out: Path, *,
-                     omega_marks: dict[str, float]) -> list[Path]:
-    """Fig. 10: contour map of log10 |Ĉ(t, ω)| (review's C, component ``xyz``), |Ĉ| at π, each
-    of ``omega_marks`` (label → ω) and 2π against t_s − t, C(t, t') at three leads, and the
-    lead-averaged spectrum of each component."""
-    from matplotlib.figure import Figure
-
-    paths: list[Path] = []
+def _chat_grid(spectrum: pl.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Leads, ω and |Ĉ(t, ω)| (leads × ω) of the review's C (component ``xyz``)."""
     spec = spectrum.filter(pl.col("component") == "xyz").sort(["lead", "omega"])
     leads = np.sort(spec["lead"].unique().to_numpy())
     omegas = np.sort(spec["omega"].unique().to_numpy())
     grid = spec.pivot(on="omega", index="lead", values="C_hat").sort("lead").drop("lead").to_numpy()
+    return leads, omegas, grid
 
-    fig = Figure(figsize=(6, 4))
-    ax = fig.subplots()
+
+def plot_chat_map(spectrum: pl.DataFrame, *, omega_marks: dict[str, float], ax: Axes | None = None) -> Figure:
+    """Fig. 10: contour map of log10 |Ĉ(t, ω)| (component ``xyz``) with ``omega_marks``
+    (label → ω) as vertical lines."""
+    leads, omegas, grid = _chat_grid(spectrum)
+    ax = axes_or_new(ax, size=(6, 4))
+    fig = figure_of(ax)
     cs = ax.contourf(omegas / PI, leads, np.log10(np.maximum(grid, 1e-6)), levels=20, cmap="viridis")
     fig.colorbar(cs, ax=ax, label="log10 |Ĉ(t, ω)|")
     for (label, w), ls in zip(omega_marks.items(), ("--", ":", "-.")):
@@ -43,10 +52,13 @@ def spectrum_figures(spectrum: pl.DataFrame, correlation: pl.DataFrame, out: Pat
     ax.set_ylabel("t_s − t")
     ax.set_xlim(0, 4)
     ax.legend(fontsize=7)
-    _save(fig, out / "chat_map.png", paths)
+    return fig
 
-    fig = Figure(figsize=(6, 3.5))
-    ax = fig.subplots()
+
+def plot_chat_vs_lead(spectrum: pl.DataFrame, *, omega_marks: dict[str, float], ax: Axes | None = None) -> Figure:
+    """|Ĉ| at π, each of ``omega_marks`` (label → ω) and 2π against t_s − t."""
+    leads, omegas, grid = _chat_grid(spectrum)
+    ax = axes_or_new(ax, size=(6, 3.5))
     for w, label in ((PI, "ω = π"), *((w, k) for k, w in omega_marks.items()), (2 * PI, "ω = 2π")):
         k = int(np.argmin(np.abs(omegas - w)))
         ax.plot(leads, grid[:, k], "o-", ms=3, label=f"{label} ({omegas[k] / PI:.2f}π)")
@@ -55,10 +67,14 @@ def spectrum_figures(spectrum: pl.DataFrame, correlation: pl.DataFrame, out: Pat
     ax.set_yscale("log")
     ax.invert_xaxis()
     ax.legend(fontsize=7)
-    _save(fig, out / "chat_vs_lead.png", paths)
+    return figure_of(ax)
 
+
+def plot_correlation(correlation: pl.DataFrame, *, fig: Figure | None = None) -> Figure:
+    """C(t, t') against t' − t at the largest, middle and smallest lead (component ``xyz``)."""
+    leads = np.sort(correlation.filter(pl.col("component") == "xyz")["lead"].unique().to_numpy())
     corr = correlation.filter(pl.col("component") == "xyz")
-    fig = Figure(figsize=(9, 3))
+    fig = figure_or_new(fig, size=(9, 3))
     axes = fig.subplots(1, 3, sharey=True)
     for ax, lead in zip(axes, (leads[-1], leads[len(leads) // 2], leads[0])):
         d = corr.filter(pl.col("lead") == lead)
@@ -66,9 +82,13 @@ def spectrum_figures(spectrum: pl.DataFrame, correlation: pl.DataFrame, out: Pat
         ax.set_title(f"t_s − t = {lead:g}", fontsize=9)
         ax.set_xlabel("t' − t")
     axes[0].set_ylabel("C(t, t')")
-    _save(fig, out / "correlation.png", paths)
+    return fig
 
-    fig = Figure(figsize=(7, 4))
+
+def plot_spectrum_components(spectrum: pl.DataFrame, *, omega_marks: dict[str, float],
+                             fig: Figure | None = None) -> Figure:
+    """The lead-averaged spectrum of each component, far from (t_s − t > 20) and near the slip."""
+    fig = figure_or_new(fig, size=(7, 4))
     axes = fig.subplots(2, 1, sharex=True)
     for ax, (title, sel) in zip(axes, (("t_s − t > 20", pl.col("lead") > 20), ("t_s − t ≤ 20", pl.col("lead") <= 20))):
         for comp in ("xyz", "z", "plate_x", "plate_z"):
@@ -83,19 +103,17 @@ def spectrum_figures(spectrum: pl.DataFrame, correlation: pl.DataFrame, out: Pat
         ax.set_xlim(0, 4)
     axes[0].legend(fontsize=7, ncol=4)
     axes[1].set_xlabel("ω / π")
-    _save(fig, out / "spectrum_components.png", paths)
-    return paths
+    return fig
 
 
-def angle_figure(angles: pl.DataFrame, out: Path, *, grains: str = "backbone", reference: str = "global") -> list[Path]:
+def plot_angles(angles: pl.DataFrame, *, grains: str = "backbone", reference: str = "global",
+                fig: Figure | None = None) -> Figure:
     """Fig. 12: P(θ) at every lead of the perturbed replicas, unperturbed (left) and under P+
     (right), beside the isotropic sin θ / 2."""
-    from matplotlib.figure import Figure
-
     a = angles.filter((pl.col("grains") == grains) & (pl.col("reference") == reference))
     kinds = [k for k in ("none", "P+") if k in a["perturbation"].unique().to_list()]
     leads = sorted(a.filter(pl.col("perturbation") == kinds[-1])["lead"].unique().to_list(), reverse=True)
-    fig = Figure(figsize=(4.5 * len(kinds), 3.5))
+    fig = figure_or_new(fig, size=(4.5 * len(kinds), 3.5))
     axes = np.atleast_1d(fig.subplots(1, len(kinds), sharey=True))
     for ax, kind in zip(axes, kinds):
         for lead in leads:
@@ -107,18 +125,14 @@ def angle_figure(angles: pl.DataFrame, out: Path, *, grains: str = "backbone", r
         ax.set_xlabel("θ [deg] (velocity vs z)")
         ax.legend(fontsize=7)
     axes[0].set_ylabel(f"P(θ) [1/rad], {grains}, v − ⟨v⟩_{reference}")
-    paths: list[Path] = []
-    _save(fig, out / f"angles_{reference}.png", paths)
-    return paths
+    return fig
 
 
-def trajectory_figure(traj: pl.DataFrame, out: Path) -> list[Path]:
+def plot_trajectories(traj: pl.DataFrame, *, fig: Figure | None = None) -> Figure:
     """Fig. 11: layer-relative displacements dx, dy, dz against t' − t of the chosen grains, one
     row per lead; each grain's curves are centred on their mean."""
-    from matplotlib.figure import Figure
-
     leads = sorted(traj["lead"].unique().to_list(), reverse=True)
-    fig = Figure(figsize=(10, 2.4 * len(leads)))
+    fig = figure_or_new(fig, size=(10, 2.4 * len(leads)))
     axes = np.atleast_2d(fig.subplots(len(leads), 3, sharex=True))
     for row, lead in zip(axes, leads):
         d = traj.filter(pl.col("lead") == lead)
@@ -134,20 +148,16 @@ def trajectory_figure(traj: pl.DataFrame, out: Path) -> list[Path]:
     axes[0, 0].legend(fontsize=6)
     for ax in axes[-1]:
         ax.set_xlabel("t' − t")
-    paths: list[Path] = []
-    _save(fig, out / "trajectories.png", paths)
-    return paths
+    return fig
 
 
-def orbit_figure(orbits: pl.DataFrame, out: Path, *, role: str = "backbone") -> list[Path]:
+def plot_orbits(orbits: pl.DataFrame, *, role: str = "backbone", fig: Figure | None = None) -> Figure:
     """Orbit orientation: P(θ) of the major axes of the ``role`` grains' orbits against z, per
     lead, beside the isotropic sin θ (left); their flatness (right)."""
-    from matplotlib.figure import Figure
-
     from granfault.endogenous.orbits import axis_histogram
 
     d = orbits.filter(pl.col("role") == role)
-    fig = Figure(figsize=(9, 3.5))
+    fig = figure_or_new(fig, size=(9, 3.5))
     a1, a2 = fig.subplots(1, 2)
     for lead in sorted(d["lead"].unique().to_list(), reverse=True):
         dl = d.filter(pl.col("lead") == lead)
@@ -161,6 +171,37 @@ def orbit_figure(orbits: pl.DataFrame, out: Path, *, role: str = "backbone") -> 
     a2.set_ylabel("grains")
     a1.legend(fontsize=7)
     a2.legend(fontsize=7)
+    return fig
+
+
+def endogenous_figures(tables: dict[str, pl.DataFrame], meta: dict[str, Any], out: Path, *,
+                       only: str | None = None) -> list[Path]:
+    """Write the PNGs (110 dpi) the ``tables`` of a run support into ``out``: spectrum
+    (chat_map, chat_vs_lead, correlation, spectrum_components), angles (global, layer),
+    trajectories, orbits; ``only`` one of these groups (default all). ``meta`` is the tables'
+    metadata (ω_AF of Eq. 4.1 and the measured peak are marked)."""
+    out = Path(out)
     paths: list[Path] = []
-    _save(fig, out / "orbits.png", paths)
+
+    def save(fig: Figure, name: str) -> None:
+        fig.tight_layout()
+        paths.append(save_figure(fig, out / name, dpi=110))
+
+    if only in (None, "spectrum") and "spectrum" in tables:
+        marks = {"ω_AF Eq. 4.1": float(meta["omega_af_eq41"])}
+        measured = float(meta["omega_af_measured"].get("xyz", "nan"))
+        if measured == measured:
+            marks["|Ĉ| peak"] = measured
+        spectrum = tables["spectrum"]
+        save(plot_chat_map(spectrum, omega_marks=marks), "chat_map.png")
+        save(plot_chat_vs_lead(spectrum, omega_marks=marks), "chat_vs_lead.png")
+        save(plot_correlation(tables["correlation"]), "correlation.png")
+        save(plot_spectrum_components(spectrum, omega_marks=marks), "spectrum_components.png")
+    if only in (None, "angles") and "angles" in tables:
+        for ref in ("global", "layer"):
+            save(plot_angles(tables["angles"], reference=ref), f"angles_{ref}.png")
+    if only in (None, "trajectories") and "trajectories" in tables:
+        save(plot_trajectories(tables["trajectories"]), "trajectories.png")
+    if only in (None, "orbits") and "orbits" in tables:
+        save(plot_orbits(tables["orbits"]), "orbits.png")
     return paths

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from granfault.cli import rundir
-from granfault.cli.options import say
+from granfault.cli.options import preset, say
 from granfault.errors import InvalidParameterError
 
 __all__ = ["PRESETS", "cmd_resume", "cmd_run_fault", "register_cli"]
@@ -56,14 +56,11 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
 def cmd_run_fault(args: argparse.Namespace) -> int:
     from granfault.fault.scene import Fault, FaultParams
 
-    if args.preset not in PRESETS:
-        raise InvalidParameterError(f"invalid parameter `--preset`: unknown preset {args.preset!r}; "
-                                    f"choose one of {sorted(PRESETS)}")
-    preset = PRESETS[args.preset]
-    until = preset["until"] if args.until is None else args.until
+    chosen = preset(PRESETS, args.preset)
+    until = chosen["until"] if args.until is None else args.until
     if not until > 0:
         raise InvalidParameterError(f"invalid parameter `--until`: must be > 0, got {until}")
-    params = replace(FaultParams(**preset["params"]), seed=args.seed)
+    params = replace(FaultParams(**chosen["params"]), seed=args.seed)
     params.validate()
     out = rundir.create(args.out)
     say(args, f"granfault: preparing the fault ({args.preset}, seed {args.seed}) in {out} ...")

@@ -17,7 +17,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from granfault.cli.options import float_list, say
+from granfault.cli.options import float_list, preset, say
 from granfault.errors import InvalidParameterError
 
 __all__ = [
@@ -115,12 +115,9 @@ def cmd_bed_scan(args: argparse.Namespace) -> int:
     from granfault.vibration.bed import BedParams
     from granfault.vibration.scan import ScanSpec, timed_scan, transitions_table, write_scan
 
-    if args.preset not in BED_PRESETS:
-        raise InvalidParameterError(
-            f"invalid parameter `--preset`: unknown {args.preset!r}; choose {sorted(BED_PRESETS)}")
     if args.threads < 1 or args.threads > 2:
         raise InvalidParameterError(f"invalid parameter `--threads`: use 1 or 2 on this machine, got {args.threads}")
-    pre = BED_PRESETS[args.preset]
+    pre = preset(BED_PRESETS, args.preset)
     bed_kw = dict(pre["bed"])
     if args.probe:
         bed_kw["probe"] = args.probe
@@ -206,10 +203,7 @@ def cmd_fault_scan(args: argparse.Namespace) -> int:
     from granfault.tables import write_parquet
     from granfault.vibration.vibrated_fault import SMALL_FAULT, detect_friction_drop, scan_fault
 
-    if args.preset not in FAULT_PRESETS:
-        raise InvalidParameterError(
-            f"invalid parameter `--preset`: unknown {args.preset!r}; choose {sorted(FAULT_PRESETS)}")
-    pre = dict(FAULT_PRESETS[args.preset])
+    pre = preset(FAULT_PRESETS, args.preset)
     amp = pre["amplitude"] if args.amplitude is None else args.amplitude
     freqs = pre["frequencies"] if args.frequencies is None else float_list(args.frequencies, "--frequencies")
     params = FaultParams(**SMALL_FAULT, seed=args.seed)
