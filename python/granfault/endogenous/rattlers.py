@@ -20,16 +20,19 @@ Two criteria, both counted over the snapshots of a window:
   a **rattler** when it is held at fewer than MIN_HELD_FRACTION = 1/2 of the snapshots ("most of
   the time do not interact").
 
-Contacts come as ``Simulation.contacts()`` gives them: sphere indices ``i``, ``j`` (grains are
-the first ``n_grains`` spheres, plate spheres follow) and ``overlap``.
+Contacts come as ``System.contacts()`` gives them (a polars DataFrame; any mapping of columns
+works): sphere indices ``i``, ``j`` (grains are the first ``n_grains`` spheres, plate spheres
+follow) and ``overlap``.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
+import polars as pl
 
 from granfault.errors import InvalidParameterError
 
@@ -61,7 +64,7 @@ def _check_fraction(value: float, name: str, *, closed_top: bool = True) -> floa
     return v
 
 
-def contact_counts(contacts: dict[str, np.ndarray], n_grains: int) -> np.ndarray:
+def contact_counts(contacts: pl.DataFrame | Mapping[str, Any], n_grains: int) -> np.ndarray:
     """Number of touching contacts of each grain (with grains and plate spheres), as floats."""
     i, j = np.asarray(contacts["i"]), np.asarray(contacts["j"])
     size = int(max(n_grains, i.max(initial=-1) + 1, j.max(initial=-1) + 1))
@@ -69,7 +72,7 @@ def contact_counts(contacts: dict[str, np.ndarray], n_grains: int) -> np.ndarray
     return n[:n_grains].astype(float)
 
 
-def held(contacts: dict[str, np.ndarray], n_grains: int, *, min_contacts: int = MIN_CONTACTS,
+def held(contacts: pl.DataFrame | Mapping[str, Any], n_grains: int, *, min_contacts: int = MIN_CONTACTS,
          force_fraction: float = FORCE_FRACTION) -> np.ndarray:
     """Boolean mask (n_grains,) of the grains held by force-bearing contacts at one snapshot.
 
