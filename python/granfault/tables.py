@@ -1,4 +1,4 @@
-"""Parquet tables with run metadata.
+"""Parquet tables with run metadata, and the column check every analysis applies to its input tables.
 
 Every table granfault writes is a polars DataFrame stored as Parquet whose schema metadata
 holds one JSON document under the key ``granfault``: the package version, the kind of table,

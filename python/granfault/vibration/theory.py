@@ -27,10 +27,11 @@ import math
 
 import numpy as np
 
+from granfault.contact import gamma_n
 from granfault.errors import InvalidParameterError
 
 __all__ = [
-    "capozza_f1", "capozza_f2", "damping_rate", "dissipation_factor", "f1_detachment",
+    "capozza_f1", "capozza_f2", "dissipation_factor", "f1_detachment",
     "f2_over_f1_dissipation", "fit_f2_dissipation", "gamma", "liftoff_gamma",
 ]
 
@@ -124,17 +125,6 @@ def fit_f2_dissipation(restitution, f2_over_f1, weights=None) -> dict[str, float
             "r2": 1.0 - float((res**2).sum()) / ss_tot if ss_tot > 0 else float("nan")}
 
 
-def damping_rate(kn: float, restitution: float, mass: float = 1.0) -> float:
-    """γ_n of the contact law for restitution e and effective mass m (MODEL.md §1):
-    γ_n = −2 ln e ω₀/sqrt(π² + ln² e), ω₀ = sqrt(k_n/m)."""
-    k = _pos("kn", kn)
-    m = _pos("mass", mass)
-    if not 0 < restitution <= 1:
-        raise InvalidParameterError(f"invalid parameter `restitution`: must lie in (0, 1], got {restitution}")
-    le = math.log(restitution)
-    return -2.0 * le * math.sqrt(k / m) / math.sqrt(math.pi**2 + le**2)
-
-
 def liftoff_gamma(frequency: float, *, kn: float = 2000.0, restitution: float = 0.8, mass: float = 1.0) -> float:
     """Γ_c at which a grain resting on a plate vibrating at f loses contact, for the linear
     spring–dashpot contact (which can pull while the overlap is positive, as LAMMPS's).
@@ -146,5 +136,5 @@ def liftoff_gamma(frequency: float, *, kn: float = 2000.0, restitution: float = 
     f = _pos("frequency", frequency)
     w0sq = _pos("kn", kn) / _pos("mass", mass)
     w = 2 * math.pi * f
-    gam = damping_rate(kn, restitution, mass)
+    gam = gamma_n(kn, mass, restitution)
     return abs(complex(1.0 - w * w / w0sq, gam * w / w0sq))
