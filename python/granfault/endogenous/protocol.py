@@ -203,10 +203,32 @@ def measured_peaks(spec: pl.DataFrame, *, max_lead: float = PEAK_LEADS, band=PEA
     return out
 
 
+def _sample_point(state: bytes, params: dict[str, Any], preparation: dict[str, Any], lead: float,
+                  runs: list[tuple[Any, bool, tuple[str, ...]]], window: float, sample_every: int, omegas: np.ndarray,
+                  threads: int) -> tuple[list[tuple[str, pl.DataFrame]], VelocityRecord | None]:
+    """Sweep task of :func:`endogenous_scan`: one branch point. Each run ``(perturbation or None,
+    with positions, table names kept)`` samples a V = 0 replica of the restored fault and keeps
+    those tables of :func:`analyse`; returns them in order, and the record with positions if any."""
+    from granfault.fault.scene import params_from_dict
+    from granfault.replicas.protocol import branch_from_bytes
+
+    fault = branch_from_bytes(state, params_from_dict(params), preparation, stop_drive=False)
+    tables: list[tuple[str, pl.DataFrame]] = []
+    record = None
+    for pert, with_pos, names in runs:
+        rec = sample_velocities(fault, window=window, sample_every=sample_every, positions=with_pos,
+                                perturbation=pert, threads=threads)
+        tabs = analyse(rec, lead=lead, omegas=omegas)
+        tables += [(name, tabs[name]) for name in names]
+        if with_pos:
+            record = rec
+    return tables, record
+
+
 def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], perturbed_leads: Sequence[float] = (20.0, 5.0),
                     trajectory_leads: Sequence[float] = (), omega_p: float | None = None, alpha_p: float = 0.05,
                     window: float = 40.0, sample_every: int = 4, omegas: np.ndarray | None = None,
-                    threads: int = 1, progress: bool = True) -> dict[str, Any]:
+                    threads: int = 1, workers: int = 1, client: Any = None, progress: bool = True) -> dict[str, Any]:
     """V = 0 replicas branched at t_s − lead before slip ``slip`` of a run directory.
 
     leads : t_s − t of the unperturbed replicas (C, Ĉ, P(θ), rattlers).
@@ -216,14 +238,21 @@ def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], perturbed_lea
         ``trajectories`` (:mod:`granfault.endogenous.trajectories`; the grains are chosen at the
         largest of these leads and followed at all of them) and ``orbits`` (every grain's orbit
         axes, :mod:`granfault.endogenous.orbits`).
+    threads : engine threads per replica (default 1).
+    workers, client : where the branch points run (:func:`granfault.sweep.sweep`: default one
+        after the other in this process; ``workers`` local processes; or a ``distributed.Client``);
+        the tables are the same bit for bit.
+    progress : progress lines (stderr, default True).
+
     Returns the tables of :func:`analyse` concatenated over the leads (angles and rattlers of the
     perturbed replicas too), ``trajectories`` and ``orbits`` when asked, ``omega_af`` (per component,
     :func:`measured_peaks`), ``omega_p``, ``alpha_p`` and the slip.
     """
     from granfault.fault.scene import params_from_dict
-    from granfault.replicas.protocol import branch_from_bytes, periodic
+    from granfault.replicas.protocol import periodic
     from granfault.replicas.response import omega_af_eq41
     from granfault.replicas.scan import branch_times, slip_info, states_from_run
+    from granfault.sweep import sweep
     from granfault.tables import read_parquet
 
     slips = read_parquet(Path(run_dir) / "slips.parquet")[0]
@@ -239,27 +268,24 @@ def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], perturbed_lea
     parts: dict[str, list[pl.DataFrame]] = {"correlation": [], "spectrum": [], "angles": [], "rattlers": []}
     traj: dict[float, VelocityRecord] = {}
     near = lambda x, xs: any(abs(x - y) < 1e-6 for y in xs)  # noqa: E731
-    for k, bp in enumerate(points):
+    argsets, keys = [], []
+    for bp in points:
         lead = info_slip["t_s"] - bp.t
         lead_key = min(all_leads, key=lambda x: abs(x - lead))
-        fault = branch_from_bytes(bp.state, params, info["preparation"], stop_drive=False)
-        runs: list[tuple[Any, bool]] = ([(None, near(lead_key, trajectory_leads))]
-                                        if near(lead_key, (*leads, *trajectory_leads)) else [])
+        runs: list[tuple[Any, bool, tuple[str, ...]]] = []
+        if near(lead_key, (*leads, *trajectory_leads)):
+            runs.append((None, near(lead_key, trajectory_leads),
+                         tuple(parts) if near(lead_key, leads) else ("angles", "rattlers")))
         if near(lead_key, perturbed_leads):
-            runs.append((pplus, False))
-        for pert, with_pos in runs:
-            rec = sample_velocities(fault, window=window, sample_every=sample_every, positions=with_pos,
-                                    perturbation=pert, threads=threads)
-            tabs = analyse(rec, lead=lead, omegas=om)
-            names = ("angles", "rattlers") if pert is not None or not near(lead_key, leads) else tuple(parts)
-            for name in names:
-                parts[name].append(tabs[name])
-            if with_pos:
-                traj[lead_key] = rec
-        if progress:
-            print(f"\rgranfault: branch {k + 1}/{len(points)} (t = {bp.t:.1f})", end="", flush=True)
-    if progress:
-        print()
+            runs.append((pplus, False, ("angles", "rattlers")))
+        argsets.append((bp.state, info["params"], info["preparation"], lead, runs, window, sample_every, om, threads))
+        keys.append(lead_key)
+    results = sweep(_sample_point, argsets, workers=workers, client=client, progress=progress, label="branch points")
+    for lead_key, (tables, record) in zip(keys, results):
+        for name, df in tables:
+            parts[name].append(df)
+        if record is not None:
+            traj[lead_key] = record
     out: dict[str, Any] = {name: pl.concat(dfs) for name, dfs in parts.items() if dfs}
     out["omega_af"] = measured_peaks(out["spectrum"]) if "spectrum" in out else {}
     if traj:
