@@ -3,7 +3,7 @@
 For each fault (6 × 6 box — a choice to keep it cheap — short preparation, seed 1, then max(50, 10 W)
 time units at rest with V = 0) the ringing
 spectrum after a δt = 0.1 pressure drop of α = 0.01 is measured on a replica with the drive
-stopped (:func:`granfault.replicas.ringing_spectrum`), and its peak compared with
+stopped (:func:`granfault.replicas.protocol.ringing_spectrum`), and its peak compared with
 ω_AF = (π/W) sqrt(k_n/(6ρd)), ρ = 6/π. The k_n series uses W = 10 as in the review; dt is scaled
 as 5e-3·sqrt(2000/k_n) (capped at 5e-3) to keep ~10 steps per contact.
 
@@ -22,9 +22,9 @@ from pathlib import Path
 import polars as pl
 
 import granfault as gf
-from granfault import replicas as R
-from granfault.analysis.response import omega_af_eq41, peak_frequency
-from granfault.fault import FaultParams
+from granfault.fault.scene import FaultParams
+from granfault.replicas import protocol as R
+from granfault.replicas.response import omega_af_eq41, peak_frequency
 from granfault.tables import write_parquet
 
 OUT = Path(__file__).parent / "results"
@@ -42,7 +42,8 @@ def main() -> None:
                         relax_time=30.0, seed=1)
         t0 = time.perf_counter()
         f = R.branch(gf.Fault.from_params(p, threads=2))  # drive stopped
-        f.run(until=max(SETTLE, 10.0 * width))  # let the freshly prepared packing settle: its slow relaxation hides the line
+        # let the freshly prepared packing settle: its slow relaxation hides the line
+        f.run(until=max(SETTLE, 10.0 * width))
         spec = R.ringing_spectrum(f, alpha=0.01, window=40.0, sample_every=max(1, round(0.02 / dt)), threads=2)
         w_meas = peak_frequency(spec["omega"], spec["power"], band=(0.3, 80.0))
         w_eq = omega_af_eq41(width=width, kn=kn)
@@ -63,7 +64,8 @@ def main() -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(4.5, 4))
-    for label, sel, mk in (("W varied (k_n = 2000)", df["kn"] == 2000, "s"), ("k_n varied (W = 10)", df["width"] == 10, "o")):
+    for label, sel, mk in (("W varied (k_n = 2000)", df["kn"] == 2000, "s"),
+                           ("k_n varied (W = 10)", df["width"] == 10, "o")):
         g = df.filter(sel)
         ax.plot(g["omega_af_eq41"] / math.pi, g["omega_af_measured"] / math.pi, mk, mfc="none", ms=8, label=label)
     lim = [0.2, 6]

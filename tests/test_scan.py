@@ -6,13 +6,14 @@ from dataclasses import asdict
 import numpy as np
 import polars as pl
 import pytest
+from test_replicas import SLIPPY
 
 import granfault as gf
-from granfault import scan as S
 from granfault.cli import main
 from granfault.errors import InvalidParameterError
+from granfault.replicas import scan as S
+from granfault.sweep import dask_client
 from granfault.tables import read_parquet, write_parquet
-from test_replicas import SLIPPY
 
 GRID = S.ResponseGrid(kinds=("P+", "P-", "sigma+", "sigma-"), alphas=(0.0, 0.02), omegas=(2 * math.pi, 6 * math.pi),
                       taus=(1.0,))
@@ -21,7 +22,8 @@ GRID = S.ResponseGrid(kinds=("P+", "P-", "sigma+", "sigma-"), alphas=(0.0, 0.02)
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     """A run directory of the slippy tiny fault to t = 45 (one complete slip, t_s ≈ 15.8 to 25.8)."""
-    from granfault import fault_cli, rundir
+    from granfault.cli import rundir
+    from granfault.fault import cli as fault_cli
 
     out = rundir.create(tmp_path_factory.mktemp("run") / "tiny")
     f = gf.Fault(**SLIPPY)
@@ -50,7 +52,7 @@ def _scan(points, client=None, threads=2):
 
 def test_response_table_rows_ids_and_physics(points):
     df = _scan(points)
-    pts, info, slip = points
+    _pts, _info, _slip = points
     n = len(GRID.perturbations())
     assert df.height == 3 * n and df.columns == list(S.RESPONSE_SCHEMA)
     assert df["replica"].to_list() == list(range(3 * n))
@@ -72,7 +74,7 @@ def test_response_table_rows_ids_and_physics(points):
 def test_dask_and_local_scans_give_identical_tables(points, tmp_path):
     pytest.importorskip("distributed")
     local = _scan(points)
-    client = S.dask_client("local", n_workers=2)
+    client = dask_client("local", n_workers=2)
     try:
         remote = _scan(points, client=client, threads=1)
         pts, info, slip = points
@@ -92,7 +94,7 @@ def test_dask_and_local_scans_give_identical_tables(points, tmp_path):
 
 
 def test_states_from_run_are_cached_and_checked(run_dir, points):
-    pts, info, slip = points
+    pts, _info, _slip = points
     cached = sorted((run_dir / "branch_states").glob("*.gfs"))
     assert len(cached) == 3
     again, _ = S.states_from_run(run_dir, [p.t for p in pts], progress=False)
@@ -107,7 +109,7 @@ def test_states_from_run_are_cached_and_checked(run_dir, points):
 
 
 def test_scan_bad_inputs(points):
-    pts, info, slip = points
+    pts, info, _slip = points
     cat = pl.DataFrame({"t_start": [10.0], "size": [1.0], "kind": ["large"], "complete": [True]})
     with pytest.raises(InvalidParameterError, match=r"`slip`: index 3 is not in the catalogue.*0\.\.0"):
         S.slip_info(cat, 3)
