@@ -1,7 +1,7 @@
 """χ_α(t) before a microslip: the tiny test fault (5 × 5, W = 3, seed 3, prestretch 0.95,
 V = 0.05), whose first slip (t_s ≈ 31, 0.46 d) is a microslip. Writes
-benches/results/susceptibility_tiny_micro.parquet. (The quick fault's large slip is scanned with
-``granfault scan susceptibility``; see NOTES-replicas.md.)"""
+docs/results/response/susceptibility_tiny_micro.parquet. (The quick fault's large slip is scanned with
+``granfault scan susceptibility``; see docs/results/response.md.)"""
 
 import time
 from pathlib import Path
@@ -10,7 +10,7 @@ import granfault as gf
 from granfault.replicas import scan as S
 from granfault.tables import write_parquet
 
-OUT = Path(__file__).parent / "results"
+OUT = Path(__file__).resolve().parent.parent / "docs" / "results" / "response"
 TINY = dict(lx=5.0, ly=5.0, width=3.0, compress_time=10.0, thermalize_time=10.0, relax_time=10.0,
             kick_interval=5.0, seed=3, prestretch=0.95, v_drive=0.05)
 

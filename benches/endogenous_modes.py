@@ -6,7 +6,7 @@ For cached branch states of a fault run (``RUN/branch_states``), a V = 0 replica
 grains' v_x and v_z at each line is averaged over five height bins (the mode shape). A second
 replica gets the pressure raised by 2 % (a step, the plate rings in z) for the vertical line.
 
-    python benches/endogenous_modes.py /tmp/quick1 1780.7 2524.3 --out benches/results/endogenous/modes.parquet
+    python benches/endogenous_modes.py /tmp/quick1 1780.7 2524.3 --out /tmp/modes.parquet
 """
 
 import argparse

@@ -158,7 +158,7 @@ def main(argv=None) -> int:
         lines += [f"{n:<15} {ins[n]:>10.1f} {ins['full'] / ins[n]:>7.3f}" for n in variants]
     text = "\n".join(lines)
     print(text)
-    out = Path(args.out) / f"fault-variants-{time.strftime('%Y%m%d')}.txt"
+    out = Path(args.out) / "fault_variants.txt"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text + "\n")
     return 0

@@ -162,7 +162,7 @@ def main(argv=None) -> int:
     print(text)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"fault-vs-lammps-{time.strftime('%Y%m%d-%H%M%S')}.txt").write_text(text + "\n")
+    (out / "fault_vs_lammps.txt").write_text(text + "\n")
     return 0
 
 

@@ -10,7 +10,7 @@ as 5e-3·sqrt(2000/k_n) (capped at 5e-3) to keep ~10 steps per contact.
 This is the x axis of the review's Fig. 9 (bottom) and a check of the scaling ω ∝ sqrt(k_n)/W;
 ω_max itself needs a response scan before a slip of each fault (not run here).
 
-Writes benches/results/omega_af_scaling.parquet and .png.
+Writes docs/results/response/omega_af_scaling.parquet and .png.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from granfault.replicas import protocol as R
 from granfault.replicas.response import omega_af_eq41, peak_frequency
 from granfault.tables import write_parquet
 
-OUT = Path(__file__).parent / "results"
+OUT = Path(__file__).resolve().parent.parent / "docs" / "results" / "response"
 #: Time the prepared fault rests at V = 0 before the drop, max(50, 10 W) (a choice: right after
 #: preparation the packing still relaxes and its low-frequency creep dominates the spectrum).
 SETTLE = 50.0

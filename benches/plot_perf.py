@@ -1,8 +1,8 @@
-"""Figures of the performance notes from the bench outputs in benches/results.
+"""Figures of docs/performance.md from the bench baselines in benches/results.
 
-    python benches/plot_perf.py [--step benches/results/session7/step-full-run1.txt ...]
-                                [--replicas benches/results/session7/bench_replicas-run1.txt]
-                                [--out benches/results/session7/figures]
+    python benches/plot_perf.py [--step benches/results/step.txt ...]
+                                [--replicas benches/results/replicas.txt]
+                                [--out docs/performance]
 
 - ``scaling.png``: ns per particle-step (wall) against the number of grains, 1 and 2 threads,
   frictional and frictionless (from `cargo bench --bench step` tables; with several, the best
@@ -47,9 +47,9 @@ def replica_numbers(path: Path) -> dict[str, float]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--step", nargs="+", default=[f"benches/results/session7/step-full-run{k}.txt" for k in (1, 2, 3)])
-    ap.add_argument("--replicas", default="benches/results/session7/bench_replicas-run1.txt")
-    ap.add_argument("--out", default="benches/results/session7/figures")
+    ap.add_argument("--step", nargs="+", default=["benches/results/step.txt"])
+    ap.add_argument("--replicas", default="benches/results/replicas.txt")
+    ap.add_argument("--out", default="docs/performance")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,5 @@
-"""Measured thresholds of the shaken bed, written to benches/results/ (run: python benches/vibration_checks.py).
+"""Measured thresholds of the shaken bed, written to docs/results/vibration/thresholds/
+(run: python benches/vibration_checks.py).
 
 1. Lift-off of one grain on the vibrating plate: Γ at which the contact first opens, found by
    bisection (to 1e-4 in Γ/Γ_c) for several f, against the rigid threshold 1 and the soft-contact
@@ -19,7 +20,7 @@ from granfault.tables import write_parquet
 from granfault.vibration.bed import ShakenBed, single_grain_on_plate
 from granfault.vibration.theory import liftoff_gamma
 
-OUT = Path(__file__).parent / "results"
+OUT = Path(__file__).resolve().parent.parent / "docs" / "results" / "vibration" / "thresholds"
 
 
 def lost(gamma, f, g=1.0):

@@ -1,4 +1,4 @@
-"""The contact law: its parameters (:class:`Contact`) and closed forms (MODEL.md §1), in Python
+"""The contact law: its parameters (:class:`Contact`) and closed forms (docs/model.md §1), in Python
 for analysis and checks.
 
 For a binary collision of effective mass m_eff on a spring k_n with dashpot m_eff γ_n:
@@ -21,7 +21,7 @@ class Contact:
     kn : normal stiffness k_n (default 2000, review §2a).
     kt : tangential stiffness k_t (default None → 2/7 k_n, LAMMPS's default — a choice).
     restitution : normal restitution e in (0, 1] (default 0.8); γ_n is derived from it per
-        contact so a binary collision has exactly this e (a choice; see MODEL.md §1).
+        contact so a binary collision has exactly this e (a choice; see docs/model.md §1).
     gamma_t : tangential damping γ_t (default 0, review §2a).
     mu : Coulomb friction coefficient μ (default 0.2). μ = 0 removes the tangential history.
     """

@@ -7,7 +7,7 @@
   record; the detrending removes the slow growth or decay of C, which otherwise dominates every
   frequency below ~0.3π).
 - :func:`relative_to_layers`: velocities relative to the mean velocity of their height layer
-  (**choice**, adopted after measuring the alternatives, see ``benches/results/endogenous/NOTES.md``:
+  (**choice**, adopted after measuring the alternatives, see ``docs/results/endogenous.md``:
   near a slip a V = 0 replica keeps sliding with a shear profile across the gouge; one global mean
   leaves that profile in, and C(t, t + 40) grew to 20–30 while the layer-relative C stays O(1)).
 """

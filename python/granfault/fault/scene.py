@@ -5,7 +5,7 @@ width W, and a rough top plate pushed down by the pressure P0 (force P0·Lx·Ly)
 x by a spring k_d whose far end moves at V: F = k_d (V t − x(t)), σ = F/(Lx Ly). Periodic in x
 and y, no gravity.
 
-Rough plates (MODEL.md §2): Lx·Ly spheres at random (x, y), each shifted by a random
+Rough plates (docs/model.md §3): Lx·Ly spheres at random (x, y), each shifted by a random
 δz ∈ [0, d/2] toward the gouge, glued together. **Choice — closing the plates:** as described,
 such a layer has holes a grain can slip through (a LAMMPS reproduction lost ~4 % of its grains),
 so each plate also carries a backing layer: a square lattice of touching spheres (spacing
@@ -24,7 +24,7 @@ Preparation (reproducible from the seed):
    contact history at t = 0, before any shear) with the top plate free in x and z.
 
 The top plate does not rotate and is held in y (**choice**: the drive is along x only).
-Its mass defaults to Lx·Ly, the mass of its rough layer (**choice**, MODEL.md §2).
+Its mass defaults to Lx·Ly, the mass of its rough layer (**choice**, docs/model.md §3).
 """
 
 from __future__ import annotations

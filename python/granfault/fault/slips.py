@@ -1,6 +1,6 @@
 """Slip catalogue: slip events detected from the motion of the top plate of a granular fault.
 
-The criterion (a choice; MODEL.md §2 gives none)
+The criterion (a choice; docs/model.md §3 gives none)
 -------------------------------------------------
 The spring pulls the top plate with F = k_d (V t - x), so the shear stress falls exactly while
 the plate moves faster than the drive, ``plate_vx > V``. A slip is therefore defined on
@@ -68,7 +68,7 @@ __all__ = [
     "slip_criterion",
 ]
 
-#: Drive velocity V of the baseline fault (MODEL.md §2), d per time unit.
+#: Drive velocity V of the baseline fault (docs/model.md §3), d per time unit.
 DEFAULT_DRIVE_VELOCITY = 0.01
 #: Shortest quiet gap that separates two slips (choice, see the module docstring), time units.
 DEFAULT_MERGE_GAP = 2.0

@@ -1,4 +1,4 @@
-"""Replica protocols of the granular fault (MODEL.md §3; review §2b and §4c).
+"""Replica protocols of the granular fault (docs/model.md §4; review §2b and §4c).
 
 Every protocol starts from a copy (a *replica*) of a running fault at its current time t, with
 the drive stopped (V = 0: the spring's far end is frozen where it is), and compares a perturbed
@@ -76,7 +76,7 @@ __all__ = [
     "susceptibility",
 ]
 
-#: Periodic kinds of perturbation (MODEL.md §3) and the pressure drop of the susceptibility.
+#: Periodic kinds of perturbation (docs/model.md §4) and the pressure drop of the susceptibility.
 PERIODIC_KINDS = ("P+", "P-", "sigma+", "sigma-")
 DROP = "drop"
 KINDS = PERIODIC_KINDS + (DROP,)
@@ -108,7 +108,7 @@ def _finite(value: Any, name: str) -> float:
 class Perturbation:
     """A perturbation of the top plate, applied from the branch time t for a duration ``tau``.
 
-    kind : ``"P+"``, ``"P-"``, ``"sigma+"``, ``"sigma-"`` (periodic, MODEL.md §3) or ``"drop"``
+    kind : ``"P+"``, ``"P-"``, ``"sigma+"``, ``"sigma-"`` (periodic, docs/model.md §4) or ``"drop"``
         (square pressure drop of the susceptibility).
     alpha : relative amplitude α ≥ 0 (α = 0 is allowed and leaves the replica unchanged:
         Δx = 0 exactly; the review's linear regime is α < 0.05).
@@ -229,7 +229,7 @@ class Perturbation:
 
 
 def periodic(kind: str, *, alpha: float, omega: float, tau: float = DEFAULT_TAU) -> Perturbation:
-    """A periodic perturbation P± or σ± (MODEL.md §3) of amplitude α, frequency ω, duration τ.
+    """A periodic perturbation P± or σ± (docs/model.md §4) of amplitude α, frequency ω, duration τ.
 
     Example: ``periodic("P-", alpha=0.01, omega=1.4 * math.pi)`` lowers the pressure by up to
     1 % of P0 in 7 raised-cosine pulses over τ = 10.
@@ -351,7 +351,7 @@ class RestCriterion:
 
     A replica is at rest when the *median* grain speed and the top plate's speed are both below
     ``v_rest``. The median, not the rms, because rattlers (loose grains, < 10 % of the gouge,
-    MODEL.md §3) keep bouncing for hundreds of time units at V = 0 (restitution 0.8 damps only in
+    docs/model.md §4) keep bouncing for hundreds of time units at V = 0 (restitution 0.8 damps only in
     collisions) while the load-bearing backbone has long stopped; the rms would never reach any
     useful threshold. The pair (perturbed, unperturbed) is compared at the first check, made
     every ``check_every`` time units after the perturbation ends, at which *both* are at rest;

@@ -1,4 +1,4 @@
-"""The shaken bed with a probe (review §3c, Fig. 6; MODEL.md §4).
+"""The shaken bed with a probe (review §3c, Fig. 6; docs/model.md §7).
 
 Grains rest under gravity g (along −z) on a rough bottom plate that vibrates as
 Z(t) = A sin(2πf t) once the bed is prepared; the box is periodic in x and y, with an optional

@@ -9,7 +9,7 @@ Frequencies f are in cycles per unit time; ω = 2πf is angular. Units: m = d = 
   η for a layer of mass M_p under a top plate (M = M_p + M_top) loaded by F_N. **Reading:** as
   printed, Eq. (3.9) reduces for η → 0 to sqrt(F_N/(M A)), which Eq. (3.11) (F_N = M g) writes
   as 2πf1; so the right-hand side of Eq. (3.9) is an angular frequency, and ``capozza_f1``
-  returns it divided by 2π (MODEL.md §4 notes the same).
+  returns it divided by 2π (docs/model.md §7 notes the same).
 * :func:`capozza_f2` — Eq. (3.10): f2 = sqrt(2π F_N/(M A)), read in the same way as an angular
   frequency (so that f2/f1 = sqrt(2π) for η = 0); divided by 2π on return. The review gives no
   way to decide the reading; ``angular=False`` returns the printed value as it stands.

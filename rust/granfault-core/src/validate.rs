@@ -20,7 +20,7 @@ pub const MIN_VIBRATION_STEPS: f64 = 10.0;
 pub struct ContactScale {
     pub class: &'static str,
     pub meff: f64,
-    /// Contact duration t_c of a binary collision (MODEL.md §1).
+    /// Contact duration t_c of a binary collision (docs/model.md §1).
     pub t_c: f64,
     /// Half-period of the undamped spring π·sqrt(m_eff/k_n) ≤ t_c: the stability scale.
     pub t_0: f64,

@@ -1,4 +1,4 @@
-//! Binary collisions against the analytic restitution and contact time (MODEL.md §1).
+//! Binary collisions against the analytic restitution and contact time (docs/model.md §1).
 
 use granfault_core::accuracy::binary_collision;
 use granfault_core::contact::{contact_time, ContactParams};
