@@ -3,12 +3,15 @@
 from dataclasses import replace
 
 import numpy as np
+import polars as pl
 import pytest
 from conftest import lattice
 
 import granfault as gf
+from granfault import guard
 from granfault.accuracy import integrator as accuracy
 from granfault.accuracy import stability
+from granfault.accuracy.integrator import _packing
 
 
 def test_collision_error_falls_with_resolution():
@@ -46,24 +49,108 @@ def test_stiff_system_runs_with_automatic_dt_and_conserves_momentum():
     assert np.allclose(sim.momentum(), p0, atol=1e-11)
 
 
-FAST = replace(stability.BASE, compress_time=10.0, thermalize_time=5.0, relax_time=5.0)
+FAST = replace(stability.BASE, compress_time=6.0, thermalize_time=2.0, relax_time=2.0)
 
 
 @pytest.mark.parametrize("cell, status, words", [
     ({"kn": 2e5}, "stable", ""),
-    ({"restitution": 0.05}, "stable", ""),
-    ({"mu": 10.0, "restitution": 1.0}, "stable", ""),
+    ({"restitution": 0.001}, "stable", ""),
+    ({"mu": 100.0}, "stable", ""),
+    ({"mu": 100.0, "restitution": 1.0}, "unstable", "lost without being booked"),
     ({"pressure": 100.0, "kn": 200.0}, "refused", "pressure"),
     ({"vibration": 2.0}, "refused", "frequency"),
+    ({"steps": 4.0}, "refused", "dt"),
+    ({"scene": "packing", "steps": 2.5, "kn": 2e3}, "unstable", "energy books do not close"),
+    ({"scene": "packing", "steps": 1.1, "kn": 2e3}, "unstable", "overlap"),
 ])
-def test_stability_cells_are_stable_or_refused_with_the_limit_named(cell, status, words):
-    row = stability.run_cell(cell, until=2.0)
+def test_stability_cells_end_stable_refused_or_stopped_with_the_limit_named(cell, status, words):
+    row = stability.run_cell(cell, until=2.0, base=FAST)
     assert row["status"] == status, row["reason"]
     assert words in row["reason"]
+    if status == "refused":
+        assert row["limit"] and "invalid parameter" in row["reason"]
+    if status == "unstable":
+        assert row["guard_step"] >= 0 and row["guard_particle"] >= 0 and row["guard_reason"]
+    if status == "stable":
+        assert abs(row["energy_residual_relative"]) < guard.ENERGY_RESIDUAL_LIMIT
 
 
-def test_stability_render_lists_every_cell():
-    rows = [stability.run_cell(c, until=1.0, base=FAST) for c in ({"kn": 200.0}, {"vibration": 2.0})]
-    import polars as pl
-    text = stability.render(pl.DataFrame(rows))
-    assert "kn=200" in text and "refused" in text and "Totals" in text
+def test_quick_stability_matrix_has_no_defect_and_every_status():
+    table = stability.matrix(stability.cells(quick=True), until=2.0, base=FAST)
+    assert stability.defects(table).height == 0, stability.defects(table).select("label", "reason").rows()
+    assert set(table["status"]) == {"stable", "refused", "unstable"}
+    assert "energy" in set(table["guard_reason"])
+    stable = table.filter(pl.col("status") == "stable")
+    assert stable["energy_residual_relative"].is_finite().all() and stable["max_overlap"].is_finite().all()
+    text = stability.render(table)
+    assert "stable: " in text and "defect: 0" in text and "<details>" in text and "kn=100" in text
+
+
+def test_stability_calls_a_silent_blow_up_a_defect(monkeypatch):
+    # the classification itself must be able to fail: with the package's guard off, the same
+    # under-resolved packing finishes with its books off by more than the bound, a defect
+    monkeypatch.setattr(gf.System, "energy_guard", None)
+    row = stability.run_cell({"scene": "packing", "steps": 2.5, "kn": 2e3}, until=2.0)
+    assert row["status"] == "defect" and "not flagged" in row["reason"]
+
+
+def _blowing_up(dt: float) -> gf.System:
+    return _packing(dt=dt)  # min_contact_steps=1: the engine's refusal below 5 steps is lowered
+
+
+def test_energy_blow_up_is_flagged_by_the_package_not_silent():
+    sim = _blowing_up(0.02)  # 2.5 steps per contact: energy grows, overlaps stay under the guard for a while
+    with pytest.raises(gf.InstabilityError) as info:
+        sim.run(until=10.0)
+    err = info.value
+    assert err.reason == "energy" and err.step > 0 and 0 <= err.particle < sim.n_particles
+    assert "energy books do not close" in str(err) and "reduce dt" in str(err) and "limit 0.5" in str(err)
+    assert sim.step == err.step  # left at the step of detection
+    # without the guard the same run goes on with its books off by more than the bound
+    quiet = _blowing_up(0.02)
+    quiet.energy_guard = None
+    quiet.run(until=err.step * 0.02 + 1e-9)
+    books = quiet.energy_books()
+    assert abs(books.residual) > 0.5 * books.scale
+
+
+def test_the_findings_case_is_stopped_not_warned():
+    # issue 23: min_contact_steps=1 with dt = 0.045 (1.1 steps per contact) only warned
+    with pytest.raises(gf.InstabilityError) as info:
+        _blowing_up(0.045).run(until=5.0)
+    assert info.value.step is not None and info.value.particle is not None
+
+
+def test_energy_guard_checks_run_many_and_steps_and_leaves_the_bits_alone():
+    a, b = _blowing_up(5e-3), _blowing_up(5e-3)
+    b.energy_guard = None
+    a.run(until=3.7)
+    b.run(until=3.7)
+    assert a.step == b.step and a.to_bytes() == b.to_bytes()
+    with pytest.raises(gf.InstabilityError, match="energy"):
+        _blowing_up(0.02).steps(1000)
+    sims = [_blowing_up(0.02), _blowing_up(5e-3)]
+    with pytest.raises(gf.InstabilityError, match="energy"):
+        gf.run_many(sims, until=2.0)  # past the bound at t = 2, before the overlaps pass the guard (t = 3)
+
+
+@pytest.mark.parametrize("value", ["-1", "nan", "inf", "0"])
+def test_stability_cli_refuses_a_nonsense_until(tmp_path, capsys, value):
+    from granfault.cli.main import main
+
+    out = tmp_path / "out"
+    assert main(["stability", "--quick", "--out", str(out), f"--until={value}"]) == 2
+    err = capsys.readouterr().err
+    assert "invalid parameter `--until`" in err and "finite and > 0" in err
+    assert not out.exists()
+
+
+def test_stability_cli_refuses_nonsense_workers_and_wall_limit(tmp_path, capsys):
+    from granfault.cli.main import main
+
+    assert main(["stability", "--quick", "--out", str(tmp_path / "a"), "--workers", "0"]) == 2
+    assert main(["stability", "--quick", "--out", str(tmp_path / "b"), "--wall-limit", "-3"]) == 2
+    err = capsys.readouterr().err
+    assert "`--workers`" in err and "`--wall-limit`" in err
+    with pytest.raises(gf.InvalidParameterError, match="until"):
+        stability.matrix([{"kn": 200.0}], until=float("nan"))

@@ -29,7 +29,7 @@ from typing import Any, Literal, TypeVar
 import numpy as np
 import polars as pl
 
-from granfault import _core
+from granfault import _core, guard
 from granfault.contact import Contact
 from granfault.errors import InvalidParameterError, InvalidTypeError
 from granfault.laws import Fixed, Free, Law, Vibration, law_from_dict
@@ -182,14 +182,37 @@ class System:
         Example: at t = 0 with dt = 5e-3, ``run(until=1.0)`` takes 200 steps; calling it again
         takes none. Returns the number of steps taken. Releases the GIL; Ctrl-C stops it
         cleanly between chunks with the state valid (raises :class:`granfault.Interrupted`).
+        With energy books, the energy guard checks them every 100 steps (:mod:`granfault.guard`).
         """
-        return self._sim.run(until)
+        limit = self.energy_guard
+        if limit is None or not self._sim.config()["track_energy"]:
+            return self._sim.run(until)
+        if not np.isfinite(until):
+            return self._sim.run(until)  # the engine names the error
+        n = guard.steps_until(self._sim.time, self._sim.dt, until)
+        self._guarded_steps(n, limit)
+        return n
 
     def steps(self, n: int) -> None:
-        """Advance exactly ``n`` time steps."""
+        """Advance exactly ``n`` time steps (with the energy guard, as :meth:`run`)."""
         if not isinstance(n, (int, np.integer)) or n < 0:
             raise InvalidParameterError(f"invalid parameter `n`: expected an integer >= 0, got {n!r}")
-        self._sim.steps(int(n))
+        limit = self.energy_guard
+        if limit is None or not self._sim.config()["track_energy"]:
+            self._sim.steps(int(n))
+        else:
+            self._guarded_steps(int(n), limit)
+
+    #: Bound of the energy guard on |residual| / energy scale (None: off); see :mod:`granfault.guard`.
+    energy_guard: float | None = guard.ENERGY_RESIDUAL_LIMIT
+
+    def _guarded_steps(self, n: int, limit: float) -> None:
+        left = n
+        while left > 0:
+            k = min(left, guard.CHECK_EVERY)
+            self._sim.steps(k)
+            left -= k
+            guard.check_energy(self, limit)
 
     # -- properties ---------------------------------------------------------------------
     @property
@@ -446,6 +469,8 @@ def run_many(systems: Sequence[System], *, until: float, threads: int = 1, chunk
     if len({id(s._sim) for s in systems}) != len(systems):
         raise InvalidParameterError("invalid parameter `systems`: the same system appears twice")
     _core.run_many([s._sim for s in systems], until, threads, chunk)
+    for s in systems:  # the energy guard after the fact: flagged at the end, never silent
+        guard.check_energy(s, s.energy_guard)
 
 
 class Scene(System):

@@ -16,10 +16,16 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
     a.add_argument("--quick", action="store_true", help="collisions and the elastic packing only (seconds)")
     a.add_argument("--threads", type=int, default=2)
     a.set_defaults(func=cmd_accuracy)
-    s = sub.add_parser("stability", help="the stability matrix over stiff and extreme parameters")
+    s = sub.add_parser("stability", help="the stability matrix over stiff and extreme parameters (~600 cells)")
     s.add_argument("--out", required=True, help="output directory (new or empty)")
-    s.add_argument("--quick", action="store_true", help="one extreme per axis and two corners")
-    s.add_argument("--until", type=float, default=10.0, help="driven time per cell (default 10)")
+    s.add_argument("--quick", action="store_true", help="a subset of 13 cells holding every status (seconds)")
+    s.add_argument("--until", type=float, default=3.0, help="driven time per cell, finite and > 0 (default 3)")
+    s.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    s.add_argument("--scheduler", default=None,
+                   help="run on Dask: a scheduler address, or `local` for a LocalCluster of --workers workers")
+    s.add_argument("--wall-limit", type=float, default=None,
+                   help="wall-time bound of one cell in s (default 120); a cell past it is a defect")
+    s.add_argument("--quiet", action="store_true", help="no progress line")
     s.set_defaults(func=cmd_stability)
 
 
@@ -61,16 +67,61 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_stability(args: argparse.Namespace) -> int:
+def _check_stability_args(args: argparse.Namespace) -> None:
+    """Refuse nonsense options before anything runs (named errors)."""
+    import math
+
     from granfault.accuracy import stability
+    from granfault.errors import InvalidParameterError
+
+    if not (math.isfinite(args.until) and args.until > 0):
+        raise InvalidParameterError(f"invalid parameter `--until`: the driven time per cell must be finite and > 0, "
+                                    f"got {args.until!r} (a cell that does not run cannot be judged stable)")
+    if args.workers < 1:
+        raise InvalidParameterError(f"invalid parameter `--workers`: expected an integer >= 1, got {args.workers}")
+    if args.wall_limit is not None and not (math.isfinite(args.wall_limit) and args.wall_limit > 0):
+        raise InvalidParameterError(
+            f"invalid parameter `--wall-limit`: must be finite and > 0 s, got {args.wall_limit!r}")
+    stability.check_options(until=args.until, wall_limit=args.wall_limit or stability.WALL_LIMIT)
+
+
+def cmd_stability(args: argparse.Namespace) -> int:
+    import platform
+    from dataclasses import asdict
+
+    from granfault import guard
+    from granfault.accuracy import stability
+    from granfault.sweep import close_client, dask_client
     from granfault.tables import write_parquet
 
+    _check_stability_args(args)
     out = rundir.create(args.out)
-    table = stability.matrix(stability.cells(quick=args.quick), until=args.until)
+    wall_limit = args.wall_limit or stability.WALL_LIMIT
+    client = None if args.scheduler is None else dask_client(args.scheduler, n_workers=args.workers)
+    t0 = time.perf_counter()
+    try:
+        table = stability.matrix(stability.cells(quick=args.quick), until=args.until, wall_limit=wall_limit,
+                                 workers=1 if client is not None else args.workers, client=client,
+                                 progress=not args.quiet)
+    finally:
+        close_client(client)
+    wall = time.perf_counter() - t0
+    meta = {"until": args.until, "quick": bool(args.quick), "cells": table.height,
+            "workers": args.workers, "backend": "dask" if client is not None else "local",
+            "wall_seconds": round(wall, 1), "cpu_count": __import__("os").cpu_count(),
+            "machine": platform.machine(), "energy_residual_limit": guard.ENERGY_RESIDUAL_LIMIT,
+            "guard_check_every": guard.CHECK_EVERY, "cell_wall_limit": wall_limit}
     write_parquet(table, out / "stability.parquet", kind="stability_matrix",
-                  metadata={"until": args.until, "base": stability.BASE.__dict__})
-    text = stability.render(table)
-    (out / "stability.md").write_text(text + "\n")
-    print(text)
-    bad = table.filter(~table["status"].is_in(["stable", "refused"])).height
-    return 1 if bad else 0
+                  metadata={**meta, "axes": stability.axis_values(), "baseline": stability.BASELINE,
+                            "packing": {k: list(v) for k, v in stability.PACKING.items()},
+                            "base": asdict(stability.BASE)})
+    text = stability.page(table, meta={k: meta[k] for k in ("until", "workers", "backend", "wall_seconds",
+                                                            "cpu_count")})
+    (out / "stability.md").write_text(text)
+    counts = stability.summary(table)["counts"]
+    print("granfault: stability matrix of " + str(table.height) + " cells in " + f"{wall:.0f} s: "
+          + ", ".join(f"{k} {v}" for k, v in counts.items()) + f"; table in {out}")
+    bad = stability.defects(table)
+    for row in bad.iter_rows(named=True):
+        print(f"DEFECT {row['label']}: {row['reason']}")
+    return 1 if bad.height else 0

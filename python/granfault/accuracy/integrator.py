@@ -66,8 +66,9 @@ def collisions(steps_per_contact: Sequence[float] = STEPS_PER_CONTACT, *, restit
     return pl.DataFrame(rows)
 
 
-def _packing(n_side: int = 6, seed: int = 0) -> gf.System:
-    """A dense elastic frictionless periodic packing (jittered lattice at spacing 0.98 d)."""
+def _packing(n_side: int = 6, seed: int = 0, *, contact: gf.Contact | None = None, dt: float = 1e-3) -> gf.System:
+    """A dense elastic frictionless periodic packing (jittered lattice at spacing 0.98 d) between
+    two walls, with ``min_contact_steps=1`` (``contact``: default e = 1, μ = 0, k_n = 2000)."""
     rng = np.random.default_rng(seed)
     a = 0.98
     g = (np.arange(n_side) + 0.5) * a
@@ -76,8 +77,8 @@ def _packing(n_side: int = 6, seed: int = 0) -> gf.System:
     plate_xy = [[(i + 0.5) * a, (j + 0.5) * a] for i in range(n_side) for j in range(n_side)]
     walls = [gf.Body(np.array([[x, y, z] for x, y in plate_xy]), mass=1.0)
              for z in (pos[:, 2].min() - 1.0, pos[:, 2].max() + 1.0)]
-    c = gf.Contact(restitution=1.0, mu=0.0)
-    return gf.System(pos, lx=n_side * a, ly=n_side * a, velocities=vel, bodies=walls, grain_grain=c, dt=1e-3,
+    c = gf.Contact(restitution=1.0, mu=0.0) if contact is None else contact
+    return gf.System(pos, lx=n_side * a, ly=n_side * a, velocities=vel, bodies=walls, grain_grain=c, dt=dt,
                      track_energy=True, min_contact_steps=1)
 
 
