@@ -1,5 +1,6 @@
 """Work-precision studies and the stability matrix (small subsets; the full runs are CLI jobs)."""
 
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -154,3 +155,10 @@ def test_stability_cli_refuses_nonsense_workers_and_wall_limit(tmp_path, capsys)
     assert "`--workers`" in err and "`--wall-limit`" in err
     with pytest.raises(gf.InvalidParameterError, match="until"):
         stability.matrix([{"kn": 200.0}], until=float("nan"))
+
+
+def test_a_cell_past_its_wall_bound_is_a_defect_not_a_hang():
+    t0 = time.perf_counter()
+    row = stability.run_cell({"kn": 2e5, "width": 20.0}, until=3.0, wall_limit=0.2)
+    assert time.perf_counter() - t0 < 5.0  # stopped inside the preparation, not after it
+    assert row["status"] == "defect" and "wall-time bound" in row["reason"], row["reason"]

@@ -162,8 +162,6 @@ def run_cell(cell: dict[str, Any], *, until: float = 3.0, base: FaultParams = BA
              wall_limit: float = WALL_LIMIT) -> dict[str, Any]:
     """Run one cell; returns its row (see :func:`matrix` for the columns). Never raises for a
     cell's outcome: a failure that is not a refusal or a guard stop becomes a ``defect`` row."""
-    import warnings
-
     check_options(until=until, wall_limit=wall_limit)
     scene = str(cell.get("scene", "fault"))
     axes = {k: v for k, v in cell.items() if k != "scene"}
@@ -175,6 +173,31 @@ def run_cell(cell: dict[str, Any], *, until: float = 3.0, base: FaultParams = BA
                            "energy_residual_relative": float("nan"), "max_overlap": float("nan"),
                            "ke_growth": float("nan"), "wall": 0.0}
     t0 = time.perf_counter()
+    alarm = _Alarm(wall_limit)
+    try:
+        try:
+            _run_into(row, axes, scene, until=until, base=base, threads=threads, wall_limit=wall_limit, t0=t0)
+        except Interrupted:
+            raise
+        except Exception as exc:  # anything else is a defect, kept with its traceback tail
+            row["status"] = "defect"
+            row["reason"] = f"{type(exc).__name__}: {exc} | {traceback.format_exc(limit=-2)[-300:]}"
+        finally:
+            alarm.cancel()
+    except _CellTimeout as exc:  # the alarm went off in a handler above, after the cell's own outcome
+        alarm.cancel()
+        row["status"], row["reason"] = "defect", str(exc)
+    row["wall"] = time.perf_counter() - t0
+    if row["wall"] > wall_limit and row["status"] != "defect":
+        row["status"], row["reason"] = "defect", f"cell took {row['wall']:.1f} s (bound {wall_limit:g} s)"
+    return row
+
+
+def _run_into(row: dict[str, Any], axes: dict[str, Any], scene: str, *, until: float, base: FaultParams,
+              threads: int, wall_limit: float, t0: float) -> None:
+    """Run the cell and fill ``row`` (status and measurements); raises only for defects."""
+    import warnings
+
     sim: gf.System | None = None
     try:
         with warnings.catch_warnings():
@@ -226,15 +249,38 @@ def run_cell(cell: dict[str, Any], *, until: float = 3.0, base: FaultParams = BA
         if sim is not None:  # the books where the guard left the state (its sign: created or lost)
             books = sim.energy_books()
             row["energy_residual_relative"] = books.residual / books.scale if books.scale > 0 else float("nan")
-    except Interrupted:
-        raise
-    except Exception as exc:  # anything else is a defect, kept with its traceback tail
-        row["status"] = "defect"
-        row["reason"] = f"{type(exc).__name__}: {exc} | {traceback.format_exc(limit=-2)[-300:]}"
-    row["wall"] = time.perf_counter() - t0
-    if row["wall"] > wall_limit and row["status"] != "defect":
-        row["status"], row["reason"] = "defect", f"cell took {row['wall']:.1f} s (bound {wall_limit:g} s)"
-    return row
+
+
+class _CellTimeout(Exception):
+    """Raised by the wall-time alarm inside a cell (a hang is a defect)."""
+
+
+class _Alarm:
+    """A SIGALRM after ``seconds`` that raises :class:`_CellTimeout` in this thread: the engine
+    checks signals between its chunks of steps, so a cell stuck in a long run (preparation
+    included) is stopped too. Only in a main thread on a system with ``setitimer`` (pool workers
+    and in-process runs; a Dask worker's thread relies on the check between chunks)."""
+
+    def __init__(self, seconds: float):
+        import signal
+        import threading
+
+        self._old: Any = None
+        self.armed = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+        if self.armed:
+            def fire(signum: int, frame: Any) -> None:
+                raise _CellTimeout(f"cell past its wall-time bound of {seconds:g} s")
+
+            self._old = signal.signal(signal.SIGALRM, fire)
+            signal.setitimer(signal.ITIMER_REAL, seconds)
+
+    def cancel(self) -> None:
+        if self.armed:
+            import signal
+
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
+            signal.signal(signal.SIGALRM, self._old if self._old is not None else signal.SIG_DFL)
+            self.armed = False
 
 
 def matrix(cell_list: Iterable[dict[str, Any]] | None = None, *, until: float = 3.0, base: FaultParams = BASE,
@@ -342,6 +388,29 @@ and small (see the worst stable cells below), an unstable one grows exponentiall
 is no criterion (a released compressed packing multiplies it tenfold legitimately, a drive pumps
 any amount in); books off by half of all the energy the run ever had or received leave it without
 meaningful energetics.
+
+What the matrix found (the cells are deterministic: a rerun gives the same statuses):
+
+- **Heavy damping at an accepted dt blows up.** e = 0.001 and 0.05 with `steps` = 5.2 (both
+  up-front limits pass: ≥ 5 steps per contact and γ_n·dt = 1.1, 0.83 < 2) create energy; the energy
+  guard stops them at step 53 (residual +1.0 of the scale). Outside the matrix: e = 0.05 is
+  stable at 7 steps (γ_n·dt = 0.62), unstable at 6 (0.72); e = 0.001 is unstable down to 7 steps
+  (0.82) and stable at the automatic dt (0.57). The engine's dashpot limit γ_n·dt < 2 is that of
+  one contact; a grain with z contacts is damped at about z·(m_eff/m)·γ_n, so a dense packing
+  (z ≈ 6) needs γ_n·dt ≲ 0.7. The refusal belongs in the engine's dt check (`validate.rs`).
+- **The books miss a sink with μ ≫ 1.** Several fault cells with μ = 100 finish with residuals
+  down to −0.40 (stable, listed below) and three, with e ≥ 0.99, pass −0.5 (stopped, "lost without
+  being booked"). The residual does not shrink with dt (e = 1, μ = 100: −0.78, −0.95, −0.70 of the
+  scale at t = 1 with 10, 20, 40 steps per contact), so it is not integration error; binary oblique
+  collisions at μ = 100 conserve energy to 2e-4, so the unbooked loss is in the long-lived contacts
+  of the dense gouge (tangential-spring bookkeeping, engine side).
+- **A vibration at f_max with e = 1** loses 0.52 of the scale unbooked (10 steps per period: the
+  prescribed plate's work is booked to first order in its period).
+- Under-resolved packings (`min_contact_steps=1`): with e = 1, 3 and 2.5 steps per contact are
+  stopped by the energy guard (k_n = 200 at 3 steps finishes at +0.22); with e = 0.8 they finish
+  with residuals up to +0.42; 2 steps and fewer are stopped by the overlap guard within 12 steps.
+  None is silent. At the engine's default minimum of 5 steps the stiffest elastic packing
+  (k_n = 2e5, e = 1) already gains +0.41 of its energy in 3 time units: a longer run is stopped.
 """
 
 
