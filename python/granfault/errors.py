@@ -24,10 +24,12 @@ class InvalidTypeError(GranfaultError, TypeError):
 
 
 class InstabilityError(GranfaultError, RuntimeError):
-    """A run went unstable (non-finite values, excessive overlap, grain escaped).
+    """A run went unstable (non-finite values, excessive overlap, grain escaped, energy books off).
 
-    Attributes ``step``, ``particle`` and ``reason`` say where; the simulation object keeps the
-    last good state (``restored_step``) and everything recorded before the failure.
+    Attributes ``step``, ``particle`` and ``reason`` (``"non-finite"``, ``"overlap"``,
+    ``"escaped"``, or ``"energy"`` for the energy guard of :mod:`granfault.guard`) say where; the
+    simulation object keeps the last good state (``restored_step``; None for the energy guard,
+    which leaves the state at the step of detection) and everything recorded before the failure.
     """
 
     def __init__(self, message, step=None, particle=None, reason=None, restored_step=None):
