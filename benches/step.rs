@@ -167,7 +167,7 @@ fn pair_pass<const F: bool, const R: bool>(s: &State, nl: &NeighborList, inv_m: 
         let spin = if R { s.omega[i] * (ri - h) + s.omega[j] * (rj - h) } else { Vec3::ZERO };
         let c = if j >= ng { &gb } else { &gg };
         let meff = 1.0 / (inv_m[i] + inv_m[j]);
-        let geom = PairGeom { n, delta, vr: s.vel[i] - s.vel[j], spin, meff, dashpot: c.damp * (c.kn * meff).sqrt() };
+        let geom = PairGeom { n, delta, vr: s.vel[i] - s.vel[j], spin, meff };
         let (res, _) = hooke_silbert::<F, false>(c, &geom, x, dt);
         *o = res;
         1

@@ -2,42 +2,47 @@
 //!
 //! Units: grain mass m = 1, grain diameter d = 1, time sqrt(m/k_d) = 1.
 //!
-//! - [`contact`]: the Hooke–Silbert law; [`body`]: rigid bodies and their motion laws;
-//! - [`state`]: the state that fixes the future; [`engine`]: velocity Verlet over it;
+//! Modules by pipeline stage (`docs/architecture.md` describes the step and its contracts):
+//!
+//! - [`state`]: the state that fixes the future; [`engine`]: velocity Verlet over it (the step
+//!   pipeline, the bodies, the energy books, the guard and recovery);
+//! - [`contact`]: the contact laws, each in a scalar and a lane form (the one seam of the
+//!   contact physics); [`body`]: rigid bodies and their motion laws;
+//! - `kick_drift` (private): the grains' kick and drift; `body_place` (private): body spheres
+//!   placed from their bodies; `pass` (private): the force pass in a fixed summation order;
+//! - `simd` (private): everything that depends on the instruction set ([`isa`], [`set_isa`]) and
+//!   the unchecked code of the hot loops; `parallel` (private): the spinning thread team;
 //! - [`neighbor`]: cell + Verlet lists (workspace); [`snapshot`]: exact bytes of a state;
 //! - [`builder`]: assembling a system; [`record`]: sampled observables;
-//! - [`validate`]: input checks and time-step limits; [`block`]: the single-block models;
-//! - `forces` (private): the force pass in a fixed summation order; `lanes` (private): the
-//!   contact law over structure-of-arrays lanes; `wide` and `wide4` (private): AVX-512 and
-//!   AVX2 loops that fill the lanes and drift the grains; `drift` (private): the grains' kick
-//!   and drift;
-//!   [`isa`](mod@isa): the instruction sets they are compiled for; `team` (private): the
-//!   spinning threads of a step.
+//! - [`validate`]: input checks and time-step limits; [`block`]: the single-block models.
+//!
+//! `unsafe` code is denied here and allowed only in `simd` and `parallel`.
+
+#![deny(unsafe_code)]
 
 pub mod accuracy;
 pub mod block;
 pub mod body;
+mod body_place;
 pub mod builder;
 pub mod contact;
 pub mod engine;
-mod drift;
-mod forces;
-pub mod isa;
-mod lanes;
-mod place;
-mod wide;
-mod wide4;
-mod team;
 pub mod error;
+mod kick_drift;
 pub mod math;
 pub mod neighbor;
+#[allow(unsafe_code)]
+mod parallel;
+mod pass;
 pub mod record;
+#[allow(unsafe_code)]
+mod simd;
 pub mod snapshot;
 pub mod state;
 pub mod validate;
 
 pub use engine::Engine;
 pub use error::{Error, Result};
-pub use isa::{isa, set_isa, Isa};
 pub use math::Vec3;
+pub use simd::{isa, set_isa, Isa};
 pub use state::{Config, State};

@@ -1,7 +1,7 @@
 //! Checks of a state before it runs: shapes, values, and the time-step limits.
 
 use crate::body::Dof;
-use crate::contact::{contact_time, gamma_n, ContactParams};
+use crate::contact::{ContactParams, LawKind};
 use crate::error::{invalid, Result};
 use crate::state::{Config, State};
 
@@ -35,12 +35,10 @@ pub fn contact_scales(s: &State) -> Vec<ContactScale> {
         .cloned()
         .fold(f64::INFINITY, f64::min);
     let mut out = Vec::new();
-    let scale = |class, p: &ContactParams, meff: f64| ContactScale {
-        class,
-        meff,
-        t_c: contact_time(p.kn, meff, p.restitution),
-        t_0: std::f64::consts::PI * (meff / p.kn).sqrt(),
-        gamma_n: gamma_n(p.kn, meff, p.restitution),
+    let law = LawKind::of(&s.config.grain_grain, &s.config.grain_body);
+    let scale = |class, p: &ContactParams, meff: f64| {
+        let sc = law.scales(p, meff);
+        ContactScale { class, meff, t_c: sc.t_c, t_0: sc.t_0, gamma_n: sc.gamma_n }
     };
     if s.n_grains >= 2 {
         out.push(scale("grain_grain", &s.config.grain_grain, 0.5 * m_min));

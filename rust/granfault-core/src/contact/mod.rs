@@ -1,18 +1,21 @@
-//! The Hooke–Silbert contact law (Silbert et al. 2001), term by term as LAMMPS
-//! `pair gran/hooke/history`:
+//! Contact laws: their parameters, the constants derived from them, and each law's scalar and
+//! lane forms side by side (the one seam between the physics of a contact and the force pass).
 //!
-//! F_ij = k_n δ n_ij − m_eff γ_n v_n − (k_t ξ + m_eff γ_t v_t)
+//! - this module: [`ContactParams`] (per contact class: grain–grain, grain–body), the derived
+//!   [`ContactConsts`], the restitution → damping relations, the [`Law`] trait every law
+//!   implements and the [`LawKind`] that names one ([`with_law!`] maps it to its type);
+//! - [`hooke`]: Hooke–Silbert (LAMMPS `pair gran/hooke/history`), scalar and lane forms;
+//! - [`lanes`]: the structure-of-arrays lanes a lane form reads (geometry and m_eff, filled by
+//!   the force pass's screens and gathers) and writes (forces, springs, statistics).
 //!
-//! with δ the overlap, n_ij = (r_i − r_j)/|r_i − r_j|, ξ the tangential spring (integral of the
-//! relative tangential velocity at the contact point, projected onto the tangent plane every
-//! step) and the Coulomb cap |F_t| ≤ μ |F_n| enforced by rescaling ξ. The normal damping is given
-//! by the restitution coefficient e of a binary collision instead of γ_n (see [`damping_factor`]).
-//!
-//! One deliberate difference from `gran/hooke/history`: the lever arm of the tangential force
-//! (in the torque and in the contact-point velocity) is the distance to the contact point,
-//! R − δ/2, as in LAMMPS's newer `pair granular`, instead of R. The two arms then add up to
-//! |r_ij|, so angular momentum is conserved to round-off and the tangential force dissipates
-//! exactly F_t·v_slip; the difference to R is of relative order δ/d ~ 1e-3.
+//! The normal damping is given by the restitution coefficient e of a binary collision instead
+//! of γ_n (see [`damping_factor`]); every contact keeps its e (γ_n follows its m_eff).
+
+pub mod hooke;
+pub(crate) mod lanes;
+
+pub use hooke::hooke_silbert;
+use lanes::Lanes;
 
 use crate::error::{invalid, Result};
 use crate::math::Vec3;
@@ -155,7 +158,8 @@ pub struct PairOut {
     pub dissipated: f64,
 }
 
-/// Kinematics of one touching pair, precomputed by the caller.
+/// Kinematics of one touching pair, precomputed by the caller (what the scalar form of a law
+/// reads; the lane form reads the same in [`lanes::Lanes`]).
 pub struct PairGeom {
     /// Unit normal from j to i.
     pub n: Vec3,
@@ -168,86 +172,94 @@ pub struct PairGeom {
     pub spin: Vec3,
     /// Effective mass 1/(1/m_i + 1/m_j) (for an immovable body 1/m_j = 0).
     pub meff: f64,
-    /// The normal dashpot m_eff γ_n = c(e)·sqrt(k_n m_eff) of this pair.
-    pub dashpot: f64,
 }
 
-/// Evaluate the contact law for a touching pair. `xi` is the tangential spring, updated in place
-/// (it must be zero at the first step of a contact). `FRICTION` false: normal force only.
-/// `ENERGY` true also books the energy dissipated. Returns the pair output and whether the
-/// contact slides (Coulomb cap active).
-#[inline(always)]
-pub fn hooke_silbert<const FRICTION: bool, const ENERGY: bool>(
-    c: &ContactConsts,
-    g: &PairGeom,
-    xi: &mut Vec3,
-    dt: f64,
-) -> (PairOut, bool) {
-    let vn_s = g.vr.dot(g.n);
-    let dashpot = g.dashpot;
-    let fn_mag = c.kn * g.delta - dashpot * vn_s;
-    let f_normal = g.n * fn_mag;
-    let diss_n = if ENERGY {
-        dashpot * vn_s * vn_s * dt
-    } else {
-        0.0
-    };
-    if !FRICTION {
-        return (
-            PairOut {
-                force: f_normal,
-                torque_arm: Vec3::ZERO,
-                half_delta: 0.0,
-                dissipated: diss_n,
-            },
-            false,
-        );
+/// A contact law, in its two forms: the scalar form evaluates one touching pair, the lane form
+/// the touching pairs of [`Lanes`] (structure of arrays, one straight loop the compiler turns
+/// into SIMD). Both must perform the same IEEE operations in the same order, so that they give
+/// the same bits (each law's unit test compares them lane by lane): the force pass takes either
+/// for any pair. Everything a law depends on besides the geometry and m_eff is in
+/// [`ContactConsts`], derived once per contact class.
+///
+/// The force pass, its gathers and the engine are generic over the law (monomorphised: the hot
+/// loops pay nothing for the choice); [`with_law!`] is the one place that maps a [`LawKind`] to
+/// its type.
+pub(crate) trait Law {
+    /// The law's scalar form: see [`hooke_silbert`] for the contract (`xi` is the tangential
+    /// spring, updated in place; returns the pair's output and whether it slides).
+    fn pair<const FRICTION: bool, const ENERGY: bool>(c: &ContactConsts, g: &PairGeom, xi: &mut Vec3, dt: f64) -> (PairOut, bool);
+
+    /// The law's lane form on lanes `0..n` of `l`, `n` a whole number of vectors of `width`
+    /// lanes (the outputs, the new springs and the `sliding` flags; the overlap statistic
+    /// `ov`). `CAP_HERE`: apply the Coulomb cap in the lanes too, else sliding lanes are only
+    /// flagged (the force pass redoes them with [`Law::pair`]).
+    fn lanes<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64, width: usize);
+
+    /// `acc` plus the elastic energy stored in a touching pair with overlap `delta` and
+    /// tangential spring `xi` (`friction`: the spring exists), its terms added to `acc` one by
+    /// one (the energy books sum them in pair order).
+    fn add_elastic_energy(acc: f64, c: &ContactConsts, delta: f64, xi: Vec3, friction: bool) -> f64;
+
+    /// Contact duration t_c of a binary collision with effective mass `meff`, the half-period
+    /// of its undamped spring (the stability scale of the time step) and its γ_n (per unit
+    /// mass), for the time-step checks.
+    fn scales(p: &ContactParams, meff: f64) -> LawScales;
+}
+
+/// The time scales of a law at one effective mass (see [`Law::scales`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawScales {
+    pub t_c: f64,
+    pub t_0: f64,
+    pub gamma_n: f64,
+}
+
+/// The contact laws there are (one per system).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LawKind {
+    /// Linear spring and dashpot with Coulomb friction ([`hooke::HookeSilbert`]).
+    HookeSilbert,
+}
+
+impl LawKind {
+    /// The law of a system with these contact classes. Today there is one law; a law chosen per
+    /// system would be a field of [`ContactParams`] read here.
+    pub fn of(_grain_grain: &ContactParams, _grain_body: &ContactParams) -> LawKind {
+        LawKind::HookeSilbert
     }
-    // relative velocity of the surfaces at the contact point, tangential part
-    let vt = g.vr - g.n * vn_s - g.spin.cross(g.n);
-    // spring update, then projection onto the current tangent plane (as LAMMPS)
-    let mut s = *xi + vt * dt;
-    s -= g.n * s.dot(g.n);
-    let damp_t = g.meff * c.gamma_t;
-    let mut ft = -(s * c.kt + vt * damp_t);
-    let cap = c.mu * fn_mag.abs();
-    // |F_t| > μ|F_n|, compared squared (no square root for the sticking majority)
-    let sliding = ft.length_squared() > cap * cap;
-    if sliding {
-        if s != Vec3::ZERO {
-            // rescale so that |k_t ξ + m_eff γ_t v_t| = μ|F_n| (LAMMPS's formula)
-            let ratio = cap / ft.length();
-            let dv = if c.kt > 0.0 {
-                vt * (damp_t / c.kt)
-            } else {
-                Vec3::ZERO
-            };
-            s = (s + dv) * ratio - dv;
-            ft *= ratio;
-        } else {
-            ft = Vec3::ZERO;
+
+    /// The law's tag in snapshots (format 1 holds Hooke–Silbert systems only: the tag is
+    /// implied; a format that stores other laws writes it).
+    pub fn tag(self) -> u8 {
+        match self {
+            LawKind::HookeSilbert => 0,
         }
     }
-    let dissipated = if ENERGY {
-        // work of the tangential force on the slip over the step by the trapezoid rule (the
-        // previous force is −k_t ξ_old), minus the change of the spring's energy: zero for a
-        // sticking spring, the Coulomb loss when sliding, the dashpot's loss with γ_t
-        let work = -0.5 * (ft - *xi * c.kt).dot(vt) * dt;
-        diss_n + work - 0.5 * c.kt * (s.length_squared() - xi.length_squared())
-    } else {
-        0.0
-    };
-    *xi = s;
-    (
-        PairOut {
-            force: f_normal + ft,
-            torque_arm: -g.n.cross(ft),
-            half_delta: 0.5 * g.delta,
-            dissipated,
-        },
-        sliding,
-    )
+
+    /// [`Law::scales`] of this law.
+    pub fn scales(self, p: &ContactParams, meff: f64) -> LawScales {
+        with_law!(self, L => L::scales(p, meff))
+    }
+
+    /// [`Law::add_elastic_energy`] of this law.
+    pub fn add_elastic_energy(self, acc: f64, c: &ContactConsts, delta: f64, xi: Vec3, friction: bool) -> f64 {
+        with_law!(self, L => L::add_elastic_energy(acc, c, delta, xi, friction))
+    }
 }
+
+/// `with_law!(kind, L => expr)`: `expr` with the type `L` standing for the [`Law`] of `kind`
+/// (a `match`: each arm monomorphises `expr` for its law). Adding a law adds an arm here.
+macro_rules! with_law {
+    ($kind:expr, $law:ident => $body:expr) => {
+        match $kind {
+            $crate::contact::LawKind::HookeSilbert => {
+                type $law = $crate::contact::hooke::HookeSilbert;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_law;
 
 #[cfg(test)]
 mod tests {

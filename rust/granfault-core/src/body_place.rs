@@ -1,10 +1,10 @@
-//! Body spheres placed from their bodies each step: position (wrapped into the box), velocity
-//! and spin, with their largest displacement since the last list build. Compiled for AVX2 and
-//! AVX-512 besides the baseline (as the passes, [`crate::isa`]): there `floor` is one
-//! instruction instead of a libm call, which was most of the placement's cost. Same bits.
+//! Body placement: the spheres of a rigid body placed from it each step — position (wrapped
+//! into the box), velocity and spin — with their largest displacement since the last list
+//! build. Compiled for AVX2 and AVX-512 besides the baseline ([`crate::simd::dispatch`]):
+//! there `floor` is one instruction instead of a libm call, which was most of the placement's
+//! cost. Same bits.
 
 use crate::body::Body;
-use crate::isa::isa_versions;
 use crate::math::{min_image, rotate_z, wrap_far, Vec3};
 
 /// Spheres `first..first + x.len()` of `body`, into their slices of the state.
@@ -16,14 +16,22 @@ pub(crate) struct PlaceJob<'s> {
     pub o: &'s mut [Vec3],
 }
 
-impl PlaceJob<'_> {
-    isa_versions!(<> f64; lx: f64, ly: f64, ref_pos: Option<&[Vec3]>);
+/// A [`PlaceJob`] in a box `lx` × `ly`, with the positions at the last list build `ref_pos`
+/// (the displacements are ∞ without them).
+pub(crate) struct Placement<'s> {
+    pub job: PlaceJob<'s>,
+    pub lx: f64,
+    pub ly: f64,
+    pub ref_pos: Option<&'s [Vec3]>,
+}
 
-    /// Place the spheres in a box `lx` × `ly`; returns their largest squared displacement
-    /// from `ref_pos` (the positions at the last list build; ∞ without them).
+impl crate::simd::Kernel for Placement<'_> {
+    type Out = f64;
+
+    /// Place the spheres; returns their largest squared displacement from `ref_pos`.
     #[inline(always)]
-    fn run_body(self, lx: f64, ly: f64, ref_pos: Option<&[Vec3]>) -> f64 {
-        let PlaceJob { body: b, first, x, v, o } = self;
+    fn run(self) -> f64 {
+        let Placement { job: PlaceJob { body: b, first, x, v, o }, lx, ly, ref_pos } = self;
         let w = Vec3::new(0.0, 0.0, b.omega_z);
         // Not spinning: ω × arm is ±0 in every component, and adding ±0 leaves a velocity
         // component's bits as they are unless it is −0. Then the spheres move with the body,

@@ -1,36 +1,21 @@
-//! AVX-512 versions of the two loops that fill the lanes ([`crate::lanes`]) in the force pass:
+//! AVX-512 versions of the two loops that fill the contact lanes ([`Lanes`]) in the force pass:
 //! screening a span of listed pairs (eight at a time: both members' positions and radii by
 //! gathers, the touching pairs kept by compress-stores, the springs of the others cleared by a
 //! masked store), and gathering the touching pairs' velocities, spins and springs.
 //!
-//! Every lane receives exactly what the scalar loops of [`crate::forces`] give it — the same
+//! Every lane receives exactly what the scalar loops of the force pass give it — the same
 //! IEEE operations in the same order (minimum image by selects, |d|² as (x² + y²) + z², the
 //! effective mass as 1/(1/m_i + 1/m_j)) — so the choice changes no bit (the state fingerprints of
-//! `tests/isa.rs`, on a machine with AVX-512). The drift takes the AVX2 loop of [`crate::wide4`]. Used when [`crate::isa::isa`] is AVX-512; the
-//! indices must fit an `i32` times 3 (checked by [`fits`]).
+//! `tests/isa.rs`, on a machine with AVX-512). The drift takes the AVX2 loop of [`super::avx2`].
+//! Used when [`super::isa`] is AVX-512; the indices must fit an `i32` times 3 (checked by
+//! [`super::fits`]).
 
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
 
-use crate::lanes::Lanes;
+use super::SpanInput;
+use crate::contact::lanes::Lanes;
 use crate::math::Vec3;
-
-/// What a span screen reads: the half list and the spheres.
-pub(crate) struct SpanInput<'a> {
-    pub nbr: &'a [u32],
-    pub first: &'a [u32],
-    pub pos: &'a [Vec3],
-    pub radius: &'a [f64],
-    /// R when every sphere has it (read by the AVX2 screen only).
-    pub uniform_radius: Option<f64>,
-    pub lx: f64,
-    pub ly: f64,
-}
-
-/// Whether sphere and pair indices stay within the gathers' 32-bit offsets (3 per `Vec3`).
-pub(crate) fn fits(n_spheres: usize, n_pairs: usize) -> bool {
-    n_spheres.max(n_pairs) < (i32::MAX as usize) / 3
-}
 
 /// Per 8-bit mask, the 24-bit mask with each bit repeated three times (the x, y, z of a `Vec3`).
 const fn triple_table() -> [u32; 256] {
@@ -86,7 +71,7 @@ unsafe fn min_image(d: __m512d, l: __m512d) -> __m512d {
 ///
 /// # Safety
 /// The CPU has AVX-512 F/VL/DQ; `out` has room for `p1 − p0` more lanes; every index is in
-/// bounds and [`fits`].
+/// bounds and [`super::fits`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
 pub(crate) unsafe fn screen_span<const F: bool>(s: &SpanInput, (p0, p1): (usize, usize), limit: u32, xi: &mut [Vec3], base: usize, out: &mut Lanes) {
@@ -141,12 +126,12 @@ pub(crate) unsafe fn screen_span<const F: bool>(s: &SpanInput, (p0, p1): (usize,
 }
 
 /// The lanes' velocities v_i − v_j, spins (with rotations `R`), springs (with friction `F`,
-/// `xi` from pair `base`) and effective masses, as `forces::gather` sets them; `v`, `o` hold
-/// the spheres from index `a`. `uniform`: (m_eff, dashpot) of every pair, else from `inv_m`
-/// with the dashpot `damp` · sqrt(k_n m_eff).
+/// `xi` from pair `base`) and effective masses, as the force pass's scalar gather sets them;
+/// `v`, `o` hold the spheres from index `a`. `uniform`: the m_eff of every pair, else
+/// 1/(1/m_i + 1/m_j) from `inv_m`.
 ///
 /// # Safety
-/// The CPU has AVX-512 F/VL/DQ; every index is in bounds and [`fits`].
+/// The CPU has AVX-512 F/VL/DQ; every index is in bounds and [`super::fits`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
 pub(crate) unsafe fn gather<const F: bool, const R: bool>(
@@ -154,8 +139,8 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
     (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]),
     a: usize,
     base: usize,
-    uniform: Option<(f64, f64)>,
-    (inv_m, damp, kn): (&[f64], f64, f64),
+    uniform: Option<f64>,
+    inv_m: &[f64],
 ) {
     let zero = _mm512_setzero_pd();
     let (vb, ob, xb) = (v.as_ptr() as *const f64, o.as_ptr() as *const f64, xi.as_ptr() as *const f64);
@@ -167,7 +152,7 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
         let jv = _mm256_maskz_loadu_epi32(m, l.j.as_ptr().add(q) as *const i32);
         let (ia, ja) = (times3(_mm256_sub_epi32(iv, av)), times3(_mm256_sub_epi32(jv, av)));
         let g = |b: *const f64, idx: __m256i, c: usize| _mm512_mask_i32gather_pd::<8>(zero, m, idx, b.add(c));
-        let st = |dst: &mut [f64; crate::lanes::CAP], x: __m512d| _mm512_mask_storeu_pd(dst.as_mut_ptr().add(q), m, x);
+        let st = |dst: &mut [f64; crate::contact::lanes::CAP], x: __m512d| _mm512_mask_storeu_pd(dst.as_mut_ptr().add(q), m, x);
         st(&mut l.vx, _mm512_sub_pd(g(vb, ia, 0), g(vb, ja, 0)));
         st(&mut l.vy, _mm512_sub_pd(g(vb, ia, 1), g(vb, ja, 1)));
         st(&mut l.vz, _mm512_sub_pd(g(vb, ia, 2), g(vb, ja, 2)));
@@ -186,17 +171,15 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
             st(&mut l.sy, g(xb, pa, 1));
             st(&mut l.sz, g(xb, pa, 2));
         }
-        let (meff, dash) = match uniform {
-            Some((me, da)) => (_mm512_set1_pd(me), _mm512_set1_pd(da)),
+        let meff = match uniform {
+            Some(me) => _mm512_set1_pd(me),
             None => {
                 let mi = _mm512_mask_i32gather_pd::<8>(zero, m, iv, inv_m.as_ptr());
                 let mj = _mm512_mask_i32gather_pd::<8>(zero, m, jv, inv_m.as_ptr());
-                let me = _mm512_div_pd(_mm512_set1_pd(1.0), _mm512_add_pd(mi, mj));
-                (me, _mm512_mul_pd(_mm512_set1_pd(damp), _mm512_sqrt_pd(_mm512_mul_pd(_mm512_set1_pd(kn), me))))
+                _mm512_div_pd(_mm512_set1_pd(1.0), _mm512_add_pd(mi, mj))
             }
         };
         st(&mut l.meff, meff);
-        st(&mut l.dashpot, dash);
         q += 8;
     }
 }

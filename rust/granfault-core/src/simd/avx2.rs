@@ -1,4 +1,4 @@
-//! AVX2 versions of [`crate::wide`]'s two lane-filling loops, for CPUs without AVX-512: four
+//! AVX2 versions of [`super::avx512`]'s two lane-filling loops, for CPUs without AVX-512: four
 //! pairs at a time. AVX2 has no compress-store and its gathers are slow on the AMD cores this
 //! runs on, so each sphere's `Vec3` is loaded as one register (x, y, z, 0), four of them are
 //! transposed into x, y and z registers, and the touching pairs are moved to the front of each
@@ -6,7 +6,7 @@
 //! the count are scratch). The springs of non-touching pairs are cleared by bit masks, and
 //! stored only where one was not zero yet.
 //!
-//! Same IEEE operations in the same order as the scalar loops of [`crate::forces`] (minimum
+//! Same IEEE operations in the same order as the scalar loops of the force pass (minimum
 //! image by selects, |d|² as (x² + y²) + z², m_eff as 1/(1/m_i + 1/m_j)), so the same bits: the
 //! state fingerprints of `tests/isa.rs` compare every instruction set, and the unit test below
 //! compares these loops with the scalar ones lane by lane.
@@ -14,9 +14,10 @@
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
 
-use crate::lanes::{Lanes, CAP};
+use super::SpanInput;
+use crate::contact::lanes::{Lanes, CAP};
+use crate::kick_drift::{Bad, DriftConsts, DriftJob, NO_BAD};
 use crate::math::Vec3;
-use crate::wide::SpanInput;
 
 // Whole 4-lane stores at a count n ≤ (pairs screened so far) stay inside arrays of CAP.
 const _: () = assert!(CAP.is_multiple_of(4));
@@ -117,7 +118,7 @@ unsafe fn lanes4(x: __m128i) -> [i32; 4] {
     a
 }
 
-/// [`crate::wide::screen_span`] four pairs at a time: append the touching pairs of `p0..p1`
+/// [`super::avx512::screen_span`] four pairs at a time: append the touching pairs of `p0..p1`
 /// (whole rows) whose second member is below `limit` to `out`, with `body = (first body
 /// sphere, lanes)` the touching pairs with a body sphere to those lanes, and clear the springs
 /// (`xi` from pair `base`; untouched without friction `F`) of the pairs that do not touch.
@@ -228,7 +229,7 @@ pub(crate) unsafe fn screen_span<const F: bool, const ONE_R: bool>(
     }
 }
 
-/// [`crate::wide::gather`] four lanes at a time: the lanes' velocities v_i − v_j, spins (with
+/// [`super::avx512::gather`] four lanes at a time: the lanes' velocities v_i − v_j, spins (with
 /// rotations `R`), springs (with friction `F`, `xi` from pair `base`) and effective masses;
 /// `v`, `o` hold the spheres from index `a`.
 ///
@@ -241,8 +242,8 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
     (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]),
     a: usize,
     base: usize,
-    uniform: Option<(f64, f64)>,
-    (inv_m, damp, kn): (&[f64], f64, f64),
+    uniform: Option<f64>,
+    inv_m: &[f64],
 ) {
     let (vb, ob, xb) = (v.as_ptr() as *const f64, o.as_ptr() as *const f64, xi.as_ptr() as *const f64);
     let (av, bv) = (_mm_set1_epi32(a as i32), _mm_set1_epi32(base as i32));
@@ -271,17 +272,15 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
             if F {
                 st3((&mut l.sx, &mut l.sy, &mut l.sz), load4(xb, rel(&l.p, bv)));
             }
-            let (meff, dash) = match uniform {
-                Some((me, da)) => (_mm256_set1_pd(me), _mm256_set1_pd(da)),
+            let meff = match uniform {
+                Some(me) => _mm256_set1_pd(me),
                 None => {
                     let abs = |x: &[u32]| lanes4(_mm_maskload_epi32(x.as_ptr().add(q) as *const i32, on));
                     let m = |s: [i32; 4]| _mm256_setr_pd(inv_m[s[0] as usize], inv_m[s[1] as usize], inv_m[s[2] as usize], inv_m[s[3] as usize]);
-                    let me = _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_add_pd(m(abs(&l.i)), m(abs(&l.j))));
-                    (me, _mm256_mul_pd(_mm256_set1_pd(damp), _mm256_sqrt_pd(_mm256_mul_pd(_mm256_set1_pd(kn), me))))
+                    _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_add_pd(m(abs(&l.i)), m(abs(&l.j))))
                 }
             };
             st(&mut l.meff, meff);
-            st(&mut l.dashpot, dash);
         }};
     }
     // whole quads with a constant mask, then the last lanes
@@ -321,7 +320,7 @@ unsafe fn outside(p: __m256d, (lo, hi): (__m256d, __m256d)) -> __m256d {
     _mm256_or_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(p, lo), _mm256_cmp_pd::<_CMP_GT_OQ>(p, hi))
 }
 
-/// [`DriftConsts::grain`](crate::drift::DriftConsts::grain) four grains at a time on the
+/// [`DriftConsts::grain`] four grains at a time on the
 /// interleaved `Vec3` arrays (each operation is per component, so a register holds mixed
 /// components: per-grain factors are spread by permutes, the wrap and the minimum image take
 /// per-lane box lengths, ∞ for z), the last grains one by one. Returns the largest squared
@@ -333,8 +332,8 @@ unsafe fn outside(p: __m256d, (lo, hi): (__m256d, __m256d)) -> __m256d {
 /// if any) have one entry per grain.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: crate::drift::DriftJob) -> (f64, crate::drift::Bad) {
-    let crate::drift::DriftJob { base, x, from, f: force, t: torque, v, o, img } = share;
+pub(crate) unsafe fn drift<const R: bool>(k: &DriftConsts, share: DriftJob) -> (f64, Bad) {
+    let DriftJob { base, x, from, f: force, t: torque, v, o, img } = share;
     let n = x.len();
     let xp = x.as_mut_ptr() as *mut f64;
     let src = from.map_or(xp as *const f64, |s| s.as_ptr() as *const f64);
@@ -350,7 +349,7 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
     let bounded = zlo > -inf || zhi < inf;
     let (vp, op) = (v.as_mut_ptr() as *mut f64, o.as_mut_ptr() as *mut f64);
     let mut acc = zero;
-    let mut bad = crate::drift::NO_BAD;
+    let mut bad = NO_BAD;
     let mut g = 0;
     while g + 4 <= n {
         let at = |s: *const Vec3, r: usize| (s.add(g) as *const f64).add(4 * r);
@@ -435,7 +434,7 @@ pub(crate) unsafe fn drift<const R: bool>(k: &crate::drift::DriftConsts, share: 
     let mut m = [0.0f64; 4];
     _mm256_storeu_pd(m.as_mut_ptr(), acc);
     let best = m.into_iter().fold(0.0f64, f64::max);
-    let (rest, bad_rest) = crate::drift::DriftJob { base, x, from, f: force, t: torque, v, o, img }.each::<R>(k, g);
+    let (rest, bad_rest) = DriftJob { base, x, from, f: force, t: torque, v, o, img }.each::<R>(k, g);
     let d2 = if k.ref_pos.is_none() { f64::INFINITY } else { best.max(rest) };
     (d2, if bad.0 == usize::MAX { bad_rest } else { bad })
 }
@@ -518,20 +517,17 @@ mod tests {
                 }
             }
             // the gather of the grain–grain lanes (spheres and springs from 0)
-            for uniform_masses in [Some((0.7, 3.0)), None] {
+            for uniform_masses in [Some(0.7), None] {
                 let mut g = Lanes::new();
                 (g.n, g.p, g.i, g.j) = (l.n, l.p, l.i, l.j);
                 // SAFETY: as above
-                unsafe { gather::<true, true>(&mut g, (&v, &o, &xi), 0, 0, uniform_masses, (&inv_m, 0.4, 2000.0)) };
+                unsafe { gather::<true, true>(&mut g, (&v, &o, &xi), 0, 0, uniform_masses, &inv_m) };
                 for k in 0..g.n {
                     let (i, j, p) = (g.i[k] as usize, g.j[k] as usize, g.p[k] as usize);
                     let (vr, oi, oj, s) = (v[i] - v[j], o[i], o[j], xi[p]);
-                    let (meff, dash) = uniform_masses.unwrap_or_else(|| {
-                        let me = 1.0 / (inv_m[i] + inv_m[j]);
-                        (me, 0.4 * (2000.0 * me).sqrt())
-                    });
-                    let got = [g.vx[k], g.vy[k], g.vz[k], g.oix[k], g.oiy[k], g.oiz[k], g.ojx[k], g.ojy[k], g.ojz[k], g.sx[k], g.sy[k], g.sz[k], g.meff[k], g.dashpot[k]];
-                    let exp = [vr.x, vr.y, vr.z, oi.x, oi.y, oi.z, oj.x, oj.y, oj.z, s.x, s.y, s.z, meff, dash];
+                    let meff = uniform_masses.unwrap_or_else(|| 1.0 / (inv_m[i] + inv_m[j]));
+                    let got = [g.vx[k], g.vy[k], g.vz[k], g.oix[k], g.oiy[k], g.oiz[k], g.ojx[k], g.ojy[k], g.ojz[k], g.sx[k], g.sy[k], g.sz[k], g.meff[k]];
+                    let exp = [vr.x, vr.y, vr.z, oi.x, oi.y, oi.z, oj.x, oj.y, oj.z, s.x, s.y, s.z, meff];
                     assert_eq!(got.map(f64::to_bits), exp.map(f64::to_bits), "gathered lane {k}");
                 }
             }
@@ -551,8 +547,7 @@ mod tests {
             eprintln!("no AVX2 here: not compared");
             return;
         }
-        use crate::drift::{DriftConsts, DriftJob};
-        let (lx, ly) = (7.0, 5.0);
+                let (lx, ly) = (7.0, 5.0);
         let (mut wrapped, mut found) = ([false; 2], [false; 2]);
         let cases = (0..64u64).map(|s| (s, [1usize, 7, 8, 13, 40][s as usize % 5]));
         for (seed, n) in cases {

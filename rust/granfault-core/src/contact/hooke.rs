@@ -1,192 +1,149 @@
-//! The contact law on many touching grain–grain pairs at once, in structure-of-arrays lanes:
-//! one straight loop without branches that the compiler turns into SIMD (4 or 8 pairs per
-//! instruction with AVX2 or AVX-512).
+//! The Hooke–Silbert contact law (Silbert et al. 2001), term by term as LAMMPS
+//! `pair gran/hooke/history`:
 //!
-//! Every lane performs exactly the IEEE operations of [`hooke_silbert`](crate::contact::hooke_silbert)
-//! (and of the pair geometry before it) in the same order, so both give the same bits (tested).
-//! The Coulomb cap is applied by selects: every lane computes the rescaled spring and keeps it
-//! where the contact slides.
+//! F_ij = k_n δ n_ij − m_eff γ_n v_n − (k_t ξ + m_eff γ_t v_t)
+//!
+//! with δ the overlap, n_ij = (r_i − r_j)/|r_i − r_j|, ξ the tangential spring (integral of the
+//! relative tangential velocity at the contact point, projected onto the tangent plane every
+//! step) and the Coulomb cap |F_t| ≤ μ |F_n| enforced by rescaling ξ. The normal dashpot is
+//! m_eff γ_n = c(e)·sqrt(k_n m_eff) ([`dashpot`], from the restitution e).
+//!
+//! One deliberate difference from `gran/hooke/history`: the lever arm of the tangential force
+//! (in the torque and in the contact-point velocity) is the distance to the contact point,
+//! R − δ/2, as in LAMMPS's newer `pair granular`, instead of R. The two arms then add up to
+//! |r_ij|, so angular momentum is conserved to round-off and the tangential force dissipates
+//! exactly F_t·v_slip; the difference to R is of relative order δ/d ~ 1e-3.
+//!
+//! Two forms with the same bits: [`hooke_silbert`] on one pair, [`law_lanes`] on lanes (every
+//! lane performs exactly the IEEE operations of the scalar form and of the pair geometry
+//! before it, in the same order; the unit test below compares them).
 
-use crate::contact::{ContactConsts, PairOut};
-use crate::isa::isa_versions;
+use super::lanes::Lanes;
+use super::{contact_time, gamma_n, ContactConsts, ContactParams, Law, LawScales, PairGeom, PairOut};
 use crate::math::Vec3;
 
-/// Lanes a block of foreign rows fills before it is evaluated.
-pub(crate) const LANES: usize = 32;
-/// Room of the arrays. A range's block takes whole rows while their listed pairs (all kinds)
-/// add up to at most this, about 40 touching lanes on a dense packing (96 measured 6 % faster
-/// than 64 on 1 thread, 10 % on 2; 128 no faster); a foreign block stops once [`LANES`] are
-/// filled, taking a row only if its foreign pairs fit in what is left.
-pub(crate) const CAP: usize = 96;
-const _: () = assert!(CAP.is_multiple_of(8), "the law's loop runs over whole groups of 8 lanes");
+/// The Hooke–Silbert law as a [`Law`].
+pub(crate) struct HookeSilbert;
 
-/// Inputs and outputs of up to [`CAP`] touching pairs (pair order), and the rows they came from.
-#[derive(Debug)]
-pub(crate) struct Lanes {
-    pub n: usize,
-    /// Pair id, first and second sphere.
-    pub p: [u32; CAP],
-    pub i: [u32; CAP],
-    pub j: [u32; CAP],
-    // inputs: separation d = r_i − r_j (minimum image) and |d|²
-    pub dx: [f64; CAP],
-    pub dy: [f64; CAP],
-    pub dz: [f64; CAP],
-    pub r2: [f64; CAP],
-    /// R_i, R_j.
-    pub ri: [f64; CAP],
-    pub rj: [f64; CAP],
-    /// v_i − v_j.
-    pub vx: [f64; CAP],
-    pub vy: [f64; CAP],
-    pub vz: [f64; CAP],
-    /// ω_i, ω_j (not read without rotations).
-    pub oix: [f64; CAP],
-    pub oiy: [f64; CAP],
-    pub oiz: [f64; CAP],
-    pub ojx: [f64; CAP],
-    pub ojy: [f64; CAP],
-    pub ojz: [f64; CAP],
-    /// m_eff and the normal dashpot m_eff γ_n.
-    pub meff: [f64; CAP],
-    pub dashpot: [f64; CAP],
-    /// The tangential spring before the step; after it, in place.
-    pub sx: [f64; CAP],
-    pub sy: [f64; CAP],
-    pub sz: [f64; CAP],
-    // outputs: force on i, −n × F_t, δ/2, energy dissipated
-    pub fx: [f64; CAP],
-    pub fy: [f64; CAP],
-    pub fz: [f64; CAP],
-    pub ax: [f64; CAP],
-    pub ay: [f64; CAP],
-    pub az: [f64; CAP],
-    pub half_delta: [f64; CAP],
-    pub dissipated: [f64; CAP],
-    /// The torques on i and on j, (R − δ/2) (−n × F_t) for each (with friction).
-    pub tix: [f64; CAP],
-    pub tiy: [f64; CAP],
-    pub tiz: [f64; CAP],
-    pub tjx: [f64; CAP],
-    pub tjy: [f64; CAP],
-    pub tjz: [f64; CAP],
-    /// δ / min(d_i, d_j), the overlap statistic, as δ · 0.5 / min(R_i, R_j).
-    pub ov: [f64; CAP],
-    /// 1 where the Coulomb cap is active, else 0 (a float, so that the loop vectorises).
-    pub sliding: [f64; CAP],
-    /// The last evaluation applied the cap itself (else sliding lanes await the scalar law).
-    pub capped: bool,
-}
-
-impl Lanes {
-    /// How many of the lanes slide.
-    pub(crate) fn n_sliding(&self) -> usize {
-        self.sliding[..self.n.min(CAP)].iter().filter(|&&x| x > 0.5).count()
+impl Law for HookeSilbert {
+    #[inline(always)]
+    fn pair<const FRICTION: bool, const ENERGY: bool>(c: &ContactConsts, g: &PairGeom, xi: &mut Vec3, dt: f64) -> (PairOut, bool) {
+        hooke_silbert::<FRICTION, ENERGY>(c, g, xi, dt)
     }
 
-    /// Lane k's output as the scalar law gives it.
     #[inline(always)]
-    pub(crate) fn out(&self, k: usize) -> PairOut {
-        PairOut {
-            force: Vec3::new(self.fx[k], self.fy[k], self.fz[k]),
-            torque_arm: Vec3::new(self.ax[k], self.ay[k], self.az[k]),
-            half_delta: self.half_delta[k],
-            dissipated: self.dissipated[k],
+    fn lanes<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64, width: usize) {
+        law_lanes::<F, R, E, CAP_HERE>(c, l, dt, width)
+    }
+
+    /// ½ k_n δ² + ½ k_t |ξ|².
+    fn add_elastic_energy(mut acc: f64, c: &ContactConsts, delta: f64, xi: Vec3, friction: bool) -> f64 {
+        acc += 0.5 * c.kn * delta * delta;
+        if friction {
+            acc += 0.5 * c.kt * xi.length_squared();
+        }
+        acc
+    }
+
+    fn scales(p: &ContactParams, meff: f64) -> LawScales {
+        LawScales {
+            t_c: contact_time(p.kn, meff, p.restitution),
+            t_0: std::f64::consts::PI * (meff / p.kn).sqrt(),
+            gamma_n: gamma_n(p.kn, meff, p.restitution),
         }
     }
-
-    pub(crate) fn new() -> Box<Lanes> {
-        let z = [0.0; CAP];
-        let u = [0u32; CAP];
-        Box::new(Lanes {
-            n: 0,
-            p: u,
-            i: u,
-            j: u,
-            dx: z,
-            dy: z,
-            dz: z,
-            r2: z,
-            ri: z,
-            rj: z,
-            vx: z,
-            vy: z,
-            vz: z,
-            oix: z,
-            oiy: z,
-            oiz: z,
-            ojx: z,
-            ojy: z,
-            ojz: z,
-            meff: z,
-            dashpot: z,
-            sx: z,
-            sy: z,
-            sz: z,
-            fx: z,
-            fy: z,
-            fz: z,
-            ax: z,
-            ay: z,
-            az: z,
-            half_delta: z,
-            dissipated: z,
-            tix: z,
-            tiy: z,
-            tiz: z,
-            tjx: z,
-            tjy: z,
-            tjz: z,
-            ov: z,
-            sliding: z,
-            capped: false,
-        })
-    }
 }
 
-/// [`law_lanes`] compiled for the instruction set in use ([`isa`](crate::isa::isa)). A function of its own on
-/// purpose: inlined into the force pass, the loop is left scalar by LLVM. `cap_here`: apply
-/// the Coulomb cap in the lanes (two more square roots and divisions per lane: worth it where
-/// many contacts slide) instead of leaving sliding lanes to the scalar law.
-#[inline(never)]
-pub(crate) fn law_lanes_isa<const F: bool, const R: bool, const E: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64, cap_here: bool) {
-    l.capped = cap_here;
-    if cap_here {
-        LawJob { c, l, dt }.run::<F, R, E, true>()
-    } else {
-        LawJob { c, l, dt }.run::<F, R, E, false>()
-    }
-}
-
-/// One evaluation of the lanes, for [`isa_versions`].
-struct LawJob<'a> {
-    c: &'a ContactConsts,
-    l: &'a mut Lanes,
-    dt: f64,
-}
-
-impl LawJob<'_> {
-    isa_versions!(<F, R, E, C> (););
-
-    #[inline(always)]
-    fn run_body<const F: bool, const R: bool, const E: bool, const C: bool>(self) {
-        law_lanes::<F, R, E, C>(self.c, self.l, self.dt)
-    }
-}
-
-/// The law on lanes 0..n (one contact class, constants `c`): the outputs, the new spring and
-/// the `sliding` flag of every lane. Term by term as `Shared::law` and `hooke_silbert` (the
-/// same expressions, so the same rounding).
+/// The normal dashpot m_eff γ_n = c(e)·sqrt(k_n m_eff) of a pair with effective mass `meff`
+/// (both forms of the law compute it with this expression, so with the same rounding).
 #[inline(always)]
-pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64) {
-    // Up to a whole number of vectors (8 lanes with AVX-512, else 4): the loop then needs no
-    // scalar remainder, which cost as much per lane as the vector body per four lanes (15 % of
-    // the law). The lanes past `n` hold what an earlier block left there (or zeros): they give
-    // junk that nothing reads.
-    let width = if crate::isa::isa() == crate::isa::Isa::Avx512 { 8 } else { 4 };
-    let n = l.n.min(CAP).next_multiple_of(width).min(CAP);
-    // SAFETY: CAP is a multiple of 8 (checked at compile time)
-    unsafe { std::hint::assert_unchecked(n % 4 == 0) };
+pub fn dashpot(c: &ContactConsts, meff: f64) -> f64 {
+    c.damp * (c.kn * meff).sqrt()
+}
+
+/// Evaluate the contact law for a touching pair. `xi` is the tangential spring, updated in place
+/// (it must be zero at the first step of a contact). `FRICTION` false: normal force only.
+/// `ENERGY` true also books the energy dissipated. Returns the pair output and whether the
+/// contact slides (Coulomb cap active).
+#[inline(always)]
+pub fn hooke_silbert<const FRICTION: bool, const ENERGY: bool>(
+    c: &ContactConsts,
+    g: &PairGeom,
+    xi: &mut Vec3,
+    dt: f64,
+) -> (PairOut, bool) {
+    let vn_s = g.vr.dot(g.n);
+    let dashpot = dashpot(c, g.meff);
+    let fn_mag = c.kn * g.delta - dashpot * vn_s;
+    let f_normal = g.n * fn_mag;
+    let diss_n = if ENERGY {
+        dashpot * vn_s * vn_s * dt
+    } else {
+        0.0
+    };
+    if !FRICTION {
+        return (
+            PairOut {
+                force: f_normal,
+                torque_arm: Vec3::ZERO,
+                half_delta: 0.0,
+                dissipated: diss_n,
+            },
+            false,
+        );
+    }
+    // relative velocity of the surfaces at the contact point, tangential part
+    let vt = g.vr - g.n * vn_s - g.spin.cross(g.n);
+    // spring update, then projection onto the current tangent plane (as LAMMPS)
+    let mut s = *xi + vt * dt;
+    s -= g.n * s.dot(g.n);
+    let damp_t = g.meff * c.gamma_t;
+    let mut ft = -(s * c.kt + vt * damp_t);
+    let cap = c.mu * fn_mag.abs();
+    // |F_t| > μ|F_n|, compared squared (no square root for the sticking majority)
+    let sliding = ft.length_squared() > cap * cap;
+    if sliding {
+        if s != Vec3::ZERO {
+            // rescale so that |k_t ξ + m_eff γ_t v_t| = μ|F_n| (LAMMPS's formula)
+            let ratio = cap / ft.length();
+            let dv = if c.kt > 0.0 {
+                vt * (damp_t / c.kt)
+            } else {
+                Vec3::ZERO
+            };
+            s = (s + dv) * ratio - dv;
+            ft *= ratio;
+        } else {
+            ft = Vec3::ZERO;
+        }
+    }
+    let dissipated = if ENERGY {
+        // work of the tangential force on the slip over the step by the trapezoid rule (the
+        // previous force is −k_t ξ_old), minus the change of the spring's energy: zero for a
+        // sticking spring, the Coulomb loss when sliding, the dashpot's loss with γ_t
+        let work = -0.5 * (ft - *xi * c.kt).dot(vt) * dt;
+        diss_n + work - 0.5 * c.kt * (s.length_squared() - xi.length_squared())
+    } else {
+        0.0
+    };
+    *xi = s;
+    (
+        PairOut {
+            force: f_normal + ft,
+            torque_arm: -g.n.cross(ft),
+            half_delta: 0.5 * g.delta,
+            dissipated,
+        },
+        sliding,
+    )
+}
+
+/// The law on the lanes (one contact class, constants `c`): the outputs, the new spring and
+/// the `sliding` flag of every lane. Term by term as the pass's pair geometry and
+/// [`hooke_silbert`] (the same expressions, so the same rounding).
+#[inline(always)]
+pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64, width: usize) {
+    let n = super::lanes::whole_vectors(l.n, width);
     let (kn, kt, gamma_t, mu) = (c.kn, c.kt, c.gamma_t, c.mu);
     // every array cut to n first, so that the loop has no bounds checks and vectorises
     let (dx, dy, dz, r2) = (&l.dx[..n], &l.dy[..n], &l.dz[..n], &l.r2[..n]);
@@ -194,7 +151,7 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
     let (vx, vy, vz) = (&l.vx[..n], &l.vy[..n], &l.vz[..n]);
     let (oix, oiy, oiz) = (&l.oix[..n], &l.oiy[..n], &l.oiz[..n]);
     let (ojx, ojy, ojz) = (&l.ojx[..n], &l.ojy[..n], &l.ojz[..n]);
-    let (meff, dash) = (&l.meff[..n], &l.dashpot[..n]);
+    let meff = &l.meff[..n];
     let (sx, sy, sz) = (&mut l.sx[..n], &mut l.sy[..n], &mut l.sz[..n]);
     let (fx, fy, fz) = (&mut l.fx[..n], &mut l.fy[..n], &mut l.fz[..n]);
     let (ax, ay, az) = (&mut l.ax[..n], &mut l.ay[..n], &mut l.az[..n]);
@@ -204,7 +161,7 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
     let ov = &mut l.ov[..n];
     let slide = &mut l.sliding[..n];
     for k in 0..n {
-        // geometry (Shared::law)
+        // geometry (as the pass's scalar pair geometry)
         let r = r2[k].sqrt();
         let inv_r = 1.0 / r;
         let (nx, ny, nz) = (dx[k] * inv_r, dy[k] * inv_r, dz[k] * inv_r);
@@ -220,7 +177,7 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
         // hooke_silbert
         let (wx, wy, wz) = (vx[k], vy[k], vz[k]);
         let vn_s = wx * nx + wy * ny + wz * nz;
-        let dashpot = dash[k];
+        let dashpot = dashpot(c, meff[k]);
         let fn_mag = kn * delta - dashpot * vn_s;
         let (fnx, fny, fnz) = (nx * fn_mag, ny * fn_mag, nz * fn_mag);
         let diss_n = if E { dashpot * vn_s * vn_s * dt } else { 0.0 };
@@ -285,7 +242,8 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::contact::{hooke_silbert, ContactParams, PairGeom};
+    use crate::contact::lanes::CAP;
+    use crate::contact::ContactParams;
 
     /// A small deterministic generator (no dependency).
     fn uniform(state: &mut u64) -> f64 {
@@ -307,7 +265,7 @@ mod tests {
             (l.vx[k], l.vy[k], l.vz[k]) = (u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
             (l.oix[k], l.oiy[k], l.oiz[k]) = (u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
             (l.ojx[k], l.ojy[k], l.ojz[k]) = (u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
-            (l.meff[k], l.dashpot[k]) = (0.5, u(0.0, 20.0));
+            l.meff[k] = u(0.3, 1.0);
             let s = if k % 3 == 0 { 1e-2 } else { 1e-4 };
             (l.sx[k], l.sy[k], l.sz[k]) = (u(-s, s), u(-s, s), u(-s, s));
         }
@@ -322,7 +280,7 @@ mod tests {
         let mut l = random_lanes(seed);
         let inputs: Vec<_> = (0..CAP)
             .map(|k| {
-                // as Shared::law builds the geometry
+                // as the force pass builds the geometry
                 let r = l.r2[k].sqrt();
                 let d = Vec3::new(l.dx[k], l.dy[k], l.dz[k]);
                 let delta = l.ri[k] + l.rj[k] - r;
@@ -335,12 +293,11 @@ mod tests {
                     vr: Vec3::new(l.vx[k], l.vy[k], l.vz[k]),
                     spin: if R { oi * (l.ri[k] - h) + oj * (l.rj[k] - h) } else { Vec3::ZERO },
                     meff: l.meff[k],
-                    dashpot: l.dashpot[k],
                 };
                 (g, Vec3::new(l.sx[k], l.sy[k], l.sz[k]))
             })
             .collect();
-        law_lanes::<F, R, E, C>(&c, &mut l, dt);
+        law_lanes::<F, R, E, C>(&c, &mut l, dt, 4);
         let same = |a: Vec3, b: Vec3| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits);
         let mut sliding = 0;
         for (k, (g, xi0)) in inputs.into_iter().enumerate() {

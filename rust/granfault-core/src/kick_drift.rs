@@ -1,12 +1,12 @@
-//! The grains' first half kick, drift and periodic wrap, with their largest displacement since
-//! the last list build (which decides the next rebuild), in one pass over the grains: at the
-//! start of a step, or at the end of each range of the force pass before (when nothing reads
-//! the state in between; see [`crate::forces`]). The same operations either way. At the end of
-//! a range the pass also gives the grains the final half kick of the step their forces are
-//! from, and screens them for the guard ([`DriftConsts::finish`]): the same operations the
-//! force pass's rows do when it does not drift, vectorised here.
+//! The kick–drift stage of the grains (scalar form): their first half kick, drift and periodic
+//! wrap, with their largest displacement since the last list build (which decides the next
+//! rebuild), in one pass over the grains: at the start of a step, or at the end of each range
+//! of the force pass before (when nothing reads the state in between; see [`crate::pass`]).
+//! The same operations either way. At the end of a range the pass also gives the grains the
+//! final half kick of the step their forces are from, and screens them for the guard
+//! ([`DriftConsts::finish`]): the same operations the force pass's rows do when it does not
+//! drift. [`crate::simd::drift`] runs it four grains at a time with AVX2 (the same bits).
 
-use crate::isa::isa_versions;
 use crate::math::{min_image, wrap, Vec3};
 
 /// What every share reads.
@@ -120,21 +120,6 @@ pub(crate) struct DriftJob<'s> {
 }
 
 impl DriftJob<'_> {
-    isa_versions!(<R> (f64, Bad); k: &DriftConsts);
-
-    /// The largest squared displacement of the share's grains since the last list build, and
-    /// (with `finish`) the first grain the guard's screen found bad.
-    #[inline(always)]
-    fn run_body<const R: bool>(self, k: &DriftConsts) -> (f64, Bad) {
-        // AVX-512 takes the AVX2 loop too: the drift is a few per cent of a step
-        #[cfg(target_arch = "x86_64")]
-        if crate::isa::isa() != crate::isa::Isa::Base {
-            // SAFETY: the CPU has AVX2 (`isa` checked it); `k` holds every grain
-            return unsafe { crate::wide4::drift::<R>(k, self) };
-        }
-        self.each::<R>(k, 0)
-    }
-
     /// The share's grains from `from_grain` on, one by one.
     #[inline(always)]
     pub(crate) fn each<const R: bool>(self, k: &DriftConsts, from_grain: usize) -> (f64, Bad) {

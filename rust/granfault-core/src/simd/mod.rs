@@ -1,0 +1,254 @@
+//! Everything that depends on the instruction set, and every `unsafe` of the hot loops: which
+//! instruction set they run with ([`Isa`], chosen at run time: wheels stay portable), the
+//! dispatch that compiles a loop for AVX-512 and AVX2 besides baseline x86-64 ([`Kernel`],
+//! [`dispatch`]), the hand-written AVX-512 and AVX2 loops that fill the contact lanes and drift
+//! the grains ([`avx512`], [`avx2`]), and the few unchecked accesses of the force pass.
+//!
+//! Contract: every version computes the bits of the scalar code it replaces (the same IEEE
+//! operations in the same order; Rust never contracts a product and a sum into an FMA), so the
+//! choice of instruction set changes no result (`tests/isa.rs`, and the unit tests of
+//! [`avx2`] against the scalar definitions).
+
+pub(crate) mod avx2;
+pub(crate) mod avx512;
+
+use std::sync::atomic::{AtomicU8, Ordering};
+
+use crate::contact::lanes::{Lanes, CAP};
+use crate::kick_drift::{Bad, DriftConsts, DriftJob};
+use crate::math::Vec3;
+
+/// The instruction set the passes run with, chosen once from what the CPU has (or by
+/// [`set_isa`]). The code writes no fused multiply-add and Rust never lets LLVM contract a
+/// product and a sum, so every version computes the same bits (`tests/isa.rs`).
+///
+/// The default is the widest available. With AVX-512 the lanes are also filled by the gather
+/// and compress loops of [`avx512`], with AVX2 by the load, transpose and table-permute loops of
+/// [`avx2`] (the same bits again); the grains are drifted by [`avx2`] with either (its
+/// AVX-512 drift was left behind when the drift took over the final kick and the guard's
+/// screen: untestable on the AVX2 machine, and a few per cent of a step). Measured on a Xeon
+/// (2 cores; `profile_step`, best of 3–5, alternating, before the AVX2 loops): AVX-512 against
+/// AVX2 1.33× on a 1 546-sphere fault with 1 thread, 1.05× with 2, 1.50× on a 6 184-sphere
+/// fault with 1 thread. On an AMD EPYC (Zen 3, no AVX-512), the AVX2 loops and the grain–body
+/// lanes take a step of that fault from 1.59 to 1.20 million instructions (cachegrind).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[repr(u8)]
+pub enum Isa {
+    /// Baseline x86-64 (SSE2), or any other architecture.
+    Base = 1,
+    /// AVX2 and FMA: 4 lanes of f64.
+    Avx2 = 2,
+    /// AVX-512 F/VL/DQ: 8 lanes of f64 and 32 vector registers.
+    Avx512 = 3,
+}
+
+static ISA: AtomicU8 = AtomicU8::new(0);
+
+/// The best version this CPU runs.
+fn detect() -> Isa {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let avx2 = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
+        let avx512 = is_x86_feature_detected!("avx512f")
+            && is_x86_feature_detected!("avx512vl")
+            && is_x86_feature_detected!("avx512dq");
+        if avx2 && avx512 {
+            return Isa::Avx512;
+        }
+        if avx2 {
+            return Isa::Avx2;
+        }
+    }
+    Isa::Base
+}
+
+/// The version in use.
+pub fn isa() -> Isa {
+    match ISA.load(Ordering::Relaxed) {
+        1 => Isa::Base,
+        2 => Isa::Avx2,
+        3 => Isa::Avx512,
+        _ => {
+            let best = detect();
+            ISA.store(best as u8, Ordering::Relaxed);
+            best
+        }
+    }
+}
+
+/// Run the passes with `want` from now on, in every engine of the process (for tests and
+/// benchmarks: the choice changes no bit). Refused, returning the version kept, when the CPU
+/// lacks it.
+pub fn set_isa(want: Isa) -> Isa {
+    let got = if want as u8 <= detect() as u8 { want } else { detect() };
+    ISA.store(got as u8, Ordering::Relaxed);
+    got
+}
+
+
+/// A loop to compile for each instruction set: `run` must be `#[inline(always)]`, so that each
+/// of [`dispatch`]'s versions holds its own copy, compiled with that version's features.
+pub(crate) trait Kernel {
+    type Out;
+    fn run(self) -> Self::Out;
+}
+
+/// Run `k` compiled for the instruction set in use ([`isa`]).
+pub(crate) fn dispatch<K: Kernel>(k: K) -> K::Out {
+    match isa() {
+        // SAFETY: the CPU has the features (checked at run time by `isa`)
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { run_avx512(k) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { run_avx2(k) },
+        _ => k.run(),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
+unsafe fn run_avx512<K: Kernel>(k: K) -> K::Out {
+    k.run()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn run_avx2<K: Kernel>(k: K) -> K::Out {
+    k.run()
+}
+
+/// What a span screen reads: the half list and the spheres.
+pub(crate) struct SpanInput<'a> {
+    pub nbr: &'a [u32],
+    pub first: &'a [u32],
+    pub pos: &'a [Vec3],
+    pub radius: &'a [f64],
+    /// R when every sphere has it (read by the AVX2 screen only).
+    pub uniform_radius: Option<f64>,
+    pub lx: f64,
+    pub ly: f64,
+}
+
+/// Whether sphere and pair indices stay within the gathers' 32-bit offsets (3 per `Vec3`).
+pub(crate) fn fits(n_spheres: usize, n_pairs: usize) -> bool {
+    n_spheres.max(n_pairs) < (i32::MAX as usize) / 3
+}
+
+/// The vector screen of the listed pairs `p0..p1` (whole rows) with `fill` (AVX2 or AVX-512,
+/// not `Base`): the touching pairs whose second member is below `limit` appended to `out`,
+/// with AVX2 and `body = Some((first body sphere, lanes))` the touching grain–body pairs to
+/// those lanes (with AVX-512 the caller screens those), the springs (`xi` from pair `base`;
+/// untouched without friction `F`) of the others cleared. Returns whether the body lanes were
+/// filled.
+///
+/// Relies on what the force pass guarantees (debug builds check the room): `fill` is what
+/// [`isa`] allows and the indices [`fits`]; the list's indices are in bounds of `s`; `out`
+/// and the body lanes have room for `p1 − p0` rounded up to 4 more lanes.
+#[allow(clippy::too_many_arguments)] // the hot screen's inputs, each used every block
+#[inline(always)]
+pub(crate) fn screen_span<const F: bool>(
+    fill: Isa,
+    s: &SpanInput,
+    (p0, p1): (usize, usize),
+    limit: u32,
+    body: Option<(u32, &mut Lanes)>,
+    xi: &mut [Vec3],
+    base: usize,
+    out: &mut Lanes,
+) -> bool {
+    debug_assert!(fill != Isa::Base && fill as u8 <= isa() as u8);
+    debug_assert!(out.n + (p1 - p0).next_multiple_of(4) <= CAP && (!F || p1 - base <= xi.len()));
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: the CPU has `fill` and the indices are in bounds (see above)
+    unsafe {
+        if fill == Isa::Avx2 {
+            match s.uniform_radius {
+                Some(_) => avx2::screen_span::<F, true>(s, (p0, p1), limit, body, xi, base, out),
+                None => avx2::screen_span::<F, false>(s, (p0, p1), limit, body, xi, base, out),
+            }
+            return true;
+        }
+        avx512::screen_span::<F>(s, (p0, p1), limit, xi, base, out);
+    }
+    let _ = (fill, s, p0, p1, limit, body, xi, base, out);
+    false
+}
+
+/// The vector gather of the lanes' velocities v_i − v_j, spins (with rotations `R`), springs
+/// (with friction `F`, `xi` from pair `base`) and effective masses (`uniform`: every pair's,
+/// else from `inv_m`), with `fill` as in [`screen_span`]; `v`, `o` hold the spheres from `a`.
+/// Relies on the lanes' indices being in bounds (they come from the list).
+#[inline(always)]
+pub(crate) fn gather<const F: bool, const R: bool>(fill: Isa, l: &mut Lanes, vox: (&[Vec3], &[Vec3], &[Vec3]), a: usize, base: usize, uniform: Option<f64>, inv_m: &[f64]) {
+    debug_assert!(fill != Isa::Base && fill as u8 <= isa() as u8);
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: the CPU has `fill`; the indices are in bounds (see above)
+    unsafe {
+        if fill == Isa::Avx512 {
+            avx512::gather::<F, R>(l, vox, a, base, uniform, inv_m);
+        } else {
+            avx2::gather::<F, R>(l, vox, a, base, uniform, inv_m);
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (fill, l, vox, a, base, uniform, inv_m);
+}
+
+/// The grains' kick and drift of `share` ([`DriftJob`]), four at a time with AVX2 (AVX-512
+/// takes that loop too: the drift is a few per cent of a step), else one by one.
+pub(crate) fn drift<const R: bool>(k: &DriftConsts, share: DriftJob) -> (f64, Bad) {
+    #[cfg(target_arch = "x86_64")]
+    if isa() != Isa::Base {
+        // SAFETY: the CPU has AVX2 (`isa` checked it); `k` holds every grain of the share
+        return unsafe { avx2::drift::<R>(k, share) };
+    }
+    share.each::<R>(k, 0)
+}
+
+/// Ask the caches for the second members of the `CAP` listed pairs from `from` (the next
+/// block): their positions, and for the range's grains (`a..b`) velocities, spins, forces and
+/// torques. In layer order a row's partners in the next layer lie about a layer's worth of
+/// spheres ahead, beyond L2 for large systems; the screen and the gather would wait for them.
+/// Into L2, not L1: a block's lanes (~60 KB) would evict them from L1 before the next block
+/// (measured at 3.6·10⁴ grains: best 135 and 154 ns per particle-step against 143 and 183).
+#[inline(always)]
+pub(crate) fn prefetch_partners((nbr, pos): (&[u32], &[Vec3]), (v, o, f, t): (&[Vec3], &[Vec3], &[Vec3], &[Vec3]), a: usize, b: usize, from: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
+        let to = (from + CAP).min(nbr.len());
+        for &j in &nbr[from.min(to)..to] {
+            let j = j as usize;
+            // SAFETY: prefetches never fault; the pointers are in bounds
+            unsafe {
+                _mm_prefetch::<_MM_HINT_T1>(pos.as_ptr().add(j) as *const i8);
+                if j < b {
+                    for x in [v, o, f, t] {
+                        _mm_prefetch::<_MM_HINT_T1>(x.as_ptr().add(j - a) as *const i8);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `s[k]` without the bounds check: the caller states why `k` is in range (debug builds check).
+#[inline(always)]
+pub(crate) unsafe fn at<T: Copy>(s: &[T], k: usize) -> T {
+    debug_assert!(k < s.len());
+    *s.get_unchecked(k)
+}
+
+/// `&mut s[k]` without the bounds check, as [`at`].
+#[inline(always)]
+pub(crate) unsafe fn at_mut<T>(s: &mut [T], k: usize) -> &mut T {
+    debug_assert!(k < s.len());
+    s.get_unchecked_mut(k)
+}
+
+/// Whether two runs of vectors hold the same bits (not values: −0 and +0 compare equal).
+pub(crate) fn same_bits(a: &[Vec3], b: &[Vec3]) -> bool {
+    // SAFETY: a Vec3 is three f64 without padding, so a run of n is 3n u64
+    let bits = |v: &[Vec3]| unsafe { std::slice::from_raw_parts(v.as_ptr() as *const u64, 3 * v.len()) };
+    bits(a) == bits(b)
+}
