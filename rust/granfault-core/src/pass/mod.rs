@@ -44,7 +44,6 @@ mod foreign;
 mod pairs;
 pub(crate) mod plan;
 pub(crate) mod stats;
-#[allow(unsafe_code)]
 mod walk;
 
 use std::marker::PhantomData;

@@ -10,7 +10,7 @@ use crate::contact::lanes::{Lanes, CAP};
 use crate::contact::{Law, PairOut};
 use crate::kick_drift::{bad_kind, Bad, DriftJob, NO_BAD};
 use crate::math::Vec3;
-use crate::simd::{self, at, at_mut, Kernel};
+use crate::simd::{self, Kernel};
 
 /// Step 2 of one row range: its spheres' sums and its pairs' springs and slots.
 pub(super) struct RangeJob<'s> {
@@ -31,7 +31,8 @@ pub(super) struct RangeJob<'s> {
     pub body_lanes: &'s mut Lanes,
     /// The rows where the range's blocks start.
     pub blocks: &'s [u32],
-    /// The end of the range's spheres with foreign contributions (see [`foreign_ends`]).
+    /// The end of the range's spheres with foreign contributions (see
+    /// [`super::plan::foreign_ends`]).
     pub foreign_to: usize,
 }
 
@@ -58,202 +59,52 @@ impl<L: Law, const F: bool, const R: bool, const E: bool> Kernel for RangeRun<'_
 }
 
 impl RangeJob<'_> {
+    /// The range's walk, in stages: its spheres' foreign sums; per block of rows, the local and
+    /// grain–body lanes evaluated ([`evaluate_block`]), the local lanes' shares of their second
+    /// members ([`scatter_second_members`]), then the rows in order ([`walk_rows`], or
+    /// [`long_row`] for a row too long for the lanes); the range's kick and drift at the end.
     #[inline(always)]
     fn run_body<L: Law, const F: bool, const R: bool, const E: bool>(
         self,
         sh: &Shared<L>,
         foreign: &[Slot],
-        (vel_b, omega_b): (&[Vec3], &[Vec3]),
+        bodies: (&[Vec3], &[Vec3]),
     ) -> RangeOutcome {
         let clock = std::time::Instant::now();
-        let (a, b, ng) = (self.a, self.b, sh.ng);
+        let (a, b) = (self.a, self.b);
         let RangeJob { x_next, img, f, t, v, o, body: bo, pf, xi: xr, diss: dr, lanes, body_lanes: bl, blocks, foreign_to, .. } = self;
-        let mut acc = StepStats::empty();
-        let mut bad = NO_BAD;
+        let mut w = Walk { acc: StepStats::empty(), bad: NO_BAD, kick: sh.inp.kick.filter(|_| sh.inp.drift.is_none()) };
         let base = sh.start[a] as usize;
         bo.clear();
-        // foreign contributions first: they have the lowest pair ids (the spheres past
-        // `foreign_to` have none; the first range has none, said outright: without it the walk
-        // ran 2 % more instructions on one thread)
-        let to = if a == 0 { a } else { foreign_to.clamp(a, b) };
-        f[to - a..].fill(Vec3::ZERO);
-        t[to - a..].fill(Vec3::ZERO);
-        for jj in a..to {
-            let (mut fj, mut tj) = (Vec3::ZERO, Vec3::ZERO);
-            for &p in &sh.rev_pair[sh.rev_start[jj] as usize..sh.rev_start[jj + 1] as usize] {
-                let i = sh.first[p as usize] as usize;
-                if i >= a {
-                    break;
-                }
-                let sl = &foreign[sh.foreign_slot(i, p as usize)];
-                if sl.touching {
-                    add_to::<F>(&mut fj, &mut tj, &sl.o, sh.radius[jj], true);
-                }
-            }
-            f[jj - a] = fj;
-            t[jj - a] = tj;
-        }
-        // the rows kick and screen their grains when the pass does not drift
-        let kick_here = sh.inp.kick.filter(|_| sh.inp.drift.is_none());
+        foreign_sums::<L, F>(sh, foreign, (a, b), foreign_to, (&mut *f, &mut *t));
         let has_foreign = !foreign.is_empty();
-        let prefetch = ng >= PREFETCH_FROM;
-        // the pair forces are kept when the pass does not drift (`pf` is empty otherwise)
-        let keep = !pf.is_empty();
+        let prefetch = sh.ng >= PREFETCH_FROM;
         for (nb, &r0) in blocks.iter().enumerate() {
-            // 1. a block of rows with at most CAP listed pairs in all, their touching local
-            // pairs in the lanes (a row with more is a block of its own, evaluated pair by pair)
             let r0 = r0 as usize;
             let next = blocks.get(nb + 1).map_or(b, |&r| r as usize);
+            let (p0, p1) = (sh.start[r0] as usize, sh.start[next] as usize);
+            // a block of rows with at most CAP listed pairs in all; a row with more is a block of
+            // its own, evaluated pair by pair
+            let is_long = p1 - p0 > CAP;
             let (cap_here, cap_body) = (cap_in_lanes(lanes), cap_in_lanes(bl));
             (lanes.n, bl.n) = (0, 0);
-            let p0 = sh.start[r0] as usize;
-            let long_row = sh.start[next] as usize - p0 > CAP;
-            if !long_row {
+            if !is_long {
                 if prefetch {
-                    simd::prefetch_partners((sh.nbr, sh.pos), (&*v, &*o, &*f, &*t), a, b, sh.start[next] as usize);
+                    simd::prefetch_partners((sh.nbr, sh.pos), (&*v, &*o, &*f, &*t), a, b, p1);
                 }
-                screen_span::<L, F>(sh, lanes, Some(&mut *bl), (r0, next), (p0, sh.start[next] as usize), b, xr, base);
-                gather_lanes::<L, F, R>(sh, lanes, (&*v, &*o, &*xr), a, base);
-                acc.contacts_gg += lanes.n as u64;
-                law_lanes_isa::<L, F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
-                block_stats(lanes, &mut acc);
-                if bl.n > 0 {
-                    gather::<L, F, R, true>(sh, bl, (&*v, &*o, &*xr), (vel_b, omega_b, ng), a, base);
-                    acc.contacts_gb += bl.n as u64;
-                    law_lanes_isa::<L, F, R, E>(&sh.k.gb, bl, sh.k.dt, cap_body);
-                }
+                let lanes2 = (&mut *lanes, &mut *bl);
+                evaluate_block::<L, F, R, E>(sh, lanes2, ((r0, next), (p0, p1), (a, b), base), (&*v, &*o, &mut *xr), bodies, (cap_here, cap_body), &mut w.acc);
             }
-            // 2. the local lanes in order: what goes to the second member (its force and
-            // torque, in the order the rows would add it: a half list pairs a row only with
-            // later spheres, whose own rows come after), the spring and the pair force; a
-            // sliding lane left uncapped is evaluated again and its results put in the lane.
-            // The first members' sums follow row by row, from the lanes. Two loops, not one:
-            // together they held more values than the registers.
-            let (mut k, mut kb) = (0, 0);
-            // counts known to be within the arrays: no bounds checks on the lanes below
-            let (nl, nb) = (lanes.n.min(CAP), bl.n.min(CAP));
-            for q in 0..nl {
-                let (p, i, j) = (lanes.p[q] as usize, lanes.i[q] as usize, lanes.j[q] as usize);
-                if lanes.sliding[q] > 0.5 && !lanes.capped {
-                    let c = lane_out::<L, F, R, E, false>(sh, lanes, q, (i, v[i - a], o[i - a]), (j, v[j - a], o[j - a]), xr, base, &mut acc);
-                    keep_force(pf, p - base, c.force);
-                    add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
-                    let ti = torque_on(&c, sh.radius[i]);
-                    (lanes.fx[q], lanes.fy[q], lanes.fz[q]) = c.force.into();
-                    (lanes.tix[q], lanes.tiy[q], lanes.tiz[q]) = ti.into();
-                    lanes.dissipated[q] = c.dissipated;
-                    continue;
-                }
-                let force = Vec3::new(lanes.fx[q], lanes.fy[q], lanes.fz[q]);
-                debug_assert!(j > i && j < b && p >= base && (!F || p - base < xr.len()) && (!keep || p - base < pf.len()));
-                // SAFETY: a local lane's second member is in (i, b) (a half list: j > i ≥ a;
-                // the screen keeps j < b) and its pair is the range's (springs and pair
-                // forces hold the range's pairs from `base`). The most frequent path of the
-                // pass: its bounds checks were a fifth of its instructions.
-                unsafe {
-                    if keep {
-                        *pf.get_unchecked_mut(p - base) = force;
-                    }
-                    *f.get_unchecked_mut(j - a) -= force;
-                    if F {
-                        *xr.get_unchecked_mut(p - base) = Vec3::new(lanes.sx[q], lanes.sy[q], lanes.sz[q]);
-                        *t.get_unchecked_mut(j - a) += Vec3::new(lanes.tjx[q], lanes.tjy[q], lanes.tjz[q]);
-                    }
-                }
-            }
-            // 3. the block's rows in order: local pairs' sums, then the rest of each row
-            // one copy of the row loop per case, so that the common one (no long row) carries no
-            // registers for the long row's paths
-            macro_rules! rows {
-                ($long:expr, $foreign:expr) => {
-                for i in r0..next {
-                    // SAFETY (the row's own entries below, unchecked): a ≤ i < b ≤ n_grains, so the
-                    // per-grain arrays hold i (`start`, n + 1 long, i + 1 too) and the range's
-                    // slices i − a; the bounds checks were a tenth of the walk's instructions
-                    debug_assert!(a <= i && i < b && b <= ng && v.len() == b - a && o.len() == b - a && f.len() == b - a && t.len() == b - a);
-                    // the row's position, radius and velocities are read where they are needed: read
-                    // at the top, they were held on the stack across the row for rare paths
-                    let (mut fi, mut ti) = unsafe { (at(f, i - a), at(t, i - a)) };
-                    let mut di = 0.0;
-                    // local pairs: both spheres are this range's (Newton's third law)
-                    while k < nl && lanes.i[k] as usize == i {
-                        fi += Vec3::new(lanes.fx[k], lanes.fy[k], lanes.fz[k]);
-                        if F {
-                            ti += Vec3::new(lanes.tix[k], lanes.tiy[k], lanes.tiz[k]);
-                        }
-                        di += lanes.dissipated[k];
-                        k += 1;
-                    }
-                    if $long {
-                        let (lo, q1, ri) = (sh.start[i] as usize, sh.cuts[i].0 as usize, sh.radius[i]);
-                        let (vs, os) = (&*v, &*o);
-                        let take = |_: usize, j: usize, c: &PairOut| {
-                            add_to::<F>(&mut fi, &mut ti, c, ri, false);
-                            add_to::<F>(&mut f[j - a], &mut t[j - a], c, sh.radius[j], true);
-                            di += c.dissipated;
-                        };
-                        acc.contacts_gg += sh.row_by_pairs::<F, R, E, false>(i, (lo, q1), (vs[i - a], os[i - a]), (&mut *xr, &mut *pf, base), &mut acc, |j| (vs[j - a], os[j - a]), take);
-                    }
-                    // foreign pairs: evaluated in step 1 (none on one thread)
-                    if $foreign {
-                        let ri = unsafe { at(sh.radius, i) };
-                        for sl in &foreign[sh.foreign_at[i] as usize..sh.foreign_at[i + 1] as usize] {
-                            if sl.touching {
-                                add_to::<F>(&mut fi, &mut ti, &sl.o, ri, false);
-                                di += sl.o.dissipated;
-                            }
-                        }
-                    }
-                    // grain–body pairs: the body sphere's share goes to the list
-                    while kb < nb && bl.i[kb] as usize == i {
-                        let (p, j) = (bl.p[kb] as usize, bl.j[kb] as usize);
-                        let (ri, me) = unsafe { (at(sh.radius, i), (i, at(v, i - a), at(o, i - a))) };
-                        let c = lane_out::<L, F, R, E, true>(sh, bl, kb, me, (j, vel_b[j - ng], omega_b[j - ng]), xr, base, &mut acc);
-                        bo.push((j as u32, c));
-                        keep_force(pf, p - base, c.force);
-                        add_to::<F>(&mut fi, &mut ti, &c, ri, false);
-                        di += c.dissipated;
-                        kb += 1;
-                    }
-                    if $long {
-                        // not in the lanes: pair by pair
-                        let (q2, hi, ri) = (sh.cuts[i].1 as usize, sh.start[i + 1] as usize, sh.radius[i]);
-                        let take = |_: usize, j: usize, c: &PairOut| {
-                            bo.push((j as u32, *c));
-                            add_to::<F>(&mut fi, &mut ti, c, ri, false);
-                            di += c.dissipated;
-                        };
-                        acc.contacts_gb += sh.row_by_pairs::<F, R, E, true>(i, (q2, hi), (v[i - a], o[i - a]), (&mut *xr, &mut *pf, base), &mut acc, |j| (vel_b[j - ng], omega_b[j - ng]), take);
-                    }
-                    fi += sh.inp.gravity * unsafe { at(sh.mass, i) };
-                    unsafe {
-                        *at_mut(f, i - a) = fi;
-                        *at_mut(t, i - a) = ti;
-                    }
-                    if E {
-                        debug_assert!(dr.len() == b - a);
-                        unsafe { *at_mut(dr, i - a) = di };
-                    }
-                    // the final kick and the guard's screen, unless the drift below does them
-                    let Some(h) = kick_here else { continue };
-                    let pi = unsafe { at(sh.pos, i) };
-                    let vi = unsafe { at_mut(v, i - a) };
-                    *vi += fi * (h * unsafe { at(sh.inp.inv_mass, i) });
-                    if R {
-                        unsafe { *at_mut(o, i - a) += ti * (h * at(sh.inp.inv_inertia, i)) };
-                    }
-                    if let (Some(kind), usize::MAX) = (bad_kind(pi, *vi, fi, sh.inp.z_bounds), bad.0) {
-                        bad = (i, kind, pi.z);
-                    }
-                }
-                };
-            }
+            // the local lanes' second members; a sliding lane left uncapped is evaluated again
+            // and its results put in the lane (the first members' sums below read them)
+            scatter_second_members::<L, F, R, E>(sh, lanes, (a, base), (&mut *f, &mut *t), (&*v, &*o), (&mut *xr, &mut *pf), &mut w.acc);
+            let range = RangeRows { a, f: &mut *f, t: &mut *t, v: &mut *v, o: &mut *o, diss: &mut *dr, xi: &mut *xr, pf: &mut *pf, body: &mut *bo };
             // foreign pairs in the block's rows (a layer's worth of the range's last rows)
             let foreign_here = has_foreign && sh.foreign_at[r0] != sh.foreign_at[next];
-            match (long_row, foreign_here) {
-                (false, false) => rows!(false, false),
-                (false, true) => rows!(false, true),
-                (true, _) => rows!(true, foreign_here),
+            match (is_long, foreign_here) {
+                (false, false) => walk_rows::<L, F, R, E, false>(sh, (r0, next), range, (lanes, bl), foreign, bodies, &mut w),
+                (false, true) => walk_rows::<L, F, R, E, true>(sh, (r0, next), range, (lanes, bl), foreign, bodies, &mut w),
+                (true, _) => long_row::<L, F, R, E>(sh, r0, range, foreign_here.then_some(foreign), bodies, &mut w),
             }
         }
         // the final kick, the guard's screen and the next step's kick and drift: every pair of
@@ -261,12 +112,297 @@ impl RangeJob<'_> {
         let disp2 = match &sh.inp.drift {
             Some(dk) => {
                 let (d2, b) = simd::drift::<R>(dk, DriftJob { base: a, x: x_next, from: Some(&sh.pos[a..b]), f: &*f, t: &*t, v, o, img });
-                bad = b;
+                w.bad = b;
                 d2
             }
             None => 0.0,
         };
-        (acc, bad, clock.elapsed().as_secs_f64(), disp2)
+        (w.acc, w.bad, clock.elapsed().as_secs_f64(), disp2)
+    }
+}
+
+/// The running state of a range's walk: its statistics, its first bad grain, and the final
+/// half kick dt/2 when the rows give it (the pass does not drift).
+struct Walk {
+    acc: StepStats,
+    bad: Bad,
+    kick: Option<f64>,
+}
+
+/// The range's own slices (grains `a..b`, pairs from the range's first): forces, torques,
+/// velocities, spins, dissipation per row, springs, pair forces, and its grain–body list.
+struct RangeRows<'r> {
+    a: usize,
+    f: &'r mut [Vec3],
+    t: &'r mut [Vec3],
+    v: &'r mut [Vec3],
+    o: &'r mut [Vec3],
+    diss: &'r mut [f64],
+    xi: &'r mut [Vec3],
+    pf: &'r mut [Vec3],
+    body: &'r mut Vec<(u32, PairOut)>,
+}
+
+/// Foreign contributions first: they have the lowest pair ids. The range's spheres from `a`
+/// up to `foreign_to` start their sums with them, the others with zero (the first range has
+/// none, said outright: without it the walk ran 2 % more instructions on one thread).
+#[inline(always)]
+fn foreign_sums<L: Law, const F: bool>(sh: &Shared<L>, foreign: &[Slot], (a, b): (usize, usize), foreign_to: usize, (f, t): (&mut [Vec3], &mut [Vec3])) {
+    let to = if a == 0 { a } else { foreign_to.clamp(a, b) };
+    f[to - a..].fill(Vec3::ZERO);
+    t[to - a..].fill(Vec3::ZERO);
+    for jj in a..to {
+        let (mut fj, mut tj) = (Vec3::ZERO, Vec3::ZERO);
+        for &p in &sh.rev_pair[sh.rev_start[jj] as usize..sh.rev_start[jj + 1] as usize] {
+            let i = sh.first[p as usize] as usize;
+            if i >= a {
+                break;
+            }
+            let sl = &foreign[sh.foreign_slot(i, p as usize)];
+            if sl.touching {
+                add_to::<F>(&mut fj, &mut tj, &sl.o, sh.radius[jj], true);
+            }
+        }
+        f[jj - a] = fj;
+        t[jj - a] = tj;
+    }
+}
+
+/// The local lanes' shares of their second members, in lane order (the order the rows would
+/// add them: a half list pairs a row only with later spheres, whose own rows come after): the
+/// force and torque on j (from sphere `a` in `f`, `t`), the new spring and the pair force (from
+/// pair `base` in `xi`, `pf`; `pf` is empty when the pass does not keep them). A sliding lane
+/// left uncapped is evaluated again by the scalar law and its results put in the lane (the
+/// first members' sums read them).
+///
+/// The one `unsafe` outside `simd` and `parallel`, allowed here on purpose: the stores of the
+/// most frequent path of the pass go unchecked (their bounds checks were a fifth of its
+/// instructions; checked, a step of the profile bench took 1.7 % more instructions, and the
+/// same loop behind a safe `simd` function with a per-block check of the indices 2.5 % more).
+#[allow(unsafe_code)]
+#[allow(clippy::type_complexity)] // the range's slices, grouped
+#[inline(always)]
+fn scatter_second_members<L: Law, const F: bool, const R: bool, const E: bool>(
+    sh: &Shared<L>,
+    lanes: &mut Lanes,
+    (a, base): (usize, usize),
+    (f, t): (&mut [Vec3], &mut [Vec3]),
+    (v, o): (&[Vec3], &[Vec3]),
+    (xr, pf): (&mut [Vec3], &mut [Vec3]),
+    acc: &mut StepStats,
+) {
+    let keep = !pf.is_empty();
+    for q in 0..lanes.n.min(CAP) {
+        let (p, i, j) = (lanes.p[q] as usize, lanes.i[q] as usize, lanes.j[q] as usize);
+        if lanes.sliding[q] > 0.5 && !lanes.capped {
+            let c = lane_out::<L, F, R, E, false>(sh, lanes, q, (i, v[i - a], o[i - a]), (j, v[j - a], o[j - a]), xr, base, acc);
+            keep_force(pf, p - base, c.force);
+            add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
+            let ti = torque_on(&c, sh.radius[i]);
+            (lanes.fx[q], lanes.fy[q], lanes.fz[q]) = c.force.into();
+            (lanes.tix[q], lanes.tiy[q], lanes.tiz[q]) = ti.into();
+            lanes.dissipated[q] = c.dissipated;
+            continue;
+        }
+        let force = Vec3::new(lanes.fx[q], lanes.fy[q], lanes.fz[q]);
+        debug_assert!(j > i && j - a < f.len() && j - a < t.len() && p >= base && (!F || p - base < xr.len()) && (!keep || p - base < pf.len()));
+        // SAFETY: a local lane's second member is in (i, a + f.len()) (a half list: j > i ≥ a;
+        // the screen keeps j below the range's end) and its pair is the range's (springs and
+        // pair forces hold the range's pairs from `base`)
+        unsafe {
+            if keep {
+                *pf.get_unchecked_mut(p - base) = force;
+            }
+            *f.get_unchecked_mut(j - a) -= force;
+            if F {
+                *xr.get_unchecked_mut(p - base) = Vec3::new(lanes.sx[q], lanes.sy[q], lanes.sz[q]);
+                *t.get_unchecked_mut(j - a) += Vec3::new(lanes.tjx[q], lanes.tjy[q], lanes.tjz[q]);
+            }
+        }
+    }
+}
+
+/// A block's touching local pairs (rows `r0..next`, listed pairs `p0..p1`, second member in
+/// the range `a..b`) and grain–body pairs screened into their lanes, gathered and evaluated by
+/// the law's lane form, the local lanes' statistics counted (the velocities read are those
+/// before any kick: a row only pairs with higher grains).
+#[allow(clippy::type_complexity)] // the block's coordinates and the range's slices, grouped
+#[inline(always)]
+fn evaluate_block<L: Law, const F: bool, const R: bool, const E: bool>(
+    sh: &Shared<L>,
+    (lanes, bl): (&mut Lanes, &mut Lanes),
+    ((r0, next), (p0, p1), (a, b), base): ((usize, usize), (usize, usize), (usize, usize), usize),
+    (v, o, xr): (&[Vec3], &[Vec3], &mut [Vec3]),
+    (vel_b, omega_b): (&[Vec3], &[Vec3]),
+    (cap_here, cap_body): (bool, bool),
+    acc: &mut StepStats,
+) {
+    screen_span::<L, F>(sh, lanes, Some(&mut *bl), (r0, next), (p0, p1), b, xr, base);
+    gather_lanes::<L, F, R>(sh, lanes, (v, o, &*xr), a, base);
+    acc.contacts_gg += lanes.n as u64;
+    law_lanes_isa::<L, F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
+    block_stats(lanes, acc);
+    if bl.n > 0 {
+        gather::<L, F, R, true>(sh, bl, (v, o, &*xr), (vel_b, omega_b, sh.ng), a, base);
+        acc.contacts_gb += bl.n as u64;
+        law_lanes_isa::<L, F, R, E>(&sh.k.gb, bl, sh.k.dt, cap_body);
+    }
+}
+
+/// The rows `r0..next` of a block in order, each grain's sum from its local lanes, its foreign
+/// pairs (`FOREIGN`: the block has some; evaluated in step 1) and its grain–body lanes (the
+/// body sphere's share goes to the range's list), then [`finish_row`]. One copy per case, so
+/// that the common one carries no registers for the rare paths. The row's entries are read
+/// from slices of the block's rows (no bounds checks per row: they were a tenth of the walk's
+/// instructions).
+#[allow(clippy::type_complexity)] // the range's slices and lanes, grouped
+#[inline(always)]
+fn walk_rows<L: Law, const F: bool, const R: bool, const E: bool, const FOREIGN: bool>(
+    sh: &Shared<L>,
+    (r0, next): (usize, usize),
+    rr: RangeRows,
+    (lanes, bl): (&Lanes, &Lanes),
+    foreign: &[Slot],
+    (vel_b, omega_b): (&[Vec3], &[Vec3]),
+    w: &mut Walk,
+) {
+    let RangeRows { a, f, t, v, o, diss, xi: xr, pf, body: bo } = rr;
+    let (ng, base) = (sh.ng, sh.start[a] as usize);
+    let (nl, nb) = (lanes.n.min(CAP), bl.n.min(CAP));
+    // the block's rows as slices of exactly `n` (so that indexing them by q < n needs no checks)
+    let n = next - r0;
+    let rows = RowSlices::new(sh, (r0, n));
+    let (fw, tw) = (&mut f[r0 - a..][..n], &mut t[r0 - a..][..n]);
+    let (vw, ow) = (&mut v[r0 - a..][..n], &mut o[r0 - a..][..n]);
+    let dw = if E { &mut diss[r0 - a..][..n] } else { &mut [][..] };
+    // the next local and grain–body lanes
+    let (mut k, mut kb) = (0, 0);
+    for q in 0..n {
+        let i = r0 + q;
+        let (mut fi, mut ti) = (fw[q], tw[q]);
+        let mut di = 0.0;
+        // local pairs: both spheres are this range's (Newton's third law)
+        while k < nl && lanes.i[k] as usize == i {
+            fi += Vec3::new(lanes.fx[k], lanes.fy[k], lanes.fz[k]);
+            if F {
+                ti += Vec3::new(lanes.tix[k], lanes.tiy[k], lanes.tiz[k]);
+            }
+            di += lanes.dissipated[k];
+            k += 1;
+        }
+        if FOREIGN {
+            add_foreign::<L, F>(sh, i, rows.radius[q], foreign, (&mut fi, &mut ti, &mut di));
+        }
+        // grain–body pairs: the body sphere's share goes to the list
+        while kb < nb && bl.i[kb] as usize == i {
+            let (p, j) = (bl.p[kb] as usize, bl.j[kb] as usize);
+            let me = (i, vw[q], ow[q]);
+            let c = lane_out::<L, F, R, E, true>(sh, bl, kb, me, (j, vel_b[j - ng], omega_b[j - ng]), xr, base, &mut w.acc);
+            bo.push((j as u32, c));
+            keep_force(pf, p - base, c.force);
+            add_to::<F>(&mut fi, &mut ti, &c, rows.radius[q], false);
+            di += c.dissipated;
+            kb += 1;
+        }
+        let mut no_diss = 0.0;
+        let cells = (&mut fw[q], &mut tw[q], if E { &mut dw[q] } else { &mut no_diss }, &mut vw[q], &mut ow[q]);
+        finish_row::<L, R, E>(sh, (i, q), &rows, (fi, ti, di), cells, w);
+    }
+}
+
+/// A row too long for the lanes (a block of its own): its local pairs, foreign pairs (if given)
+/// and grain–body pairs pair by pair, then [`finish_row`].
+#[inline(always)]
+fn long_row<L: Law, const F: bool, const R: bool, const E: bool>(sh: &Shared<L>, i: usize, rr: RangeRows, foreign: Option<&[Slot]>, (vel_b, omega_b): (&[Vec3], &[Vec3]), w: &mut Walk) {
+    let RangeRows { a, f, t, v, o, diss, xi, pf, body } = rr;
+    let (ng, base) = (sh.ng, sh.start[a] as usize);
+    let (mut fi, mut ti, mut di) = (f[i - a], t[i - a], 0.0);
+    let (lo, q1, q2, hi, ri) = (sh.start[i] as usize, sh.cuts[i].0 as usize, sh.cuts[i].1 as usize, sh.start[i + 1] as usize, sh.radius[i]);
+    let take = |_: usize, j: usize, c: &PairOut| {
+        add_to::<F>(&mut fi, &mut ti, c, ri, false);
+        add_to::<F>(&mut f[j - a], &mut t[j - a], c, sh.radius[j], true);
+        di += c.dissipated;
+    };
+    let (vs, os) = (&*v, &*o);
+    w.acc.contacts_gg += sh.row_by_pairs::<F, R, E, false>(i, (lo, q1), (vs[i - a], os[i - a]), (&mut *xi, &mut *pf, base), &mut w.acc, |j| (vs[j - a], os[j - a]), take);
+    if let Some(foreign) = foreign {
+        add_foreign::<L, F>(sh, i, ri, foreign, (&mut fi, &mut ti, &mut di));
+    }
+    let take = |_: usize, j: usize, c: &PairOut| {
+        body.push((j as u32, *c));
+        add_to::<F>(&mut fi, &mut ti, c, ri, false);
+        di += c.dissipated;
+    };
+    w.acc.contacts_gb += sh.row_by_pairs::<F, R, E, true>(i, (q2, hi), (v[i - a], o[i - a]), (&mut *xi, &mut *pf, base), &mut w.acc, |j| (vel_b[j - ng], omega_b[j - ng]), take);
+    let rows = RowSlices::new(sh, (i, 1));
+    let mut no_diss = 0.0;
+    let d = if E { &mut diss[i - a] } else { &mut no_diss };
+    finish_row::<L, R, E>(sh, (i, 0), &rows, (fi, ti, di), (&mut f[i - a], &mut t[i - a], d, &mut v[i - a], &mut o[i - a]), w);
+}
+
+/// Row `i`'s foreign pairs (evaluated in step 1; none on one thread) added to its sums (`ri`
+/// its radius).
+#[inline(always)]
+fn add_foreign<L: Law, const F: bool>(sh: &Shared<L>, i: usize, ri: f64, foreign: &[Slot], (fi, ti, di): (&mut Vec3, &mut Vec3, &mut f64)) {
+    for sl in &foreign[sh.foreign_at[i] as usize..sh.foreign_at[i + 1] as usize] {
+        if sl.touching {
+            add_to::<F>(fi, ti, &sl.o, ri, false);
+            *di += sl.o.dissipated;
+        }
+    }
+}
+
+/// The per-grain arrays of a block's rows, as slices of exactly its rows (one bounds check per
+/// block, none per row).
+struct RowSlices<'s> {
+    radius: &'s [f64],
+    mass: &'s [f64],
+    pos: &'s [Vec3],
+    inv_mass: &'s [f64],
+    inv_inertia: &'s [f64],
+}
+
+impl<'s> RowSlices<'s> {
+    /// The `n` rows from `r0`.
+    #[inline(always)]
+    fn new<L>(sh: &Shared<'s, L>, (r0, n): (usize, usize)) -> Self {
+        RowSlices {
+            radius: &sh.radius[r0..][..n],
+            mass: &sh.mass[r0..][..n],
+            pos: &sh.pos[r0..][..n],
+            inv_mass: &sh.inp.inv_mass[r0..][..n],
+            inv_inertia: &sh.inp.inv_inertia[r0..][..n],
+        }
+    }
+}
+
+/// The end of row `i` (index `q` among `rows`): gravity added, its force, torque and
+/// dissipation stored (`cells`: force, torque, dissipation, velocity, spin), and, when the rows
+/// kick, the final half kick and the guard's screen (unless the drift at the range's end does
+/// them).
+#[inline(always)]
+fn finish_row<L, const R: bool, const E: bool>(
+    sh: &Shared<L>,
+    (i, q): (usize, usize),
+    rows: &RowSlices,
+    (mut fi, ti, di): (Vec3, Vec3, f64),
+    (f, t, d, v, o): (&mut Vec3, &mut Vec3, &mut f64, &mut Vec3, &mut Vec3),
+    w: &mut Walk,
+) {
+    fi += sh.inp.gravity * rows.mass[q];
+    *f = fi;
+    *t = ti;
+    if E {
+        *d = di;
+    }
+    let Some(h) = w.kick else { return };
+    let pi = rows.pos[q];
+    *v += fi * (h * rows.inv_mass[q]);
+    if R {
+        *o += ti * (h * rows.inv_inertia[q]);
+    }
+    if let (Some(kind), usize::MAX) = (bad_kind(pi, *v, fi, sh.inp.z_bounds), w.bad.0) {
+        w.bad = (i, kind, pi.z);
     }
 }
 

@@ -232,20 +232,6 @@ pub(crate) fn prefetch_partners((nbr, pos): (&[u32], &[Vec3]), (v, o, f, t): (&[
     }
 }
 
-/// `s[k]` without the bounds check: the caller states why `k` is in range (debug builds check).
-#[inline(always)]
-pub(crate) unsafe fn at<T: Copy>(s: &[T], k: usize) -> T {
-    debug_assert!(k < s.len());
-    *s.get_unchecked(k)
-}
-
-/// `&mut s[k]` without the bounds check, as [`at`].
-#[inline(always)]
-pub(crate) unsafe fn at_mut<T>(s: &mut [T], k: usize) -> &mut T {
-    debug_assert!(k < s.len());
-    s.get_unchecked_mut(k)
-}
-
 /// Whether two runs of vectors hold the same bits (not values: −0 and +0 compare equal).
 pub(crate) fn same_bits(a: &[Vec3], b: &[Vec3]) -> bool {
     // SAFETY: a Vec3 is three f64 without padding, so a run of n is 3n u64
