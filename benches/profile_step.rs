@@ -59,14 +59,19 @@ fn main() {
     let steps: u64 = f.get(1).map_or(2000, |s| s.parse().unwrap());
     let threads: usize = f.get(2).map_or(1, |s| s.parse().unwrap());
     let v = Variant::parse(f.get(3).copied().unwrap_or("frictional"));
-    let settle: u64 = std::env::var("GRANFAULT_PROFILE_SETTLE").map_or(2000, |s| s.parse().unwrap());
+    let settle: u64 =
+        std::env::var("GRANFAULT_PROFILE_SETTLE").map_or(2000, |s| s.parse().unwrap());
     // GRANFAULT_PROFILE_STATE=file: start from a saved state (e.g. a fault run's state.gfs)
     let mut s = match std::env::var("GRANFAULT_PROFILE_STATE") {
         Ok(path) => granfault_core::snapshot::from_bytes(&std::fs::read(path).unwrap()).unwrap(),
         Err(_) => variant_of(&settled_fault(l, settle / 200, settle / 2, threads), v),
     };
     if let Ok(b) = std::env::var("GRANFAULT_PROFILE_SORT") {
-        sort_grains(&mut s, b.parse().expect("GRANFAULT_PROFILE_SORT: a column side in diameters"));
+        sort_grains(
+            &mut s,
+            b.parse()
+                .expect("GRANFAULT_PROFILE_SORT: a column side in diameters"),
+        );
     }
     if let Ok(skin) = std::env::var("GRANFAULT_PROFILE_SKIN") {
         s.config.skin = skin.parse().unwrap();
@@ -85,7 +90,10 @@ fn main() {
     let mut e = Engine::new(s, threads).unwrap();
     e.steps(300).unwrap();
     let st = e.state();
-    let zmin = st.pos[..st.n_grains].iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+    let zmin = st.pos[..st.n_grains]
+        .iter()
+        .map(|p| p.z)
+        .fold(f64::INFINITY, f64::min);
     let st2 = e.stats();
     eprintln!(
         "prepared in {settle} steps, 300 more as {}: Z {:.2} zmin {:.2} escaped {} top z {:.2} ke/grain {:.2e}",
@@ -96,7 +104,13 @@ fn main() {
         st.bodies[1].pos.z,
         e.kinetic_translational() / st.n_grains as f64
     );
-    eprintln!("stats {:?} top body contact force {:?} vel {:?} pairs {}", st2, st.bodies[1].contact_force, st.bodies[1].vel, e.n_pairs());
+    eprintln!(
+        "stats {:?} top body contact force {:?} vel {:?} pairs {}",
+        st2,
+        st.bodies[1].contact_force,
+        st.bodies[1].vel,
+        e.n_pairs()
+    );
     if let Ok(path) = std::env::var("GRANFAULT_PROFILE_SAVE") {
         std::fs::write(&path, granfault_core::snapshot::to_bytes(&e.export_state())).unwrap();
         eprintln!("prepared state saved to {path}");
@@ -138,13 +152,25 @@ fn main() {
     e.steps(steps).unwrap();
     let dt = t.elapsed().as_secs_f64();
     let cpu = cpu_seconds() - c0;
-    eprintln!("steal {:.1} % of the machine's CPU time", steal_percent(k0, cpu_ticks()));
-    eprintln!("builds/1k {:.1}", 1000.0 * (e.neighbor_builds() - b0) as f64 / steps as f64);
-    eprintln!("team fallbacks to one thread (a busy machine) {}", e.team_fallbacks());
+    eprintln!(
+        "steal {:.1} % of the machine's CPU time",
+        steal_percent(k0, cpu_ticks())
+    );
+    eprintln!(
+        "builds/1k {:.1}",
+        1000.0 * (e.neighbor_builds() - b0) as f64 / steps as f64
+    );
+    eprintln!(
+        "team fallbacks to one thread (a busy machine) {}",
+        e.team_fallbacks()
+    );
     // a fingerprint of the final state: an optimisation that keeps the bits keeps this
     let mut hasher = std::collections::hash_map::DefaultHasher::new();
     std::hash::Hash::hash(&granfault_core::snapshot::to_bytes(e.state()), &mut hasher);
-    eprintln!("state fingerprint {:016x}", std::hash::Hasher::finish(&hasher));
+    eprintln!(
+        "state fingerprint {:016x}",
+        std::hash::Hasher::finish(&hasher)
+    );
     println!(
         "{} spheres, {steps} steps, {threads} thr, {}: {:.3e} particle-steps/s wall, {:.3e} per CPU-second ({:.1} ns CPU per particle-step)",
         ns,
@@ -154,7 +180,6 @@ fn main() {
         1e9 * cpu / (ns as f64 * steps as f64)
     );
 }
-
 
 /// The prepared packing for LAMMPS: `atom_style sphere`, type 1 grains, 2 bottom plate (frozen),
 /// 3 top plate (one rigid body under pressure and the spring drive), as granfault's bridge.
@@ -166,20 +191,61 @@ fn write_lammps(e: &Engine, dir: &std::path::Path, steps: u64) {
     let zlo = s.pos.iter().map(|p| p.z).fold(f64::INFINITY, f64::min) - 2.0;
     let zhi = s.pos.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max) + 4.0;
     let mut d = String::new();
-    writeln!(d, "granfault prepared fault\n\n{} atoms\n3 atom types\n", s.n_spheres()).unwrap();
-    writeln!(d, "0 {lx:.17} xlo xhi\n0 {ly:.17} ylo yhi\n{zlo:.17} {zhi:.17} zlo zhi\n\nAtoms # sphere\n").unwrap();
-    let ty = |i: usize| if i < s.n_grains { 1 } else if i < s.bodies[1].first { 2 } else { 3 };
+    writeln!(
+        d,
+        "granfault prepared fault\n\n{} atoms\n3 atom types\n",
+        s.n_spheres()
+    )
+    .unwrap();
+    writeln!(
+        d,
+        "0 {lx:.17} xlo xhi\n0 {ly:.17} ylo yhi\n{zlo:.17} {zhi:.17} zlo zhi\n\nAtoms # sphere\n"
+    )
+    .unwrap();
+    let ty = |i: usize| {
+        if i < s.n_grains {
+            1
+        } else if i < s.bodies[1].first {
+            2
+        } else {
+            3
+        }
+    };
     for i in 0..s.n_spheres() {
         let dia = 2.0 * s.radius[i];
         let m = if i < s.n_grains { s.mass[i] } else { 1.0 };
         let rho = m / (std::f64::consts::PI / 6.0 * dia * dia * dia);
         let p = s.pos[i];
-        writeln!(d, "{} {} {dia:.17} {rho:.17} {:.17} {:.17} {:.17}", i + 1, ty(i), p.x, p.y, p.z).unwrap();
+        writeln!(
+            d,
+            "{} {} {dia:.17} {rho:.17} {:.17} {:.17} {:.17}",
+            i + 1,
+            ty(i),
+            p.x,
+            p.y,
+            p.z
+        )
+        .unwrap();
     }
     writeln!(d, "\nVelocities\n").unwrap();
     for i in 0..s.n_spheres() {
-        let (v, w) = if i < s.n_grains { (s.vel[i], s.omega[i]) } else { (granfault_core::Vec3::ZERO, granfault_core::Vec3::ZERO) };
-        writeln!(d, "{} {:.17} {:.17} {:.17} {:.17} {:.17} {:.17}", i + 1, v.x, v.y, v.z, w.x, w.y, w.z).unwrap();
+        let (v, w) = if i < s.n_grains {
+            (s.vel[i], s.omega[i])
+        } else {
+            (granfault_core::Vec3::ZERO, granfault_core::Vec3::ZERO)
+        };
+        writeln!(
+            d,
+            "{} {:.17} {:.17} {:.17} {:.17} {:.17} {:.17}",
+            i + 1,
+            v.x,
+            v.y,
+            v.z,
+            w.x,
+            w.y,
+            w.z
+        )
+        .unwrap();
     }
     std::fs::write(dir.join("fault.data"), d).unwrap();
     let c = &s.config.grain_grain;
@@ -204,5 +270,9 @@ fn write_lammps(e: &Engine, dir: &std::path::Path, steps: u64) {
         fz = -lx * ly,
     );
     std::fs::write(dir.join("in.lammps"), script).unwrap();
-    eprintln!("wrote {}/fault.data and in.lammps ({} spheres)", dir.display(), s.n_spheres());
+    eprintln!(
+        "wrote {}/fault.data and in.lammps ({} spheres)",
+        dir.display(),
+        s.n_spheres()
+    );
 }

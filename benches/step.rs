@@ -31,7 +31,10 @@
 
 mod common;
 
-use common::{cpu_seconds, cpu_ticks, escaped, load, load1, settled_fault, slab, steal_percent, variant_of, Variant};
+use common::{
+    cpu_seconds, cpu_ticks, escaped, load, load1, settled_fault, slab, steal_percent, variant_of,
+    Variant,
+};
 use granfault_core::contact::{hooke_silbert, ContactConsts, PairGeom, PairOut};
 use granfault_core::math::min_image;
 use granfault_core::neighbor::{BuildInput, NeighborList};
@@ -95,7 +98,10 @@ fn contacts_per_grain(e: &Engine) -> f64 {
 
 /// UTC calendar date from the system clock (days-from-civil inverse, H. Hinnant).
 fn utc_date() -> String {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs() as i64;
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs() as i64;
     let z = secs.div_euclid(86400) + 719468;
     let era = z.div_euclid(146097);
     let doe = z - era * 146097;
@@ -109,8 +115,17 @@ fn utc_date() -> String {
 }
 
 fn utc_time() -> String {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs();
-    format!("{} {:02}:{:02}:{:02} UTC", utc_date(), secs / 3600 % 24, secs / 60 % 60, secs % 60)
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs();
+    format!(
+        "{} {:02}:{:02}:{:02} UTC",
+        utc_date(),
+        secs / 3600 % 24,
+        secs / 60 % 60,
+        secs % 60
+    )
 }
 
 /// Output goes to stdout and to the results file.
@@ -142,14 +157,24 @@ fn build_input<'a>(s: &'a State, friction: bool) -> BuildInput<'a> {
 /// The contact law over every pair of a public `NeighborList`, results into a per-pair buffer
 /// (the engine's force pass before session 2; it now adds each pair to its spheres at once):
 /// the cost of the law alone, without sums or integration, for the kernel% column.
-fn pair_pass<const F: bool, const R: bool>(s: &State, nl: &NeighborList, inv_m: &[f64], xi: &mut [Vec3], out: &mut [PairOut]) -> u64 {
+fn pair_pass<const F: bool, const R: bool>(
+    s: &State,
+    nl: &NeighborList,
+    inv_m: &[f64],
+    xi: &mut [Vec3],
+    out: &mut [PairOut],
+) -> u64 {
     let gg = ContactConsts::from(&s.config.grain_grain);
     let gb = ContactConsts::from(&s.config.grain_body);
     let (lx, ly, dt, ng) = (s.config.lx, s.config.ly, s.config.dt, s.n_grains);
     let pair = |p: usize, o: &mut PairOut, x: &mut Vec3| -> u64 {
         let (i, j) = (nl.first[p] as usize, nl.nbr[p] as usize);
         let (pi, pj) = (s.pos[i], s.pos[j]);
-        let d = Vec3::new(min_image(pi.x - pj.x, lx), min_image(pi.y - pj.y, ly), pi.z - pj.z);
+        let d = Vec3::new(
+            min_image(pi.x - pj.x, lx),
+            min_image(pi.y - pj.y, ly),
+            pi.z - pj.z,
+        );
         let (ri, rj) = (s.radius[i], s.radius[j]);
         let rs = ri + rj;
         let r2 = d.length_squared();
@@ -164,16 +189,31 @@ fn pair_pass<const F: bool, const R: bool>(s: &State, nl: &NeighborList, inv_m: 
         let n = d / r;
         let delta = rs - r;
         let h = 0.5 * delta;
-        let spin = if R { s.omega[i] * (ri - h) + s.omega[j] * (rj - h) } else { Vec3::ZERO };
+        let spin = if R {
+            s.omega[i] * (ri - h) + s.omega[j] * (rj - h)
+        } else {
+            Vec3::ZERO
+        };
         let c = if j >= ng { &gb } else { &gg };
         let meff = 1.0 / (inv_m[i] + inv_m[j]);
-        let geom = PairGeom { n, delta, vr: s.vel[i] - s.vel[j], spin, meff };
+        let geom = PairGeom {
+            n,
+            delta,
+            vr: s.vel[i] - s.vel[j],
+            spin,
+            meff,
+        };
         let (res, _) = hooke_silbert::<F, false>(c, &geom, x, dt);
         *o = res;
         1
     };
     if F {
-        out.par_iter_mut().zip(xi.par_iter_mut()).enumerate().with_min_len(2048).map(|(p, (o, x))| pair(p, o, x)).sum()
+        out.par_iter_mut()
+            .zip(xi.par_iter_mut())
+            .enumerate()
+            .with_min_len(2048)
+            .map(|(p, (o, x))| pair(p, o, x))
+            .sum()
     } else {
         out.par_iter_mut()
             .enumerate()
@@ -223,12 +263,32 @@ struct Plan {
 }
 
 fn plan_for(l: usize, quick: bool) -> Plan {
-    let all = vec![Variant::Frictional, Variant::NoRotation, Variant::Frictionless, Variant::Gravity, Variant::ZBounds];
+    let all = vec![
+        Variant::Frictional,
+        Variant::NoRotation,
+        Variant::Frictionless,
+        Variant::Gravity,
+        Variant::ZBounds,
+    ];
     if quick {
-        return Plan { quench_rounds: 6, free: 400, adapt: 100, chunk_s: 0.15, reps: 3, variants: all };
+        return Plan {
+            quench_rounds: 6,
+            free: 400,
+            adapt: 100,
+            chunk_s: 0.15,
+            reps: 3,
+            variants: all,
+        };
     }
     match l {
-        0..=40 => Plan { quench_rounds: 10, free: 1000, adapt: 300, chunk_s: 0.3, reps: 5, variants: all },
+        0..=40 => Plan {
+            quench_rounds: 10,
+            free: 1000,
+            adapt: 300,
+            chunk_s: 0.3,
+            reps: 5,
+            variants: all,
+        },
         // 10⁵ grains: briefly, the review's fault and the frictionless one, from a packing
         // prepared like the smaller ones (same layers and steps, so the same contacts per grain)
         _ => Plan {
@@ -242,7 +302,14 @@ fn plan_for(l: usize, quick: bool) -> Plan {
     }
 }
 
-fn measure(settled: &State, l: usize, v: Variant, thread_list: &[usize], plan: &Plan, rep: &mut Report) -> Vec<Row> {
+fn measure(
+    settled: &State,
+    l: usize,
+    v: Variant,
+    thread_list: &[usize],
+    plan: &Plan,
+    rep: &mut Report,
+) -> Vec<Row> {
     let state = variant_of(settled, v);
     let (ng, ns) = (state.n_grains, state.n_spheres());
     let mut e = Engine::new(state, *thread_list.iter().max().unwrap()).expect("engine");
@@ -294,7 +361,9 @@ fn measure(settled: &State, l: usize, v: Variant, thread_list: &[usize], plan: &
         let mut nl = NeighborList::default();
         nl.rebuild(&inp);
         if friction {
-            nl.xi.iter_mut().for_each(|x| *x = Vec3::new(1e-9, 0.0, 0.0));
+            nl.xi
+                .iter_mut()
+                .for_each(|x| *x = Vec3::new(1e-9, 0.0, 0.0));
         }
         let rebuild_s = best_of(3, || nl.rebuild(&inp));
 
@@ -308,7 +377,10 @@ fn measure(settled: &State, l: usize, v: Variant, thread_list: &[usize], plan: &
         }
         let mut out = vec![PairOut::default(); nl.n_pairs()];
         let mut xi = vec![Vec3::ZERO; if friction { nl.n_pairs() } else { 0 }];
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(th).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(th)
+            .build()
+            .unwrap();
         let kernel_s = pool.install(|| {
             best_of(5, || {
                 let n = match (friction, rotation) {
@@ -321,7 +393,6 @@ fn measure(settled: &State, l: usize, v: Variant, thread_list: &[usize], plan: &
         });
 
         let row = Row {
-
             variant: v,
             threads: th,
             grains: ng,
@@ -343,7 +414,12 @@ fn measure(settled: &State, l: usize, v: Variant, thread_list: &[usize], plan: &
         rep.line(fmt_row(&row));
         rows.push(row);
     }
-    eprintln!("  ({} l={l}: {} adaptation steps in {:.2} s)", v.name(), plan.adapt, settle_s);
+    eprintln!(
+        "  ({} l={l}: {} adaptation steps in {:.2} s)",
+        v.name(),
+        plan.adapt,
+        settle_s
+    );
     rows
 }
 
@@ -404,20 +480,45 @@ fn main() {
     let sizes: Vec<usize> = match mode.as_str() {
         "quick" => vec![10],
         "full" | "" => vec![10, 32, 40, 100],
-        list => list.split(',').map(|s| s.trim().parse().expect("GRANFAULT_BENCH: quick, full or l1,l2,...")).collect(),
+        list => list
+            .split(',')
+            .map(|s| {
+                s.trim()
+                    .parse()
+                    .expect("GRANFAULT_BENCH: quick, full or l1,l2,...")
+            })
+            .collect(),
     };
     let threads: Vec<usize> = std::env::var("GRANFAULT_BENCH_THREADS")
-        .map(|s| s.split(',').map(|x| x.trim().parse().expect("GRANFAULT_BENCH_THREADS")).collect())
+        .map(|s| {
+            s.split(',')
+                .map(|x| x.trim().parse().expect("GRANFAULT_BENCH_THREADS"))
+                .collect()
+        })
         .unwrap_or_else(|_| vec![1, 2]);
 
-    let mut rep = Report { text: String::new() };
-    rep.line(format!("granfault-core step benchmark  {}  mode={mode}", utc_time()));
+    let mut rep = Report {
+        text: String::new(),
+    };
+    rep.line(format!(
+        "granfault-core step benchmark  {}  mode={mode}",
+        utc_time()
+    ));
     rep.line(format!(
         "machine: {} cpus ({}), load avg at start {}",
-        std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0),
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(0),
         std::fs::read_to_string("/proc/cpuinfo")
             .ok()
-            .and_then(|c| c.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+            .and_then(
+                |c| c.lines().find(|l| l.starts_with("model name")).map(|l| l
+                    .split(':')
+                    .nth(1)
+                    .unwrap_or("")
+                    .trim()
+                    .to_string())
+            )
             .unwrap_or_default(),
         load()
     ));
@@ -428,7 +529,10 @@ fn main() {
     rep.line("        Variants: fric-norot = rotation off; frictionless = mu 0 (no history); fric+gravity = g (0,0,-1e-3)");
     rep.line("        (code path, same dynamics); fric+zbounds = finite z_min/z_max (guard scans heights).");
     rep.line("        LAMMPS on the same packing at the same moment: benches/compare_lammps.sh");
-    rep.line(format!("State::bytes_per_sphere() = {} B", State::bytes_per_sphere()));
+    rep.line(format!(
+        "State::bytes_per_sphere() = {} B",
+        State::bytes_per_sphere()
+    ));
     rep.line("columns: p-steps/s = spheres x steps / wall s (best chunk); p-st/CPU-s = the same per CPU-second of the");
     rep.line("         process (all threads, mean of the chunks: insensitive to other jobs; with 2 threads it shows");
     rep.line("         parallel efficiency); Z = contacts per grain (2 gg + gb)/grains;");
@@ -442,7 +546,12 @@ fn main() {
     for &l in &sizes {
         let plan = plan_for(l, quick);
         let t = Instant::now();
-        let settled = settled_fault(l, plan.quench_rounds, plan.free, *threads.iter().max().unwrap());
+        let settled = settled_fault(
+            l,
+            plan.quench_rounds,
+            plan.free,
+            *threads.iter().max().unwrap(),
+        );
         rep.line(format!(
             "  -- l = {l}: frictional packing prepared in {} steps ({:.1} s; {} grains escaped); every variant starts from it",
             plan.quench_rounds * 100 + plan.free,
@@ -456,12 +565,19 @@ fn main() {
     rep.line("");
     // per-core flatness and the LAMMPS comparison
     for &th in &threads {
-        let fr: Vec<&Row> = all.iter().filter(|r| r.variant == Variant::Frictional && r.threads == th).collect();
+        let fr: Vec<&Row> = all
+            .iter()
+            .filter(|r| r.variant == Variant::Frictional && r.threads == th)
+            .collect();
         if fr.len() > 1 {
             let ns: Vec<f64> = fr.iter().map(|r| 1e9 / r.rate).collect();
-            let (lo, hi) = ns.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+            let (lo, hi) = ns
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
             let cpu: Vec<f64> = fr.iter().map(|r| 1e9 / r.cpu_rate).collect();
-            let (clo, chi) = cpu.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+            let (clo, chi) = cpu
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
             rep.line(format!(
                 "frictional, {th} thread(s): ns/particle-step from {:.1} to {:.1} over {}..{} grains: spread {:+.0}% (target within 20%); \
                  CPU-ns/particle-step {:.1} to {:.1}: {:+.0}%",
@@ -479,9 +595,17 @@ fn main() {
     // LAMMPS on this machine, if measured (`python benches/fault_vs_lammps.py` runs both side
     // by side on the same fault; this slab is not that fault, so these ratios are indicative)
     if let Ok(rates) = std::env::var("GRANFAULT_BENCH_LAMMPS") {
-        let lmp: Vec<f64> = rates.split(',').map(|x| x.parse().expect("GRANFAULT_BENCH_LAMMPS: rates on 1 and 2 ranks, e.g. 6.8e6,7.8e6")).collect();
+        let lmp: Vec<f64> = rates
+            .split(',')
+            .map(|x| {
+                x.parse()
+                    .expect("GRANFAULT_BENCH_LAMMPS: rates on 1 and 2 ranks, e.g. 6.8e6,7.8e6")
+            })
+            .collect();
         for r in all.iter().filter(|r| r.variant == Variant::Frictional) {
-            let Some(&l) = lmp.get(r.threads - 1) else { continue };
+            let Some(&l) = lmp.get(r.threads - 1) else {
+                continue;
+            };
             rep.line(format!(
                 "vs LAMMPS gran/hooke/history ({l:.2e} p-steps/s on {} rank(s), given): {} grains, {} thr: {:.2}x wall",
                 r.threads, r.grains, r.threads, r.rate / l
@@ -494,8 +618,16 @@ fn main() {
     rep.line(format!("load avg at end {}  ({})", load(), utc_time()));
 
     let out = std::env::var("GRANFAULT_BENCH_OUT").unwrap_or_else(|_| {
-        let tag = if mode == "full" { String::new() } else { format!("-{}", mode.replace(',', "_")) };
-        format!("{}/../../benches/results/step-{}{tag}.txt", env!("CARGO_MANIFEST_DIR"), utc_date())
+        let tag = if mode == "full" {
+            String::new()
+        } else {
+            format!("-{}", mode.replace(',', "_"))
+        };
+        format!(
+            "{}/../../benches/results/step-{}{tag}.txt",
+            env!("CARGO_MANIFEST_DIR"),
+            utc_date()
+        )
     });
     if out != "-" {
         let top = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");

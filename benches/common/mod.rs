@@ -62,9 +62,12 @@ pub fn load() -> String {
 }
 
 pub fn load1() -> f64 {
-    load().split_whitespace().next().and_then(|s| s.parse().ok()).unwrap_or(f64::NAN)
+    load()
+        .split_whitespace()
+        .next()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(f64::NAN)
 }
-
 
 impl Variant {
     pub fn parse(s: &str) -> Variant {
@@ -107,7 +110,10 @@ pub fn settle(e: &mut granfault_core::Engine, quench_rounds: u64, free: u64) {
 /// Grains below the bottom plate or above the top plate (should be 0).
 pub fn escaped(s: &State) -> usize {
     let (zb, zt) = (s.bodies[0].pos.z, s.bodies[1].pos.z);
-    s.pos[..s.n_grains].iter().filter(|p| p.z < zb - 0.5 || p.z > zt + 0.5).count()
+    s.pos[..s.n_grains]
+        .iter()
+        .filter(|p| p.z < zb - 0.5 || p.z > zt + 0.5)
+        .count()
 }
 
 /// The same (settled) packing with the physics switches of `v`: μ = 0 (and no history),
@@ -141,7 +147,8 @@ pub fn variant_of(settled: &State, v: Variant) -> State {
 /// The benchmark system: the frictional fault of side `l` (10 l² grains), compressed and
 /// settled (`quench_rounds` × 100 quenched steps at raised pressure, then `free` steps).
 pub fn settled_fault(l: usize, quench_rounds: u64, free: u64, threads: usize) -> State {
-    let mut e = granfault_core::Engine::new(slab(l as f64, 10, 7, Variant::Frictional), threads).expect("engine");
+    let mut e = granfault_core::Engine::new(slab(l as f64, 10, 7, Variant::Frictional), threads)
+        .expect("engine");
     settle(&mut e, quench_rounds, free);
     e.export_state()
 }
@@ -150,7 +157,14 @@ pub fn settled_fault(l: usize, quench_rounds: u64, free: u64, threads: usize) ->
 /// (`/proc/stat`; zeros where it cannot be read).
 pub fn cpu_ticks() -> (f64, f64) {
     let stat = std::fs::read_to_string("/proc/stat").unwrap_or_default();
-    let f: Vec<f64> = stat.lines().next().unwrap_or("").split_whitespace().skip(1).filter_map(|x| x.parse().ok()).collect();
+    let f: Vec<f64> = stat
+        .lines()
+        .next()
+        .unwrap_or("")
+        .split_whitespace()
+        .skip(1)
+        .filter_map(|x| x.parse().ok())
+        .collect();
     // user nice system idle iowait irq softirq steal guest guest_nice (guest is in user)
     (f.get(7).copied().unwrap_or(0.0), f.iter().take(8).sum())
 }
@@ -160,7 +174,11 @@ pub fn cpu_ticks() -> (f64, f64) {
 /// tenant instead. A 2-thread run with 30 % stolen does not measure two cores.
 pub fn steal_percent(from: (f64, f64), to: (f64, f64)) -> f64 {
     let all = to.1 - from.1;
-    if all > 0.0 { 100.0 * (to.0 - from.0) / all } else { f64::NAN }
+    if all > 0.0 {
+        100.0 * (to.0 - from.0) / all
+    } else {
+        f64::NAN
+    }
 }
 
 /// User + system CPU seconds of this process (from /proc/self/stat, clock ticks of 1/100 s):

@@ -80,7 +80,9 @@ impl Pulse {
             PulseShape::Square => 0.0,
             PulseShape::Raised { omega } => omega,
         };
-        [self.amplitude, self.t_start, omega].iter().all(|v| v.is_finite())
+        [self.amplitude, self.t_start, omega]
+            .iter()
+            .all(|v| v.is_finite())
             && self.duration.is_finite()
             && self.duration > 0.0
     }

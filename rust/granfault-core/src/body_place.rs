@@ -31,12 +31,28 @@ impl crate::simd::Kernel for Placement<'_> {
     /// Place the spheres; returns their largest squared displacement from `ref_pos`.
     #[inline(always)]
     fn run(self) -> f64 {
-        let Placement { job: PlaceJob { body: b, first, x, v, o }, lx, ly, ref_pos } = self;
+        let Placement {
+            job:
+                PlaceJob {
+                    body: b,
+                    first,
+                    x,
+                    v,
+                    o,
+                },
+            lx,
+            ly,
+            ref_pos,
+        } = self;
         let w = Vec3::new(0.0, 0.0, b.omega_z);
         // Not spinning: ω × arm is ±0 in every component, and adding ±0 leaves a velocity
         // component's bits as they are unless it is −0. Then the spheres move with the body,
         // and the product is skipped (the same bits).
-        let still = b.omega_z == 0.0 && b.vel.to_array().iter().all(|c| c.to_bits() != (-0.0f64).to_bits());
+        let still = b.omega_z == 0.0
+            && b.vel
+                .to_array()
+                .iter()
+                .all(|c| c.to_bits() != (-0.0f64).to_bits());
         let offsets = &b.offsets[first - b.first..][..x.len()];
         let mut disp2: f64 = 0.0;
         for (k, (((x, v), o), off)) in x.iter_mut().zip(v).zip(o).zip(offsets).enumerate() {
@@ -48,7 +64,11 @@ impl crate::simd::Kernel for Placement<'_> {
             disp2 = match ref_pos {
                 Some(refp) => {
                     let r = refp[first + k];
-                    let d = Vec3::new(min_image(x.x - r.x, lx), min_image(x.y - r.y, ly), x.z - r.z);
+                    let d = Vec3::new(
+                        min_image(x.x - r.x, lx),
+                        min_image(x.y - r.y, ly),
+                        x.z - r.z,
+                    );
                     disp2.max(d.length_squared())
                 }
                 None => f64::INFINITY,

@@ -76,7 +76,15 @@ impl<'a> DriftConsts<'a> {
     /// returns its squared displacement since the last list build (∞ without reference) and
     /// the bad kind.
     #[inline(always)]
-    pub(crate) fn grain<const R: bool>(&self, i: usize, (f, t): (Vec3, Vec3), x: &mut Vec3, v: &mut Vec3, o: &mut Vec3, img: &mut [i32; 2]) -> (f64, Option<u8>) {
+    pub(crate) fn grain<const R: bool>(
+        &self,
+        i: usize,
+        (f, t): (Vec3, Vec3),
+        x: &mut Vec3,
+        v: &mut Vec3,
+        o: &mut Vec3,
+        img: &mut [i32; 2],
+    ) -> (f64, Option<u8>) {
         let hm = self.h * self.inv_mass[i];
         let hi = if R { self.h * self.inv_inertia[i] } else { 0.0 };
         let mut bad = None;
@@ -102,7 +110,15 @@ impl<'a> DriftConsts<'a> {
             return (f64::INFINITY, bad);
         };
         let r = refp[i];
-        (Vec3::new(min_image(x.x - r.x, self.lx), min_image(x.y - r.y, self.ly), x.z - r.z).length_squared(), bad)
+        (
+            Vec3::new(
+                min_image(x.x - r.x, self.lx),
+                min_image(x.y - r.y, self.ly),
+                x.z - r.z,
+            )
+            .length_squared(),
+            bad,
+        )
     }
 }
 
@@ -123,14 +139,30 @@ impl DriftJob<'_> {
     /// The share's grains from `from_grain` on, one by one.
     #[inline(always)]
     pub(crate) fn each<const R: bool>(self, k: &DriftConsts, from_grain: usize) -> (f64, Bad) {
-        let DriftJob { base, x, from, f, t, v, o, img } = self;
+        let DriftJob {
+            base,
+            x,
+            from,
+            f,
+            t,
+            v,
+            o,
+            img,
+        } = self;
         let (mut acc, mut bad) = (0.0f64, NO_BAD);
         for n in from_grain..x.len() {
             if let Some(src) = from {
                 x[n] = src[n];
             }
             let z = x[n].z;
-            let (d2, kind) = k.grain::<R>(base + n, (f[n], t[n]), &mut x[n], &mut v[n], &mut o[n], &mut img[n]);
+            let (d2, kind) = k.grain::<R>(
+                base + n,
+                (f[n], t[n]),
+                &mut x[n],
+                &mut v[n],
+                &mut o[n],
+                &mut img[n],
+            );
             acc = acc.max(d2);
             if let (Some(kind), usize::MAX) = (kind, bad.0) {
                 bad = (base + n, kind, z);

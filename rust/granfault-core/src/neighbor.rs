@@ -89,7 +89,12 @@ impl NeighborList {
         let nx = ((inp.lx / cell).floor() as usize).max(1);
         let ny = ((inp.ly / cell).floor() as usize).max(1);
         let (cx, cy) = (inp.lx / nx as f64, inp.ly / ny as f64);
-        let (zlo, zhi) = inp.pos.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.z), b.max(p.z)));
+        let (zlo, zhi) = inp
+            .pos
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.z), b.max(p.z))
+            });
         let nz = (((zhi - zlo) / cell).floor() as usize + 1).clamp(1, MAX_Z_CELLS);
         let cell_of = |p: &Vec3| -> u32 {
             let ix = ((p.x / cx) as usize).min(nx - 1);
@@ -162,7 +167,11 @@ impl NeighborList {
             for &cid in &neigh[..k] {
                 for &j in &sc.items[sc.cell_start[cid] as usize..sc.cell_start[cid + 1] as usize] {
                     let pj = inp.pos[j as usize];
-                    let d = Vec3::new(wrap_select(pi.x - pj.x, lx), wrap_select(pi.y - pj.y, ly), pi.z - pj.z);
+                    let d = Vec3::new(
+                        wrap_select(pi.x - pj.x, lx),
+                        wrap_select(pi.y - pj.y, ly),
+                        pi.z - pj.z,
+                    );
                     let cut = ri + inp.radius[j as usize] + skin;
                     let keep = (j as usize > i) & (d.length_squared() < cut * cut);
                     buf[m] = j;
@@ -186,7 +195,14 @@ impl NeighborList {
         }
         self.xi.clear();
         if inp.friction {
-            carry_history(start, nbr, &sc.old_start, &sc.old_nbr, &sc.old_xi, &mut self.xi);
+            carry_history(
+                start,
+                nbr,
+                &sc.old_start,
+                &sc.old_nbr,
+                &sc.old_xi,
+                &mut self.xi,
+            );
         }
         // reverse index (pairs where the sphere is j), in ascending pair id
         let rs = &mut self.rev_start;
@@ -223,8 +239,19 @@ impl NeighborList {
 
 /// The springs of the new rows (`start`, `nbr`) from the old ones: each new row merged with the
 /// old row of the same sphere (both sorted); new pairs get zero.
-fn carry_history(start: &[u32], nbr: &[u32], old_start: &[u32], old_nbr: &[u32], old_xi: &[Vec3], xi: &mut Vec<Vec3>) {
-    let old_rows = if old_xi.is_empty() { 0 } else { old_start.len().saturating_sub(1) };
+fn carry_history(
+    start: &[u32],
+    nbr: &[u32],
+    old_start: &[u32],
+    old_nbr: &[u32],
+    old_xi: &[Vec3],
+    xi: &mut Vec<Vec3>,
+) {
+    let old_rows = if old_xi.is_empty() {
+        0
+    } else {
+        old_start.len().saturating_sub(1)
+    };
     for i in 0..start.len() - 1 {
         let row = &nbr[start[i] as usize..start[i + 1] as usize];
         if i >= old_rows {
@@ -237,7 +264,11 @@ fn carry_history(start: &[u32], nbr: &[u32], old_start: &[u32], old_nbr: &[u32],
             while k < old.len() && old[k] < j {
                 k += 1;
             }
-            xi.push(if k < old.len() && old[k] == j { old_xi[a + k] } else { Vec3::ZERO });
+            xi.push(if k < old.len() && old[k] == j {
+                old_xi[a + k]
+            } else {
+                Vec3::ZERO
+            });
         }
     }
 }

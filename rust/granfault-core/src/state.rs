@@ -101,7 +101,10 @@ impl State {
     pub fn z_bounds(&self) -> (f64, f64) {
         let c = &self.config;
         match c.z_relative_to {
-            Some((a, b)) => (self.bodies[a].pos.z + c.z_min, self.bodies[b].pos.z + c.z_max),
+            Some((a, b)) => (
+                self.bodies[a].pos.z + c.z_min,
+                self.bodies[b].pos.z + c.z_max,
+            ),
             None => (c.z_min, c.z_max),
         }
     }

@@ -38,7 +38,13 @@ pub fn contact_scales(s: &State) -> Vec<ContactScale> {
     let law = LawKind::of(&s.config.grain_grain, &s.config.grain_body);
     let scale = |class, p: &ContactParams, meff: f64| {
         let sc = law.scales(p, meff);
-        ContactScale { class, meff, t_c: sc.t_c, t_0: sc.t_0, gamma_n: sc.gamma_n }
+        ContactScale {
+            class,
+            meff,
+            t_c: sc.t_c,
+            t_0: sc.t_0,
+            gamma_n: sc.gamma_n,
+        }
     };
     if s.n_grains >= 2 {
         out.push(scale("grain_grain", &s.config.grain_grain, 0.5 * m_min));

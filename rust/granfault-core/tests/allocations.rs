@@ -39,7 +39,10 @@ fn counted(e: &mut Engine, run: impl FnOnce(&mut Engine)) -> (usize, bool) {
     run(e);
     let calls = CALLS.load(Ordering::Relaxed) - c0;
     let no_checkpoint = (s0..e.state().step).all(|s| s % 1000 != 0);
-    (calls, e.neighbor_builds() == b0 && e.plans() == p0 && no_checkpoint)
+    (
+        calls,
+        e.neighbor_builds() == b0 && e.plans() == p0 && no_checkpoint,
+    )
 }
 
 /// At most this many allocations start a team (spawning its thread: 12–13 measured).
@@ -79,7 +82,10 @@ fn steps_between_list_builds_allocate_nothing() {
                 );
             }
             // the test must see quiet chunks (and, driven at v = 0.5, some rebuilds)
-            assert!(quiet >= 5 && busy >= 1, "{threads} threads: {quiet} quiet chunks, {busy} with a build or plan");
+            assert!(
+                quiet >= 5 && busy >= 1,
+                "{threads} threads: {quiet} quiet chunks, {busy} with a build or plan"
+            );
         }
     }
 }

@@ -109,17 +109,27 @@ fn how_the_steps_are_called_changes_no_bit() {
     // reports are kept only by a pass that does not drift, and must be those of the last step
     let mut s = slab(10.0, 6, 5);
     s.config.track_energy = true;
-    let names: Vec<String> = ["step", "ke_trans", "ke_rot", "energy", "contacts_gg"].map(String::from).to_vec();
+    let names: Vec<String> = ["step", "ke_trans", "ke_rot", "energy", "contacts_gg"]
+        .map(String::from)
+        .to_vec();
     for threads in [1, 2] {
         let mut one = engine(s.clone(), threads);
         one.steps(2100).unwrap();
         let mut pieces = engine(s.clone(), threads);
         let mut sampled = engine(s.clone(), threads);
-        sampled.set_recorder(Some(granfault_core::record::Recorder::new(7, &names, s.bodies.len()).unwrap()));
+        sampled.set_recorder(Some(
+            granfault_core::record::Recorder::new(7, &names, s.bodies.len()).unwrap(),
+        ));
         let mut reference = engine(s.clone(), threads);
-        reference.set_recorder(Some(granfault_core::record::Recorder::new(7, &names, s.bodies.len()).unwrap()));
+        reference.set_recorder(Some(
+            granfault_core::record::Recorder::new(7, &names, s.bodies.len()).unwrap(),
+        ));
         let mut done = 0;
-        for (k, n) in [1u64, 2, 3, 5, 8, 13, 21, 34, 55, 89].iter().cycle().enumerate() {
+        for (k, n) in [1u64, 2, 3, 5, 8, 13, 21, 34, 55, 89]
+            .iter()
+            .cycle()
+            .enumerate()
+        {
             let n = (*n).min(2100 - done);
             pieces.steps(n).unwrap();
             sampled.steps(n).unwrap();
@@ -132,16 +142,32 @@ fn how_the_steps_are_called_changes_no_bit() {
         for _ in 0..2100 {
             reference.steps(1).unwrap();
         }
-        assert!(one.neighbor_builds() > 1, "the test should cross list rebuilds");
+        assert!(
+            one.neighbor_builds() > 1,
+            "the test should cross list rebuilds"
+        );
         let base = one.export_state();
         let contact_bits = |e: &granfault_core::Engine| {
-            e.contacts().into_iter().map(|(i, j, d, f)| (i, j, d.to_bits(), f.to_array().map(f64::to_bits))).collect::<Vec<_>>()
+            e.contacts()
+                .into_iter()
+                .map(|(i, j, d, f)| (i, j, d.to_bits(), f.to_array().map(f64::to_bits)))
+                .collect::<Vec<_>>()
         };
         let contacts = contact_bits(&one);
         assert!(contacts.len() > 100);
-        for (name, e) in [("pieces", &pieces), ("sampled", &sampled), ("step by step", &reference)] {
-            assert!(same_bits(&base, &e.export_state()), "{name} on {threads} threads differs from one call");
-            assert!(contact_bits(e) == contacts, "{name}'s contacts on {threads} threads differ");
+        for (name, e) in [
+            ("pieces", &pieces),
+            ("sampled", &sampled),
+            ("step by step", &reference),
+        ] {
+            assert!(
+                same_bits(&base, &e.export_state()),
+                "{name} on {threads} threads differs from one call"
+            );
+            assert!(
+                contact_bits(e) == contacts,
+                "{name}'s contacts on {threads} threads differ"
+            );
         }
         // and they add up to the forces on the grains (gravity is off in the slab)
         let st = one.export_state();
@@ -151,7 +177,10 @@ fn how_the_steps_are_called_changes_no_bit() {
             sum[j as usize] -= f;
         }
         for (g, (got, want)) in sum.iter().zip(&st.force).take(st.n_grains).enumerate() {
-            assert!((*got - *want).length() <= 1e-12 * (1.0 + want.length()), "grain {g}: {got} against {want}");
+            assert!(
+                (*got - *want).length() <= 1e-12 * (1.0 + want.length()),
+                "grain {g}: {got} against {want}"
+            );
         }
         // the last step's statistics, recomputed from those contacts: counts, the largest
         // δ / min(d_i, d_j), and the sliding ones (|F_t| at the Coulomb cap μ|F_n|)
@@ -162,10 +191,18 @@ fn how_the_steps_are_called_changes_no_bit() {
             let (ri, rj) = (st.radius[i as usize], st.radius[j as usize]);
             largest = largest.max(d * (0.5 / ri).max(0.5 / rj));
             let (a, b) = (st.pos[i as usize], st.pos[j as usize]);
-            let d_ij = granfault_core::Vec3::new(min_image(a.x - b.x, st.config.lx), min_image(a.y - b.y, st.config.ly), a.z - b.z);
+            let d_ij = granfault_core::Vec3::new(
+                min_image(a.x - b.x, st.config.lx),
+                min_image(a.y - b.y, st.config.ly),
+                a.z - b.z,
+            );
             let n = d_ij.normalize();
             let (fn_, ft) = (f.dot(n), (f - n * f.dot(n)).length());
-            let mu = if j < ng { st.config.grain_grain.mu } else { st.config.grain_body.mu };
+            let mu = if j < ng {
+                st.config.grain_grain.mu
+            } else {
+                st.config.grain_body.mu
+            };
             sliding += (ft >= mu * fn_.abs() * (1.0 - 1e-9)) as u64;
             if j < ng {
                 gg += 1;
@@ -173,12 +210,34 @@ fn how_the_steps_are_called_changes_no_bit() {
                 gb += 1;
             }
         }
-        assert_eq!((stats.contacts_gg, stats.contacts_gb), (gg, gb), "contact counts on {threads} threads");
-        assert_eq!(stats.max_overlap.to_bits(), largest.to_bits(), "largest overlap on {threads} threads");
+        assert_eq!(
+            (stats.contacts_gg, stats.contacts_gb),
+            (gg, gb),
+            "contact counts on {threads} threads"
+        );
+        assert_eq!(
+            stats.max_overlap.to_bits(),
+            largest.to_bits(),
+            "largest overlap on {threads} threads"
+        );
         assert!(sliding > 0, "the test should have sliding contacts");
-        assert_eq!(stats.sliding, sliding, "sliding contacts on {threads} threads");
-        let cols = |e: &granfault_core::Engine| e.recorder().unwrap().columns.iter().map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>()).collect::<Vec<_>>();
-        assert_eq!(cols(&sampled), cols(&reference), "samples on {threads} threads");
+        assert_eq!(
+            stats.sliding, sliding,
+            "sliding contacts on {threads} threads"
+        );
+        let cols = |e: &granfault_core::Engine| {
+            e.recorder()
+                .unwrap()
+                .columns
+                .iter()
+                .map(|c| c.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            cols(&sampled),
+            cols(&reference),
+            "samples on {threads} threads"
+        );
         assert_eq!(reference.recorder().unwrap().columns[0].len(), 300);
     }
 }

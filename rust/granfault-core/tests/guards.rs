@@ -126,7 +126,12 @@ fn escaping_grain_is_caught() {
     s.vel[5].z = 10.0;
     let mut en = Engine::new(s.clone(), 1).unwrap();
     let detail = match en.steps(100).unwrap_err() {
-        Error::Unstable { kind, particle, detail, .. } => {
+        Error::Unstable {
+            kind,
+            particle,
+            detail,
+            ..
+        } => {
             assert_eq!(kind, Instability::Escaped);
             assert_eq!(particle, 5);
             detail
@@ -157,24 +162,39 @@ fn failure_after_many_short_calls_and_a_change_restores_the_last_good_step() {
         }
         // hurl the highest grain down: it crosses the slab before it hits the plate
         let st = en.state();
-        let top = (0..st.n_grains).max_by(|&i, &j| st.pos[i].z.total_cmp(&st.pos[j].z)).unwrap();
+        let top = (0..st.n_grains)
+            .max_by(|&i, &j| st.pos[i].z.total_cmp(&st.pos[j].z))
+            .unwrap();
         let mut v: Vec<Vec3> = st.vel[..st.n_grains].to_vec();
         v[top] = Vec3::new(0.0, 0.0, -8.0);
         en.set_grain_velocities(&v, None);
         en
     };
     let mut short = kicked();
-    let err = (0..400).find_map(|_| short.steps(1).err()).expect("the kick makes it fail");
-    let Error::Unstable { kind, step, .. } = err else { panic!("{err}") };
+    let err = (0..400)
+        .find_map(|_| short.steps(1).err())
+        .expect("the kick makes it fail");
+    let Error::Unstable { kind, step, .. } = err else {
+        panic!("{err}")
+    };
     assert_eq!(kind, Instability::Overlap);
-    assert!(step > 1201, "the failure comes some steps after the kick: {step}");
+    assert!(
+        step > 1201,
+        "the failure comes some steps after the kick: {step}"
+    );
     let mut long = kicked();
     assert!(long.steps(400).is_err());
     let mut truth = kicked();
     truth.steps(step - 1 - 1200).unwrap();
     let want = truth.export_state();
-    assert!(same_bits(&short.export_state(), &want), "short calls: not the last good step");
-    assert!(same_bits(&long.export_state(), &want), "one call: not the last good step");
+    assert!(
+        same_bits(&short.export_state(), &want),
+        "short calls: not the last good step"
+    );
+    assert!(
+        same_bits(&long.export_state(), &want),
+        "one call: not the last good step"
+    );
 }
 
 #[test]
@@ -183,11 +203,23 @@ fn a_refused_law_leaves_the_system_as_it_was() {
     e.steps(20).unwrap();
     let before = e.export_state();
     let vib = |frequency: f64| {
-        Dof::Prescribed(granfault_core::body::Motion { base: before.bodies[0].pos.z, velocity: 0.0, amplitude: 0.1, frequency, phase: 0.0 })
+        Dof::Prescribed(granfault_core::body::Motion {
+            base: before.bodies[0].pos.z,
+            velocity: 0.0,
+            amplitude: 0.1,
+            frequency,
+            phase: 0.0,
+        })
     };
     // rejected by the body check, then by the time-step check of the whole system
-    assert_eq!(param_name(e.set_body_law(0, 2, vib(-1.0)).unwrap_err()), "bodies[0].z");
-    assert_eq!(param_name(e.set_body_law(0, 2, vib(50.0)).unwrap_err()), "bodies[0].z.frequency");
+    assert_eq!(
+        param_name(e.set_body_law(0, 2, vib(-1.0)).unwrap_err()),
+        "bodies[0].z"
+    );
+    assert_eq!(
+        param_name(e.set_body_law(0, 2, vib(50.0)).unwrap_err()),
+        "bodies[0].z.frequency"
+    );
     assert!(same_bits(&before, &e.export_state()) && before.bodies == e.export_state().bodies);
     // and it runs on exactly as an untouched copy
     let mut twin = engine(before.clone(), 1);
@@ -200,7 +232,11 @@ fn a_refused_law_leaves_the_system_as_it_was() {
     // setting the fixed bottom plate free changes its contacts' effective masses: the engine
     // then runs as one built with that law
     let mut freed = engine(before.clone(), 1);
-    let free = Dof::Free(granfault_core::body::ForceLaw { constant: -1.0, spring: None, pulses: vec![] });
+    let free = Dof::Free(granfault_core::body::ForceLaw {
+        constant: -1.0,
+        spring: None,
+        pulses: vec![],
+    });
     assert!(!freed.state().bodies[0].movable());
     freed.set_body_law(0, 2, free.clone()).unwrap();
     let mut built_free = before.clone();
@@ -208,10 +244,16 @@ fn a_refused_law_leaves_the_system_as_it_was() {
     let mut built = engine(built_free, 1);
     freed.steps(200).unwrap();
     built.steps(200).unwrap();
-    assert!(same_bits(&freed.export_state(), &built.export_state()), "a freed body runs as one built free");
+    assert!(
+        same_bits(&freed.export_state(), &built.export_state()),
+        "a freed body runs as one built free"
+    );
     let mut untouched = engine(before.clone(), 1);
     untouched.steps(200).unwrap();
-    assert!(!same_bits(&freed.export_state(), &untouched.export_state()), "the test should see the freed plate move");
+    assert!(
+        !same_bits(&freed.export_state(), &untouched.export_state()),
+        "the test should see the freed plate move"
+    );
 }
 
 #[test]
@@ -222,11 +264,22 @@ fn a_failure_long_into_a_call_restores_exactly_the_last_good_step() {
     // last good step, which must be bit for bit the state a step-by-step run reaches
     let mut s = slab(10.0, 3, 9);
     s.config.max_overlap = 0.05;
-    s.bodies[0].dofs[2] = Dof::Prescribed(granfault_core::body::Motion { base: s.bodies[0].pos.z, velocity: 0.1, amplitude: 0.0, frequency: 0.0, phase: 0.0 });
+    s.bodies[0].dofs[2] = Dof::Prescribed(granfault_core::body::Motion {
+        base: s.bodies[0].pos.z,
+        velocity: 0.1,
+        amplitude: 0.0,
+        frequency: 0.0,
+        phase: 0.0,
+    });
     s.bodies[1].dofs[2] = Dof::Fixed;
     let mut en = Engine::new(s.clone(), 2).unwrap();
-    let Error::Unstable { restored_step, .. } = en.steps(20_000).unwrap_err() else { panic!("expected Unstable") };
-    assert!(restored_step > 2000, "the failure should come after checkpoints inside the call (step {restored_step})");
+    let Error::Unstable { restored_step, .. } = en.steps(20_000).unwrap_err() else {
+        panic!("expected Unstable")
+    };
+    assert!(
+        restored_step > 2000,
+        "the failure should come after checkpoints inside the call (step {restored_step})"
+    );
     let mut reference = Engine::new(s, 1).unwrap();
     for _ in 0..restored_step {
         reference.steps(1).unwrap();

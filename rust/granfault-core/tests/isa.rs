@@ -25,7 +25,13 @@ fn variants() -> Vec<(&'static str, State)> {
     frictionless.config.grain_grain.mu = 0.0;
     frictionless.config.grain_body.mu = 0.0;
     frictionless.omega.iter_mut().for_each(|w| *w = Vec3::ZERO);
-    vec![("monodisperse", s), ("polydisperse", poly), ("no rotation", norot), ("frictionless", frictionless), ("big grain", big_grain())]
+    vec![
+        ("monodisperse", s),
+        ("polydisperse", poly),
+        ("no rotation", norot),
+        ("frictionless", frictionless),
+        ("big grain", big_grain()),
+    ]
 }
 
 /// A grain of radius 5 in a shell of 300 small ones falling onto it: its row lists more pairs
@@ -45,7 +51,11 @@ fn big_grain() -> State {
         // a Fibonacci sphere of radius 5.55 (the small grains 0.5 apart from the big one)
         let z = 1.0 - 2.0 * (k as f64 + 0.5) / n as f64;
         let r = (1.0 - z * z).sqrt();
-        let u = Vec3::new(r * (golden * k as f64).cos(), r * (golden * k as f64).sin(), z);
+        let u = Vec3::new(
+            r * (golden * k as f64).cos(),
+            r * (golden * k as f64).sin(),
+            z,
+        );
         b.grain(c + u * 5.55, -u * 0.5, 0.5, 1.0);
     }
     let mut s = b.build().unwrap();
@@ -56,7 +66,13 @@ fn big_grain() -> State {
 /// The last step's statistics (contacts, sliding contacts, largest overlap and its pair), as bits.
 fn stats_bits(e: &granfault_core::Engine) -> (u64, u64, u64, u64, u32) {
     let s = e.stats();
-    (s.contacts_gg, s.contacts_gb, s.sliding, s.max_overlap.to_bits(), s.max_pair)
+    (
+        s.contacts_gg,
+        s.contacts_gb,
+        s.sliding,
+        s.max_overlap.to_bits(),
+        s.max_pair,
+    )
 }
 
 #[test]
@@ -72,15 +88,27 @@ fn every_instruction_set_gives_the_same_bits() {
             for threads in [1, 2] {
                 let mut e = engine(s.clone(), threads);
                 e.steps(2000).unwrap();
-                runs.push((want, threads, e.neighbor_builds(), e.export_state(), stats_bits(&e)));
+                runs.push((
+                    want,
+                    threads,
+                    e.neighbor_builds(),
+                    e.export_state(),
+                    stats_bits(&e),
+                ));
             }
         }
         assert!(runs.len() >= 2);
         assert!(runs[0].2 > 1, "{name}: the test should cross list rebuilds");
         let (_, _, _, base, base_stats) = &runs[0];
         for (isa, threads, _, st, stats) in &runs[1..] {
-            assert!(same_bits(base, st), "{name}: {isa:?} on {threads} threads differs from the baseline");
-            assert_eq!(base_stats, stats, "{name}: {isa:?} on {threads} threads: statistics of the last step");
+            assert!(
+                same_bits(base, st),
+                "{name}: {isa:?} on {threads} threads differs from the baseline"
+            );
+            assert_eq!(
+                base_stats, stats,
+                "{name}: {isa:?} on {threads} threads: statistics of the last step"
+            );
         }
     }
 }

@@ -19,7 +19,9 @@
 //! before it, in the same order; the unit test below compares them).
 
 use super::lanes::Lanes;
-use super::{contact_time, gamma_n, ContactConsts, ContactParams, Law, LawScales, PairGeom, PairOut};
+use super::{
+    contact_time, gamma_n, ContactConsts, ContactParams, Law, LawScales, PairGeom, PairOut,
+};
 use crate::math::Vec3;
 
 /// The Hooke–Silbert law as a [`Law`].
@@ -27,17 +29,33 @@ pub(crate) struct HookeSilbert;
 
 impl Law for HookeSilbert {
     #[inline(always)]
-    fn pair<const FRICTION: bool, const ENERGY: bool>(c: &ContactConsts, g: &PairGeom, xi: &mut Vec3, dt: f64) -> (PairOut, bool) {
+    fn pair<const FRICTION: bool, const ENERGY: bool>(
+        c: &ContactConsts,
+        g: &PairGeom,
+        xi: &mut Vec3,
+        dt: f64,
+    ) -> (PairOut, bool) {
         hooke_silbert::<FRICTION, ENERGY>(c, g, xi, dt)
     }
 
     #[inline(always)]
-    fn lanes<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64, width: usize) {
+    fn lanes<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(
+        c: &ContactConsts,
+        l: &mut Lanes,
+        dt: f64,
+        width: usize,
+    ) {
         law_lanes::<F, R, E, CAP_HERE>(c, l, dt, width)
     }
 
     /// ½ k_n δ² + ½ k_t |ξ|².
-    fn add_elastic_energy(mut acc: f64, c: &ContactConsts, delta: f64, xi: Vec3, friction: bool) -> f64 {
+    fn add_elastic_energy(
+        mut acc: f64,
+        c: &ContactConsts,
+        delta: f64,
+        xi: Vec3,
+        friction: bool,
+    ) -> f64 {
         acc += 0.5 * c.kn * delta * delta;
         if friction {
             acc += 0.5 * c.kt * xi.length_squared();
@@ -142,7 +160,12 @@ pub fn hooke_silbert<const FRICTION: bool, const ENERGY: bool>(
 /// the `sliding` flag of every lane. Term by term as the pass's pair geometry and
 /// [`hooke_silbert`] (the same expressions, so the same rounding).
 #[inline(always)]
-pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64, width: usize) {
+pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(
+    c: &ContactConsts,
+    l: &mut Lanes,
+    dt: f64,
+    width: usize,
+) {
     let n = super::lanes::whole_vectors(l.n, width);
     let (kn, kt, gamma_t, mu) = (c.kn, c.kt, c.gamma_t, c.mu);
     // every array cut to n first, so that the loop has no bounds checks and vectorises
@@ -170,7 +193,11 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
         let h = 0.5 * delta;
         let (spx, spy, spz) = if R {
             let (ai, aj) = (ri - h, rj - h);
-            (oix[k] * ai + ojx[k] * aj, oiy[k] * ai + ojy[k] * aj, oiz[k] * ai + ojz[k] * aj)
+            (
+                oix[k] * ai + ojx[k] * aj,
+                oiy[k] * ai + ojy[k] * aj,
+                oiz[k] * ai + ojz[k] * aj,
+            )
         } else {
             (0.0, 0.0, 0.0)
         };
@@ -192,8 +219,16 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
             continue;
         }
         // vt = (vr − n vn) − spin × n
-        let (cx, cy, cz) = (spy * nz - ny * spz, spz * nx - nz * spx, spx * ny - nx * spy);
-        let (vtx, vty, vtz) = ((wx - nx * vn_s) - cx, (wy - ny * vn_s) - cy, (wz - nz * vn_s) - cz);
+        let (cx, cy, cz) = (
+            spy * nz - ny * spz,
+            spz * nx - nz * spx,
+            spx * ny - nx * spy,
+        );
+        let (vtx, vty, vtz) = (
+            (wx - nx * vn_s) - cx,
+            (wy - ny * vn_s) - cy,
+            (wz - nz * vn_s) - cz,
+        );
         let (x0, y0, z0) = (sx[k], sy[k], sz[k]);
         let (mut qx, mut qy, mut qz) = (x0 + vtx * dt, y0 + vty * dt, z0 + vtz * dt);
         let sn = qx * nx + qy * ny + qz * nz;
@@ -201,7 +236,11 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
         qy -= ny * sn;
         qz -= nz * sn;
         let damp_t = meff[k] * gamma_t;
-        let (mut tx, mut ty, mut tz) = (-(qx * kt + vtx * damp_t), -(qy * kt + vty * damp_t), -(qz * kt + vtz * damp_t));
+        let (mut tx, mut ty, mut tz) = (
+            -(qx * kt + vtx * damp_t),
+            -(qy * kt + vty * damp_t),
+            -(qz * kt + vtz * damp_t),
+        );
         let cap = mu * fn_mag.abs();
         let ft2 = tx * tx + ty * ty + tz * tz;
         let sliding = ft2 > cap * cap;
@@ -216,21 +255,42 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
             let dvk = damp_t / kt;
             let (dvx, dvy, dvz) = (vtx * dvk, vty * dvk, vtz * dvk);
             let rescale = sliding && spring;
-            (qx, qy, qz) = if rescale { ((qx + dvx) * ratio - dvx, (qy + dvy) * ratio - dvy, (qz + dvz) * ratio - dvz) } else { (qx, qy, qz) };
-            (tx, ty, tz) = if rescale { (tx * ratio, ty * ratio, tz * ratio) } else { (tx, ty, tz) };
-            (tx, ty, tz) = if sliding && !spring { (0.0, 0.0, 0.0) } else { (tx, ty, tz) };
+            (qx, qy, qz) = if rescale {
+                (
+                    (qx + dvx) * ratio - dvx,
+                    (qy + dvy) * ratio - dvy,
+                    (qz + dvz) * ratio - dvz,
+                )
+            } else {
+                (qx, qy, qz)
+            };
+            (tx, ty, tz) = if rescale {
+                (tx * ratio, ty * ratio, tz * ratio)
+            } else {
+                (tx, ty, tz)
+            };
+            (tx, ty, tz) = if sliding && !spring {
+                (0.0, 0.0, 0.0)
+            } else {
+                (tx, ty, tz)
+            };
         }
         diss[k] = if E {
             let (ux, uy, uz) = (tx - x0 * kt, ty - y0 * kt, tz - z0 * kt);
             let work = -0.5 * (ux * vtx + uy * vty + uz * vtz) * dt;
-            diss_n + work - 0.5 * kt * ((qx * qx + qy * qy + qz * qz) - (x0 * x0 + y0 * y0 + z0 * z0))
+            diss_n + work
+                - 0.5 * kt * ((qx * qx + qy * qy + qz * qz) - (x0 * x0 + y0 * y0 + z0 * z0))
         } else {
             0.0
         };
         (sx[k], sy[k], sz[k]) = (qx, qy, qz);
         (fx[k], fy[k], fz[k]) = (fnx + tx, fny + ty, fnz + tz);
         // −n × F_t, and the torques with their lever arms R − δ/2 (as the pass's torque_on)
-        let arm = (-(ny * tz - ty * nz), -(nz * tx - tz * nx), -(nx * ty - tx * ny));
+        let arm = (
+            -(ny * tz - ty * nz),
+            -(nz * tx - tz * nx),
+            -(nx * ty - tx * ny),
+        );
         (ax[k], ay[k], az[k]) = arm;
         hd[k] = 0.5 * delta;
         let (li, lj) = (ri - hd[k], rj - hd[k]);
@@ -247,7 +307,9 @@ mod tests {
 
     /// A small deterministic generator (no dependency).
     fn uniform(state: &mut u64) -> f64 {
-        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (*state >> 11) as f64 / (1u64 << 53) as f64
     }
 
@@ -275,7 +337,10 @@ mod tests {
     /// Lanes against the scalar geometry + law, bit for bit, for one variant; returns how many
     /// lanes slide.
     fn compare<const F: bool, const R: bool, const E: bool, const C: bool>(seed: u64) -> usize {
-        let c = ContactConsts::from(&ContactParams { gamma_t: 0.7, ..Default::default() });
+        let c = ContactConsts::from(&ContactParams {
+            gamma_t: 0.7,
+            ..Default::default()
+        });
         let dt = 1e-3;
         let mut l = random_lanes(seed);
         let inputs: Vec<_> = (0..CAP)
@@ -291,14 +356,19 @@ mod tests {
                     n: d * (1.0 / r),
                     delta,
                     vr: Vec3::new(l.vx[k], l.vy[k], l.vz[k]),
-                    spin: if R { oi * (l.ri[k] - h) + oj * (l.rj[k] - h) } else { Vec3::ZERO },
+                    spin: if R {
+                        oi * (l.ri[k] - h) + oj * (l.rj[k] - h)
+                    } else {
+                        Vec3::ZERO
+                    },
                     meff: l.meff[k],
                 };
                 (g, Vec3::new(l.sx[k], l.sy[k], l.sz[k]))
             })
             .collect();
         law_lanes::<F, R, E, C>(&c, &mut l, dt, 4);
-        let same = |a: Vec3, b: Vec3| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits);
+        let same =
+            |a: Vec3, b: Vec3| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits);
         let mut sliding = 0;
         for (k, (g, xi0)) in inputs.into_iter().enumerate() {
             let mut xi = xi0;
@@ -306,21 +376,45 @@ mod tests {
             assert_eq!(slides, l.sliding[k] > 0.5, "lane {k}");
             // the overlap statistic (what the force pass reports, of every lane: δ · max(0.5/R_i, 0.5/R_j))
             let (ri, rj) = (l.ri[k], l.rj[k]);
-            assert_eq!((g.delta * (0.5 / ri).max(0.5 / rj)).to_bits(), l.ov[k].to_bits(), "lane {k} overlap statistic");
+            assert_eq!(
+                (g.delta * (0.5 / ri).max(0.5 / rj)).to_bits(),
+                l.ov[k].to_bits(),
+                "lane {k} overlap statistic"
+            );
             sliding += slides as usize;
             if slides && !C {
                 continue; // left to the scalar law
             }
             let lo = l.out(k);
-            assert!(same(o.force, lo.force), "lane {k} force {:?} {:?}", o.force, lo.force);
+            assert!(
+                same(o.force, lo.force),
+                "lane {k} force {:?} {:?}",
+                o.force,
+                lo.force
+            );
             assert!(same(o.torque_arm, lo.torque_arm), "lane {k} torque arm");
             assert_eq!(o.half_delta.to_bits(), lo.half_delta.to_bits(), "lane {k}");
             assert_eq!(o.dissipated.to_bits(), lo.dissipated.to_bits(), "lane {k}");
             // the torques as the force pass computes them from the output, and the new spring
             if F {
-                assert!(same(o.torque_arm * (ri - o.half_delta), Vec3::new(l.tix[k], l.tiy[k], l.tiz[k])), "lane {k} torque on i");
-                assert!(same(o.torque_arm * (rj - o.half_delta), Vec3::new(l.tjx[k], l.tjy[k], l.tjz[k])), "lane {k} torque on j");
-                assert!(same(xi, Vec3::new(l.sx[k], l.sy[k], l.sz[k])), "lane {k} spring");
+                assert!(
+                    same(
+                        o.torque_arm * (ri - o.half_delta),
+                        Vec3::new(l.tix[k], l.tiy[k], l.tiz[k])
+                    ),
+                    "lane {k} torque on i"
+                );
+                assert!(
+                    same(
+                        o.torque_arm * (rj - o.half_delta),
+                        Vec3::new(l.tjx[k], l.tjy[k], l.tjz[k])
+                    ),
+                    "lane {k} torque on j"
+                );
+                assert!(
+                    same(xi, Vec3::new(l.sx[k], l.sy[k], l.sz[k])),
+                    "lane {k} spring"
+                );
             }
         }
         sliding
@@ -330,12 +424,19 @@ mod tests {
     fn lanes_give_the_bits_of_the_scalar_law() {
         for seed in [5, 6, 7] {
             let sliding = compare::<true, true, true, true>(seed);
-            assert!(sliding > 0 && sliding < CAP, "both kinds of lanes should be tested ({sliding} slide)");
+            assert!(
+                sliding > 0 && sliding < CAP,
+                "both kinds of lanes should be tested ({sliding} slide)"
+            );
             compare::<true, true, true, false>(seed);
             compare::<true, true, false, true>(seed);
             compare::<true, false, true, true>(seed);
             compare::<true, false, false, false>(seed);
-            assert_eq!(compare::<false, false, true, true>(seed), 0, "no friction, no sliding");
+            assert_eq!(
+                compare::<false, false, true, true>(seed),
+                0,
+                "no friction, no sliding"
+            );
             compare::<false, false, false, false>(seed);
         }
     }

@@ -15,7 +15,10 @@ pub(crate) const LANES: usize = 32;
 /// than 64 on 1 thread, 10 % on 2; 128 no faster); a foreign block stops once [`LANES`] are
 /// filled, taking a row only if its foreign pairs fit in what is left.
 pub(crate) const CAP: usize = 96;
-const _: () = assert!(CAP.is_multiple_of(8), "the law's loop runs over whole groups of 8 lanes");
+const _: () = assert!(
+    CAP.is_multiple_of(8),
+    "the law's loop runs over whole groups of 8 lanes"
+);
 
 /// Inputs and outputs of up to [`CAP`] touching pairs (pair order), and the rows they came from.
 #[derive(Debug)]
@@ -77,7 +80,10 @@ pub(crate) struct Lanes {
 impl Lanes {
     /// How many of the lanes slide.
     pub(crate) fn n_sliding(&self) -> usize {
-        self.sliding[..self.n.min(CAP)].iter().filter(|&&x| x > 0.5).count()
+        self.sliding[..self.n.min(CAP)]
+            .iter()
+            .filter(|&&x| x > 0.5)
+            .count()
     }
 
     /// Lane k's output as the scalar law gives it.

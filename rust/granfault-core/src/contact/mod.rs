@@ -187,18 +187,29 @@ pub struct PairGeom {
 pub(crate) trait Law {
     /// The law's scalar form: see [`hooke_silbert`] for the contract (`xi` is the tangential
     /// spring, updated in place; returns the pair's output and whether it slides).
-    fn pair<const FRICTION: bool, const ENERGY: bool>(c: &ContactConsts, g: &PairGeom, xi: &mut Vec3, dt: f64) -> (PairOut, bool);
+    fn pair<const FRICTION: bool, const ENERGY: bool>(
+        c: &ContactConsts,
+        g: &PairGeom,
+        xi: &mut Vec3,
+        dt: f64,
+    ) -> (PairOut, bool);
 
     /// The law's lane form on lanes `0..n` of `l`, `n` a whole number of vectors of `width`
     /// lanes (the outputs, the new springs and the `sliding` flags; the overlap statistic
     /// `ov`). `CAP_HERE`: apply the Coulomb cap in the lanes too, else sliding lanes are only
     /// flagged (the force pass redoes them with [`Law::pair`]).
-    fn lanes<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64, width: usize);
+    fn lanes<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(
+        c: &ContactConsts,
+        l: &mut Lanes,
+        dt: f64,
+        width: usize,
+    );
 
     /// `acc` plus the elastic energy stored in a touching pair with overlap `delta` and
     /// tangential spring `xi` (`friction`: the spring exists), its terms added to `acc` one by
     /// one (the energy books sum them in pair order).
-    fn add_elastic_energy(acc: f64, c: &ContactConsts, delta: f64, xi: Vec3, friction: bool) -> f64;
+    fn add_elastic_energy(acc: f64, c: &ContactConsts, delta: f64, xi: Vec3, friction: bool)
+        -> f64;
 
     /// Contact duration t_c of a binary collision with effective mass `meff`, the half-period
     /// of its undamped spring (the stability scale of the time step) and its γ_n (per unit
@@ -242,7 +253,14 @@ impl LawKind {
     }
 
     /// [`Law::add_elastic_energy`] of this law.
-    pub fn add_elastic_energy(self, acc: f64, c: &ContactConsts, delta: f64, xi: Vec3, friction: bool) -> f64 {
+    pub fn add_elastic_energy(
+        self,
+        acc: f64,
+        c: &ContactConsts,
+        delta: f64,
+        xi: Vec3,
+        friction: bool,
+    ) -> f64 {
         with_law!(self, L => L::add_elastic_energy(acc, c, delta, xi, friction))
     }
 }

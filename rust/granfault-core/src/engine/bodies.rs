@@ -15,7 +15,10 @@ impl Engine {
     pub fn set_body_velocity(&mut self, b: usize, vel: Vec3) -> Result<()> {
         self.checkpoint = None;
         let n = self.state.bodies.len();
-        let body = self.state.bodies.get_mut(b).ok_or_else(|| crate::error::invalid("body", format!("no body {b} ({n} bodies)")))?;
+        let body =
+            self.state.bodies.get_mut(b).ok_or_else(|| {
+                crate::error::invalid("body", format!("no body {b} ({n} bodies)"))
+            })?;
         if !vel.is_finite() {
             return Err(crate::error::invalid("vel", "must be finite"));
         }
@@ -63,7 +66,8 @@ impl Engine {
         }
         if moves != was_movable {
             let body = &self.state.bodies[b];
-            self.work.inv_mass_contact[body.first..body.first + body.count()].fill(body.inv_contact_mass());
+            self.work.inv_mass_contact[body.first..body.first + body.count()]
+                .fill(body.inv_contact_mass());
             self.work.uniform = self.uniform_tables();
         }
         Ok(())
@@ -71,10 +75,17 @@ impl Engine {
 
     /// The law of one degree of freedom (`axis` 0–2 for x, y, z, 3 for the rotation).
     fn body_law(&self, b: usize, axis: usize) -> Result<&Dof> {
-        let body = self.state.bodies.get(b).filter(|_| axis <= 3).ok_or_else(|| {
-            crate::error::invalid("body", format!("no body {b} or axis {axis}"))
-        })?;
-        Ok(if axis < 3 { &body.dofs[axis] } else { &body.rot })
+        let body = self
+            .state
+            .bodies
+            .get(b)
+            .filter(|_| axis <= 3)
+            .ok_or_else(|| crate::error::invalid("body", format!("no body {b} or axis {axis}")))?;
+        Ok(if axis < 3 {
+            &body.dofs[axis]
+        } else {
+            &body.rot
+        })
     }
 
     /// Change the drive velocity (length/time) of the spring on a free degree of freedom from
@@ -84,11 +95,15 @@ impl Engine {
         let t = self.state.time;
         let mut law = self.body_law(b, axis)?.clone();
         let spring = match &mut law {
-            Dof::Free(ForceLaw { spring: Some(s), .. }) => s,
+            Dof::Free(ForceLaw {
+                spring: Some(s), ..
+            }) => s,
             _ => {
                 return Err(crate::error::invalid(
                     "velocity",
-                    format!("body {b} axis {axis} has no drive spring: its law is not free with a spring"),
+                    format!(
+                    "body {b} axis {axis} has no drive spring: its law is not free with a spring"
+                ),
                 ))
             }
         };
@@ -194,7 +209,8 @@ impl Engine {
                 .filter(|(_, b)| !(b.immobile() && fresh))
                 .flat_map(|(bi, b)| {
                     let n = b.offsets.len();
-                    (0..parts).map(move |k| (bi, b.first + n * k / parts, b.first + n * (k + 1) / parts))
+                    (0..parts)
+                        .map(move |k| (bi, b.first + n * k / parts, b.first + n * (k + 1) / parts))
                 })
                 .filter(|p| p.2 > p.1),
         );
@@ -203,9 +219,27 @@ impl Engine {
         let mut xs = split_at_offsets(&mut s.pos[..], cuts());
         let mut vs = split_at_offsets(&mut s.vel[..], cuts());
         let mut os = split_at_offsets(&mut s.omega[..], cuts());
-        let jobs = pieces.iter().map(|&(bi, first, _)| PlaceJob { body: &bodies[bi], first, x: xs.next().expect("piece"), v: vs.next().expect("piece"), o: os.next().expect("piece") });
+        let jobs = pieces.iter().map(|&(bi, first, _)| PlaceJob {
+            body: &bodies[bi],
+            first,
+            x: xs.next().expect("piece"),
+            v: vs.next().expect("piece"),
+            o: os.next().expect("piece"),
+        });
         let ref_pos = fresh.then_some(&refp[..]);
-        exec.fold(jobs, |job| crate::simd::dispatch(Placement { job, lx, ly, ref_pos }), 0.0, f64::max)
+        exec.fold(
+            jobs,
+            |job| {
+                crate::simd::dispatch(Placement {
+                    job,
+                    lx,
+                    ly,
+                    ref_pos,
+                })
+            },
+            0.0,
+            f64::max,
+        )
     }
 
     /// Velocities of the spheres of moving bodies after the final kick.

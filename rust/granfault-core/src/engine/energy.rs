@@ -132,8 +132,15 @@ impl Engine {
                 self.state.radius[i] + self.state.radius[j] - self.separation(i, j).length();
             if delta > 0.0 {
                 let c = if j < ng { &self.work.gg } else { &self.work.gb };
-                let xi = if self.work.friction { nl.xi[p] } else { Vec3::ZERO };
-                e = self.work.law.add_elastic_energy(e, c, delta, xi, self.work.friction);
+                let xi = if self.work.friction {
+                    nl.xi[p]
+                } else {
+                    Vec3::ZERO
+                };
+                e = self
+                    .work
+                    .law
+                    .add_elastic_energy(e, c, delta, xi, self.work.friction);
             }
         }
         e
@@ -165,7 +172,9 @@ pub(super) struct EnergyMemo {
 
 impl EnergyMemo {
     pub(super) fn kinetic_t(&mut self, e: &Engine) -> f64 {
-        *self.kinetic_t.get_or_insert_with(|| e.kinetic_translational())
+        *self
+            .kinetic_t
+            .get_or_insert_with(|| e.kinetic_translational())
     }
     pub(super) fn kinetic_r(&mut self, e: &Engine) -> f64 {
         *self.kinetic_r.get_or_insert_with(|| e.kinetic_rotational())

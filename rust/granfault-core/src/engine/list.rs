@@ -68,7 +68,10 @@ impl Engine {
         // so that the split settles instead of swinging: a range's cost per pair is not uniform.
         let f = &mut self.work.forces;
         f.row_cost.resize(ng, 1.0);
-        if f.ranges.len() > 1 && f.range_seconds.len() == f.ranges.len() && f.range_seconds.iter().all(|&t| t > 0.0) {
+        if f.ranges.len() > 1
+            && f.range_seconds.len() == f.ranges.len()
+            && f.range_seconds.iter().all(|&t| t > 0.0)
+        {
             let mean = f.range_seconds.iter().sum::<f64>() / f.range_seconds.len() as f64;
             for (&(a, b), &t) in f.ranges.iter().zip(&f.range_seconds) {
                 let step = (t / mean).sqrt();

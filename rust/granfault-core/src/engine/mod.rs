@@ -40,8 +40,8 @@ use crate::kick_drift::{Bad, NO_BAD};
 use crate::math::{min_image, Vec3};
 use crate::neighbor::NeighborList;
 use crate::parallel::Exec;
-use crate::pass::{ForceBuffers, UniformMasses};
 pub use crate::pass::StepStats;
+use crate::pass::{ForceBuffers, UniformMasses};
 use crate::record::Recorder;
 use crate::state::{ContactRecord, State};
 use crate::validate::validate_state;
@@ -113,7 +113,10 @@ const MAX_THREADS: usize = 256;
 
 fn check_threads(threads: usize) -> Result<usize> {
     if threads > MAX_THREADS {
-        return Err(crate::error::invalid("threads", format!("{threads} is more than {MAX_THREADS}; use at most the cores you have")));
+        return Err(crate::error::invalid(
+            "threads",
+            format!("{threads} is more than {MAX_THREADS}; use at most the cores you have"),
+        ));
     }
     Ok(threads.max(1))
 }
@@ -174,7 +177,11 @@ impl Engine {
             rotation,
             forces: ForceBuffers::default(),
             uniform: None,
-            uniform_radius: state.radius.first().copied().filter(|&r| state.radius.iter().all(|&x| x.to_bits() == r.to_bits())),
+            uniform_radius: state
+                .radius
+                .first()
+                .copied()
+                .filter(|&r| state.radius.iter().all(|&x| x.to_bits() == r.to_bits())),
             stats: StepStats::empty(),
             bad_grain: NO_BAD,
             threads,
@@ -248,7 +255,10 @@ impl Engine {
         let inv = w.inv_mass[0];
         let pair = |inv_j: f64| 1.0 / (inv + inv_j);
         let gg = pair(inv);
-        let gb = w.inv_mass_contact[ng..].iter().map(|&ij| pair(ij)).collect();
+        let gb = w.inv_mass_contact[ng..]
+            .iter()
+            .map(|&ij| pair(ij))
+            .collect();
         Some((gg, gb))
     }
 
@@ -381,8 +391,14 @@ impl Engine {
                 let d = self.separation(i, j);
                 let rs = s.radius[i] + s.radius[j];
                 // the force pass's own test: touching when |d|² < (R_i + R_j)²
-                (d.length_squared() < rs * rs)
-                    .then(|| (i as u32, j as u32, rs - d.length(), self.work.forces.pair_force[p]))
+                (d.length_squared() < rs * rs).then(|| {
+                    (
+                        i as u32,
+                        j as u32,
+                        rs - d.length(),
+                        self.work.forces.pair_force[p],
+                    )
+                })
             })
             .collect()
     }

@@ -15,7 +15,9 @@ impl Engine {
     /// Whether a checkpoint is taken before step `step` (none yet, or the last one is
     /// [`CHECKPOINT_EVERY`] steps old).
     pub(super) fn checkpoint_due(&self, step: u64) -> bool {
-        self.checkpoint.as_ref().is_none_or(|c| step - c.step >= CHECKPOINT_EVERY)
+        self.checkpoint
+            .as_ref()
+            .is_none_or(|c| step - c.step >= CHECKPOINT_EVERY)
     }
 
     /// Restore the checkpoint and replay the `good` steps that succeeded since it (without

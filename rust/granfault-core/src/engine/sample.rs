@@ -48,7 +48,11 @@ impl Engine {
         }
         // the energies share their terms: each O(N) sum once per sample
         let mut memo = EnergyMemo::default();
-        let values: Vec<f64> = rec.quantities.iter().map(|&q| self.quantity(q, &mut memo)).collect();
+        let values: Vec<f64> = rec
+            .quantities
+            .iter()
+            .map(|&q| self.quantity(q, &mut memo))
+            .collect();
         let rec = self.recorder.as_mut().expect("recorder");
         for (c, v) in rec.columns.iter_mut().zip(values) {
             c.push(v);

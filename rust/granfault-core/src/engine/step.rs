@@ -32,12 +32,18 @@ impl Engine {
             return self.run_steps(n, Exec::Serial);
         }
         // the rest of a fallback on this thread, then the team
-        let alone = self.work.serial_until.saturating_sub(self.state.step).min(n);
+        let alone = self
+            .work
+            .serial_until
+            .saturating_sub(self.state.step)
+            .min(n);
         self.run_steps(alone, Exec::Serial)?;
         if alone == n {
             return Ok(());
         }
-        with_team(self.work.threads, |team| self.run_steps(n - alone, Exec::Team(team)))
+        with_team(self.work.threads, |team| {
+            self.run_steps(n - alone, Exec::Team(team))
+        })
     }
 
     /// Like [`Engine::steps`] but on the calling thread alone, whatever `threads` says (used
@@ -60,12 +66,18 @@ impl Engine {
             // the next step's drift goes into this pass unless the state between them is read
             // (by a recorder sample, a checkpoint, or the caller after the last step)
             let after = before + 1;
-            let sampled = self.recorder.as_ref().is_some_and(|r| after.is_multiple_of(r.interval));
+            let sampled = self
+                .recorder
+                .as_ref()
+                .is_some_and(|r| after.is_multiple_of(r.interval));
             let fuse = k + 1 < n && !sampled && !self.checkpoint_due(after);
             match self.step_once(exec, drifted, fuse) {
                 Ok(d2) => drifted = d2,
                 Err(e) => {
-                    let cp = self.checkpoint.take().expect("a checkpoint precedes every step");
+                    let cp = self
+                        .checkpoint
+                        .take()
+                        .expect("a checkpoint precedes every step");
                     let good = before - cp.step;
                     return Err(self.recover(cp, good, e));
                 }
@@ -86,8 +98,17 @@ impl Engine {
     /// and drift (with their largest squared displacement); `fuse`: this pass gives them the
     /// next step's and returns their displacement (the state is then mid-step until the next
     /// call).
-    pub(super) fn step_once(&mut self, exec: Exec, drifted: Option<f64>, fuse: bool) -> Result<Option<f64>> {
-        let switches = (self.work.friction, self.work.rotation, self.state.config.track_energy);
+    pub(super) fn step_once(
+        &mut self,
+        exec: Exec,
+        drifted: Option<f64>,
+        fuse: bool,
+    ) -> Result<Option<f64>> {
+        let switches = (
+            self.work.friction,
+            self.work.rotation,
+            self.state.config.track_energy,
+        );
         with_law!(self.work.law, L => match switches {
             (false, _, false) => self.step_generic::<L, false, false, false>(exec, drifted, fuse),
             (false, _, true) => self.step_generic::<L, false, false, true>(exec, drifted, fuse),
@@ -98,7 +119,12 @@ impl Engine {
         })
     }
 
-    fn step_generic<L: Law, const F: bool, const R: bool, const E: bool>(&mut self, exec: Exec, drifted: Option<f64>, fuse: bool) -> Result<Option<f64>> {
+    fn step_generic<L: Law, const F: bool, const R: bool, const E: bool>(
+        &mut self,
+        exec: Exec,
+        drifted: Option<f64>,
+        fuse: bool,
+    ) -> Result<Option<f64>> {
         let dt = self.state.config.dt;
         let h = 0.5 * dt;
         // kick + drift + wrap of the grains, and their largest displacement since the last list
@@ -131,7 +157,6 @@ impl Engine {
         self.guard().map(|()| fuse.then_some(next_disp2))
     }
 
-
     /// The grains' first half kick, drift and wrap (the kick–drift stage, each thread the grains
     /// of its force-pass range: they stay in its cache); returns their largest squared
     /// displacement since the last list build.
@@ -139,7 +164,14 @@ impl Engine {
         let ng = self.state.n_grains;
         let s = &mut self.state;
         let w = &self.work;
-        let k = DriftConsts::new(&s.config, &w.inv_mass, &w.inv_inertia, &w.nl.ref_pos, s.pos.len(), None);
+        let k = DriftConsts::new(
+            &s.config,
+            &w.inv_mass,
+            &w.inv_inertia,
+            &w.nl.ref_pos,
+            s.pos.len(),
+            None,
+        );
         // the force pass's row ranges: each thread drifts the grains it will sum (in cache)
         let whole = [(0, ng)];
         let cuts: &[(usize, usize)] = match exec {
@@ -161,7 +193,12 @@ impl Engine {
             o: os.next().expect("range"),
             img: is.next().expect("range"),
         });
-        exec.fold(jobs, |job| crate::simd::drift::<R>(&k, job).0, 0.0, f64::max)
+        exec.fold(
+            jobs,
+            |job| crate::simd::drift::<R>(&k, job).0,
+            0.0,
+            f64::max,
+        )
     }
 
     /// Evaluate forces and torques at the current positions (updates the tangential history).
@@ -185,7 +222,12 @@ impl Engine {
     /// the next step's first half kick and drift, returning the grains' largest squared
     /// displacement since the last list build (fewer parallel sections per step: what limits
     /// scaling on small systems is synchronisation).
-    fn forces_generic<L: Law, const F: bool, const R: bool, const E: bool>(&mut self, kick: Option<f64>, drift: bool, exec: Exec) -> f64 {
+    fn forces_generic<L: Law, const F: bool, const R: bool, const E: bool>(
+        &mut self,
+        kick: Option<f64>,
+        drift: bool,
+        exec: Exec,
+    ) -> f64 {
         let w = &mut self.work;
         let s = &mut self.state;
         // the fused drift reads the list's reference positions while the pass holds the list
@@ -207,7 +249,16 @@ impl Engine {
             inv_mass: &w.inv_mass,
             inv_inertia: &w.inv_inertia,
             kick,
-            drift: (drift && kick.is_some()).then(|| DriftConsts::new(&s.config, &w.inv_mass, &w.inv_inertia, &ref_pos, s.pos.len(), Some(z_bounds))),
+            drift: (drift && kick.is_some()).then(|| {
+                DriftConsts::new(
+                    &s.config,
+                    &w.inv_mass,
+                    &w.inv_inertia,
+                    &ref_pos,
+                    s.pos.len(),
+                    Some(z_bounds),
+                )
+            }),
             z_bounds,
             gravity: s.config.gravity,
         };

@@ -41,15 +41,32 @@ impl Exec<'_> {
 }
 
 /// The pieces [a, b) of `v` for ascending, non-overlapping `cuts`, as disjoint mutable slices.
-pub(crate) fn split_at_offsets<T, I: Iterator<Item = (usize, usize)>>(v: &mut [T], cuts: I) -> Pieces<'_, T, I> {
-    Pieces { rest: v, pos: 0, cuts, used: true }
+pub(crate) fn split_at_offsets<T, I: Iterator<Item = (usize, usize)>>(
+    v: &mut [T],
+    cuts: I,
+) -> Pieces<'_, T, I> {
+    Pieces {
+        rest: v,
+        pos: 0,
+        cuts,
+        used: true,
+    }
 }
 
 /// The pieces of `v` for `cuts` when `used`, else as many empty pieces (the spring list of a
 /// frictionless system, the drift buffer of a pass that does not drift, the pair forces of
 /// one that does).
-pub(crate) fn pieces_if<I: Iterator<Item = (usize, usize)>>(used: bool, v: &mut [Vec3], cuts: I) -> Pieces<'_, Vec3, I> {
-    Pieces { rest: v, pos: 0, cuts, used }
+pub(crate) fn pieces_if<I: Iterator<Item = (usize, usize)>>(
+    used: bool,
+    v: &mut [Vec3],
+    cuts: I,
+) -> Pieces<'_, Vec3, I> {
+    Pieces {
+        rest: v,
+        pos: 0,
+        cuts,
+        used,
+    }
 }
 
 /// The disjoint pieces `v[a..b]` for cuts (a, b) in increasing order, one at a time (no

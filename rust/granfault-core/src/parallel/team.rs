@@ -110,25 +110,44 @@ pub(crate) fn with_team<R>(threads: usize, body: impl FnOnce(&Team) -> R) -> R {
             let handle = scope.spawn(move || {
                 let mut seen = 0;
                 loop {
-                    wait_until(|| sh.epoch.load(Ordering::SeqCst) != seen || sh.stop.load(Ordering::SeqCst), &sh.worker_parked[tid]);
+                    wait_until(
+                        || {
+                            sh.epoch.load(Ordering::SeqCst) != seen
+                                || sh.stop.load(Ordering::SeqCst)
+                        },
+                        &sh.worker_parked[tid],
+                    );
                     if sh.stop.load(Ordering::Acquire) {
                         break;
                     }
                     seen = sh.epoch.load(Ordering::Acquire);
                     let job = sh.job.lock().expect("team job").expect("a job is posted");
                     let start = Instant::now();
-                    if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(tid))).is_err() {
+                    if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(tid))).is_err()
+                    {
                         sh.panicked.store(true, Ordering::Release);
                     }
-                    sh.worker_nanos.fetch_max(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
-                    if sh.done.fetch_add(1, Ordering::SeqCst) + 1 == threads - 1 && sh.main_parked.load(Ordering::SeqCst) {
+                    sh.worker_nanos
+                        .fetch_max(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+                    if sh.done.fetch_add(1, Ordering::SeqCst) + 1 == threads - 1
+                        && sh.main_parked.load(Ordering::SeqCst)
+                    {
                         sh.main.unpark();
                     }
                 }
             });
-            shared.workers.lock().expect("team threads").push(handle.thread().clone());
+            shared
+                .workers
+                .lock()
+                .expect("team threads")
+                .push(handle.thread().clone());
         }
-        let team = Team { shared: &shared, threads, section_nanos: AtomicU64::new(0), late_nanos: AtomicU64::new(0) };
+        let team = Team {
+            shared: &shared,
+            threads,
+            section_nanos: AtomicU64::new(0),
+            late_nanos: AtomicU64::new(0),
+        };
         // stop the workers also when `body` panics (the scope would wait for them forever)
         struct StopOnDrop<'a>(&'a Shared);
         impl Drop for StopOnDrop<'_> {
@@ -153,7 +172,10 @@ impl Team<'_> {
     /// The sections' wall time since the last call and the part of it lost waiting for
     /// threads that were not running, in ns (see [`Team::late_nanos`]).
     pub(crate) fn take_lost(&self) -> (u64, u64) {
-        (self.section_nanos.swap(0, Ordering::Relaxed), self.late_nanos.swap(0, Ordering::Relaxed))
+        (
+            self.section_nanos.swap(0, Ordering::Relaxed),
+            self.late_nanos.swap(0, Ordering::Relaxed),
+        )
     }
 
     /// Call `job(tid)` on every thread of the team (tid 0 here) and wait for all of them.
@@ -180,18 +202,30 @@ impl Team<'_> {
         let start = Instant::now();
         let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(0)));
         let worked = start.elapsed();
-        wait_until(|| sh.done.load(Ordering::SeqCst) == self.threads - 1, &sh.main_parked);
+        wait_until(
+            || sh.done.load(Ordering::SeqCst) == self.threads - 1,
+            &sh.main_parked,
+        );
         // the wait beyond what the slowest worker's own share took (its job's wall time: a
         // larger share is imbalance, not lateness)
         let section = start.elapsed();
-        let late = lost(section, worked, Duration::from_nanos(sh.worker_nanos.load(Ordering::Relaxed)));
-        self.section_nanos.fetch_add(section.as_nanos() as u64, Ordering::Relaxed);
-        self.late_nanos.fetch_add(late.as_nanos() as u64, Ordering::Relaxed);
+        let late = lost(
+            section,
+            worked,
+            Duration::from_nanos(sh.worker_nanos.load(Ordering::Relaxed)),
+        );
+        self.section_nanos
+            .fetch_add(section.as_nanos() as u64, Ordering::Relaxed);
+        self.late_nanos
+            .fetch_add(late.as_nanos() as u64, Ordering::Relaxed);
         *sh.job.lock().expect("team job") = None;
         if let Err(e) = mine {
             std::panic::resume_unwind(e);
         }
-        assert!(!sh.panicked.load(Ordering::Acquire), "a team thread panicked");
+        assert!(
+            !sh.panicked.load(Ordering::Acquire),
+            "a team thread panicked"
+        );
     }
 
     /// `f` over the jobs, thread `tid` taking jobs tid, tid + threads, ...; the results folded
@@ -210,7 +244,8 @@ impl Team<'_> {
         }
         let mut jobs = jobs.map(|j| Mutex::new(Some(j)));
         if n <= INLINE {
-            let slots: [Mutex<Option<J>>; INLINE] = std::array::from_fn(|_| jobs.next().unwrap_or_else(|| Mutex::new(None)));
+            let slots: [Mutex<Option<J>>; INLINE] =
+                std::array::from_fn(|_| jobs.next().unwrap_or_else(|| Mutex::new(None)));
             let out: [Mutex<Option<R>>; INLINE] = std::array::from_fn(|_| Mutex::new(None));
             self.run_slots(&slots[..n], &out[..n], &f);
             in_order(out.into_iter().take(n)).fold(init, add)
@@ -223,10 +258,19 @@ impl Team<'_> {
     }
 
     /// Run the jobs of `slots` into `out`, thread `tid` taking tid, tid + threads, ...
-    fn run_slots<J: Send, R: Send>(&self, slots: &[Mutex<Option<J>>], out: &[Mutex<Option<R>>], f: &(impl Fn(J) -> R + Sync)) {
+    fn run_slots<J: Send, R: Send>(
+        &self,
+        slots: &[Mutex<Option<J>>],
+        out: &[Mutex<Option<R>>],
+        f: &(impl Fn(J) -> R + Sync),
+    ) {
         self.run(&|tid| {
             for k in (tid..slots.len()).step_by(self.threads) {
-                let j = slots[k].lock().expect("job slot").take().expect("job taken once");
+                let j = slots[k]
+                    .lock()
+                    .expect("job slot")
+                    .take()
+                    .expect("job taken once");
                 *out[k].lock().expect("result slot") = Some(f(j));
             }
         });
@@ -235,7 +279,8 @@ impl Team<'_> {
 
 /// The results of a section's jobs, in job order (every job has run).
 fn in_order<R>(out: impl IntoIterator<Item = Mutex<Option<R>>>) -> impl Iterator<Item = R> {
-    out.into_iter().map(|m| m.into_inner().expect("result slot").expect("every job ran"))
+    out.into_iter()
+        .map(|m| m.into_inner().expect("result slot").expect("every job ran"))
 }
 
 /// Jobs of a section held on the stack (more than the threads of a small machine times the
@@ -253,12 +298,19 @@ mod tests {
                 for section in 0..200usize {
                     // more jobs than threads too, and more than are held on the stack: each
                     // runs once, and the results come in job order
-                    let jobs: Vec<usize> = (0..threads + 1 + (section % 2) * INLINE).map(|t| t + section).collect();
+                    let jobs: Vec<usize> = (0..threads + 1 + (section % 2) * INLINE)
+                        .map(|t| t + section)
+                        .collect();
                     let want: Vec<usize> = jobs.iter().map(|x| x * 2).collect();
-                    let got = team.fold(jobs.into_iter(), |x| x * 2, Vec::new(), |mut a, r| {
-                        a.push(r);
-                        a
-                    });
+                    let got = team.fold(
+                        jobs.into_iter(),
+                        |x| x * 2,
+                        Vec::new(),
+                        |mut a, r| {
+                            a.push(r);
+                            a
+                        },
+                    );
                     assert_eq!(got, want, "{threads} threads, section {section}");
                 }
             });

@@ -44,18 +44,31 @@ impl<L: Law, const F: bool, const R: bool, const E: bool> Kernel for ForeignRun<
 
     #[inline(always)]
     fn run(self) -> StepStats {
-        self.job.run_body::<L, F, R, E>(self.sh, self.vel, self.omega)
+        self.job
+            .run_body::<L, F, R, E>(self.sh, self.vel, self.omega)
     }
 }
 
 impl ForeignJob<'_> {
     #[inline(always)]
-    fn run_body<L: Law, const F: bool, const R: bool, const E: bool>(self, sh: &Shared<L>, vel: &[Vec3], omega: &[Vec3]) -> StepStats {
+    fn run_body<L: Law, const F: bool, const R: bool, const E: bool>(
+        self,
+        sh: &Shared<L>,
+        vel: &[Vec3],
+        omega: &[Vec3],
+    ) -> StepStats {
         let mut acc = StepStats::empty();
         // `base`: the share's first pair (springs, pair forces); `fbase`: its first foreign slot
         let (base, fbase) = (sh.start[self.a] as usize, sh.foreign_at[self.a] as usize);
         let slot = |i: usize, p: usize| sh.foreign_slot(i, p) - fbase;
-        let ForeignJob { a, b, slots, pf, xi, lanes } = self;
+        let ForeignJob {
+            a,
+            b,
+            slots,
+            pf,
+            xi,
+            lanes,
+        } = self;
         let mut next = a;
         while next < b {
             // a block of rows whose touching foreign pairs fill the lanes, as in a range
@@ -84,17 +97,46 @@ impl ForeignJob<'_> {
                 next += 1;
                 let (q1, q2) = (sh.cuts[i].0 as usize, sh.cuts[i].1 as usize);
                 untouch(&mut slots[slot(i, q1)..slot(i, q2)]);
-                let take = |p: usize, _: usize, c: &PairOut| slots[slot(i, p)] = Slot { o: *c, touching: true };
-                acc.contacts_gg += sh.row_by_pairs::<F, R, E, false>(i, (q1, q2), (vel[i], omega[i]), (&mut *xi, &mut *pf, base), &mut acc, |j| (vel[j], omega[j]), take);
+                let take = |p: usize, _: usize, c: &PairOut| {
+                    slots[slot(i, p)] = Slot {
+                        o: *c,
+                        touching: true,
+                    }
+                };
+                acc.contacts_gg += sh.row_by_pairs::<F, R, E, false>(
+                    i,
+                    (q1, q2),
+                    (vel[i], omega[i]),
+                    (&mut *xi, &mut *pf, base),
+                    &mut acc,
+                    |j| (vel[j], omega[j]),
+                    take,
+                );
                 continue;
             }
             acc.contacts_gg += lanes.n as u64;
             gather_lanes::<L, F, R>(sh, lanes, (vel, omega, &*xi), 0, base);
             law_lanes_isa::<L, F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
             for k in 0..lanes.n {
-                let (p, i, j) = (lanes.p[k] as usize, lanes.i[k] as usize, lanes.j[k] as usize);
-                let c = lane_out::<L, F, R, E, false>(sh, lanes, k, (i, vel[i], omega[i]), (j, vel[j], omega[j]), xi, base, &mut acc);
-                slots[slot(i, p)] = Slot { o: c, touching: true };
+                let (p, i, j) = (
+                    lanes.p[k] as usize,
+                    lanes.i[k] as usize,
+                    lanes.j[k] as usize,
+                );
+                let c = lane_out::<L, F, R, E, false>(
+                    sh,
+                    lanes,
+                    k,
+                    (i, vel[i], omega[i]),
+                    (j, vel[j], omega[j]),
+                    xi,
+                    base,
+                    &mut acc,
+                );
+                slots[slot(i, p)] = Slot {
+                    o: c,
+                    touching: true,
+                };
                 keep_force(pf, p - base, c.force);
             }
         }

@@ -207,12 +207,33 @@ pub(crate) fn force_pass<L: Law, const F: bool, const R: bool, const E: bool>(
 ) -> PassOutcome {
     let ng = s.n_grains;
     let npairs = nl.nbr.len();
-    let NeighborList { start, nbr, first, rev_start, rev_pair, xi, .. } = nl;
-    let State { pos, image, radius, mass, vel, omega, force, torque, bodies: body_list, .. } = s;
+    let NeighborList {
+        start,
+        nbr,
+        first,
+        rev_start,
+        rev_pair,
+        xi,
+        ..
+    } = nl;
+    let State {
+        pos,
+        image,
+        radius,
+        mass,
+        vel,
+        omega,
+        force,
+        torque,
+        bodies: body_list,
+        ..
+    } = s;
     let drifts = inp.drift.is_some();
     if drifts {
         buf.next_pos.resize(pos.len(), Vec3::ZERO);
     }
+    // the pass reads and writes every buffer at these sizes (they change at list builds only)
+    buf.size_for(ng, npairs);
     let sh = Shared {
         k: &inp.k,
         inp,
@@ -227,44 +248,28 @@ pub(crate) fn force_pass<L: Law, const F: bool, const R: bool, const E: bool>(
         mass,
         cuts: &buf.cuts,
         foreign_at: &buf.foreign_at,
-        fill: if simd::fits(pos.len(), npairs) { simd::isa() } else { Isa::Base },
+        fill: if simd::fits(pos.len(), npairs) {
+            simd::isa()
+        } else {
+            Isa::Base
+        },
         law: PhantomData::<fn() -> L>,
     };
-    buf.foreign.resize(buf.foreign_at.last().map_or(0, |&n| n as usize), Slot::default());
-    buf.body.resize_with(buf.ranges.len(), Vec::new);
-    buf.pair_force.resize(npairs, Vec3::ZERO);
-    buf.diss_row.resize(ng, 0.0);
     let ranges = &buf.ranges;
     let span = |&(a, b): &(usize, usize)| (sh.start[a] as usize, sh.start[b] as usize);
-    // lanes for the jobs of either section (the foreign shares, then the ranges)
-    let jobs_max = ranges.len().max(buf.foreign_rows.len());
-    if buf.lanes.len() < jobs_max {
-        buf.lanes.resize_with(jobs_max, Lanes::new);
-    }
-    if buf.body_lanes.len() < ranges.len() {
-        buf.body_lanes.resize_with(ranges.len(), Lanes::new);
-    }
 
     // 1. foreign pairs (several ranges only), into their buffer
-    let mut stats = StepStats::empty();
-    if ranges.len() > 1 {
-        let shares = &buf.foreign_rows;
-        let at = &buf.foreign_at;
-        let mut slots = split_at_offsets(&mut buf.foreign[..], shares.iter().map(|&(a, b)| (at[a] as usize, at[b] as usize)));
-        let mut pfs = pieces_if(!drifts, &mut buf.pair_force, shares.iter().map(span));
-        let mut xs = pieces_if(F, xi, shares.iter().map(span));
-        let mut ls = buf.lanes.iter_mut().map(|l| &mut **l);
-        let jobs = shares.iter().map(|&(a, b)| ForeignJob {
-            a,
-            b,
-            slots: slots.next().expect("range"),
-            pf: pfs.next().expect("range"),
-            xi: xs.next().expect("range"),
-            lanes: ls.next().expect("range"),
-        });
-        let (vel, omega) = (&vel[..], &omega[..]);
-        stats = exec.fold(jobs, |job| simd::dispatch(ForeignRun::<L, F, R, E> { job, sh: &sh, vel, omega }), stats, StepStats::merge);
-    }
+    let stats = if ranges.len() > 1 {
+        let pieces = (
+            &mut buf.foreign[..],
+            &mut buf.pair_force[..],
+            &mut xi[..],
+            &mut buf.lanes[..],
+        );
+        foreign_section::<L, F, R, E>(&sh, &buf.foreign_rows, pieces, (&vel[..], &omega[..]), exec)
+    } else {
+        StepStats::empty()
+    };
 
     // 2. each range: foreign sums, then its rows in order (Newton pairs), kick and screen
     let (vel_g, vel_b) = vel.split_at_mut(ng);
@@ -285,22 +290,22 @@ pub(crate) fn force_pass<L: Law, const F: bool, const R: bool, const E: bool>(
     let mut bls = buf.body_lanes.iter_mut().map(|l| &mut **l);
     let mut blks = buf.blocks.iter().map(|b| &b[..]);
     let jobs = ranges.iter().enumerate().map(|(k, &(a, b))| RangeJob {
-            a,
-            b,
-            x_next: nexts.next().expect("range"),
-            img: imgs.next().expect("range"),
-            f: fs.next().expect("range"),
-            t: ts.next().expect("range"),
-            v: vs.next().expect("range"),
-            o: os.next().expect("range"),
-            body: bs.next().expect("range"),
-            pf: pfs.next().expect("range"),
-            xi: xs.next().expect("range"),
-            diss: ds.next().expect("range"),
-            lanes: ls.next().expect("range"),
-            body_lanes: bls.next().expect("range"),
-            blocks: blks.next().expect("range"),
-            foreign_to: buf.foreign_to.get(k).copied().unwrap_or(b),
+        a,
+        b,
+        x_next: nexts.next().expect("range"),
+        img: imgs.next().expect("range"),
+        f: fs.next().expect("range"),
+        t: ts.next().expect("range"),
+        v: vs.next().expect("range"),
+        o: os.next().expect("range"),
+        body: bs.next().expect("range"),
+        pf: pfs.next().expect("range"),
+        xi: xs.next().expect("range"),
+        diss: ds.next().expect("range"),
+        lanes: ls.next().expect("range"),
+        body_lanes: bls.next().expect("range"),
+        blocks: blks.next().expect("range"),
+        foreign_to: buf.foreign_to.get(k).copied().unwrap_or(b),
     });
     let foreign = &buf.foreign[..];
     // the ranges' wall seconds, summed until the next plan (their split changes no result)
@@ -311,26 +316,27 @@ pub(crate) fn force_pass<L: Law, const F: bool, const R: bool, const E: bool>(
     }
     let (stats, bad, _, drift_disp2) = exec.fold(
         jobs,
-        |job| simd::dispatch(RangeRun::<L, F, R, E> { job, sh: &sh, foreign, bodies }),
+        |job| {
+            simd::dispatch(RangeRun::<L, F, R, E> {
+                job,
+                sh: &sh,
+                foreign,
+                bodies,
+            })
+        },
         (stats, NO_BAD, 0, 0.0f64),
         |(stats, bad, k, d2), (st, b, secs, d2_range)| {
             seconds[k] += secs;
-            (StepStats::merge(stats, st), if bad.0 == usize::MAX { b } else { bad }, k + 1, d2.max(d2_range))
+            (
+                StepStats::merge(stats, st),
+                if bad.0 == usize::MAX { b } else { bad },
+                k + 1,
+                d2.max(d2_range),
+            )
         },
     );
     if drifts {
-        // The drifted buffer becomes the positions. Immobile bodies' spheres must be there too
-        // (stored only where they differ: after the first steps they never do, and their lines
-        // stay clean in every core's cache); moving bodies' spheres need not, since the next
-        // step places them before anything reads them (a drifting pass is never the last
-        // before the state is read).
-        for b in body_list.iter().filter(|b| b.immobile()) {
-            let r = b.first..b.first + b.count();
-            if !simd::same_bits(&buf.next_pos[r.clone()], &pos[r.clone()]) {
-                buf.next_pos[r.clone()].copy_from_slice(&pos[r]);
-            }
-        }
-        std::mem::swap(pos, &mut buf.next_pos);
+        swap_in_drifted(body_list, pos, &mut buf.next_pos);
     }
 
     // 3. body spheres: their touching grain pairs in pair order (the ranges' lists in turn)
@@ -341,5 +347,90 @@ pub(crate) fn force_pass<L: Law, const F: bool, const R: bool, const E: bool>(
         add_to::<F>(&mut force[jj], &mut torque[jj], o, radius[jj], true);
     }
     let dissipated = if E { buf.diss_row.iter().sum() } else { 0.0 };
-    PassOutcome { stats, bad, dissipated, drift_disp2 }
+    PassOutcome {
+        stats,
+        bad,
+        dissipated,
+        drift_disp2,
+    }
+}
+
+/// Step 1 of the pass: the foreign pairs of each share of `shares` (rows), into their slots,
+/// each share with its piece of the slots, pair forces (`pf` empty: not kept), springs and its
+/// lanes; returns the shares' statistics.
+#[allow(clippy::type_complexity)] // the buffers' pieces, grouped
+fn foreign_section<L: Law, const F: bool, const R: bool, const E: bool>(
+    sh: &Shared<L>,
+    shares: &[(usize, usize)],
+    (slots, pf, xi, lanes): (&mut [Slot], &mut [Vec3], &mut [Vec3], &mut [Box<Lanes>]),
+    (vel, omega): (&[Vec3], &[Vec3]),
+    exec: Exec,
+) -> StepStats {
+    let at = sh.foreign_at;
+    let span = |&(a, b): &(usize, usize)| (sh.start[a] as usize, sh.start[b] as usize);
+    let mut slots = split_at_offsets(
+        slots,
+        shares
+            .iter()
+            .map(|&(a, b)| (at[a] as usize, at[b] as usize)),
+    );
+    let keep = sh.inp.drift.is_none();
+    let mut pfs = pieces_if(keep, pf, shares.iter().map(span));
+    let mut xs = pieces_if(F, xi, shares.iter().map(span));
+    let mut ls = lanes.iter_mut().map(|l| &mut **l);
+    let jobs = shares.iter().map(|&(a, b)| ForeignJob {
+        a,
+        b,
+        slots: slots.next().expect("range"),
+        pf: pfs.next().expect("range"),
+        xi: xs.next().expect("range"),
+        lanes: ls.next().expect("range"),
+    });
+    let run = |job| {
+        simd::dispatch(ForeignRun::<L, F, R, E> {
+            job,
+            sh,
+            vel,
+            omega,
+        })
+    };
+    exec.fold(jobs, run, StepStats::empty(), StepStats::merge)
+}
+
+/// The drifted positions `next` become the positions `pos`. Immobile bodies' spheres must be
+/// there too (stored only where they differ: after the first steps they never do, and their
+/// lines stay clean in every core's cache); moving bodies' spheres need not, since the next
+/// step places them before anything reads them (a drifting pass is never the last before the
+/// state is read).
+fn swap_in_drifted(bodies: &[crate::body::Body], pos: &mut Vec<Vec3>, next: &mut Vec<Vec3>) {
+    for b in bodies.iter().filter(|b| b.immobile()) {
+        let r = b.first..b.first + b.count();
+        if !simd::same_bits(&next[r.clone()], &pos[r.clone()]) {
+            next[r.clone()].copy_from_slice(&pos[r]);
+        }
+    }
+    std::mem::swap(pos, next);
+}
+
+impl ForceBuffers {
+    /// The buffers at the sizes of a pass over `ng` grains and `npairs` listed pairs with the
+    /// current plan: slots for the foreign pairs, a grain–body list per range, pair forces,
+    /// dissipation per row, lanes for the jobs of either section (the foreign shares, then the
+    /// ranges) and grain–body lanes per range.
+    fn size_for(&mut self, ng: usize, npairs: usize) {
+        self.foreign.resize(
+            self.foreign_at.last().map_or(0, |&n| n as usize),
+            Slot::default(),
+        );
+        self.body.resize_with(self.ranges.len(), Vec::new);
+        self.pair_force.resize(npairs, Vec3::ZERO);
+        self.diss_row.resize(ng, 0.0);
+        let jobs_max = self.ranges.len().max(self.foreign_rows.len());
+        if self.lanes.len() < jobs_max {
+            self.lanes.resize_with(jobs_max, Lanes::new);
+        }
+        if self.body_lanes.len() < self.ranges.len() {
+            self.body_lanes.resize_with(self.ranges.len(), Lanes::new);
+        }
+    }
 }

@@ -5,12 +5,12 @@
 
 use std::marker::PhantomData;
 
+use super::stats::StepStats;
 use super::{PairConsts, PassInput};
 use crate::contact::lanes::{Lanes, CAP};
 use crate::contact::{ContactConsts, Law, PairGeom, PairOut};
 use crate::math::{min_image, Vec3};
 use crate::simd::{self, Isa, Kernel, SpanInput};
-use super::stats::StepStats;
 
 /// Torque contribution of a pair on a sphere of radius `r`: its lever arm is r − δ/2.
 #[inline(always)]
@@ -49,7 +49,11 @@ pub(super) fn keep_force(pf: &mut [Vec3], at: usize, force: Vec3) {
 
 /// The spring of pair `at` of a range, or a scratch value when there is no history.
 #[inline(always)]
-fn spring_at<'s, const F: bool>(xi: &'s mut [Vec3], at: usize, scratch: &'s mut Vec3) -> &'s mut Vec3 {
+fn spring_at<'s, const F: bool>(
+    xi: &'s mut [Vec3],
+    at: usize,
+    scratch: &'s mut Vec3,
+) -> &'s mut Vec3 {
     if F {
         &mut xi[at]
     } else {
@@ -93,7 +97,12 @@ struct Touching {
 
 impl Touching {
     fn new() -> Self {
-        Touching { n: 0, p: [0; BATCH], d: [Vec3::ZERO; BATCH], r2: [0.0; BATCH] }
+        Touching {
+            n: 0,
+            p: [0; BATCH],
+            d: [Vec3::ZERO; BATCH],
+            r2: [0.0; BATCH],
+        }
     }
 
     /// (pair id, separation, r²) of the touching pairs found by the last screen.
@@ -115,13 +124,25 @@ impl<L: Law> Shared<'_, L> {
     /// springs of pairs `base..`). Without branches: about half the listed pairs touch, in no
     /// predictable pattern, so a branch per pair would mispredict often.
     #[inline(always)]
-    fn screen<const F: bool>(&self, lo: usize, hi: usize, (pi, ri): (Vec3, f64), xi: &mut [Vec3], base: usize, out: &mut Touching) {
+    fn screen<const F: bool>(
+        &self,
+        lo: usize,
+        hi: usize,
+        (pi, ri): (Vec3, f64),
+        xi: &mut [Vec3],
+        base: usize,
+        out: &mut Touching,
+    ) {
         let k = self.k;
         let mut n = 0;
         for p in lo..hi {
             let j = self.nbr[p] as usize;
             let pj = self.pos[j];
-            let d = Vec3::new(min_image(pi.x - pj.x, k.lx), min_image(pi.y - pj.y, k.ly), pi.z - pj.z);
+            let d = Vec3::new(
+                min_image(pi.x - pj.x, k.lx),
+                min_image(pi.y - pj.y, k.ly),
+                pi.z - pj.z,
+            );
             let rs = ri + self.radius[j];
             let r2 = d.length_squared();
             let touching = r2 < rs * rs;
@@ -173,14 +194,26 @@ impl<L: Law> Shared<'_, L> {
     /// [`Self::screen`] of row `i`'s listed pairs `lo..hi` into the lanes after those taken
     /// with their radii (room for all of them is the caller's to check).
     #[inline(always)]
-    pub(super) fn screen_lanes<const F: bool>(&self, i: usize, lo: usize, hi: usize, xi: &mut [Vec3], base: usize, out: &mut Lanes) {
+    pub(super) fn screen_lanes<const F: bool>(
+        &self,
+        i: usize,
+        lo: usize,
+        hi: usize,
+        xi: &mut [Vec3],
+        base: usize,
+        out: &mut Lanes,
+    ) {
         let k = self.k;
         let (pi, ri) = (self.pos[i], self.radius[i]);
         let mut n = out.n;
         for p in lo..hi {
             let j = self.nbr[p] as usize;
             let pj = self.pos[j];
-            let d = Vec3::new(min_image(pi.x - pj.x, k.lx), min_image(pi.y - pj.y, k.ly), pi.z - pj.z);
+            let d = Vec3::new(
+                min_image(pi.x - pj.x, k.lx),
+                min_image(pi.y - pj.y, k.ly),
+                pi.z - pj.z,
+            );
             let rj = self.radius[j];
             let rs = ri + rj;
             let r2 = d.length_squared();
@@ -216,10 +249,20 @@ impl<L: Law> Shared<'_, L> {
         let n = d * (1.0 / r);
         let delta = ri + rj - r;
         let h = 0.5 * delta;
-        let spin = if R { oi * (ri - h) + oj * (rj - h) } else { Vec3::ZERO };
+        let spin = if R {
+            oi * (ri - h) + oj * (rj - h)
+        } else {
+            Vec3::ZERO
+        };
         let c = if BODY { &k.gb } else { &k.gg };
         let meff = k.meff::<BODY>(i, j);
-        let geom = PairGeom { n, delta, vr: vi - vj, spin, meff };
+        let geom = PairGeom {
+            n,
+            delta,
+            vr: vi - vj,
+            spin,
+            meff,
+        };
         let (o, sliding) = L::pair::<F, E>(c, &geom, xi, k.dt);
         acc.sliding += sliding as u64;
         // δ / min(d_i, d_j) as a product (1/(2R) per sphere, precomputed)
@@ -246,7 +289,11 @@ pub(super) fn lane_out<L: Law, const F: bool, const R: bool, const E: bool, cons
     let p = lanes.p[k] as usize;
     let sliding = lanes.sliding[k] > 0.5;
     if sliding && !lanes.capped {
-        let tp = (p, Vec3::new(lanes.dx[k], lanes.dy[k], lanes.dz[k]), lanes.r2[k]);
+        let tp = (
+            p,
+            Vec3::new(lanes.dx[k], lanes.dy[k], lanes.dz[k]),
+            lanes.r2[k],
+        );
         let mut scratch = Vec3::ZERO;
         let x = spring_at::<F>(xi, p - base, &mut scratch);
         return sh.law::<F, R, E, BODY>(tp, (i, sh.radius[i], vi, oi), j, x, acc);
@@ -275,8 +322,15 @@ pub(super) fn block_stats(l: &Lanes, acc: &mut StepStats) {
             *m = if x > *m { x } else { *m };
         }
     }
-    let best = m4.into_iter().chain(rest.iter().copied()).fold(f64::NEG_INFINITY, |m, x| if x > m { x } else { m });
-    if let Some(q) = ov.iter().position(|&x| x == best).filter(|_| best > f64::NEG_INFINITY) {
+    let best = m4
+        .into_iter()
+        .chain(rest.iter().copied())
+        .fold(f64::NEG_INFINITY, |m, x| if x > m { x } else { m });
+    if let Some(q) = ov
+        .iter()
+        .position(|&x| x == best)
+        .filter(|_| best > f64::NEG_INFINITY)
+    {
         acc.offer_overlap(best, l.p[q]);
     }
     if l.capped {
@@ -342,17 +396,37 @@ pub(super) fn screen_span<L: Law, const F: bool>(
 ) {
     if sh.fill != Isa::Base {
         let k = sh.k;
-        let span = SpanInput { nbr: sh.nbr, first: sh.first, pos: sh.pos, radius: sh.radius, uniform_radius: k.radius, lx: k.lx, ly: k.ly };
+        let span = SpanInput {
+            nbr: sh.nbr,
+            first: sh.first,
+            pos: sh.pos,
+            radius: sh.radius,
+            uniform_radius: k.radius,
+            lx: k.lx,
+            ly: k.ly,
+        };
         // `fill` names an instruction set only when the CPU has it and the indices fit; the room
         // is the caller's, and every index comes from the list. AVX-512 leaves the grain–body
         // lanes to the scalar screen below.
-        if simd::screen_span::<F>(sh.fill, &span, (p0, p1), limit as u32, body.as_deref_mut().map(|b| (sh.ng as u32, b)), xi, base, l) {
+        if simd::screen_span::<F>(
+            sh.fill,
+            &span,
+            (p0, p1),
+            limit as u32,
+            body.as_deref_mut().map(|b| (sh.ng as u32, b)),
+            xi,
+            base,
+            l,
+        ) {
             return;
         }
     }
     for i in r0..r1 {
         // the pairs of the span in row i, up to the first whose second member is not below `limit`
-        let (lo, hi) = ((sh.start[i] as usize).max(p0), (sh.start[i + 1] as usize).min(p1));
+        let (lo, hi) = (
+            (sh.start[i] as usize).max(p0),
+            (sh.start[i + 1] as usize).min(p1),
+        );
         if sh.fill == Isa::Base {
             let end = lo + sh.nbr[lo..hi].partition_point(|&j| (j as usize) < limit);
             sh.screen_lanes::<F>(i, lo, end, xi, base, l);
@@ -365,10 +439,24 @@ pub(super) fn screen_span<L: Law, const F: bool>(
 
 /// The lanes' remaining inputs (see [`gather`]), by the loops of [`Shared::fill`].
 #[inline(always)]
-pub(super) fn gather_lanes<L: Law, const F: bool, const R: bool>(sh: &Shared<L>, l: &mut Lanes, (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]), a: usize, base: usize) {
+pub(super) fn gather_lanes<L: Law, const F: bool, const R: bool>(
+    sh: &Shared<L>,
+    l: &mut Lanes,
+    (v, o, xi): (&[Vec3], &[Vec3], &[Vec3]),
+    a: usize,
+    base: usize,
+) {
     if sh.fill != Isa::Base {
         // as in `screen_span`; the lanes' indices come from the list
-        simd::gather::<F, R>(sh.fill, l, (v, o, xi), a, base, sh.k.uniform.map(|u| u.0), sh.k.inv_m);
+        simd::gather::<F, R>(
+            sh.fill,
+            l,
+            (v, o, xi),
+            a,
+            base,
+            sh.k.uniform.map(|u| u.0),
+            sh.k.inv_m,
+        );
         return;
     }
     gather::<L, F, R, false>(sh, l, (v, o, xi), (v, o, a), a, base);
@@ -380,12 +468,27 @@ pub(super) fn gather_lanes<L: Law, const F: bool, const R: bool>(sh: &Shared<L>,
 /// divisions per lane: worth it where many contacts slide) instead of leaving sliding lanes to
 /// the scalar law.
 #[inline(never)]
-pub(super) fn law_lanes_isa<L: Law, const F: bool, const R: bool, const E: bool>(c: &ContactConsts, l: &mut Lanes, dt: f64, cap_here: bool) {
+pub(super) fn law_lanes_isa<L: Law, const F: bool, const R: bool, const E: bool>(
+    c: &ContactConsts,
+    l: &mut Lanes,
+    dt: f64,
+    cap_here: bool,
+) {
     l.capped = cap_here;
     if cap_here {
-        simd::dispatch(LawJob::<L, F, R, E, true> { c, l, dt, law: PhantomData })
+        simd::dispatch(LawJob::<L, F, R, E, true> {
+            c,
+            l,
+            dt,
+            law: PhantomData,
+        })
     } else {
-        simd::dispatch(LawJob::<L, F, R, E, false> { c, l, dt, law: PhantomData })
+        simd::dispatch(LawJob::<L, F, R, E, false> {
+            c,
+            l,
+            dt,
+            law: PhantomData,
+        })
     }
 }
 
@@ -397,7 +500,9 @@ struct LawJob<'a, L, const F: bool, const R: bool, const E: bool, const C: bool>
     law: PhantomData<fn() -> L>,
 }
 
-impl<L: Law, const F: bool, const R: bool, const E: bool, const C: bool> Kernel for LawJob<'_, L, F, R, E, C> {
+impl<L: Law, const F: bool, const R: bool, const E: bool, const C: bool> Kernel
+    for LawJob<'_, L, F, R, E, C>
+{
     type Out = ();
 
     #[inline(always)]

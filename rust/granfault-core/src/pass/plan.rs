@@ -57,7 +57,11 @@ pub(crate) fn plan(
     let pairs = |i: usize| (start[i + 1] - start[i]) as u64;
     let first = split_rows(&prefix(&pairs), parts);
     let cuts0 = row_cuts(start, nbr, n_grains, &first);
-    let factor = |i: usize| row_cost.get(i).map_or(1024, |c| (1024.0 * c).round() as u64);
+    let factor = |i: usize| {
+        row_cost
+            .get(i)
+            .map_or(1024, |c| (1024.0 * c).round() as u64)
+    };
     let own = |i: usize| own_pairs(start, &cuts0, i) * factor(i);
     let ranges = split_rows(&prefix(&own), parts);
     let cuts = row_cuts(start, nbr, n_grains, &ranges);
@@ -68,14 +72,26 @@ pub(crate) fn plan(
     // the shares leave out the rows before the first foreign pair and after the last (only rows
     // near a cut have any: walking the others cost as much as the foreign pairs themselves)
     let lo = (0..n_grains).find(|&i| foreign(i) > 0).unwrap_or(n_grains);
-    let hi = (lo..n_grains).rfind(|&i| foreign(i) > 0).map_or(lo, |i| i + 1);
-    let shares = split_rows(&prefix(&foreign), parts).into_iter().map(|(a, b)| (a.max(lo), b.min(hi))).filter(|(a, b)| a < b).collect();
+    let hi = (lo..n_grains)
+        .rfind(|&i| foreign(i) > 0)
+        .map_or(lo, |i| i + 1);
+    let shares = split_rows(&prefix(&foreign), parts)
+        .into_iter()
+        .map(|(a, b)| (a.max(lo), b.min(hi)))
+        .filter(|(a, b)| a < b)
+        .collect();
     (ranges, cuts, shares)
 }
 
 /// Row cuts (first foreign pair, first body pair) for `ranges`; see [`ForceBuffers::cuts`].
-fn row_cuts(start: &[u32], nbr: &[u32], n_grains: usize, ranges: &[(usize, usize)]) -> Vec<(u32, u32)> {
-    let cut = |a: usize, b: usize, limit: usize| a + nbr[a..b].partition_point(|&j| (j as usize) < limit);
+fn row_cuts(
+    start: &[u32],
+    nbr: &[u32],
+    n_grains: usize,
+    ranges: &[(usize, usize)],
+) -> Vec<(u32, u32)> {
+    let cut =
+        |a: usize, b: usize, limit: usize| a + nbr[a..b].partition_point(|&j| (j as usize) < limit);
     let mut cuts = Vec::with_capacity(n_grains);
     for &(a, b) in ranges {
         for i in a..b {
@@ -100,7 +116,11 @@ pub(crate) fn foreign_offsets(cuts: &[(u32, u32)]) -> Vec<u32> {
 /// (whose first member lies in an earlier range; `a` if none): only the spheres before it start
 /// their sums with foreign contributions. Pairs of row i from `cuts[i].0` to `cuts[i].1` are
 /// the foreign ones.
-pub(crate) fn foreign_ends(nbr: &[u32], cuts: &[(u32, u32)], ranges: &[(usize, usize)]) -> Vec<usize> {
+pub(crate) fn foreign_ends(
+    nbr: &[u32],
+    cuts: &[(u32, u32)],
+    ranges: &[(usize, usize)],
+) -> Vec<usize> {
     let mut end: Vec<usize> = ranges.iter().map(|r| r.0).collect();
     for &(q1, q2) in cuts {
         for &j in &nbr[q1 as usize..q2 as usize] {

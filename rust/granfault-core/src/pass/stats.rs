@@ -42,7 +42,10 @@ impl StepStats {
     /// not depend on the order pairs are seen in).
     #[inline(always)]
     pub(crate) fn offer_overlap(&mut self, ov: f64, p: u32) {
-        if self.max_pair == NO_PAIR || ov > self.max_overlap || (ov == self.max_overlap && p < self.max_pair) {
+        if self.max_pair == NO_PAIR
+            || ov > self.max_overlap
+            || (ov == self.max_overlap && p < self.max_pair)
+        {
             self.max_overlap = ov;
             self.max_pair = p;
         }

@@ -3,7 +3,10 @@
 //! row order, Newton pairs to both spheres), each grain kicked and screened once its row is
 //! done, or the range's kick and drift at its end (see [`super`]).
 
-use super::pairs::{add_to, block_stats, cap_in_lanes, gather, gather_lanes, keep_force, lane_out, law_lanes_isa, screen_span, torque_on, Shared};
+use super::pairs::{
+    add_to, block_stats, cap_in_lanes, gather, gather_lanes, keep_force, lane_out, law_lanes_isa,
+    screen_span, torque_on, Shared,
+};
 use super::stats::StepStats;
 use super::Slot;
 use crate::contact::lanes::{Lanes, CAP};
@@ -54,7 +57,8 @@ impl<L: Law, const F: bool, const R: bool, const E: bool> Kernel for RangeRun<'_
 
     #[inline(always)]
     fn run(self) -> RangeOutcome {
-        self.job.run_body::<L, F, R, E>(self.sh, self.foreign, self.bodies)
+        self.job
+            .run_body::<L, F, R, E>(self.sh, self.foreign, self.bodies)
     }
 }
 
@@ -72,8 +76,28 @@ impl RangeJob<'_> {
     ) -> RangeOutcome {
         let clock = std::time::Instant::now();
         let (a, b) = (self.a, self.b);
-        let RangeJob { x_next, img, f, t, v, o, body: bo, pf, xi: xr, diss: dr, lanes, body_lanes: bl, blocks, foreign_to, .. } = self;
-        let mut w = Walk { acc: StepStats::empty(), bad: NO_BAD, kick: sh.inp.kick.filter(|_| sh.inp.drift.is_none()) };
+        let RangeJob {
+            x_next,
+            img,
+            f,
+            t,
+            v,
+            o,
+            body: bo,
+            pf,
+            xi: xr,
+            diss: dr,
+            lanes,
+            body_lanes: bl,
+            blocks,
+            foreign_to,
+            ..
+        } = self;
+        let mut w = Walk {
+            acc: StepStats::empty(),
+            bad: NO_BAD,
+            kick: sh.inp.kick.filter(|_| sh.inp.drift.is_none()),
+        };
         let base = sh.start[a] as usize;
         bo.clear();
         foreign_sums::<L, F>(sh, foreign, (a, b), foreign_to, (&mut *f, &mut *t));
@@ -93,25 +117,86 @@ impl RangeJob<'_> {
                     simd::prefetch_partners((sh.nbr, sh.pos), (&*v, &*o, &*f, &*t), a, b, p1);
                 }
                 let lanes2 = (&mut *lanes, &mut *bl);
-                evaluate_block::<L, F, R, E>(sh, lanes2, ((r0, next), (p0, p1), (a, b), base), (&*v, &*o, &mut *xr), bodies, (cap_here, cap_body), &mut w.acc);
+                evaluate_block::<L, F, R, E>(
+                    sh,
+                    lanes2,
+                    ((r0, next), (p0, p1), (a, b), base),
+                    (&*v, &*o, &mut *xr),
+                    bodies,
+                    (cap_here, cap_body),
+                    &mut w.acc,
+                );
             }
             // the local lanes' second members; a sliding lane left uncapped is evaluated again
             // and its results put in the lane (the first members' sums below read them)
-            scatter_second_members::<L, F, R, E>(sh, lanes, (a, base), (&mut *f, &mut *t), (&*v, &*o), (&mut *xr, &mut *pf), &mut w.acc);
-            let range = RangeRows { a, f: &mut *f, t: &mut *t, v: &mut *v, o: &mut *o, diss: &mut *dr, xi: &mut *xr, pf: &mut *pf, body: &mut *bo };
+            scatter_second_members::<L, F, R, E>(
+                sh,
+                lanes,
+                (a, base),
+                (&mut *f, &mut *t),
+                (&*v, &*o),
+                (&mut *xr, &mut *pf),
+                &mut w.acc,
+            );
+            let range = RangeRows {
+                a,
+                f: &mut *f,
+                t: &mut *t,
+                v: &mut *v,
+                o: &mut *o,
+                diss: &mut *dr,
+                xi: &mut *xr,
+                pf: &mut *pf,
+                body: &mut *bo,
+            };
             // foreign pairs in the block's rows (a layer's worth of the range's last rows)
             let foreign_here = has_foreign && sh.foreign_at[r0] != sh.foreign_at[next];
             match (is_long, foreign_here) {
-                (false, false) => walk_rows::<L, F, R, E, false>(sh, (r0, next), range, (lanes, bl), foreign, bodies, &mut w),
-                (false, true) => walk_rows::<L, F, R, E, true>(sh, (r0, next), range, (lanes, bl), foreign, bodies, &mut w),
-                (true, _) => long_row::<L, F, R, E>(sh, r0, range, foreign_here.then_some(foreign), bodies, &mut w),
+                (false, false) => walk_rows::<L, F, R, E, false>(
+                    sh,
+                    (r0, next),
+                    range,
+                    (lanes, bl),
+                    foreign,
+                    bodies,
+                    &mut w,
+                ),
+                (false, true) => walk_rows::<L, F, R, E, true>(
+                    sh,
+                    (r0, next),
+                    range,
+                    (lanes, bl),
+                    foreign,
+                    bodies,
+                    &mut w,
+                ),
+                (true, _) => long_row::<L, F, R, E>(
+                    sh,
+                    r0,
+                    range,
+                    foreign_here.then_some(foreign),
+                    bodies,
+                    &mut w,
+                ),
             }
         }
         // the final kick, the guard's screen and the next step's kick and drift: every pair of
         // this step with the range's grains is done
         let disp2 = match &sh.inp.drift {
             Some(dk) => {
-                let (d2, b) = simd::drift::<R>(dk, DriftJob { base: a, x: x_next, from: Some(&sh.pos[a..b]), f: &*f, t: &*t, v, o, img });
+                let (d2, b) = simd::drift::<R>(
+                    dk,
+                    DriftJob {
+                        base: a,
+                        x: x_next,
+                        from: Some(&sh.pos[a..b]),
+                        f: &*f,
+                        t: &*t,
+                        v,
+                        o,
+                        img,
+                    },
+                );
                 w.bad = b;
                 d2
             }
@@ -147,7 +232,13 @@ struct RangeRows<'r> {
 /// up to `foreign_to` start their sums with them, the others with zero (the first range has
 /// none, said outright: without it the walk ran 2 % more instructions on one thread).
 #[inline(always)]
-fn foreign_sums<L: Law, const F: bool>(sh: &Shared<L>, foreign: &[Slot], (a, b): (usize, usize), foreign_to: usize, (f, t): (&mut [Vec3], &mut [Vec3])) {
+fn foreign_sums<L: Law, const F: bool>(
+    sh: &Shared<L>,
+    foreign: &[Slot],
+    (a, b): (usize, usize),
+    foreign_to: usize,
+    (f, t): (&mut [Vec3], &mut [Vec3]),
+) {
     let to = if a == 0 { a } else { foreign_to.clamp(a, b) };
     f[to - a..].fill(Vec3::ZERO);
     t[to - a..].fill(Vec3::ZERO);
@@ -193,9 +284,22 @@ fn scatter_second_members<L: Law, const F: bool, const R: bool, const E: bool>(
 ) {
     let keep = !pf.is_empty();
     for q in 0..lanes.n.min(CAP) {
-        let (p, i, j) = (lanes.p[q] as usize, lanes.i[q] as usize, lanes.j[q] as usize);
+        let (p, i, j) = (
+            lanes.p[q] as usize,
+            lanes.i[q] as usize,
+            lanes.j[q] as usize,
+        );
         if lanes.sliding[q] > 0.5 && !lanes.capped {
-            let c = lane_out::<L, F, R, E, false>(sh, lanes, q, (i, v[i - a], o[i - a]), (j, v[j - a], o[j - a]), xr, base, acc);
+            let c = lane_out::<L, F, R, E, false>(
+                sh,
+                lanes,
+                q,
+                (i, v[i - a], o[i - a]),
+                (j, v[j - a], o[j - a]),
+                xr,
+                base,
+                acc,
+            );
             keep_force(pf, p - base, c.force);
             add_to::<F>(&mut f[j - a], &mut t[j - a], &c, sh.radius[j], true);
             let ti = torque_on(&c, sh.radius[i]);
@@ -205,7 +309,14 @@ fn scatter_second_members<L: Law, const F: bool, const R: bool, const E: bool>(
             continue;
         }
         let force = Vec3::new(lanes.fx[q], lanes.fy[q], lanes.fz[q]);
-        debug_assert!(j > i && j - a < f.len() && j - a < t.len() && p >= base && (!F || p - base < xr.len()) && (!keep || p - base < pf.len()));
+        debug_assert!(
+            j > i
+                && j - a < f.len()
+                && j - a < t.len()
+                && p >= base
+                && (!F || p - base < xr.len())
+                && (!keep || p - base < pf.len())
+        );
         // SAFETY: a local lane's second member is in (i, a + f.len()) (a half list: j > i ≥ a;
         // the screen keeps j below the range's end) and its pair is the range's (springs and
         // pair forces hold the range's pairs from `base`)
@@ -266,7 +377,17 @@ fn walk_rows<L: Law, const F: bool, const R: bool, const E: bool, const FOREIGN:
     (vel_b, omega_b): (&[Vec3], &[Vec3]),
     w: &mut Walk,
 ) {
-    let RangeRows { a, f, t, v, o, diss, xi: xr, pf, body: bo } = rr;
+    let RangeRows {
+        a,
+        f,
+        t,
+        v,
+        o,
+        diss,
+        xi: xr,
+        pf,
+        body: bo,
+    } = rr;
     let (ng, base) = (sh.ng, sh.start[a] as usize);
     let (nl, nb) = (lanes.n.min(CAP), bl.n.min(CAP));
     // the block's rows as slices of exactly `n` (so that indexing them by q < n needs no checks)
@@ -274,7 +395,11 @@ fn walk_rows<L: Law, const F: bool, const R: bool, const E: bool, const FOREIGN:
     let rows = RowSlices::new(sh, (r0, n));
     let (fw, tw) = (&mut f[r0 - a..][..n], &mut t[r0 - a..][..n]);
     let (vw, ow) = (&mut v[r0 - a..][..n], &mut o[r0 - a..][..n]);
-    let dw = if E { &mut diss[r0 - a..][..n] } else { &mut [][..] };
+    let dw = if E {
+        &mut diss[r0 - a..][..n]
+    } else {
+        &mut [][..]
+    };
     // the next local and grain–body lanes
     let (mut k, mut kb) = (0, 0);
     for q in 0..n {
@@ -297,7 +422,16 @@ fn walk_rows<L: Law, const F: bool, const R: bool, const E: bool, const FOREIGN:
         while kb < nb && bl.i[kb] as usize == i {
             let (p, j) = (bl.p[kb] as usize, bl.j[kb] as usize);
             let me = (i, vw[q], ow[q]);
-            let c = lane_out::<L, F, R, E, true>(sh, bl, kb, me, (j, vel_b[j - ng], omega_b[j - ng]), xr, base, &mut w.acc);
+            let c = lane_out::<L, F, R, E, true>(
+                sh,
+                bl,
+                kb,
+                me,
+                (j, vel_b[j - ng], omega_b[j - ng]),
+                xr,
+                base,
+                &mut w.acc,
+            );
             bo.push((j as u32, c));
             keep_force(pf, p - base, c.force);
             add_to::<F>(&mut fi, &mut ti, &c, rows.radius[q], false);
@@ -305,7 +439,13 @@ fn walk_rows<L: Law, const F: bool, const R: bool, const E: bool, const FOREIGN:
             kb += 1;
         }
         let mut no_diss = 0.0;
-        let cells = (&mut fw[q], &mut tw[q], if E { &mut dw[q] } else { &mut no_diss }, &mut vw[q], &mut ow[q]);
+        let cells = (
+            &mut fw[q],
+            &mut tw[q],
+            if E { &mut dw[q] } else { &mut no_diss },
+            &mut vw[q],
+            &mut ow[q],
+        );
         finish_row::<L, R, E>(sh, (i, q), &rows, (fi, ti, di), cells, w);
     }
 }
@@ -313,18 +453,49 @@ fn walk_rows<L: Law, const F: bool, const R: bool, const E: bool, const FOREIGN:
 /// A row too long for the lanes (a block of its own): its local pairs, foreign pairs (if given)
 /// and grain–body pairs pair by pair, then [`finish_row`].
 #[inline(always)]
-fn long_row<L: Law, const F: bool, const R: bool, const E: bool>(sh: &Shared<L>, i: usize, rr: RangeRows, foreign: Option<&[Slot]>, (vel_b, omega_b): (&[Vec3], &[Vec3]), w: &mut Walk) {
-    let RangeRows { a, f, t, v, o, diss, xi, pf, body } = rr;
+fn long_row<L: Law, const F: bool, const R: bool, const E: bool>(
+    sh: &Shared<L>,
+    i: usize,
+    rr: RangeRows,
+    foreign: Option<&[Slot]>,
+    (vel_b, omega_b): (&[Vec3], &[Vec3]),
+    w: &mut Walk,
+) {
+    let RangeRows {
+        a,
+        f,
+        t,
+        v,
+        o,
+        diss,
+        xi,
+        pf,
+        body,
+    } = rr;
     let (ng, base) = (sh.ng, sh.start[a] as usize);
     let (mut fi, mut ti, mut di) = (f[i - a], t[i - a], 0.0);
-    let (lo, q1, q2, hi, ri) = (sh.start[i] as usize, sh.cuts[i].0 as usize, sh.cuts[i].1 as usize, sh.start[i + 1] as usize, sh.radius[i]);
+    let (lo, q1, q2, hi, ri) = (
+        sh.start[i] as usize,
+        sh.cuts[i].0 as usize,
+        sh.cuts[i].1 as usize,
+        sh.start[i + 1] as usize,
+        sh.radius[i],
+    );
     let take = |_: usize, j: usize, c: &PairOut| {
         add_to::<F>(&mut fi, &mut ti, c, ri, false);
         add_to::<F>(&mut f[j - a], &mut t[j - a], c, sh.radius[j], true);
         di += c.dissipated;
     };
     let (vs, os) = (&*v, &*o);
-    w.acc.contacts_gg += sh.row_by_pairs::<F, R, E, false>(i, (lo, q1), (vs[i - a], os[i - a]), (&mut *xi, &mut *pf, base), &mut w.acc, |j| (vs[j - a], os[j - a]), take);
+    w.acc.contacts_gg += sh.row_by_pairs::<F, R, E, false>(
+        i,
+        (lo, q1),
+        (vs[i - a], os[i - a]),
+        (&mut *xi, &mut *pf, base),
+        &mut w.acc,
+        |j| (vs[j - a], os[j - a]),
+        take,
+    );
     if let Some(foreign) = foreign {
         add_foreign::<L, F>(sh, i, ri, foreign, (&mut fi, &mut ti, &mut di));
     }
@@ -333,17 +504,44 @@ fn long_row<L: Law, const F: bool, const R: bool, const E: bool>(sh: &Shared<L>,
         add_to::<F>(&mut fi, &mut ti, c, ri, false);
         di += c.dissipated;
     };
-    w.acc.contacts_gb += sh.row_by_pairs::<F, R, E, true>(i, (q2, hi), (v[i - a], o[i - a]), (&mut *xi, &mut *pf, base), &mut w.acc, |j| (vel_b[j - ng], omega_b[j - ng]), take);
+    w.acc.contacts_gb += sh.row_by_pairs::<F, R, E, true>(
+        i,
+        (q2, hi),
+        (v[i - a], o[i - a]),
+        (&mut *xi, &mut *pf, base),
+        &mut w.acc,
+        |j| (vel_b[j - ng], omega_b[j - ng]),
+        take,
+    );
     let rows = RowSlices::new(sh, (i, 1));
     let mut no_diss = 0.0;
     let d = if E { &mut diss[i - a] } else { &mut no_diss };
-    finish_row::<L, R, E>(sh, (i, 0), &rows, (fi, ti, di), (&mut f[i - a], &mut t[i - a], d, &mut v[i - a], &mut o[i - a]), w);
+    finish_row::<L, R, E>(
+        sh,
+        (i, 0),
+        &rows,
+        (fi, ti, di),
+        (
+            &mut f[i - a],
+            &mut t[i - a],
+            d,
+            &mut v[i - a],
+            &mut o[i - a],
+        ),
+        w,
+    );
 }
 
 /// Row `i`'s foreign pairs (evaluated in step 1; none on one thread) added to its sums (`ri`
 /// its radius).
 #[inline(always)]
-fn add_foreign<L: Law, const F: bool>(sh: &Shared<L>, i: usize, ri: f64, foreign: &[Slot], (fi, ti, di): (&mut Vec3, &mut Vec3, &mut f64)) {
+fn add_foreign<L: Law, const F: bool>(
+    sh: &Shared<L>,
+    i: usize,
+    ri: f64,
+    foreign: &[Slot],
+    (fi, ti, di): (&mut Vec3, &mut Vec3, &mut f64),
+) {
     for sl in &foreign[sh.foreign_at[i] as usize..sh.foreign_at[i + 1] as usize] {
         if sl.touching {
             add_to::<F>(fi, ti, &sl.o, ri, false);

@@ -106,7 +106,10 @@ unsafe fn min_image(d: __m256d, l: __m256d) -> __m256d {
 #[inline(always)]
 unsafe fn head(rem: usize) -> (__m128i, i32) {
     let r = rem.min(4);
-    (_mm_cmpgt_epi32(_mm_set1_epi32(r as i32), _mm_setr_epi32(0, 1, 2, 3)), (1 << r) - 1)
+    (
+        _mm_cmpgt_epi32(_mm_set1_epi32(r as i32), _mm_setr_epi32(0, 1, 2, 3)),
+        (1 << r) - 1,
+    )
 }
 
 /// The four 32-bit lanes of `x` as an array.
@@ -157,20 +160,55 @@ pub(crate) unsafe fn screen_span<const F: bool, const ONE_R: bool>(
             let dx = min_image(_mm256_sub_pd(xi_, xj), lx);
             let dy = min_image(_mm256_sub_pd(yi, yj), ly);
             let dz = _mm256_sub_pd(zi, zj);
-            let rad = |a: [i32; 4]| _mm256_setr_pd(*rb.add(a[0] as usize), *rb.add(a[1] as usize), *rb.add(a[2] as usize), *rb.add(a[3] as usize));
+            let rad = |a: [i32; 4]| {
+                _mm256_setr_pd(
+                    *rb.add(a[0] as usize),
+                    *rb.add(a[1] as usize),
+                    *rb.add(a[2] as usize),
+                    *rb.add(a[3] as usize),
+                )
+            };
             // `ONE_R`: one radius for all (`uniform_radius`), the same values without the loads
-            let (ri, rj) = if ONE_R { (uniform_r, uniform_r) } else { (rad(ia), rad(ja)) };
-            let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
+            let (ri, rj) = if ONE_R {
+                (uniform_r, uniform_r)
+            } else {
+                (rad(ia), rad(ja))
+            };
+            let r2 = _mm256_add_pd(
+                _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                _mm256_mul_pd(dz, dz),
+            );
             let rs = _mm256_add_pd(ri, rj);
-            let touching = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(rs, rs))) & bits;
-            let keep = (touching & _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(lim, jv)))) as usize;
+            let touching =
+                _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(rs, rs))) & bits;
+            let keep =
+                (touching & _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(lim, jv)))) as usize;
             let store = |out: &mut Lanes, keep: usize| {
                 let n = out.n;
                 let (c64, c32) = (&COMPRESS[keep].0, &COMPRESS[keep].1);
-                let (c64, c32) = (_mm256_loadu_si256(c64.as_ptr() as *const __m256i), _mm256_loadu_si256(c32.as_ptr() as *const __m256i));
-                let put = |dst: *mut f64, x: __m256d| _mm256_storeu_pd(dst, _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(x), c64)));
-                let put32 = |dst: *mut u32, x: __m128i| _mm_storeu_si128(dst as *mut __m128i, _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(x), c32)));
-                put32(out.p.as_mut_ptr().add(n), _mm_add_epi32(_mm_set1_epi32(p as i32), _mm_setr_epi32(0, 1, 2, 3)));
+                let (c64, c32) = (
+                    _mm256_loadu_si256(c64.as_ptr() as *const __m256i),
+                    _mm256_loadu_si256(c32.as_ptr() as *const __m256i),
+                );
+                let put = |dst: *mut f64, x: __m256d| {
+                    _mm256_storeu_pd(
+                        dst,
+                        _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(x), c64)),
+                    )
+                };
+                let put32 = |dst: *mut u32, x: __m128i| {
+                    _mm_storeu_si128(
+                        dst as *mut __m128i,
+                        _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
+                            _mm256_castsi128_si256(x),
+                            c32,
+                        )),
+                    )
+                };
+                put32(
+                    out.p.as_mut_ptr().add(n),
+                    _mm_add_epi32(_mm_set1_epi32(p as i32), _mm_setr_epi32(0, 1, 2, 3)),
+                );
                 put32(out.i.as_mut_ptr().add(n), iv);
                 put32(out.j.as_mut_ptr().add(n), jv);
                 put(out.dx.as_mut_ptr().add(n), dx);
@@ -197,11 +235,15 @@ pub(crate) unsafe fn screen_span<const F: bool, const ONE_R: bool>(
                     // either): store only where one is not, so those lines stay clean. A bitwise
                     // AND-NOT, not a blend: LLVM makes a blend of a loaded value stored back a
                     // masked store (vmaskmovpd), slow on AMD cores.
-                    let m = |r: usize| _mm256_loadu_pd(CLEAR[clear].as_ptr().add(4 * r) as *const f64);
+                    let m =
+                        |r: usize| _mm256_loadu_pd(CLEAR[clear].as_ptr().add(4 * r) as *const f64);
                     let old = |r: usize| _mm256_loadu_pd(x.add(4 * r));
                     let (m0, m1, m2) = (m(0), m(1), m(2));
                     let (x0, x1, x2) = (old(0), old(1), old(2));
-                    let cleared = _mm256_or_pd(_mm256_or_pd(_mm256_and_pd(m0, x0), _mm256_and_pd(m1, x1)), _mm256_and_pd(m2, x2));
+                    let cleared = _mm256_or_pd(
+                        _mm256_or_pd(_mm256_and_pd(m0, x0), _mm256_and_pd(m1, x1)),
+                        _mm256_and_pd(m2, x2),
+                    );
                     let cleared = _mm256_castpd_si256(cleared);
                     if _mm256_testz_si256(cleared, cleared) == 0 {
                         _mm256_storeu_pd(x, _mm256_andnot_pd(m0, x0));
@@ -245,17 +287,31 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
     uniform: Option<f64>,
     inv_m: &[f64],
 ) {
-    let (vb, ob, xb) = (v.as_ptr() as *const f64, o.as_ptr() as *const f64, xi.as_ptr() as *const f64);
+    let (vb, ob, xb) = (
+        v.as_ptr() as *const f64,
+        o.as_ptr() as *const f64,
+        xi.as_ptr() as *const f64,
+    );
     let (av, bv) = (_mm_set1_epi32(a as i32), _mm_set1_epi32(base as i32));
     // the lanes from `q`: those of mask `on`
     macro_rules! quad {
         ($q:expr, $on:expr) => {{
             let (q, on) = ($q, $on);
             // lanes past the count read the range's first sphere and pair (offset 0)
-            let rel = |x: &[u32], from: __m128i| lanes4(_mm_and_si128(_mm_sub_epi32(_mm_maskload_epi32(x.as_ptr().add(q) as *const i32, on), from), on));
+            let rel = |x: &[u32], from: __m128i| {
+                lanes4(_mm_and_si128(
+                    _mm_sub_epi32(
+                        _mm_maskload_epi32(x.as_ptr().add(q) as *const i32, on),
+                        from,
+                    ),
+                    on,
+                ))
+            };
             let (ia, ja) = (rel(&l.i, av), rel(&l.j, av));
-            let st = |dst: &mut [f64; CAP], x: __m256d| _mm256_storeu_pd(dst.as_mut_ptr().add(q), x);
-            let st3 = |(dx, dy, dz): (&mut [f64; CAP], &mut [f64; CAP], &mut [f64; CAP]), (x, y, z)| {
+            let st =
+                |dst: &mut [f64; CAP], x: __m256d| _mm256_storeu_pd(dst.as_mut_ptr().add(q), x);
+            let st3 = |(dx, dy, dz): (&mut [f64; CAP], &mut [f64; CAP], &mut [f64; CAP]),
+                       (x, y, z)| {
                 st(dx, x);
                 st(dy, y);
                 st(dz, z);
@@ -275,9 +331,20 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
             let meff = match uniform {
                 Some(me) => _mm256_set1_pd(me),
                 None => {
-                    let abs = |x: &[u32]| lanes4(_mm_maskload_epi32(x.as_ptr().add(q) as *const i32, on));
-                    let m = |s: [i32; 4]| _mm256_setr_pd(inv_m[s[0] as usize], inv_m[s[1] as usize], inv_m[s[2] as usize], inv_m[s[3] as usize]);
-                    _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_add_pd(m(abs(&l.i)), m(abs(&l.j))))
+                    let abs =
+                        |x: &[u32]| lanes4(_mm_maskload_epi32(x.as_ptr().add(q) as *const i32, on));
+                    let m = |s: [i32; 4]| {
+                        _mm256_setr_pd(
+                            inv_m[s[0] as usize],
+                            inv_m[s[1] as usize],
+                            inv_m[s[2] as usize],
+                            inv_m[s[3] as usize],
+                        )
+                    };
+                    _mm256_div_pd(
+                        _mm256_set1_pd(1.0),
+                        _mm256_add_pd(m(abs(&l.i)), m(abs(&l.j))),
+                    )
                 }
             };
             st(&mut l.meff, meff);
@@ -299,7 +366,11 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn spread(x: __m256d) -> [__m256d; 3] {
-    [_mm256_permute4x64_pd::<0b01_00_00_00>(x), _mm256_permute4x64_pd::<0b10_10_01_01>(x), _mm256_permute4x64_pd::<0b11_11_11_10>(x)]
+    [
+        _mm256_permute4x64_pd::<0b01_00_00_00>(x),
+        _mm256_permute4x64_pd::<0b10_10_01_01>(x),
+        _mm256_permute4x64_pd::<0b11_11_11_10>(x),
+    ]
 }
 
 /// The x, y and z of 4 grains out of the three registers of their interleaved `Vec3`.
@@ -310,14 +381,21 @@ unsafe fn deinterleave([a, b, c]: [__m256d; 3]) -> (__m256d, __m256d, __m256d) {
     let x = _mm256_blend_pd::<0b0010>(_mm256_blend_pd::<0b0100>(a, b), c);
     let y = _mm256_blend_pd::<0b0100>(_mm256_blend_pd::<0b1001>(a, b), c);
     let z = _mm256_blend_pd::<0b1001>(_mm256_blend_pd::<0b0010>(a, b), c);
-    (_mm256_permute4x64_pd::<0b01_10_11_00>(x), _mm256_permute4x64_pd::<0b10_11_00_01>(y), _mm256_permute4x64_pd::<0b11_00_01_10>(z))
+    (
+        _mm256_permute4x64_pd::<0b01_10_11_00>(x),
+        _mm256_permute4x64_pd::<0b10_11_00_01>(y),
+        _mm256_permute4x64_pd::<0b11_00_01_10>(z),
+    )
 }
 
 /// The lanes of `p` below `lo` or above `hi`.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn outside(p: __m256d, (lo, hi): (__m256d, __m256d)) -> __m256d {
-    _mm256_or_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(p, lo), _mm256_cmp_pd::<_CMP_GT_OQ>(p, hi))
+    _mm256_or_pd(
+        _mm256_cmp_pd::<_CMP_LT_OQ>(p, lo),
+        _mm256_cmp_pd::<_CMP_GT_OQ>(p, hi),
+    )
 }
 
 /// [`DriftConsts::grain`] four grains at a time on the
@@ -333,18 +411,41 @@ unsafe fn outside(p: __m256d, (lo, hi): (__m256d, __m256d)) -> __m256d {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub(crate) unsafe fn drift<const R: bool>(k: &DriftConsts, share: DriftJob) -> (f64, Bad) {
-    let DriftJob { base, x, from, f: force, t: torque, v, o, img } = share;
+    let DriftJob {
+        base,
+        x,
+        from,
+        f: force,
+        t: torque,
+        v,
+        o,
+        img,
+    } = share;
     let n = x.len();
     let xp = x.as_mut_ptr() as *mut f64;
     let src = from.map_or(xp as *const f64, |s| s.as_ptr() as *const f64);
     let inf = f64::INFINITY;
-    let box_len = [_mm256_setr_pd(k.lx, k.ly, inf, k.lx), _mm256_setr_pd(k.ly, inf, k.lx, k.ly), _mm256_setr_pd(inf, k.lx, k.ly, inf)];
-    let (h, dt, zero) = (_mm256_set1_pd(k.h), _mm256_set1_pd(k.dt), _mm256_setzero_pd());
+    let box_len = [
+        _mm256_setr_pd(k.lx, k.ly, inf, k.lx),
+        _mm256_setr_pd(k.ly, inf, k.lx, k.ly),
+        _mm256_setr_pd(inf, k.lx, k.ly, inf),
+    ];
+    let (h, dt, zero) = (
+        _mm256_set1_pd(k.h),
+        _mm256_set1_pd(k.dt),
+        _mm256_setzero_pd(),
+    );
     // the x and y lanes (z is not periodic)
     let periodic = box_len.map(|l| _mm256_cmp_pd::<_CMP_NEQ_OQ>(l, _mm256_set1_pd(inf)));
     // the guard's z bounds per lane (none for x and y)
     let (zlo, zhi) = k.finish.unwrap_or((-inf, inf));
-    let bound = |z: f64, xy: f64| [_mm256_setr_pd(xy, xy, z, xy), _mm256_setr_pd(xy, z, xy, xy), _mm256_setr_pd(z, xy, xy, z)];
+    let bound = |z: f64, xy: f64| {
+        [
+            _mm256_setr_pd(xy, xy, z, xy),
+            _mm256_setr_pd(xy, z, xy, xy),
+            _mm256_setr_pd(z, xy, xy, z),
+        ]
+    };
     let (lo, hi) = (bound(zlo, -inf), bound(zhi, inf));
     let bounded = zlo > -inf || zhi < inf;
     let (vp, op) = (v.as_mut_ptr() as *mut f64, o.as_mut_ptr() as *mut f64);
@@ -354,19 +455,40 @@ pub(crate) unsafe fn drift<const R: bool>(k: &DriftConsts, share: DriftJob) -> (
     while g + 4 <= n {
         let at = |s: *const Vec3, r: usize| (s.add(g) as *const f64).add(4 * r);
         let at_mut = |s: *mut f64, r: usize| s.add(3 * g + 4 * r);
-        let im = spread(_mm256_mul_pd(h, _mm256_loadu_pd(k.inv_mass.as_ptr().add(base + g))));
-        let ii = if R { spread(_mm256_mul_pd(h, _mm256_loadu_pd(k.inv_inertia.as_ptr().add(base + g)))) } else { [zero; 3] };
+        let im = spread(_mm256_mul_pd(
+            h,
+            _mm256_loadu_pd(k.inv_mass.as_ptr().add(base + g)),
+        ));
+        let ii = if R {
+            spread(_mm256_mul_pd(
+                h,
+                _mm256_loadu_pd(k.inv_inertia.as_ptr().add(base + g)),
+            ))
+        } else {
+            [zero; 3]
+        };
         let (mut up, mut down) = (0i32, 0i32);
         // per register the positions before the drift (which may write over them) and the
         // sums p + v + f after the final kick; the lanes out of the z bounds
         let (mut before, mut sums, mut beyond) = ([zero; 3], [zero; 3], zero);
         let mut d2 = [zero; 3];
         for r in 0..3 {
-            let (fr, pr) = (_mm256_loadu_pd(at(force.as_ptr(), r)), _mm256_loadu_pd(src.add(3 * g + 4 * r)));
+            let (fr, pr) = (
+                _mm256_loadu_pd(at(force.as_ptr(), r)),
+                _mm256_loadu_pd(src.add(3 * g + 4 * r)),
+            );
             before[r] = pr;
             let mut vr = _mm256_loadu_pd(at_mut(vp, r));
-            let tr = if R { _mm256_loadu_pd(at(torque.as_ptr(), r)) } else { zero };
-            let mut or = if R { _mm256_loadu_pd(at_mut(op, r)) } else { zero };
+            let tr = if R {
+                _mm256_loadu_pd(at(torque.as_ptr(), r))
+            } else {
+                zero
+            };
+            let mut or = if R {
+                _mm256_loadu_pd(at_mut(op, r))
+            } else {
+                zero
+            };
             if k.finish.is_some() {
                 vr = _mm256_add_pd(vr, _mm256_mul_pd(fr, im[r]));
                 if R {
@@ -385,14 +507,20 @@ pub(crate) unsafe fn drift<const R: bool>(k: &DriftConsts, share: DriftJob) -> (
             let xr = _mm256_add_pd(pr, _mm256_mul_pd(vr, dt));
             // wrap: x − l where x ≥ l, else x + l where x < 0 (x and y lanes)
             let u = _mm256_and_pd(periodic[r], _mm256_cmp_pd::<_CMP_GE_OQ>(xr, box_len[r]));
-            let dn = _mm256_andnot_pd(u, _mm256_and_pd(periodic[r], _mm256_cmp_pd::<_CMP_LT_OQ>(xr, zero)));
+            let dn = _mm256_andnot_pd(
+                u,
+                _mm256_and_pd(periodic[r], _mm256_cmp_pd::<_CMP_LT_OQ>(xr, zero)),
+            );
             let xr = _mm256_blendv_pd(xr, _mm256_sub_pd(xr, box_len[r]), u);
             let xr = _mm256_blendv_pd(xr, _mm256_add_pd(xr, box_len[r]), dn);
             _mm256_storeu_pd(at_mut(xp, r), xr);
             up |= _mm256_movemask_pd(u) << (4 * r);
             down |= _mm256_movemask_pd(dn) << (4 * r);
             if let Some(refp) = k.ref_pos {
-                let d = min_image(_mm256_sub_pd(xr, _mm256_loadu_pd(at(refp.as_ptr().add(base), r))), box_len[r]);
+                let d = min_image(
+                    _mm256_sub_pd(xr, _mm256_loadu_pd(at(refp.as_ptr().add(base), r))),
+                    box_len[r],
+                );
                 d2[r] = _mm256_mul_pd(d, d);
             }
         }
@@ -407,15 +535,26 @@ pub(crate) unsafe fn drift<const R: bool>(k: &DriftConsts, share: DriftJob) -> (
         // compares unequal); the sum of the three registers' sums has a non-finite lane if any
         // of their lanes is (±∞ stays ±∞ or becomes NaN, NaN stays): one test for the four
         // grains, the components looked at only when it fails (or a finite sum overflowed)
-        let any = _mm256_mul_pd(_mm256_add_pd(_mm256_add_pd(sums[0], sums[1]), sums[2]), zero);
+        let any = _mm256_mul_pd(
+            _mm256_add_pd(_mm256_add_pd(sums[0], sums[1]), sums[2]),
+            zero,
+        );
         let flagged = _mm256_or_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(any, zero), beyond);
         if k.finish.is_some() && _mm256_movemask_pd(flagged) != 0 && bad.0 == usize::MAX {
             // component masks, bit 4r + lane: the first grain of the four with a bad component
             // (bits 3q..3q + 3), else with its z out of bounds (bit 3q + 2)
-            let bits = |m: &dyn Fn(usize) -> __m256d| (0..3).fold(0, |acc, r| acc | _mm256_movemask_pd(m(r)) << (4 * r));
+            let bits = |m: &dyn Fn(usize) -> __m256d| {
+                (0..3).fold(0, |acc, r| acc | _mm256_movemask_pd(m(r)) << (4 * r))
+            };
             let odd = bits(&|r| _mm256_cmp_pd::<_CMP_NEQ_UQ>(_mm256_mul_pd(sums[r], zero), zero));
             let out = bits(&|r| outside(before[r], (lo[r], hi[r])));
-            let kind = |q: usize| if (odd >> (3 * q)) & 7 != 0 { Some(0) } else { ((out >> (3 * q + 2)) & 1 != 0).then_some(1) };
+            let kind = |q: usize| {
+                if (odd >> (3 * q)) & 7 != 0 {
+                    Some(0)
+                } else {
+                    ((out >> (3 * q + 2)) & 1 != 0).then_some(1)
+                }
+            };
             if let Some((q, kind)) = (0..4).find_map(|q| kind(q).map(|c| (q, c))) {
                 let mut p = [0.0f64; 12];
                 for (r, &x) in before.iter().enumerate() {
@@ -434,8 +573,22 @@ pub(crate) unsafe fn drift<const R: bool>(k: &DriftConsts, share: DriftJob) -> (
     let mut m = [0.0f64; 4];
     _mm256_storeu_pd(m.as_mut_ptr(), acc);
     let best = m.into_iter().fold(0.0f64, f64::max);
-    let (rest, bad_rest) = DriftJob { base, x, from, f: force, t: torque, v, o, img }.each::<R>(k, g);
-    let d2 = if k.ref_pos.is_none() { f64::INFINITY } else { best.max(rest) };
+    let (rest, bad_rest) = DriftJob {
+        base,
+        x,
+        from,
+        f: force,
+        t: torque,
+        v,
+        o,
+        img,
+    }
+    .each::<R>(k, g);
+    let d2 = if k.ref_pos.is_none() {
+        f64::INFINITY
+    } else {
+        best.max(rest)
+    };
     (d2, if bad.0 == usize::MAX { bad_rest } else { bad })
 }
 
@@ -444,7 +597,9 @@ mod tests {
     use super::*;
 
     fn uniform(state: &mut u64) -> f64 {
-        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (*state >> 11) as f64 / (1u64 << 53) as f64
     }
 
@@ -460,10 +615,18 @@ mod tests {
         let (lx, ly, n, first_body, limit) = (6.0, 5.0, 64usize, 48u32, 32u32);
         let mut rng = 11;
         let mut u = |a: f64, b: f64| a + (b - a) * uniform(&mut rng);
-        let pos: Vec<Vec3> = (0..n).map(|_| Vec3::new(u(0.0, lx), u(0.0, ly), u(0.0, 1.5))).collect();
+        let pos: Vec<Vec3> = (0..n)
+            .map(|_| Vec3::new(u(0.0, lx), u(0.0, ly), u(0.0, 1.5)))
+            .collect();
         let radius: Vec<f64> = (0..n).map(|_| u(0.35, 0.6)).collect();
         let image = |a: f64, l: f64| crate::math::min_image(a, l);
-        let sep = |i: usize, j: usize| Vec3::new(image(pos[i].x - pos[j].x, lx), image(pos[i].y - pos[j].y, ly), pos[i].z - pos[j].z);
+        let sep = |i: usize, j: usize| {
+            Vec3::new(
+                image(pos[i].x - pos[j].x, lx),
+                image(pos[i].y - pos[j].y, ly),
+                pos[i].z - pos[j].z,
+            )
+        };
         // the half list: rows of the "grains" below the first body sphere, j ascending
         let (mut start, mut nbr, mut first) = (vec![0u32], vec![], vec![]);
         for i in 0..first_body as usize {
@@ -475,10 +638,27 @@ mod tests {
             }
             start.push(nbr.len() as u32);
         }
-        let xi0: Vec<Vec3> = (0..nbr.len()).map(|_| Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0))).collect();
-        let (v, o): (Vec<Vec3>, Vec<Vec3>) = (0..n).map(|_| (Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)), Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)))).unzip();
+        let xi0: Vec<Vec3> = (0..nbr.len())
+            .map(|_| Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)))
+            .collect();
+        let (v, o): (Vec<Vec3>, Vec<Vec3>) = (0..n)
+            .map(|_| {
+                (
+                    Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)),
+                    Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)),
+                )
+            })
+            .unzip();
         let inv_m: Vec<f64> = (0..n).map(|_| u(0.5, 2.0)).collect();
-        let span_input = SpanInput { nbr: &nbr, first: &first, pos: &pos, radius: &radius, uniform_radius: None, lx, ly };
+        let span_input = SpanInput {
+            nbr: &nbr,
+            first: &first,
+            pos: &pos,
+            radius: &radius,
+            uniform_radius: None,
+            lx,
+            ly,
+        };
         let (mut tested, mut touching_seen, mut body_seen) = (0, 0, 0);
         let mut r0 = 0;
         while r0 < first_body as usize {
@@ -491,7 +671,17 @@ mod tests {
             let mut xi = xi0.clone();
             let (mut l, mut bl) = (Lanes::new(), Lanes::new());
             // SAFETY: AVX2 checked above; the span holds at most CAP pairs, indices in bounds
-            unsafe { screen_span::<true, false>(&span_input, (p0, p1), limit, Some((first_body, &mut bl)), &mut xi, 0, &mut l) };
+            unsafe {
+                screen_span::<true, false>(
+                    &span_input,
+                    (p0, p1),
+                    limit,
+                    Some((first_body, &mut bl)),
+                    &mut xi,
+                    0,
+                    &mut l,
+                )
+            };
             let (mut want, mut want_body) = (vec![], vec![]);
             for p in p0..p1 {
                 let (i, j) = (first[p] as usize, nbr[p] as usize);
@@ -505,15 +695,38 @@ mod tests {
                     want_body.push((p, i, j, d));
                 }
                 let expect = if touching { xi0[p] } else { Vec3::ZERO };
-                assert_eq!(xi[p].to_array().map(f64::to_bits), expect.to_array().map(f64::to_bits), "spring of pair {p}");
+                assert_eq!(
+                    xi[p].to_array().map(f64::to_bits),
+                    expect.to_array().map(f64::to_bits),
+                    "spring of pair {p}"
+                );
             }
             for (lanes, want) in [(&l, &want), (&bl, &want_body)] {
                 assert_eq!(lanes.n, want.len(), "rows {r0}..{r1}");
                 for (k, &(p, i, j, d)) in want.iter().enumerate() {
-                    assert_eq!((lanes.p[k] as usize, lanes.i[k] as usize, lanes.j[k] as usize), (p, i, j), "lane {k}");
-                    let got = [lanes.dx[k], lanes.dy[k], lanes.dz[k], lanes.r2[k], lanes.ri[k], lanes.rj[k]];
+                    assert_eq!(
+                        (
+                            lanes.p[k] as usize,
+                            lanes.i[k] as usize,
+                            lanes.j[k] as usize
+                        ),
+                        (p, i, j),
+                        "lane {k}"
+                    );
+                    let got = [
+                        lanes.dx[k],
+                        lanes.dy[k],
+                        lanes.dz[k],
+                        lanes.r2[k],
+                        lanes.ri[k],
+                        lanes.rj[k],
+                    ];
                     let exp = [d.x, d.y, d.z, d.length_squared(), radius[i], radius[j]];
-                    assert_eq!(got.map(f64::to_bits), exp.map(f64::to_bits), "lane {k} of rows {r0}..{r1}");
+                    assert_eq!(
+                        got.map(f64::to_bits),
+                        exp.map(f64::to_bits),
+                        "lane {k} of rows {r0}..{r1}"
+                    );
                 }
             }
             // the gather of the grain–grain lanes (spheres and springs from 0)
@@ -521,20 +734,38 @@ mod tests {
                 let mut g = Lanes::new();
                 (g.n, g.p, g.i, g.j) = (l.n, l.p, l.i, l.j);
                 // SAFETY: as above
-                unsafe { gather::<true, true>(&mut g, (&v, &o, &xi), 0, 0, uniform_masses, &inv_m) };
+                unsafe {
+                    gather::<true, true>(&mut g, (&v, &o, &xi), 0, 0, uniform_masses, &inv_m)
+                };
                 for k in 0..g.n {
                     let (i, j, p) = (g.i[k] as usize, g.j[k] as usize, g.p[k] as usize);
                     let (vr, oi, oj, s) = (v[i] - v[j], o[i], o[j], xi[p]);
                     let meff = uniform_masses.unwrap_or_else(|| 1.0 / (inv_m[i] + inv_m[j]));
-                    let got = [g.vx[k], g.vy[k], g.vz[k], g.oix[k], g.oiy[k], g.oiz[k], g.ojx[k], g.ojy[k], g.ojz[k], g.sx[k], g.sy[k], g.sz[k], g.meff[k]];
-                    let exp = [vr.x, vr.y, vr.z, oi.x, oi.y, oi.z, oj.x, oj.y, oj.z, s.x, s.y, s.z, meff];
-                    assert_eq!(got.map(f64::to_bits), exp.map(f64::to_bits), "gathered lane {k}");
+                    let got = [
+                        g.vx[k], g.vy[k], g.vz[k], g.oix[k], g.oiy[k], g.oiz[k], g.ojx[k],
+                        g.ojy[k], g.ojz[k], g.sx[k], g.sy[k], g.sz[k], g.meff[k],
+                    ];
+                    let exp = [
+                        vr.x, vr.y, vr.z, oi.x, oi.y, oi.z, oj.x, oj.y, oj.z, s.x, s.y, s.z, meff,
+                    ];
+                    assert_eq!(
+                        got.map(f64::to_bits),
+                        exp.map(f64::to_bits),
+                        "gathered lane {k}"
+                    );
                 }
             }
-            (tested, touching_seen, body_seen) = (tested + (p1 - p0), touching_seen + want.len(), body_seen + want_body.len());
+            (tested, touching_seen, body_seen) = (
+                tested + (p1 - p0),
+                touching_seen + want.len(),
+                body_seen + want_body.len(),
+            );
             r0 = r1;
         }
-        assert!(tested > 100 && touching_seen > 20 && body_seen > 5, "{tested} pairs, {touching_seen} touching, {body_seen} with a body sphere");
+        assert!(
+            tested > 100 && touching_seen > 20 && body_seen > 5,
+            "{tested} pairs, {touching_seen} touching, {body_seen} with a body sphere"
+        );
     }
 
     /// The vector drift against the scalar per-grain update, bit for bit: grains that wrap
@@ -547,7 +778,7 @@ mod tests {
             eprintln!("no AVX2 here: not compared");
             return;
         }
-                let (lx, ly) = (7.0, 5.0);
+        let (lx, ly) = (7.0, 5.0);
         let (mut wrapped, mut found) = ([false; 2], [false; 2]);
         let cases = (0..64u64).map(|s| (s, [1usize, 7, 8, 13, 40][s as usize % 5]));
         for (seed, n) in cases {
@@ -555,11 +786,31 @@ mod tests {
             let mut u = |a: f64, b: f64| a + (b - a) * uniform(&mut rng);
             let base = 3;
             let total = base + n;
-            let mut vec3 = |lo: f64, hi: f64| (0..total).map(|_| Vec3::new(u(lo, hi), u(lo, hi), u(lo, hi))).collect::<Vec<_>>();
+            let mut vec3 = |lo: f64, hi: f64| {
+                (0..total)
+                    .map(|_| Vec3::new(u(lo, hi), u(lo, hi), u(lo, hi)))
+                    .collect::<Vec<_>>()
+            };
             // each coordinate near 0 or near the far face (3 for z), so that some cross them
             let far = vec3(0.0, 1.0);
-            let mut x: Vec<Vec3> = vec3(-0.2, 0.2).into_iter().zip(far).map(|(d, c)| d + Vec3::select(c.cmpgt(Vec3::splat(0.5)), Vec3::new(lx, ly, 3.0), Vec3::ZERO)).collect();
-            let (mut v, o, mut f, t, refp) = (vec3(-30.0, 30.0), vec3(-1.0, 1.0), vec3(-50.0, 50.0), vec3(-1.0, 1.0), vec3(-0.3, 7.0));
+            let mut x: Vec<Vec3> = vec3(-0.2, 0.2)
+                .into_iter()
+                .zip(far)
+                .map(|(d, c)| {
+                    d + Vec3::select(
+                        c.cmpgt(Vec3::splat(0.5)),
+                        Vec3::new(lx, ly, 3.0),
+                        Vec3::ZERO,
+                    )
+                })
+                .collect();
+            let (mut v, o, mut f, t, refp) = (
+                vec3(-30.0, 30.0),
+                vec3(-1.0, 1.0),
+                vec3(-50.0, 50.0),
+                vec3(-1.0, 1.0),
+                vec3(-0.3, 7.0),
+            );
             // bad grains: a NaN position, an infinite force, a grain below the floor, a NaN
             // velocity after an out-of-bounds one (the first is reported)
             match seed % 4 {
@@ -576,17 +827,46 @@ mod tests {
             let inv_inertia: Vec<f64> = (0..total).map(|_| u(5.0, 20.0)).collect();
             let img0: Vec<[i32; 2]> = (0..total).map(|i| [i as i32, -(i as i32)]).collect();
             let (bounds, open) = ((-0.3, 3.3), (f64::NEG_INFINITY, f64::INFINITY));
-            for (with_ref, finish) in [(true, None), (false, None), (true, Some(bounds)), (false, Some(bounds)), (true, Some(open))] {
-                let k = DriftConsts { h: 0.005, dt: 0.01, lx, ly, inv_mass: &inv_mass, inv_inertia: &inv_inertia, ref_pos: with_ref.then_some(&refp[..]), finish };
+            for (with_ref, finish) in [
+                (true, None),
+                (false, None),
+                (true, Some(bounds)),
+                (false, Some(bounds)),
+                (true, Some(open)),
+            ] {
+                let k = DriftConsts {
+                    h: 0.005,
+                    dt: 0.01,
+                    lx,
+                    ly,
+                    inv_mass: &inv_mass,
+                    inv_inertia: &inv_inertia,
+                    ref_pos: with_ref.then_some(&refp[..]),
+                    finish,
+                };
                 let run = |vector: bool, rot: bool, out_of_place: bool| {
-                    let (mut x, mut v, mut o, mut img) = (x[base..].to_vec(), v[base..].to_vec(), o[base..].to_vec(), img0[base..].to_vec());
+                    let (mut x, mut v, mut o, mut img) = (
+                        x[base..].to_vec(),
+                        v[base..].to_vec(),
+                        o[base..].to_vec(),
+                        img0[base..].to_vec(),
+                    );
                     let src = x.clone();
                     if out_of_place {
                         x.iter_mut().for_each(|p| *p = Vec3::splat(f64::NAN));
                     }
                     let (f, t) = (&f[base..], &t[base..]);
                     let from = out_of_place.then_some(&src[..]);
-                    let share = DriftJob { base, x: &mut x, from, f, t, v: &mut v, o: &mut o, img: &mut img };
+                    let share = DriftJob {
+                        base,
+                        x: &mut x,
+                        from,
+                        f,
+                        t,
+                        v: &mut v,
+                        o: &mut o,
+                        img: &mut img,
+                    };
                     // SAFETY: AVX2 checked above; one entry per grain of the share
                     let (d2, bad) = match (vector, rot) {
                         (true, true) => unsafe { drift::<true>(&k, share) },
@@ -594,8 +874,20 @@ mod tests {
                         (false, true) => share.each::<true>(&k, 0),
                         (false, false) => share.each::<false>(&k, 0),
                     };
-                    let bits = |s: &[Vec3]| s.iter().flat_map(|p| p.to_array()).map(f64::to_bits).collect::<Vec<_>>();
-                    (d2.to_bits(), (bad.0, bad.1, bad.2.to_bits()), bits(&x), bits(&v), bits(&o), img)
+                    let bits = |s: &[Vec3]| {
+                        s.iter()
+                            .flat_map(|p| p.to_array())
+                            .map(f64::to_bits)
+                            .collect::<Vec<_>>()
+                    };
+                    (
+                        d2.to_bits(),
+                        (bad.0, bad.1, bad.2.to_bits()),
+                        bits(&x),
+                        bits(&v),
+                        bits(&o),
+                        img,
+                    )
                 };
                 for rot in [true, false] {
                     let b = run(false, rot, false);
@@ -618,13 +910,20 @@ mod tests {
                     if finish.is_none() {
                         assert_eq!(bad.0, usize::MAX, "no screen without the final kick");
                     } else {
-                        assert_eq!((bad.0 != usize::MAX).then(|| (bad.0 - base, bad.1)), want, "seed {seed}, {n} grains, finish {finish:?}");
+                        assert_eq!(
+                            (bad.0 != usize::MAX).then(|| (bad.0 - base, bad.1)),
+                            want,
+                            "seed {seed}, {n} grains, finish {finish:?}"
+                        );
                         found[bad.1 as usize] |= bad.0 != usize::MAX;
                     }
                 }
             }
         }
         assert!(wrapped[0] && wrapped[1], "the test should wrap both ways");
-        assert!(found[0] && found[1], "the test should find both kinds of bad grain");
+        assert!(
+            found[0] && found[1],
+            "the test should find both kinds of bad grain"
+        );
     }
 }

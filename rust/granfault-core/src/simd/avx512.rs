@@ -74,7 +74,14 @@ unsafe fn min_image(d: __m512d, l: __m512d) -> __m512d {
 /// bounds and [`super::fits`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
-pub(crate) unsafe fn screen_span<const F: bool>(s: &SpanInput, (p0, p1): (usize, usize), limit: u32, xi: &mut [Vec3], base: usize, out: &mut Lanes) {
+pub(crate) unsafe fn screen_span<const F: bool>(
+    s: &SpanInput,
+    (p0, p1): (usize, usize),
+    limit: u32,
+    xi: &mut [Vec3],
+    base: usize,
+    out: &mut Lanes,
+) {
     debug_assert!(out.n + (p1 - p0) <= out.p.len());
     debug_assert!(!F || p1 - base <= xi.len());
     let zero = _mm512_setzero_pd();
@@ -96,7 +103,10 @@ pub(crate) unsafe fn screen_span<const F: bool>(s: &SpanInput, (p0, p1): (usize,
         let dz = _mm512_sub_pd(g(i3, 2), g(j3, 2));
         let ri = _mm512_mask_i32gather_pd::<8>(zero, m, iv, rb);
         let rj = _mm512_mask_i32gather_pd::<8>(zero, m, jv, rb);
-        let r2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
+        let r2 = _mm512_add_pd(
+            _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+            _mm512_mul_pd(dz, dz),
+        );
         let rs = _mm512_add_pd(ri, rj);
         let touching = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(m, r2, _mm512_mul_pd(rs, rs));
         let keep = touching & _mm256_mask_cmplt_epu32_mask(m, jv, lim);
@@ -143,16 +153,27 @@ pub(crate) unsafe fn gather<const F: bool, const R: bool>(
     inv_m: &[f64],
 ) {
     let zero = _mm512_setzero_pd();
-    let (vb, ob, xb) = (v.as_ptr() as *const f64, o.as_ptr() as *const f64, xi.as_ptr() as *const f64);
+    let (vb, ob, xb) = (
+        v.as_ptr() as *const f64,
+        o.as_ptr() as *const f64,
+        xi.as_ptr() as *const f64,
+    );
     let (av, bv) = (_mm256_set1_epi32(a as i32), _mm256_set1_epi32(base as i32));
     let mut q = 0;
     while q < l.n {
         let m = head_mask(l.n - q);
         let iv = _mm256_maskz_loadu_epi32(m, l.i.as_ptr().add(q) as *const i32);
         let jv = _mm256_maskz_loadu_epi32(m, l.j.as_ptr().add(q) as *const i32);
-        let (ia, ja) = (times3(_mm256_sub_epi32(iv, av)), times3(_mm256_sub_epi32(jv, av)));
-        let g = |b: *const f64, idx: __m256i, c: usize| _mm512_mask_i32gather_pd::<8>(zero, m, idx, b.add(c));
-        let st = |dst: &mut [f64; crate::contact::lanes::CAP], x: __m512d| _mm512_mask_storeu_pd(dst.as_mut_ptr().add(q), m, x);
+        let (ia, ja) = (
+            times3(_mm256_sub_epi32(iv, av)),
+            times3(_mm256_sub_epi32(jv, av)),
+        );
+        let g = |b: *const f64, idx: __m256i, c: usize| {
+            _mm512_mask_i32gather_pd::<8>(zero, m, idx, b.add(c))
+        };
+        let st = |dst: &mut [f64; crate::contact::lanes::CAP], x: __m512d| {
+            _mm512_mask_storeu_pd(dst.as_mut_ptr().add(q), m, x)
+        };
         st(&mut l.vx, _mm512_sub_pd(g(vb, ia, 0), g(vb, ja, 0)));
         st(&mut l.vy, _mm512_sub_pd(g(vb, ia, 1), g(vb, ja, 1)));
         st(&mut l.vz, _mm512_sub_pd(g(vb, ia, 2), g(vb, ja, 2)));

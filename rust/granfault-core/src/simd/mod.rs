@@ -80,11 +80,14 @@ pub fn isa() -> Isa {
 /// benchmarks: the choice changes no bit). Refused, returning the version kept, when the CPU
 /// lacks it.
 pub fn set_isa(want: Isa) -> Isa {
-    let got = if want as u8 <= detect() as u8 { want } else { detect() };
+    let got = if want as u8 <= detect() as u8 {
+        want
+    } else {
+        detect()
+    };
     ISA.store(got as u8, Ordering::Relaxed);
     got
 }
-
 
 /// A loop to compile for each instruction set: `run` must be `#[inline(always)]`, so that each
 /// of [`dispatch`]'s versions holds its own copy, compiled with that version's features.
@@ -179,7 +182,15 @@ pub(crate) fn screen_span<const F: bool>(
 /// else from `inv_m`), with `fill` as in [`screen_span`]; `v`, `o` hold the spheres from `a`.
 /// Relies on the lanes' indices being in bounds (they come from the list).
 #[inline(always)]
-pub(crate) fn gather<const F: bool, const R: bool>(fill: Isa, l: &mut Lanes, vox: (&[Vec3], &[Vec3], &[Vec3]), a: usize, base: usize, uniform: Option<f64>, inv_m: &[f64]) {
+pub(crate) fn gather<const F: bool, const R: bool>(
+    fill: Isa,
+    l: &mut Lanes,
+    vox: (&[Vec3], &[Vec3], &[Vec3]),
+    a: usize,
+    base: usize,
+    uniform: Option<f64>,
+    inv_m: &[f64],
+) {
     debug_assert!(fill != Isa::Base && fill as u8 <= isa() as u8);
     #[cfg(target_arch = "x86_64")]
     // SAFETY: the CPU has `fill`; the indices are in bounds (see above)
@@ -212,7 +223,13 @@ pub(crate) fn drift<const R: bool>(k: &DriftConsts, share: DriftJob) -> (f64, Ba
 /// Into L2, not L1: a block's lanes (~60 KB) would evict them from L1 before the next block
 /// (measured at 3.6·10⁴ grains: best 135 and 154 ns per particle-step against 143 and 183).
 #[inline(always)]
-pub(crate) fn prefetch_partners((nbr, pos): (&[u32], &[Vec3]), (v, o, f, t): (&[Vec3], &[Vec3], &[Vec3], &[Vec3]), a: usize, b: usize, from: usize) {
+pub(crate) fn prefetch_partners(
+    (nbr, pos): (&[u32], &[Vec3]),
+    (v, o, f, t): (&[Vec3], &[Vec3], &[Vec3], &[Vec3]),
+    a: usize,
+    b: usize,
+    from: usize,
+) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
@@ -235,6 +252,7 @@ pub(crate) fn prefetch_partners((nbr, pos): (&[u32], &[Vec3]), (v, o, f, t): (&[
 /// Whether two runs of vectors hold the same bits (not values: −0 and +0 compare equal).
 pub(crate) fn same_bits(a: &[Vec3], b: &[Vec3]) -> bool {
     // SAFETY: a Vec3 is three f64 without padding, so a run of n is 3n u64
-    let bits = |v: &[Vec3]| unsafe { std::slice::from_raw_parts(v.as_ptr() as *const u64, 3 * v.len()) };
+    let bits =
+        |v: &[Vec3]| unsafe { std::slice::from_raw_parts(v.as_ptr() as *const u64, 3 * v.len()) };
     bits(a) == bits(b)
 }
