@@ -98,6 +98,7 @@ impl Builder {
     }
 
     /// Assemble the state; `dt = 0` picks [`auto_dt`].
+    // One function (~100 lines, formatted): the state's fields filled in their declaration order.
     pub fn build(self) -> Result<State> {
         let cfg = self.config;
         let (lx, ly) = (cfg.lx, cfg.ly);

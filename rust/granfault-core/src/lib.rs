@@ -16,7 +16,8 @@
 //! - [`builder`]: assembling a system; [`record`]: sampled observables;
 //! - [`validate`]: input checks and time-step limits; [`block`]: the single-block models.
 //!
-//! `unsafe` code is denied here and allowed only in `simd` and `parallel`.
+//! `unsafe` code is denied here and allowed only in `simd`, `parallel` and one function of the
+//! force pass (its unchecked stores, `pass::walk::scatter_second_members`, with the reason).
 
 #![deny(unsafe_code)]
 

@@ -81,6 +81,8 @@ impl NeighborList {
     }
 
     /// Rebuild from scratch, carrying the tangential history of pairs present in `self`.
+    // One function (~145 lines, formatted): the build is one pass (cells, rows, springs carried
+    // over) over buffers it reuses in place; its stages share those buffers.
     pub fn rebuild(&mut self, inp: &BuildInput) {
         let n = inp.pos.len();
         let ng = inp.n_grains;

@@ -284,6 +284,8 @@ pub fn to_bytes(s: &State) -> Vec<u8> {
 }
 
 /// Read a state written by [`to_bytes`]; corrupted, truncated or foreign bytes give an error.
+// One function (~155 lines, formatted): it reads the fields in the order `to_bytes` writes
+// them, so that the two can be compared line by line.
 pub fn from_bytes(bytes: &[u8]) -> Result<State> {
     if bytes.len() < 28 || &bytes[..8] != MAGIC {
         return Err(Error::Snapshot(

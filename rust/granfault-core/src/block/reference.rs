@@ -270,6 +270,8 @@ impl Piece {
 /// ascending times `t`. Contact is Θ(δ), δ = A sin ωt − z; its starts and ends are found by
 /// scanning at 1/400 of the shorter of the contact and vibration periods and bisecting to
 /// machine precision. Requires an underdamped contact (γ_n < 2 sqrt(m k_n)).
+// One function (~100 lines, formatted): the scan for contact starts and ends and the
+// bisections share the state of the integration between them.
 pub fn bouncing_reference(bp: &BlockParams, t: &[f64]) -> Result<BouncingReference> {
     bp.validate()?;
     if bp.model != Model::A {

@@ -159,6 +159,8 @@ pub fn hooke_silbert<const FRICTION: bool, const ENERGY: bool>(
 /// The law on the lanes (one contact class, constants `c`): the outputs, the new spring and
 /// the `sliding` flag of every lane. Term by term as the pass's pair geometry and
 /// [`hooke_silbert`] (the same expressions, so the same rounding).
+// One function on purpose (~140 lines): the lane form is one branch-free loop that the
+// compiler vectorises; split, its parts would store and reload every lane's intermediates.
 #[inline(always)]
 pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(
     c: &ContactConsts,

@@ -198,6 +198,8 @@ impl Clone for ForceBuffers {
 
 /// Run the pass: forces and torques of all spheres (grains kicked and screened with
 /// `kick`), tangential springs advanced by one step.
+// ~155 formatted lines: step 2 hands each range its disjoint pieces of the state (one line per
+// piece); steps 1 and 3 and the buffers' upkeep are functions of their own.
 pub(crate) fn force_pass<L: Law, const F: bool, const R: bool, const E: bool>(
     inp: &PassInput,
     s: &mut State,

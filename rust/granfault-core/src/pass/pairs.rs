@@ -119,6 +119,17 @@ impl<L: Law> Shared<'_, L> {
         self.foreign_at[i] as usize + p - self.cuts[i].0 as usize
     }
 
+    /// The separation r_i − r_j of sphere j from a sphere at `pi` (minimum image along x, y).
+    #[inline(always)]
+    fn separation(&self, pi: Vec3, j: usize) -> Vec3 {
+        let (k, pj) = (self.k, self.pos[j]);
+        Vec3::new(
+            min_image(pi.x - pj.x, k.lx),
+            min_image(pi.y - pj.y, k.ly),
+            pi.z - pj.z,
+        )
+    }
+
     /// Screen the listed pairs `lo..hi` (at most [`BATCH`]) of the sphere at `pi` with radius
     /// `ri`: the touching ones into `out`, the springs of the others cleared (`xi` holds the
     /// springs of pairs `base..`). Without branches: about half the listed pairs touch, in no
@@ -133,16 +144,10 @@ impl<L: Law> Shared<'_, L> {
         base: usize,
         out: &mut Touching,
     ) {
-        let k = self.k;
         let mut n = 0;
         for p in lo..hi {
             let j = self.nbr[p] as usize;
-            let pj = self.pos[j];
-            let d = Vec3::new(
-                min_image(pi.x - pj.x, k.lx),
-                min_image(pi.y - pj.y, k.ly),
-                pi.z - pj.z,
-            );
+            let d = self.separation(pi, j);
             let rs = ri + self.radius[j];
             let r2 = d.length_squared();
             let touching = r2 < rs * rs;
@@ -203,17 +208,11 @@ impl<L: Law> Shared<'_, L> {
         base: usize,
         out: &mut Lanes,
     ) {
-        let k = self.k;
         let (pi, ri) = (self.pos[i], self.radius[i]);
         let mut n = out.n;
         for p in lo..hi {
             let j = self.nbr[p] as usize;
-            let pj = self.pos[j];
-            let d = Vec3::new(
-                min_image(pi.x - pj.x, k.lx),
-                min_image(pi.y - pj.y, k.ly),
-                pi.z - pj.z,
-            );
+            let d = self.separation(pi, j);
             let rj = self.radius[j];
             let rs = ri + rj;
             let r2 = d.length_squared();

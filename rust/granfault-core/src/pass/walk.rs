@@ -67,6 +67,8 @@ impl RangeJob<'_> {
     /// grain–body lanes evaluated ([`evaluate_block`]), the local lanes' shares of their second
     /// members ([`scatter_second_members`]), then the rows in order ([`walk_rows`], or
     /// [`long_row`] for a row too long for the lanes); the range's kick and drift at the end.
+    // ~135 formatted lines, most of them the stages' arguments one per line; the stages are
+    // functions of their own, all `#[inline(always)]` (one copy per instruction set).
     #[inline(always)]
     fn run_body<L: Law, const F: bool, const R: bool, const E: bool>(
         self,

@@ -131,6 +131,8 @@ unsafe fn lanes4(x: __m128i) -> [i32; 4] {
 /// is at most [`CAP`]; every index is in bounds and fits an `i32` times 3.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
+// One function on purpose (~140 lines, formatted): a hand-vectorised loop whose registers live
+// across its body; helpers are `#[inline(always)]` already.
 pub(crate) unsafe fn screen_span<const F: bool, const ONE_R: bool>(
     s: &SpanInput,
     (p0, p1): (usize, usize),
@@ -410,6 +412,8 @@ unsafe fn outside(p: __m256d, (lo, hi): (__m256d, __m256d)) -> __m256d {
 /// if any) have one entry per grain.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
+// One function on purpose (~180 lines, formatted): a hand-vectorised loop whose registers (box
+// lengths, bounds, accumulators) live across its body.
 pub(crate) unsafe fn drift<const R: bool>(k: &DriftConsts, share: DriftJob) -> (f64, Bad) {
     let DriftJob {
         base,
