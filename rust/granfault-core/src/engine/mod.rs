@@ -16,15 +16,15 @@
 //! `FRICTION` (tangential history exists at all), `ROTATION` (grains spin) and `ENERGY` (the
 //! energy books), and over the contact [`Law`](crate::contact::Law). The force pass (with the
 //! final kick fused in) is in [`crate::pass`]; with more than one thread, `steps` runs the
-//! drift and the force pass on a spinning team ([`crate::parallel`]), one share per thread. No result depends on the thread count, on the
-//! shares, or on the Verlet skin (which adapts itself, see `adapt_skin`).
-
+//! drift and the force pass on a spinning team ([`crate::parallel`]), one share per thread.
+//! No result depends on the thread count, on the shares, or on the Verlet skin (which adapts
+//! itself, see `adapt_skin`).
 //!
 //! Files by concern: this one holds the [`Engine`], its workspace, its construction and its
-//! accessors; [`step`](self::step) the step pipeline; `bodies` the rigid bodies (laws, kicks,
-//! sphere placement); `list` the neighbour list's upkeep and the pass's plan; `energy` the
-//! energy books and observables; `sample` the recorder; `recovery` the guard and the replay
-//! from a checkpoint; `fallback` the team's fallback to one thread.
+//! accessors; `step` the step pipeline; `bodies` the rigid bodies (laws, kicks, sphere
+//! placement); `list` the neighbour list's upkeep and the pass's plan; `energy` the energy
+//! books and observables; `sample` the recorder; `recovery` the guard and the replay from a
+//! checkpoint; `fallback` the team's fallback to one thread.
 
 mod bodies;
 mod energy;

@@ -119,17 +119,6 @@ impl<L: Law> Shared<'_, L> {
         self.foreign_at[i] as usize + p - self.cuts[i].0 as usize
     }
 
-    /// The separation r_i − r_j of sphere j from a sphere at `pi` (minimum image along x, y).
-    #[inline(always)]
-    fn separation(&self, pi: Vec3, j: usize) -> Vec3 {
-        let (k, pj) = (self.k, self.pos[j]);
-        Vec3::new(
-            min_image(pi.x - pj.x, k.lx),
-            min_image(pi.y - pj.y, k.ly),
-            pi.z - pj.z,
-        )
-    }
-
     /// Screen the listed pairs `lo..hi` (at most [`BATCH`]) of the sphere at `pi` with radius
     /// `ri`: the touching ones into `out`, the springs of the others cleared (`xi` holds the
     /// springs of pairs `base..`). Without branches: about half the listed pairs touch, in no
@@ -144,10 +133,11 @@ impl<L: Law> Shared<'_, L> {
         base: usize,
         out: &mut Touching,
     ) {
+        let k = self.k;
         let mut n = 0;
         for p in lo..hi {
             let j = self.nbr[p] as usize;
-            let d = self.separation(pi, j);
+            let d = separation(k, pi, self.pos[j]);
             let rs = ri + self.radius[j];
             let r2 = d.length_squared();
             let touching = r2 < rs * rs;
@@ -208,11 +198,12 @@ impl<L: Law> Shared<'_, L> {
         base: usize,
         out: &mut Lanes,
     ) {
+        let k = self.k;
         let (pi, ri) = (self.pos[i], self.radius[i]);
         let mut n = out.n;
         for p in lo..hi {
             let j = self.nbr[p] as usize;
-            let d = self.separation(pi, j);
+            let d = separation(k, pi, self.pos[j]);
             let rj = self.radius[j];
             let rs = ri + rj;
             let r2 = d.length_squared();
@@ -268,6 +259,17 @@ impl<L: Law> Shared<'_, L> {
         acc.offer_overlap(delta * k.inv_diam[i].max(k.inv_diam[j]), p as u32);
         o
     }
+}
+
+/// The separation r_i − r_j of a sphere at `pj` from one at `pi`, minimum image along x and y
+/// (the box of `k`, read once per screen by the caller).
+#[inline(always)]
+fn separation(k: &PairConsts, pi: Vec3, pj: Vec3) -> Vec3 {
+    Vec3::new(
+        min_image(pi.x - pj.x, k.lx),
+        min_image(pi.y - pj.y, k.ly),
+        pi.z - pj.z,
+    )
 }
 
 /// Lane `k`'s pair output, its spring stored (`xi` from pair `base`) and counted in `acc`; a
