@@ -1,12 +1,12 @@
-//! The grains' first half kick, drift and periodic wrap, with their largest displacement since
-//! the last list build (which decides the next rebuild), in one pass over the grains: at the
-//! start of a step, or at the end of each range of the force pass before (when nothing reads
-//! the state in between; see [`crate::forces`]). The same operations either way. At the end of
-//! a range the pass also gives the grains the final half kick of the step their forces are
-//! from, and screens them for the guard ([`DriftConsts::finish`]): the same operations the
-//! force pass's rows do when it does not drift, vectorised here.
+//! The kick–drift stage of the grains (scalar form): their first half kick, drift and periodic
+//! wrap, with their largest displacement since the last list build (which decides the next
+//! rebuild), in one pass over the grains: at the start of a step, or at the end of each range
+//! of the force pass before (when nothing reads the state in between; see [`crate::pass`]).
+//! The same operations either way. At the end of a range the pass also gives the grains the
+//! final half kick of the step their forces are from, and screens them for the guard
+//! ([`DriftConsts::finish`]): the same operations the force pass's rows do when it does not
+//! drift. [`crate::simd::drift`] runs it four grains at a time with AVX2 (the same bits).
 
-use crate::isa::isa_versions;
 use crate::math::{min_image, wrap, Vec3};
 
 /// What every share reads.
@@ -76,7 +76,15 @@ impl<'a> DriftConsts<'a> {
     /// returns its squared displacement since the last list build (∞ without reference) and
     /// the bad kind.
     #[inline(always)]
-    pub(crate) fn grain<const R: bool>(&self, i: usize, (f, t): (Vec3, Vec3), x: &mut Vec3, v: &mut Vec3, o: &mut Vec3, img: &mut [i32; 2]) -> (f64, Option<u8>) {
+    pub(crate) fn grain<const R: bool>(
+        &self,
+        i: usize,
+        (f, t): (Vec3, Vec3),
+        x: &mut Vec3,
+        v: &mut Vec3,
+        o: &mut Vec3,
+        img: &mut [i32; 2],
+    ) -> (f64, Option<u8>) {
         let hm = self.h * self.inv_mass[i];
         let hi = if R { self.h * self.inv_inertia[i] } else { 0.0 };
         let mut bad = None;
@@ -102,7 +110,15 @@ impl<'a> DriftConsts<'a> {
             return (f64::INFINITY, bad);
         };
         let r = refp[i];
-        (Vec3::new(min_image(x.x - r.x, self.lx), min_image(x.y - r.y, self.ly), x.z - r.z).length_squared(), bad)
+        (
+            Vec3::new(
+                min_image(x.x - r.x, self.lx),
+                min_image(x.y - r.y, self.ly),
+                x.z - r.z,
+            )
+            .length_squared(),
+            bad,
+        )
     }
 }
 
@@ -120,32 +136,33 @@ pub(crate) struct DriftJob<'s> {
 }
 
 impl DriftJob<'_> {
-    isa_versions!(<R> (f64, Bad); k: &DriftConsts);
-
-    /// The largest squared displacement of the share's grains since the last list build, and
-    /// (with `finish`) the first grain the guard's screen found bad.
-    #[inline(always)]
-    fn run_body<const R: bool>(self, k: &DriftConsts) -> (f64, Bad) {
-        // AVX-512 takes the AVX2 loop too: the drift is a few per cent of a step
-        #[cfg(target_arch = "x86_64")]
-        if crate::isa::isa() != crate::isa::Isa::Base {
-            // SAFETY: the CPU has AVX2 (`isa` checked it); `k` holds every grain
-            return unsafe { crate::wide4::drift::<R>(k, self) };
-        }
-        self.each::<R>(k, 0)
-    }
-
     /// The share's grains from `from_grain` on, one by one.
     #[inline(always)]
     pub(crate) fn each<const R: bool>(self, k: &DriftConsts, from_grain: usize) -> (f64, Bad) {
-        let DriftJob { base, x, from, f, t, v, o, img } = self;
+        let DriftJob {
+            base,
+            x,
+            from,
+            f,
+            t,
+            v,
+            o,
+            img,
+        } = self;
         let (mut acc, mut bad) = (0.0f64, NO_BAD);
         for n in from_grain..x.len() {
             if let Some(src) = from {
                 x[n] = src[n];
             }
             let z = x[n].z;
-            let (d2, kind) = k.grain::<R>(base + n, (f[n], t[n]), &mut x[n], &mut v[n], &mut o[n], &mut img[n]);
+            let (d2, kind) = k.grain::<R>(
+                base + n,
+                (f[n], t[n]),
+                &mut x[n],
+                &mut v[n],
+                &mut o[n],
+                &mut img[n],
+            );
             acc = acc.max(d2);
             if let (Some(kind), usize::MAX) = (kind, bad.0) {
                 bad = (base + n, kind, z);
