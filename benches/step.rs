@@ -24,7 +24,8 @@
 //!   e.g. `GRANFAULT_BENCH=10,40`.
 //! - `GRANFAULT_BENCH_THREADS=1,2` thread counts (default 1,2).
 //! - `GRANFAULT_BENCH_OUT=path` where to write the table (default
-//!   `benches/results/step-<UTC date>.txt`, `step-<date>-quick.txt` etc. for other modes; `-` for none;
+//!   `benches/results/step.txt`, the one baseline, in full mode; `step-quick.txt` etc. for other modes,
+//!   which are not kept; the date and host are in the table's header; `-` for none;
 //!   a relative path is taken from the repository's top, not from the crate's directory where cargo runs benches).
 //! - `GRANFAULT_BENCH_LAMMPS=r1,r2`: LAMMPS rates measured on this machine (1 and 2 ranks) to
 //!   print ratios against (`benches/fault_vs_lammps.py` measures both on the same fault).
@@ -624,9 +625,8 @@ fn main() {
             format!("-{}", mode.replace(',', "_"))
         };
         format!(
-            "{}/../../benches/results/step-{}{tag}.txt",
-            env!("CARGO_MANIFEST_DIR"),
-            utc_date()
+            "{}/../../benches/results/step{tag}.txt",
+            env!("CARGO_MANIFEST_DIR")
         )
     });
     if out != "-" {

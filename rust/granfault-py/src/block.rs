@@ -285,7 +285,13 @@ fn block_stick_slip_reference<'py>(
         .map_err(|e| to_py(py, e))?;
     crate::conv::columns(
         py,
-        vec![("t", r.t), ("x", r.x), ("v", r.v), ("f_shear", r.f_shear), ("reset_times", r.reset_times)],
+        vec![
+            ("t", r.t),
+            ("x", r.x),
+            ("v", r.v),
+            ("f_shear", r.f_shear),
+            ("reset_times", r.reset_times),
+        ],
     )
 }
 

@@ -485,15 +485,25 @@ impl Simulation {
 
     /// Change the drive velocity of the spring on `axis` of body `b` from now on; the
     /// spring's far end continues from where it is (no round trip of the law as a dict).
-    fn set_spring_velocity(&mut self, py: Python<'_>, b: usize, axis: &str, velocity: f64) -> PyResult<()> {
+    fn set_spring_velocity(
+        &mut self,
+        py: Python<'_>,
+        b: usize,
+        axis: &str,
+        velocity: f64,
+    ) -> PyResult<()> {
         let b = self.body_index(py, b)?;
         let k = axis_index(py, axis)?;
-        self.engine.set_spring_velocity(b, k, velocity).map_err(|e| to_py(py, e))
+        self.engine
+            .set_spring_velocity(b, k, velocity)
+            .map_err(|e| to_py(py, e))
     }
 
     /// Add a force pulse (force units; a raised cosine of angular frequency `omega`, or a
     /// square pulse for None) from `t_start` for `duration` to the free `axis` of body `b`.
     #[pyo3(signature = (b, axis, amplitude, t_start, duration, omega=None))]
+    // one argument per pulse parameter: the Python signature the stub and the users call
+    #[allow(clippy::too_many_arguments)]
     fn add_pulse(
         &mut self,
         py: Python<'_>,
@@ -507,7 +517,12 @@ impl Simulation {
         let b = self.body_index(py, b)?;
         let k = axis_index(py, axis)?;
         let shape = omega.map_or(PulseShape::Square, |omega| PulseShape::Raised { omega });
-        let pulse = Pulse { amplitude, shape, t_start, duration };
+        let pulse = Pulse {
+            amplitude,
+            shape,
+            t_start,
+            duration,
+        };
         self.engine.add_pulse(b, k, pulse).map_err(|e| to_py(py, e))
     }
 
@@ -532,7 +547,9 @@ impl Simulation {
 
     /// Samples the recorder holds (0 without one).
     fn n_recorded(&self) -> usize {
-        self.engine.recorder().map_or(0, |r| r.columns.first().map_or(0, |c| c.len()))
+        self.engine
+            .recorder()
+            .map_or(0, |r| r.columns.first().map_or(0, |c| c.len()))
     }
 
     /// Recorded columns as a dict of numpy arrays; `clear=True` empties the recorder.

@@ -285,7 +285,7 @@ mod tests {
 
     #[test]
     fn damping_matches_model_md_values() {
-        // MODEL.md §1: e = 0.8, k_n = 2000, grain-grain (m_eff = 1/2): γ_n ≈ 8.96, t_c ≈ 0.0498
+        // docs/model.md §1: e = 0.8, k_n = 2000, grain-grain (m_eff = 1/2): γ_n ≈ 8.96, t_c ≈ 0.0498
         let g = gamma_n(2000.0, 0.5, 0.8);
         assert!((g - 8.96).abs() < 0.01, "gamma_n = {g}");
         let tc = contact_time(2000.0, 0.5, 0.8);
