@@ -4,12 +4,20 @@ Examples::
 
     granfault run fault --preset quick --seed 1 --until 2500 --out runs/q1
     granfault scan response runs/q1 --slip 1 --leads 3,6,10,15 --omegas 0.2pi:20pi:12 --alphas 0.05
+    granfault scan response runs/s1 runs/s2 --slips large --leads 2:40:12 --alphas 0.005,0.01,0.02,0.05 \
+        --taus 10,10/omega_af,1/omega_af --out scans/fig9.parquet      # Fig. 9 top, the review's protocol
     granfault scan susceptibility runs/q1 --slip 1 --leads 2,5,10,20,50 --alphas 0.005,0.01,0.02
     granfault figure response runs/q1/scans/response_slip1.parquet
     granfault figure susceptibility runs/q1/scans/susceptibility_slip1.parquet
     granfault figure omega-max a.parquet b.parquet ... --out omega_max.png
 
-Frequencies accept a ``pi`` suffix (``1.4pi``) and ``LO:HI:N`` for N geometric values.
+Frequencies accept a ``pi`` suffix (``1.4pi``) and ``LO:HI:N`` for N geometric values; the
+default ``--omegas auto`` is :func:`~granfault.replicas.scan.omega_grid` around the measured
+ω_AF (15 values from 0.2π to 20π, 7 of them in [0.5, 2] ω_AF). ``--taus`` accepts the review's
+three readings ``10``, ``10/omega_af``, ``1/omega_af``. The defaults follow the review: Δx read
+at t + τ (``--t-obs 0``), τ = 10. A response scan also writes, beside its table, the linearity
+check (``_linearity.csv``), the α selected from it (``_alpha_linear.csv``), Δt_a per slip
+(``_advance.csv``) and its mean ± standard error with the peak test (``_advance_stats.csv``).
 ``--dask local`` runs the scan on a ``LocalCluster`` (``--workers``), ``--dask ADDRESS`` on a
 running scheduler; the table is bitwise the one a local run writes.
 """
@@ -66,9 +74,15 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
     kinds = scan.add_subparsers(dest="scan", required=True, metavar="SCAN")
 
     def common(p: argparse.ArgumentParser) -> None:
-        p.add_argument("dir", help="run directory written by `granfault run fault`")
-        p.add_argument("--slip", type=int, required=True, help="index of the target slip in slips.parquet")
-        p.add_argument("--leads", default=None, help="times before the slip, t_s - t (comma list)")
+        p.add_argument("dirs", nargs="+", metavar="DIR", help="run directories written by `granfault run fault`")
+        p.add_argument("--slip", type=int, default=None, help="index of the target slip in slips.parquet")
+        p.add_argument("--slips", default=None,
+                       help="target slips of every DIR: large, micro, all or a comma list of indices "
+                            "(complete slips with t_s >= the largest lead only)")
+        p.add_argument("--max-slips", type=int, default=None, help="at most this many slips per DIR (the first)")
+        p.add_argument("--leads", default=None, help="times before the slip, t_s - t (comma list or LO:HI:N)")
+        p.add_argument("--cache-dir", default=None,
+                       help="keep branch states here (default DIR/branch_states; use it for a DIR still being written)")
         p.add_argument("--states", default=None, metavar="STATE_DIR",
                        help="branch from the saved states *.gfs in STATE_DIR instead of re-running to --leads")
         p.add_argument("--alphas", default="0.01", help="relative amplitudes α (comma list, default 0.01)")
@@ -83,19 +97,28 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
     r = kinds.add_parser("response", help="Π/Σ responses to P± and σ± perturbations on a grid")
     common(r)
     r.add_argument("--kinds", default="P+,P-,sigma+,sigma-", help="perturbation kinds (default all four)")
-    r.add_argument("--omegas", required=True, help="angular frequencies, e.g. 0.2pi:20pi:12,1.4pi")
-    r.add_argument("--taus", default="10", help="durations τ (default 10)")
+    r.add_argument("--omegas", default="auto",
+                   help="angular frequencies, e.g. 0.2pi:20pi:12,1.4pi; `auto` (default): 15 around ω_AF")
+    r.add_argument("--taus", default="10", help="durations τ: numbers or 10/omega_af, 1/omega_af (default 10)")
+    r.add_argument("--omega-af", default="measured",
+                   help="ω_AF for --omegas auto and τ = C/omega_af: measured (from the ringing at the first "
+                        "branch point, default), eq41 (Eq. 4.1 with the measured gap, ρ = 6/π) or a number")
+    r.add_argument("--tol", type=float, default=0.2, help="linearity tolerance on Π (default 0.2)")
     r.add_argument("--t-obs", type=float, default=0.0,
                    help="observation delay after the perturbation: Δx read at t+τ+t_obs (default 0, the review's)")
     r.add_argument("--no-measure-af", action="store_true",
-                   help="skip measuring ω_AF from the ringing spectrum at the earliest branch point")
+                   help="skip measuring ω_AF from the ringing spectrum (needs --omega-af eq41 or a number)")
     r.set_defaults(func=cmd_scan_response)
 
     s = kinds.add_parser("susceptibility", help="χ_α(t) from the δt = 0.1 pressure drop")
     common(s)
     s.add_argument("--duration", type=float, default=0.1, help="duration δt of the drop (default 0.1)")
     s.add_argument("--v-rest", type=float, default=1e-4, help="at-rest speed threshold (default 1e-4)")
-    s.add_argument("--max-time", type=float, default=100.0, help="longest wait for rest (default 100)")
+    s.add_argument("--max-time", type=float, default=200.0, help="longest wait for rest (default 200)")
+    s.add_argument("--statistic", default="backbone_max", choices=["backbone_max", "median"],
+                   help="speed compared with --v-rest: the largest backbone grain speed (default) or the median")
+    s.add_argument("--tighten", type=float, default=10.0,
+                   help="convergence check: compare again at rest by v_rest/tighten (default 10)")
     s.set_defaults(func=cmd_scan_susceptibility)
 
     fig = sub.add_parser("figure", help="figures from response and susceptibility tables")
@@ -119,41 +142,68 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
 
 
 
-def _setup(args, scan: str):
-    from granfault.cli import rundir
-    from granfault.fault.scene import params_from_dict
-    from granfault.replicas.scan import branch_times, slip_info, states_from_run
+def _slips_of(out_dir: Path, info: dict):
     from granfault.tables import read_parquet
 
-    out_dir, info = rundir.read_run(args.dir)
     slips_path = out_dir / "slips.parquet"
     if slips_path.is_file():
-        slips = read_parquet(slips_path)[0]
-    else:
-        from granfault.fault.slips import detect_slips
+        return read_parquet(slips_path)[0]
+    from granfault.fault.slips import detect_slips
 
-        slips = detect_slips(read_parquet(out_dir / "timeseries.parquet")[0],
-                             drive_velocity=info["params"]["v_drive"] or 0.01)
-    slip = slip_info(slips, args.slip)
+    return detect_slips(read_parquet(out_dir / "timeseries.parquet")[0],
+                        drive_velocity=info["params"]["v_drive"] or 0.01)
+
+
+def _jobs(args, scan: str) -> tuple[list[dict], Path]:
+    """One job per (run directory, target slip): its branch points, params, preparation, slip."""
+    from granfault.cli import rundir
+    from granfault.fault.scene import params_from_dict
+    from granfault.replicas.scan import branch_times, load_states, select_slips, slip_info, states_from_run
+
     if args.threads < 1:
         raise InvalidParameterError(f"invalid parameter `--threads`: must be >= 1, got {args.threads}")
+    if (args.slip is None) == (args.slips is None):
+        raise InvalidParameterError("invalid parameter `--slip`/`--slips`: give exactly one of them")
     if (args.leads is None) == (args.states is None):
         raise InvalidParameterError("invalid parameter `--leads`/`--states`: give exactly one of them")
-    if args.states is not None:
-        from granfault.replicas.scan import load_states
-
-        points = load_states(sorted(Path(args.states).glob("*.gfs")))
-        late = [p.t for p in points if p.t >= slip["t_s"]]
-        if late:
-            raise InvalidParameterError(f"invalid parameter `--states`: states at t = {late} are not before the "
-                                        f"slip at t_s = {slip['t_s']}")
-    else:
-        times = branch_times(slip["t_s"], parse_values(args.leads, "--leads"), t_min=0.0)
-        points, info = states_from_run(out_dir, times, threads=args.threads, cache=not args.no_cache,
-                                       progress=not args.quiet)
-    params = params_from_dict(info["params"])
-    out = Path(args.out) if args.out else out_dir / "scans" / f"{scan}_slip{args.slip}.parquet"
-    return out_dir, info, params, slip, points, out
+    if args.states is not None and len(args.dirs) != 1:
+        raise InvalidParameterError("invalid parameter `--states`: saved states go with one DIR")
+    leads = None if args.leads is None else parse_values(args.leads, "--leads")
+    jobs = []
+    for d in args.dirs:
+        out_dir, info = rundir.read_run(d)
+        slips = _slips_of(out_dir, info)
+        if args.slip is not None:
+            chosen = [slip_info(slips, args.slip)["slip"]]
+        else:
+            chosen = select_slips(slips, args.slips, max_lead=max(leads) if leads else 0.0,
+                                  t_max=float(info.get("time", math.inf)))
+            if args.max_slips is not None:
+                chosen = chosen[:args.max_slips]
+        for k in chosen:
+            slip = slip_info(slips, k)
+            if args.states is not None:
+                points = load_states(sorted(Path(args.states).glob("*.gfs")))
+                late = [p.t for p in points if p.t >= slip["t_s"]]
+                if late:
+                    raise InvalidParameterError(f"invalid parameter `--states`: states at t = {late} are not "
+                                                f"before the slip at t_s = {slip['t_s']}")
+                run_info = info
+            else:
+                assert leads is not None
+                times = branch_times(slip["t_s"], leads, t_min=0.0)
+                cache = None if args.cache_dir is None else Path(args.cache_dir) / f"seed{info['params']['seed']}"
+                points, run_info = states_from_run(out_dir, times, threads=args.threads, cache=not args.no_cache,
+                                                   progress=not args.quiet, cache_dir=cache)
+            jobs.append({"points": points, "params": params_from_dict(run_info["params"]),
+                         "preparation": run_info["preparation"], "slip": slip, "info": run_info, "dir": out_dir})
+    if not jobs:
+        raise InvalidParameterError(f"invalid parameter `--slips`: no {args.slips!r} slip of {args.dirs} fits "
+                                    "(complete, t_s >= the largest lead, before the run's current time)")
+    first = Path(args.dirs[0])
+    tag = f"slip{args.slip}" if args.slip is not None else f"slips-{args.slips.replace(',', '-')}"
+    out = Path(args.out) if args.out else first / "scans" / f"{scan}_{tag}.parquet"
+    return jobs, out
 
 
 def _client(args):
@@ -162,78 +212,148 @@ def _client(args):
     return None if args.dask is None else dask_client(args.dask, n_workers=args.workers)
 
 
+def _omega_af(args, job: dict) -> dict:
+    """ω_AF measured from the ringing at the job's first branch point (unless skipped), Eq. 4.1 with
+    the nominal W and with the measured gap (ρ = 6/π), and the value the scan uses."""
+    from granfault.replicas.protocol import branch_from_bytes, ringing_spectrum
+    from granfault.replicas.response import RHO_GRAIN, omega_af_eq41, peak_frequency
+
+    params, point = job["params"], job["points"][0]
+    f = branch_from_bytes(point.state, params, job["preparation"], stop_drive=False)
+    gap = float(f.gap())
+    out = {"omega_af_eq41": omega_af_eq41(width=params.width, kn=params.kn),
+           "omega_af_eq41_gap": omega_af_eq41(width=gap, kn=params.kn), "gap": gap, "rho": RHO_GRAIN,
+           "omega_af_t": point.t}
+    if not args.no_measure_af:
+        spec = ringing_spectrum(f, threads=args.threads)
+        out["omega_af_measured"] = peak_frequency(spec["omega"], spec["power"])
+    choice = args.omega_af.strip().lower()
+    if choice == "measured":
+        # with --no-measure-af: NaN, refused later only where ω_AF is needed (--omegas auto, τ = C/omega_af)
+        out["omega_af_used"] = out.get("omega_af_measured", math.nan)
+    elif choice == "eq41":
+        out["omega_af_used"] = out["omega_af_eq41_gap"]
+    else:
+        out["omega_af_used"] = _number(choice, "--omega-af")
+    say(args, "granfault: ω_AF = " + ", ".join(
+        f"{k.removeprefix('omega_af_')} {v / math.pi:.3f}π" for k, v in out.items()
+        if k.startswith("omega_af_") and k != "omega_af_t") + f" (gap {gap:.3f}, ρ = 6/π)")
+    return out
+
+
+def _grid(args, omega_af: float):
+    from granfault.replicas.scan import ResponseGrid, omega_grid, resolve_tau
+
+    omegas = omega_grid(omega_af) if args.omegas.strip().lower() == "auto" else parse_values(args.omegas, "--omegas")
+    readings = [t.strip() for t in args.taus.split(",") if t.strip()]
+    taus = {r: resolve_tau(r, omega_af) for r in readings}
+    grid = ResponseGrid(kinds=tuple(k.strip() for k in args.kinds.split(",") if k.strip()),
+                        alphas=parse_values(args.alphas, "--alphas"), omegas=omegas, taus=tuple(taus.values()),
+                        t_obs=args.t_obs)
+    return grid, taus
+
+
 def cmd_scan_response(args: argparse.Namespace) -> int:
-    from granfault.replicas.scan import ResponseGrid, scan_response
+    from granfault.replicas.scan import ResponseGrid, scan_slips
     from granfault.sweep import close_client
     from granfault.tables import write_parquet
 
-    grid = ResponseGrid(kinds=tuple(k.strip() for k in args.kinds.split(",") if k.strip()),
-                        alphas=parse_values(args.alphas, "--alphas"), omegas=parse_values(args.omegas, "--omegas"),
-                        taus=parse_values(args.taus, "--taus"), t_obs=args.t_obs)
-    for p in grid.perturbations():
-        p.check_resolution(_dt(args))  # refuse before any work
-    out_dir, info, params, slip, points, out = _setup(args, "response")
-    meta_extra = {}
-    if not args.no_measure_af:
-        meta_extra = _measure_af(points[0], params, info, args)
+    if args.omegas.strip().lower() != "auto" and all("omega_af" not in t for t in args.taus.split(",")):
+        grid0 = ResponseGrid(kinds=tuple(k.strip() for k in args.kinds.split(",") if k.strip()),
+                             alphas=parse_values(args.alphas, "--alphas"),
+                             omegas=parse_values(args.omegas, "--omegas"),
+                             taus=tuple(float(t) for t in parse_values(args.taus, "--taus")), t_obs=args.t_obs)
+        for p in grid0.perturbations():
+            p.check_resolution(_dt(args))  # refuse before any work
+    jobs, out = _jobs(args, "response")
+    af = _omega_af(args, jobs[0])
+    grid, taus = _grid(args, af["omega_af_used"])
     client = _client(args)
-    say(args, f"granfault: {len(points)} branch points × {len(grid.perturbations())} perturbations")
+    n_rep = sum(len(j["points"]) for j in jobs) * (len(grid.perturbations()) + len(grid.taus))
+    say(args, f"granfault: {len(jobs)} slip(s), {sum(len(j['points']) for j in jobs)} branch points × "
+              f"{len(grid.perturbations())} perturbations ({n_rep} replicas with the references)")
     t0 = time.perf_counter()
     try:
-        df = scan_response(points, params=params, preparation=info["preparation"], grid=grid, slip=slip,
-                           threads=args.threads, client=client, progress=not args.quiet)
+        df = scan_slips(jobs, grid=grid, threads=args.threads, workers=1 if client else args.workers,
+                        client=client, progress=not args.quiet)
     finally:
         close_client(client)
     wall = time.perf_counter() - t0
+    info, params = jobs[0]["info"], jobs[0]["params"]
     meta = {"scene": "fault", "params": info["params"], "seed": params.seed, "preparation": info["preparation"],
-            "slip": slip, "grid": grid.as_dict(), "threads": args.threads, "backend": "dask" if args.dask else "local",
-            "wall_seconds": wall, "run_dir": str(out_dir), **meta_extra}
+            "slip": jobs[0]["slip"] if len(jobs) == 1 else None,
+            "slips": [{"run_dir": str(j["dir"]), "seed": j["params"].seed, **j["slip"]} for j in jobs],
+            "grid": grid.as_dict(), "tau_readings": taus, "threads": args.threads,
+            "backend": "dask" if args.dask else "local", "workers": args.workers, "wall_seconds": wall,
+            "replicas": n_rep, "replicas_per_second": n_rep / wall if wall > 0 else math.nan,
+            "run_dir": str(jobs[0]["dir"]), **af}
     write_parquet(df, out, kind="response_scan", metadata=meta)
-    say(args, f"granfault: {df.height} replicas in {wall:.1f} s -> {out}")
+    say(args, f"granfault: {df.height} perturbed replicas ({n_rep} in all) in {wall:.1f} s "
+              f"({n_rep / wall:.2f} replicas/s) -> {out}")
+    _write_analysis(df, out, tol=args.tol, say_to=args)
     return 0
+
+
+def _write_analysis(df, out: Path, *, tol: float, say_to=None) -> None:
+    """The linearity table, the α selection, Δt_a per slip and its statistics with the peak test."""
+    from granfault.replicas.response import advance_by_slip, advance_stats, linear_alphas, linearity_table, peaks
+
+    stem = out.with_suffix("")
+    if df.filter(df["alpha"] > 0)["alpha"].n_unique() >= 2:
+        lin = linearity_table(df, tol=tol)
+        lin.write_csv(f"{stem}_linearity.csv")
+        sel = linear_alphas(lin)
+        sel.with_columns(sel["nonlinear_at"].cast(str)).write_csv(f"{stem}_alpha_linear.csv")
+    sizes = df["slip_size"].drop_nans()
+    if sizes.len() == 0:
+        return
+    adv = advance_by_slip(df)
+    adv.write_csv(f"{stem}_advance.csv")
+    st = peaks(advance_stats(adv))
+    st.write_csv(f"{stem}_advance_stats.csv")
+    if say_to is not None:
+        pk = st.filter(st["is_peak"])
+        say(say_to, f"granfault: wrote {stem}_*.csv; peaks above 2 combined errors: "
+                    + (", ".join(f"{r['kind']} α={r['alpha']:g} τ={r['tau']:.3g} at {r['omega'] / math.pi:.3g}π"
+                                 for r in pk.iter_rows(named=True)) or "none"))
 
 
 def _dt(args) -> float:
     from granfault.cli import rundir
 
-    _, info = rundir.read_run(args.dir)
+    _, info = rundir.read_run(args.dirs[0])
     return float(info["params"]["dt"])
 
 
-def _measure_af(point, params, info, args) -> dict:
-    from granfault.replicas.protocol import branch_from_bytes, ringing_spectrum
-    from granfault.replicas.response import omega_af_eq41, peak_frequency
-
-    f = branch_from_bytes(point.state, params, info["preparation"], stop_drive=False)
-    spec = ringing_spectrum(f, threads=args.threads)
-    w_af = peak_frequency(spec["omega"], spec["power"])
-    eq = omega_af_eq41(width=params.width, kn=params.kn)
-    say(args, f"granfault: measured ω_AF = {w_af / math.pi:.3f}π at t = {point.t:.1f} (Eq. 4.1: {eq / math.pi:.3f}π)")
-    return {"omega_af_measured": w_af, "omega_af_eq41": eq, "omega_af_t": point.t}
-
-
 def cmd_scan_susceptibility(args: argparse.Namespace) -> int:
+    import polars as pl
+
     from granfault.replicas.protocol import RestCriterion
     from granfault.replicas.scan import scan_susceptibility
     from granfault.sweep import close_client
     from granfault.tables import write_parquet
 
     alphas = parse_values(args.alphas, "--alphas")
-    rest = RestCriterion(v_rest=args.v_rest, max_time=args.max_time)
-    out_dir, info, params, slip, points, out = _setup(args, "susceptibility")
+    rest = RestCriterion(v_rest=args.v_rest, max_time=args.max_time, statistic=args.statistic,
+                         tighten=args.tighten)
+    jobs, out = _jobs(args, "susceptibility")
     client = _client(args)
     t0 = time.perf_counter()
     try:
-        df = scan_susceptibility(points, params=params, preparation=info["preparation"], alphas=alphas,
-                                 duration=args.duration, rest=rest, slip=slip, threads=args.threads,
-                                 client=client, progress=not args.quiet)
+        frames = [scan_susceptibility(j["points"], params=j["params"], preparation=j["preparation"], alphas=alphas,
+                                      duration=args.duration, rest=rest, slip=j["slip"], threads=args.threads,
+                                      client=client, progress=not args.quiet) for j in jobs]
     finally:
         close_client(client)
+    df = pl.concat(frames)
     wall = time.perf_counter() - t0
+    info, params = jobs[0]["info"], jobs[0]["params"]
     meta = {"scene": "fault", "params": info["params"], "seed": params.seed, "preparation": info["preparation"],
-            "slip": slip, "alphas": list(alphas), "duration": args.duration, "rest": rest.as_dict(),
+            "slip": jobs[0]["slip"] if len(jobs) == 1 else None,
+            "slips": [{"run_dir": str(j["dir"]), "seed": j["params"].seed, **j["slip"]} for j in jobs],
+            "alphas": list(alphas), "duration": args.duration, "rest": rest.as_dict(),
             "threads": args.threads, "backend": "dask" if args.dask else "local", "wall_seconds": wall,
-            "run_dir": str(out_dir)}
+            "run_dir": str(jobs[0]["dir"])}
     write_parquet(df, out, kind="susceptibility_scan", metadata=meta)
     say(args, f"granfault: {df.height} replica pairs in {wall:.1f} s -> {out}")
     return 0

@@ -37,7 +37,9 @@ Susceptibility (:func:`susceptibility`)
 ---------------------------------------
 χ_α(t) = (1/(α P0)) sqrt((1/N) Σ_i |r_i^α − r_i^0|²) between the *asymptotic* (at rest) grain
 positions (unwrapped) of the replica perturbed by the pressure drop and the unperturbed one.
-The "at rest" criterion is :class:`RestCriterion` (a choice, documented there).
+Only backbone grains enter: rattlers (:func:`rattlers`, fewer than :data:`MIN_CONTACTS`
+contacts with the backbone, removed iteratively) of either replica are left out. The "at rest"
+criterion is :class:`RestCriterion` (a choice, documented there, with its convergence check).
 """
 
 from __future__ import annotations
@@ -57,6 +59,7 @@ __all__ = [
     "DROP",
     "DROP_DURATION",
     "KINDS",
+    "MIN_CONTACTS",
     "MIN_STEPS_PER_PERIOD",
     "PERIODIC_KINDS",
     "WARN_STEPS_PER_PERIOD",
@@ -69,6 +72,7 @@ __all__ = [
     "periodic",
     "plate_x",
     "pressure_drop",
+    "rattlers",
     "response",
     "responses",
     "ringing_spectrum",
@@ -345,57 +349,126 @@ def response(fault, perturbation: Perturbation, *, t_obs: float = 0.0, threads: 
 
 
 # -- susceptibility -------------------------------------------------------------------------
+#: Rattler criterion (choice): a grain with fewer than this many contacts with the backbone
+#: (grains or plate spheres) is a rattler; removed iteratively. With one contact a grain cannot
+#: be in force balance, with two only when both forces are collinear (a measure-zero case), so
+#: < 3 contacts cannot carry a generic load. (The stricter d + 1 = 4, applied iteratively, is a
+#: 4-core of a contact network of mean coordination ≈ 4.7 and removes almost every grain of the
+#: paper-geometry fault: 1145 of 1146 at t = 4000 of the quick run; 3 removes 74, 6.5 %.)
+MIN_CONTACTS = 3
+
+
+def rattlers(fault, *, min_contacts: int = MIN_CONTACTS) -> np.ndarray:
+    """Boolean mask over the grains: True for a rattler (see :data:`MIN_CONTACTS`).
+
+    Contacts are the touching pairs now (``fault.contacts()``, overlap > 0); plate spheres
+    always count as backbone. Grains with fewer than ``min_contacts`` contacts with non-rattlers
+    are removed, and the count is repeated until nothing changes (a grain held only by
+    rattlers is a rattler too).
+    """
+    n = len(fault.positions())
+    c = fault.contacts()
+    i, j = c["i"].to_numpy(), c["j"].to_numpy()
+    keep = c["overlap"].to_numpy() > 0
+    i, j = i[keep], j[keep]
+    ratt = np.zeros(n, bool)
+    while True:
+        back_i = (i >= n) | ~ratt[np.minimum(i, n - 1)]
+        back_j = (j >= n) | ~ratt[np.minimum(j, n - 1)]
+        cnt = np.zeros(n, np.int64)
+        gi, gj = i < n, j < n
+        np.add.at(cnt, i[gi & back_j], 1)
+        np.add.at(cnt, j[gj & back_i], 1)
+        new = ~ratt & (cnt < min_contacts)
+        if not new.any():
+            return ratt
+        ratt |= new
+
+
 @dataclass(frozen=True)
 class RestCriterion:
     """When a replica counts as at rest, for the asymptotic positions of χ_α (a choice).
 
-    A replica is at rest when the *median* grain speed and the top plate's speed are both below
-    ``v_rest``. The median, not the rms, because rattlers (loose grains, < 10 % of the gouge,
-    docs/model.md §4) keep bouncing for hundreds of time units at V = 0 (restitution 0.8 damps only in
-    collisions) while the load-bearing backbone has long stopped; the rms would never reach any
-    useful threshold. The pair (perturbed, unperturbed) is compared at the first check, made
-    every ``check_every`` time units after the perturbation ends, at which *both* are at rest;
-    if that has not happened by ``max_time`` after the branch, the pair is compared at
-    ``max_time`` and flagged ``at_rest = False`` (it is slipping: χ is then a lower bound of a
-    diverging quantity). χ itself sums over all N grains, rattlers included, as Eq. 2.1 does.
+    ``statistic = "backbone_max"`` (default): the *largest* speed over the backbone grains
+    (rattlers out, :func:`rattlers` with ``min_contacts``) and the top plate's speed are both
+    below ``v_rest``. ``"median"``: the median speed over all grains (the earlier criterion,
+    kept for comparison; much looser: half the grains may still move).
 
-    Defaults (choices): ``v_rest = 1e-4`` d per time unit, 1 % of the review's drive velocity
-    V = 0.01: slower than the drive would move anything; ``check_every = 1`` (≈ 1.5 periods of
-    the acoustic mode at ω ≈ 1.4π); ``max_time = 100`` (the backbone relaxes in a few tens of
-    time units after a δt = 0.1 drop; longer means the replica is slipping).
+    The pair (perturbed, unperturbed) is compared at the first check, every ``check_every``
+    time units after the perturbation ends, at which *both* are at rest. Convergence check:
+    the pair then runs on until both are at rest by ``v_rest / tighten`` and is compared again
+    (``chi_tight``; ``chi_change`` = |chi_tight/chi − 1|): when χ has stopped changing under a
+    10× tighter criterion, the criterion is tight enough. A pair not at rest by ``max_time``
+    after the branch is compared then and flagged (``at_rest = False``: it is slipping, χ is a
+    lower bound of a diverging quantity).
+
+    Defaults (choices): ``v_rest = 1e-4`` d per time unit (1 % of the drive velocity V = 0.01,
+    now for every backbone grain), ``tighten = 10``, ``check_every = 1``, ``max_time = 200``.
     """
 
     v_rest: float = 1e-4
     check_every: float = 1.0
-    max_time: float = 100.0
+    max_time: float = 200.0
+    statistic: str = "backbone_max"
+    min_contacts: int = MIN_CONTACTS
+    tighten: float = 10.0
 
     def __post_init__(self) -> None:
-        for name in ("v_rest", "check_every", "max_time"):
+        for name in ("v_rest", "check_every", "max_time", "tighten"):
             v = _finite(getattr(self, name), name)
             if v <= 0:
                 raise InvalidParameterError(f"invalid parameter `{name}`: must be > 0, got {v}")
+        if self.tighten < 1:
+            raise InvalidParameterError(f"invalid parameter `tighten`: must be >= 1, got {self.tighten}")
+        if self.statistic not in ("backbone_max", "median"):
+            raise InvalidParameterError(f"invalid parameter `statistic`: {self.statistic!r}; "
+                                        "choose backbone_max or median")
 
     def speeds(self, fault) -> tuple[float, float]:
-        """(median grain speed, |top plate velocity|) now."""
+        """(grain speed statistic, |top plate velocity|) now."""
         from granfault.fault.scene import TOP
 
-        v = fault.velocities()
-        med = float(np.median(np.linalg.norm(v, axis=1))) if len(v) else 0.0
-        return med, float(np.linalg.norm(fault.body(TOP).vel))
+        v = np.linalg.norm(fault.velocities(), axis=1)
+        if self.statistic == "median":
+            g = float(np.median(v)) if len(v) else 0.0
+        else:
+            back = ~rattlers(fault, min_contacts=self.min_contacts)
+            g = float(v[back].max()) if back.any() else 0.0
+        return g, float(np.linalg.norm(fault.body(TOP).vel))
+
+    def speed(self, fault) -> float:
+        """The larger of the two :meth:`speeds`: at rest by threshold v when this is < v."""
+        return max(self.speeds(fault))
 
     def at_rest(self, fault) -> bool:
-        rms, vp = self.speeds(fault)
-        return rms < self.v_rest and vp < self.v_rest
+        return self.speed(fault) < self.v_rest
 
-    def as_dict(self) -> dict[str, float]:
+    def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
-def chi_from_positions(r_alpha: np.ndarray, r_zero: np.ndarray, *, alpha: float, pressure: float) -> float:
-    """χ_α = (1/(α P0)) sqrt((1/N) Σ_i |r_i^α − r_i^0|²) (review Eq. 2.1); NaN for α = 0."""
+def chi_from_positions(r_alpha: np.ndarray, r_zero: np.ndarray, *, alpha: float, pressure: float,
+                       mask: np.ndarray | None = None) -> float:
+    """χ_α = (1/(α P0)) sqrt((1/N) Σ_i |r_i^α − r_i^0|²) (review Eq. 2.1), over the grains of
+    ``mask`` (default all); NaN for α = 0."""
     d = np.asarray(r_alpha, float) - np.asarray(r_zero, float)
-    rms = float(np.sqrt(np.mean(np.einsum("ij,ij->i", d, d))))
+    if mask is not None:
+        d = d[np.asarray(mask, bool)]
+    rms = float(np.sqrt(np.mean(np.einsum("ij,ij->i", d, d)))) if len(d) else math.nan
     return rms / (alpha * pressure) if alpha > 0 else math.nan
+
+
+def _compare(ref, pert, alpha: float, p0: float, rest: RestCriterion) -> dict[str, Any]:
+    r0, ra = ref.positions(unwrapped=True), pert.positions(unwrapped=True)
+    back = ~(rattlers(ref, min_contacts=rest.min_contacts) | rattlers(pert, min_contacts=rest.min_contacts))
+    d = ra - r0
+    d2 = np.einsum("ij,ij->i", d, d)
+    rms_all = float(np.sqrt(np.mean(d2)))
+    rms = float(np.sqrt(np.mean(d2[back]))) if back.any() else math.nan
+    return {"chi": rms / (alpha * p0) if alpha > 0 else math.nan,
+            "chi_all": rms_all / (alpha * p0) if alpha > 0 else math.nan,
+            "rms_dr": rms, "rms_dr_all": rms_all, "n_backbone": int(back.sum()), "n_grains": len(back),
+            "plate_dx": plate_x(pert) - plate_x(ref)}
 
 
 def susceptibilities(fault, alphas: Sequence[float], *, duration: float = DROP_DURATION,
@@ -404,11 +477,15 @@ def susceptibilities(fault, alphas: Sequence[float], *, duration: float = DROP_D
 
     One unperturbed replica and one replica per α with the pressure drop (α, ``duration``) are
     run together (drive stopped) in chunks of ``rest.check_every`` until each pair is at rest
-    (:class:`RestCriterion`) or ``rest.max_time`` has passed. ``fault`` is not advanced.
+    (:class:`RestCriterion`), then on to the tighter criterion, or until ``rest.max_time`` has
+    passed. ``fault`` is not advanced. χ sums over the backbone grains (rattlers of either
+    replica out, :func:`rattlers`); ``chi_all`` over all grains, as Eq. 2.1 writes it.
 
-    Returns per α: ``t``, ``alpha``, ``duration``, ``chi``, ``rms_dr`` (sqrt of the mean squared
-    displacement difference, d), ``t_rest`` (time after t at which the pair was compared),
-    ``at_rest``, ``plate_dx`` (x_α − x_0 of the top plate at that time).
+    Returns per α: ``t``, ``alpha``, ``duration``, ``chi``, ``chi_all``, ``rms_dr`` (backbone rms
+    |r^α − r^0|, d), ``rms_dr_all``, ``n_backbone``, ``n_grains``, ``t_rest`` (time after t at
+    which the pair was compared), ``at_rest``, ``plate_dx`` (x_α − x_0 of the top plate then),
+    and the same comparison under ``v_rest / tighten``: ``chi_tight``, ``rms_dr_tight``,
+    ``t_rest_tight``, ``at_rest_tight``, ``chi_change`` = |chi_tight/chi − 1|.
     """
     from granfault.system import run_many
 
@@ -423,30 +500,33 @@ def susceptibilities(fault, alphas: Sequence[float], *, duration: float = DROP_D
         d.apply(r, check=False)
         perts.append(r)
     p0 = fault.params.pressure
-    out: list[dict[str, Any] | None] = [None] * len(drops)
-    pending = list(range(len(drops)))
+    out: list[dict[str, Any]] = [{} for _ in drops]
+    stage = dict.fromkeys(range(len(drops)), 0)
     t_check = t0 + duration
-    ref_rest = False
-    while pending:
+    tight = rest.v_rest / rest.tighten
+    while stage:
         t_check = min(t_check + rest.check_every, t0 + rest.max_time)
-        run_many([ref] + [perts[k] for k in pending], until=t_check, threads=threads)
-        ref_rest = rest.at_rest(ref)
+        run_many([ref] + [perts[k] for k in stage], until=t_check, threads=threads)
         final = ref.time >= t0 + rest.max_time - 1e-9
-        r0 = None
-        for k in list(pending):
-            ok = ref_rest and rest.at_rest(perts[k])
-            if ok or final:
-                if r0 is None:
-                    r0 = ref.positions(unwrapped=True)
-                ra = perts[k].positions(unwrapped=True)
-                d = ra - r0
-                out[k] = {"t": t0, "alpha": drops[k].alpha, "duration": duration,
-                          "chi": chi_from_positions(ra, r0, alpha=drops[k].alpha, pressure=p0),
-                          "rms_dr": float(np.sqrt(np.mean(np.einsum("ij,ij->i", d, d)))),
-                          "t_rest": ref.time - t0, "at_rest": bool(ok),
-                          "plate_dx": plate_x(perts[k]) - plate_x(ref)}
-                pending.remove(k)
-    return out  # type: ignore[return-value]
+        v_ref = rest.speed(ref)
+        for k in list(stage):
+            v = max(v_ref, rest.speed(perts[k]))
+            thr = rest.v_rest if stage[k] == 0 else tight
+            if not (v < thr or final):
+                continue
+            c = _compare(ref, perts[k], drops[k].alpha, p0, rest)
+            if stage[k] == 0:
+                out[k] = {"t": t0, "alpha": drops[k].alpha, "duration": duration, **c,
+                          "t_rest": ref.time - t0, "at_rest": bool(v < thr)}
+            if stage[k] == 1 or v < tight or final:
+                out[k].update(chi_tight=c["chi"], rms_dr_tight=c["rms_dr"], t_rest_tight=ref.time - t0,
+                              at_rest_tight=bool(v < tight))
+                ch = out[k]["chi"]
+                out[k]["chi_change"] = abs(c["chi"] / ch - 1) if ch and math.isfinite(ch) else math.nan
+                del stage[k]
+            else:
+                stage[k] = 1
+    return out
 
 
 def susceptibility(fault, alpha: float, *, duration: float = DROP_DURATION,

@@ -41,13 +41,22 @@ from granfault.errors import InvalidParameterError
 __all__ = [
     "ADVANCE_FRACTION",
     "GROUP",
+    "LINEAR_TOLERANCE",
+    "PEAK_SIGMAS",
     "RHO_GRAIN",
+    "advance_by_slip",
+    "advance_stats",
+    "chi_alpha_slope",
     "chi_table",
+    "linear_alphas",
+    "linearity_table",
     "omega_af_eq41",
     "omega_max",
     "omega_max_vs_af",
     "peak_frequency",
+    "peaks",
     "pi_table",
+    "select_linear",
     "time_advance",
 ]
 
@@ -169,3 +178,161 @@ def omega_max_vs_af(tables: Sequence[tuple[pl.DataFrame, dict[str, Any]]], *, rh
 def chi_table(table: pl.DataFrame) -> pl.DataFrame:
     """χ_α(t) curves: the susceptibility table sorted by slip, α and lead."""
     return table.sort(["slip", "alpha", "lead"])
+
+
+# -- linear regime (review §4c(i): Π is α-independent for α < 0.05) -------------------------
+#: Relative tolerance within which Π (or Σ) counts as α-independent (the brief's 20 %).
+LINEAR_TOLERANCE = 0.2
+CURVE = ["kind", "tau", "t_obs"]
+
+
+def linearity_table(table: pl.DataFrame, *, tol: float = LINEAR_TOLERANCE,
+                    floor: float | None = None) -> pl.DataFrame:
+    """The linear-regime check: Π_α (or Σ_α) against Π at the smallest α > 0, per (kind, ω, τ).
+
+    For every (seed, slip, kind, ω, τ, t_obs, lead) the relative deviation
+    |Π_α − Π_ref| / |Π_ref| is taken, Π_ref the response at the smallest α > 0 of the table;
+    leads where |Π_ref| is below ``floor`` (default: 1e-3 of the largest |Π_ref| of that
+    (kind, ω, τ)) are left out (a ratio of two round-off numbers says nothing). **Choice:** the
+    deviation of a (kind, ω, τ, α) is the *median* over its leads and slips (a lead at which
+    the replica is pushed over the slip is nonlinear by nature and would dominate a maximum);
+    the maximum is reported beside it. ``linear`` is ``median_dev <= tol``; the reference α
+    is linear by definition.
+
+    Returns columns kind, omega, tau, t_obs, alpha, alpha_ref, n, median_dev, max_dev, linear.
+    """
+    if not tol > 0:
+        raise InvalidParameterError(f"invalid parameter `tol`: must be > 0, got {tol}")
+    df = table.filter(pl.col("alpha") > 0)
+    if df.height == 0:
+        raise InvalidParameterError("invalid parameter `table`: no replica with α > 0")
+    keys = ["kind", "omega", "tau", "t_obs"]
+    site = ["seed", "slip", "lead"]
+    ref_alpha = df.group_by(keys).agg(pl.col("alpha").min().alias("alpha_ref"))
+    df = df.join(ref_alpha, on=keys)
+    ref = (df.filter(pl.col("alpha") == pl.col("alpha_ref"))
+           .select(keys + site + [pl.col("response").alias("ref")]))
+    df = df.join(ref, on=keys + site)
+    scale = df.group_by(keys).agg(pl.col("ref").abs().max().alias("ref_scale"))
+    df = df.join(scale, on=keys)
+    thr = pl.lit(floor) if floor is not None else 1e-3 * pl.col("ref_scale")
+    df = df.filter(pl.col("ref").abs() > thr).with_columns(
+        ((pl.col("response") - pl.col("ref")).abs() / pl.col("ref").abs()).alias("dev"))
+    out = (df.group_by(keys + ["alpha", "alpha_ref"])
+           .agg(pl.len().alias("n"), pl.col("dev").median().alias("median_dev"), pl.col("dev").max().alias("max_dev"))
+           .with_columns((pl.col("median_dev") <= tol).alias("linear")))
+    return out.sort(keys + ["alpha"])
+
+
+def linear_alphas(lin: pl.DataFrame) -> pl.DataFrame:
+    """Per (kind, τ, t_obs): the largest α such that every α up to it is linear at *every* ω
+    of the linearity table (:func:`linearity_table`). Δt_a must use one α per kind across ω
+    (the curve Δt_a(ω) compares frequencies), so the selection is the intersection over ω.
+
+    Returns columns kind, tau, t_obs, alpha_linear (NaN: not even the second-smallest α is
+    tested; the smallest is then the only usable one), alphas_tested, nonlinear_at (the ω/π of
+    the first failure, or None).
+    """
+    rows = []
+    for key, g in lin.group_by(CURVE, maintain_order=True):
+        alphas = sorted(g["alpha"].unique().to_list())
+        best = alphas[0]
+        fail = None
+        for a in alphas:
+            ga = g.filter(pl.col("alpha") == a)
+            if ga["linear"].all():
+                best = a
+            else:
+                bad = ga.filter(~pl.col("linear"))["omega"].to_list()
+                fail = [round(w / math.pi, 4) for w in bad]
+                break
+        rows.append(dict(zip(CURVE, key), alpha_linear=float(best), alphas_tested=len(alphas), nonlinear_at=fail))
+    return pl.DataFrame(rows, schema={"kind": pl.String, "tau": pl.Float64, "t_obs": pl.Float64,
+                                      "alpha_linear": pl.Float64, "alphas_tested": pl.Int64,
+                                      "nonlinear_at": pl.List(pl.Float64)}).sort(CURVE)
+
+
+def select_linear(table: pl.DataFrame, selection: pl.DataFrame) -> pl.DataFrame:
+    """The rows of a response table at the α :func:`linear_alphas` selected for their kind and τ."""
+    sel = selection.select(CURVE + [pl.col("alpha_linear").alias("alpha")])
+    return table.join(sel, on=CURVE + ["alpha"], how="semi")
+
+
+# -- statistics over slips and seeds --------------------------------------------------------
+def advance_by_slip(table: pl.DataFrame, *, fraction: float = ADVANCE_FRACTION) -> pl.DataFrame:
+    """Δt_a (:func:`time_advance`) for each (seed, slip) of a table holding several slips.
+
+    Each slip uses its own Δx_slip. Returns the columns of :func:`time_advance` with seed,
+    slip, t_s and slip_size in front.
+    """
+    parts = []
+    for (seed, slip), g in table.group_by(["seed", "slip"], maintain_order=True):
+        adv = time_advance(g, fraction=fraction)
+        parts.append(adv.with_columns(pl.lit(seed).alias("seed"), pl.lit(slip).alias("slip"),
+                                      pl.lit(float(g["t_s"][0])).alias("t_s"),
+                                      pl.lit(float(g["slip_size"][0])).alias("slip_size")))
+    if not parts:
+        raise InvalidParameterError("invalid parameter `table`: empty response table")
+    out = pl.concat(parts)
+    return out.select(["seed", "slip", "t_s", "slip_size"] + [c for c in out.columns
+                                                             if c not in ("seed", "slip", "t_s", "slip_size")]
+                      ).sort(["seed", "slip"] + GROUP)
+
+
+def advance_stats(per_slip: pl.DataFrame) -> pl.DataFrame:
+    """Mean and standard error of Δt_a over slips, per (kind, α, ω, τ, t_obs).
+
+    ``sem`` = sample standard deviation (ddof 1) / sqrt(n); NaN for a single slip. A censored
+    Δt_a (the grid of leads ended) enters with its lower bound; ``n_censored`` counts them.
+    """
+    out = (per_slip.group_by(GROUP)
+           .agg(pl.len().alias("n"), pl.col("dt_a").mean().alias("mean"),
+                (pl.col("dt_a").std(ddof=1) / pl.len().sqrt()).alias("sem"),
+                pl.col("censored").sum().alias("n_censored"))
+           .with_columns(pl.col("sem").fill_null(math.nan)))
+    return out.sort(GROUP)
+
+
+#: A peak stands above each neighbour by more than this many combined standard errors.
+PEAK_SIGMAS = 2.0
+
+
+def peaks(stats: pl.DataFrame, *, k: float = PEAK_SIGMAS) -> pl.DataFrame:
+    """Mark the peaks of mean Δt_a(ω): a point counts when it exceeds *both* neighbours on the
+    ω grid by more than ``k`` × sqrt(sem² + sem_neighbour²) (the brief: twice the combined error).
+
+    End points of the grid have one neighbour and are never peaks; a point with an unknown
+    error (one slip) is never a peak. Adds columns ``margin`` (the smaller of the two
+    differences in units of their combined error) and ``is_peak``.
+    """
+    parts = []
+    for _key, g in stats.group_by(["kind", "alpha", "tau", "t_obs"], maintain_order=True):
+        g = g.sort("omega")
+        m, s = g["mean"].to_numpy(), g["sem"].to_numpy()
+        margin = np.full(len(m), math.nan)
+        for i in range(1, len(m) - 1):
+            z = []
+            for j in (i - 1, i + 1):
+                err = math.sqrt(s[i] ** 2 + s[j] ** 2)
+                z.append((m[i] - m[j]) / err if err > 0 else (math.inf if m[i] > m[j] else -math.inf))
+            margin[i] = min(z)
+        parts.append(g.with_columns(pl.Series("margin", margin),
+                                    pl.Series("is_peak", np.nan_to_num(margin, nan=-np.inf) > k)))
+    return pl.concat(parts).sort(GROUP)
+
+
+# -- susceptibility: linear response in α ----------------------------------------------------
+def chi_alpha_slope(table: pl.DataFrame, *, column: str = "rms_dr") -> pl.DataFrame:
+    """Slope of log Δr against log α per (seed, slip, lead): 1 is linear response, 0 a floor
+    that does not depend on α (χ ∝ 1/α). ``column``: ``rms_dr`` (backbone grains) or
+    ``rms_dr_all``. Needs at least two α > 0 with Δr > 0 per lead; else the slope is NaN."""
+    rows = []
+    for key, g in table.filter(pl.col("alpha") > 0).group_by(["seed", "slip", "lead"], maintain_order=True):
+        g = g.filter(pl.col(column) > 0)
+        slope = math.nan
+        if g.height >= 2:
+            slope = float(np.polyfit(np.log(g["alpha"].to_numpy()), np.log(g[column].to_numpy()), 1)[0])
+        rows.append(dict(zip(["seed", "slip", "lead"], key), slope=slope, n_alpha=g.height,
+                         slip_size=float(g["slip_size"][0]) if g.height else math.nan,
+                         slip_kind=g["slip_kind"][0] if g.height else None))
+    return pl.DataFrame(rows).sort(["seed", "slip", "lead"])

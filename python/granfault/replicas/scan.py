@@ -50,14 +50,19 @@ from granfault.sweep import sweep
 __all__ = [
     "RESPONSE_SCHEMA",
     "SUSCEPTIBILITY_SCHEMA",
+    "TAU_READINGS",
     "BranchPoint",
     "ResponseGrid",
     "branch_states",
     "branch_times",
     "geometric_omegas",
     "load_states",
+    "omega_grid",
+    "resolve_tau",
     "scan_response",
+    "scan_slips",
     "scan_susceptibility",
+    "select_slips",
     "slip_info",
     "states_from_run",
 ]
@@ -90,11 +95,20 @@ SUSCEPTIBILITY_SCHEMA: dict[str, Any] = {
     "replica": pl.Int64, "seed": pl.Int64, "slip": pl.Int64, "slip_kind": pl.String,
     "t": pl.Float64, "t_s": pl.Float64, "lead": pl.Float64, "slip_size": pl.Float64,
     "alpha": pl.Float64, "duration": pl.Float64,
-    "chi": pl.Float64,            # χ_α(t) (d per unit pressure)
-    "rms_dr": pl.Float64,         # sqrt(mean |r^α − r^0|²) at rest (d)
+    "chi": pl.Float64,            # χ_α(t) over backbone grains (d per unit pressure)
+    "chi_all": pl.Float64,        # χ_α(t) over all grains, rattlers included
+    "rms_dr": pl.Float64,         # sqrt(mean |r^α − r^0|²) over backbone grains at rest (d)
+    "rms_dr_all": pl.Float64,     # the same over all grains
+    "n_backbone": pl.Int64,       # grains that are not rattlers in either replica
+    "n_grains": pl.Int64,
     "t_rest": pl.Float64,         # time after t at which the pair was compared
     "at_rest": pl.Boolean,        # False: not at rest by max_time (slipping)
     "plate_dx": pl.Float64,       # x_α − x_0 of the top plate then
+    "chi_tight": pl.Float64,      # χ_α compared again at rest by v_rest / tighten (convergence check)
+    "rms_dr_tight": pl.Float64,
+    "t_rest_tight": pl.Float64,
+    "at_rest_tight": pl.Boolean,
+    "chi_change": pl.Float64,     # |chi_tight / chi − 1|
 }
 
 
@@ -144,6 +158,79 @@ def geometric_omegas(lo: float, hi: float, n: int) -> tuple[float, ...]:
     if not (lo > 0 and hi > lo and n >= 2):
         raise InvalidParameterError(f"invalid parameter `omegas`: need 0 < lo < hi and n >= 2, got {lo}, {hi}, {n}")
     return tuple(float(w) for w in np.geomspace(lo, hi, int(n)))
+
+
+#: The three readings of τ in the review (§4c(i) text: τ = 10; Fig. 9 caption: 10/ω_AF and 1/ω_AF).
+TAU_READINGS = ("10", "10/omega_af", "1/omega_af")
+
+
+def resolve_tau(reading: str | float, omega_af: float | None = None) -> float:
+    """τ from a reading: a number (``"10"``, 10.0) or ``"C/omega_af"`` (C/ω_AF, needs ``omega_af``)."""
+    if isinstance(reading, (int, float)) and not isinstance(reading, bool):
+        return float(reading)
+    text = str(reading).strip().lower().replace(" ", "")
+    if "/" in text:
+        num, den = text.split("/", 1)
+        if den not in ("omega_af", "omegaaf", "w_af"):
+            raise InvalidParameterError(f"invalid parameter `tau`: {reading!r}; use a number or C/omega_af")
+        if omega_af is None or not (math.isfinite(omega_af) and omega_af > 0):
+            raise InvalidParameterError(f"invalid parameter `tau`: {reading!r} needs ω_AF > 0, got {omega_af}")
+        try:
+            return float(num) / float(omega_af)
+        except ValueError:
+            raise InvalidParameterError(f"invalid parameter `tau`: cannot read {reading!r}") from None
+    try:
+        return float(text)
+    except ValueError:
+        raise InvalidParameterError(f"invalid parameter `tau`: cannot read {reading!r}") from None
+
+
+def omega_grid(omega_af: float, *, lo: float = 0.2 * math.pi, hi: float = 20 * math.pi, n_dense: int = 7,
+               n_below: int = 3, n_above: int = 5) -> tuple[float, ...]:
+    """The ω grid of a Δt_a(ω) scan: ``n_dense`` geometric points from 0.5 ω_AF to 2 ω_AF (both
+    included), ``n_below`` from ``lo`` up to (not including) 0.5 ω_AF and ``n_above`` after 2 ω_AF
+    up to ``hi``. Defaults: 7 + 3 + 5 = 15 frequencies from 0.2π to 20π; neighbouring points in
+    the dense band differ by a factor 4^(1/6) = 1.26, so a peak of relative width ≳ 25 % (the
+    review's Fig. 9: one point above the rest at 1.4π) is resolved by ≥ 1 point either side.
+    """
+    if not (omega_af > 0 and lo > 0 and lo < 0.5 * omega_af and 2 * omega_af < hi):
+        raise InvalidParameterError(f"invalid parameter `omega_af`: need lo < ω_AF/2 and 2 ω_AF < hi, got "
+                                    f"ω_AF = {omega_af}, lo = {lo}, hi = {hi}")
+    if n_dense < 6 or n_below < 1 or n_above < 1:
+        raise InvalidParameterError("invalid parameter `n_dense`: need n_dense >= 6, n_below, n_above >= 1")
+    dense = np.geomspace(0.5 * omega_af, 2 * omega_af, n_dense)
+    below = np.geomspace(lo, 0.5 * omega_af, n_below + 1)[:-1]
+    above = np.geomspace(2 * omega_af, hi, n_above + 1)[1:]
+    return tuple(float(w) for w in np.concatenate([below, dense, above]))
+
+
+def select_slips(slips: pl.DataFrame, which: str, *, max_lead: float = 0.0, t_max: float = math.inf,
+                 min_gap: float = 0.0) -> list[int]:
+    """Indices of the catalogue's slips to scan: ``"large"``, ``"micro"``, ``"all"`` or a comma list
+    of indices. Only complete slips with t_s − ``max_lead`` ≥ 0 and t_s ≤ ``t_max`` are kept; with
+    ``min_gap`` a slip is dropped when the previous slip ends less than ``min_gap`` before its
+    earliest branch time (**choice**: the branch points then straddle the previous slip)."""
+    which = which.strip().lower()
+    if which in ("large", "micro", "all"):
+        idx = [i for i, k in enumerate(slips["kind"].to_list()) if which == "all" or k == which]
+    else:
+        try:
+            idx = [int(v) for v in which.split(",") if v.strip()]
+        except ValueError:
+            raise InvalidParameterError(f"invalid parameter `slips`: {which!r}; use large, micro, all or "
+                                        "a comma list of indices") from None
+        for i in idx:
+            slip_info(slips, i)  # validates
+    ends = slips["t_end"].to_list() if "t_end" in slips.columns else [None] * len(slips)
+    out = []
+    for i in idx:
+        info = slip_info(slips, i)
+        if not info["complete"] or info["t_s"] - max_lead < 0 or info["t_s"] > t_max:
+            continue
+        if min_gap > 0 and i > 0 and ends[i - 1] is not None and ends[i - 1] > info["t_s"] - max_lead - min_gap:
+            continue
+        out.append(i)
+    return out
 
 
 # -- slips and branch points ----------------------------------------------------------------
@@ -230,13 +317,15 @@ def load_states(paths: Sequence[str | Path]) -> list[BranchPoint]:
 
 
 def states_from_run(run_dir: str | Path, times: Sequence[float], *, threads: int = 2,
-                    cache: bool = True, progress: bool = True) -> tuple[list[BranchPoint], dict[str, Any]]:
+                    cache: bool = True, progress: bool = True,
+                    cache_dir: str | Path | None = None) -> tuple[list[BranchPoint], dict[str, Any]]:
     """Branch points of a run directory at ``times``, recomputed (or read from the cache).
 
     Returns the points and the run info (``run.json``). The fault is prepared again from the
     run's parameters and seed and driven to each time; the result is checked against the
     recorded time series (see :func:`branch_states`). With ``cache``, states are kept in
-    ``RUN_DIR/branch_states/t<time>.gfs`` and reused.
+    ``RUN_DIR/branch_states/t<time>.gfs`` (or ``cache_dir``: use it for a run directory that
+    another process is still writing) and reused.
     """
     from granfault.cli import rundir
     from granfault.fault.scene import Fault, params_from_dict
@@ -246,7 +335,7 @@ def states_from_run(run_dir: str | Path, times: Sequence[float], *, threads: int
     out_dir, info = rundir.read_run(run_dir)
     if info.get("scene") != "fault":
         raise InvalidParameterError(f"invalid parameter `DIR`: {out_dir} is not a fault run")
-    cdir = out_dir / "branch_states"
+    cdir = Path(cache_dir) if cache_dir is not None else out_dir / "branch_states"
     key = {round(float(t), 6): cdir / f"t{float(t):.6f}.gfs" for t in times}
     points: dict[float, BranchPoint] = {}
     if cache and cdir.is_dir():
@@ -266,7 +355,7 @@ def states_from_run(run_dir: str | Path, times: Sequence[float], *, threads: int
         for t, bp in zip(sorted(missing), branch_states(src, sorted(missing), check=series)):
             points[t] = bp
             if cache:
-                cdir.mkdir(exist_ok=True)
+                cdir.mkdir(parents=True, exist_ok=True)
                 key[t].write_bytes(bp.state)
     return [points[t] for t in sorted(points)], info
 
@@ -282,7 +371,7 @@ def _response_task(state: bytes, params: dict[str, Any], preparation: dict[str, 
 
 
 def _susceptibility_task(state: bytes, params: dict[str, Any], preparation: dict[str, Any],
-                         alphas: list[float], duration: float, rest: dict[str, float],
+                         alphas: list[float], duration: float, rest: dict[str, Any],
                          threads: int) -> list[dict[str, Any]]:
     from granfault.fault.scene import params_from_dict
 
@@ -329,6 +418,37 @@ def scan_response(points: Sequence[BranchPoint], *, params, preparation: dict[st
     res = sweep(_response_task, argsets, workers=workers, client=client, progress=progress, label="replicas",
                 weights=[len(perts)] * len(pts))
     return _table(res, len(perts), params, slip, RESPONSE_SCHEMA)
+
+
+def scan_slips(jobs: Sequence[dict[str, Any]], *, grid: ResponseGrid, threads: int = 1, workers: int = 1,
+               client: Any = None, progress: bool = False) -> pl.DataFrame:
+    """One response scan over several slips (and seeds) in one pool: the rows of
+    :func:`scan_response` for every job, concatenated (sorted by seed, slip, replica).
+
+    jobs : dicts with ``points`` (branch points before the slip), ``params``, ``preparation``
+        and ``slip`` (:func:`slip_info`), one per target slip. Every branch point of every job is
+        one task of :func:`granfault.sweep.sweep`, so the pool stays busy across slips; the
+        table is bitwise the one the per-slip scans would give.
+    """
+    perts = grid.perturbations()
+    ptuples = [(p.kind, p.alpha, p.omega, p.tau) for p in perts]
+    argsets, owner = [], []
+    for j, job in enumerate(jobs):
+        for p in perts:
+            p.check_resolution(job["params"].dt)
+        pdict, prep = asdict(job["params"]), dict(job.get("preparation") or {})
+        for bp in _as_points(job["points"]):
+            argsets.append((bp.state, pdict, prep, ptuples, grid.t_obs, threads))
+            owner.append(j)
+    if not argsets:
+        raise InvalidParameterError("invalid parameter `jobs`: no branch points")
+    res = sweep(_response_task, argsets, workers=workers, client=client, progress=progress, label="replicas",
+                weights=[len(perts)] * len(argsets))
+    parts = []
+    for j, job in enumerate(jobs):
+        mine = [r for r, o in zip(res, owner) if o == j]
+        parts.append(_table(mine, len(perts), job["params"], job["slip"], RESPONSE_SCHEMA))
+    return pl.concat(parts).sort(["seed", "slip", "replica"])
 
 
 def _table(res: list[list[dict[str, Any]]], per_point: int, params, slip: dict[str, Any] | None,
