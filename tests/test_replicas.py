@@ -217,3 +217,159 @@ def test_eq41_values_and_scaling():
     assert omega_af_eq41(width=5, kn=8000) == pytest.approx(4 * w)
     with pytest.raises(InvalidParameterError, match="width"):
         omega_af_eq41(width=0, kn=2000)
+
+
+# -- issue 24: the review's protocol, linearity, statistics, backbone χ ----------------------
+from granfault.replicas import response as A  # noqa: E402
+from granfault.replicas import scan as S  # noqa: E402
+
+
+def test_alpha_zero_gives_exactly_zero_dx_for_every_kind_and_tau_reading(loaded):
+    perts = [R.periodic(k, alpha=0.0, omega=2 * math.pi, tau=tau) for k in R.PERIODIC_KINDS
+             for tau in (S.resolve_tau("10/omega_af", 4.0), S.resolve_tau("1/omega_af", 4.0))]
+    for r in R.responses(loaded, perts, threads=2):
+        assert r["dx"] == 0.0 and r["x_pert"] == r["x_ref"] and math.isnan(r["response"])
+
+
+def test_default_t_obs_zero_reads_dx_at_t_plus_tau(loaded):
+    p = R.periodic("P-", alpha=0.05, omega=2 * math.pi, tau=1.5)
+    r = R.response(loaded, p, threads=2)  # the default: the review's x_α(t + τ) − x_0(t + τ)
+    assert r["t_obs"] == 0.0
+    ref, pert = R.branch(loaded), R.branch(loaded)
+    p.apply(pert, sigma=ref.shear_stress())
+    gf.run_many([ref, pert], until=loaded.time + 1.5, threads=1)
+    assert abs(ref.time - (loaded.time + 1.5)) < loaded.dt
+    assert r["x_ref"] == R.plate_x(ref) and r["x_pert"] == R.plate_x(pert)
+    assert r["dx"] == R.plate_x(pert) - R.plate_x(ref) != 0.0
+    later = R.response(loaded, p, t_obs=2.0, threads=2)  # a later reading is a different number
+    assert later["x_ref"] != r["x_ref"]
+    assert S.ResponseGrid(omegas=(1.0,)).t_obs == 0.0
+
+
+def _lin_table(pi_at_alpha):
+    rows = []
+    for kind in ("P+", "P-"):
+        for w in (1.0, 2.0):
+            for lead in (1.0, 2.0, 4.0):
+                for a, pi in pi_at_alpha.items():
+                    val = pi * (1 + 0.01 * lead) if not (kind == "P-" and w == 2.0) or a < 0.05 else 3 * pi
+                    rows.append({"seed": 1, "slip": 0, "kind": kind, "omega": w, "tau": 10.0, "t_obs": 0.0,
+                                 "lead": lead, "alpha": a, "response": val})
+    return pl.DataFrame(rows)
+
+
+def test_linearity_check_flags_a_nonlinear_alpha():
+    # P− at ω = 2 triples Π at α = 0.05: that α must be flagged, and the selection stop at 0.02
+    df = _lin_table({0.005: 1.0, 0.01: 1.05, 0.02: 0.9, 0.05: 1.1})
+    lin = A.linearity_table(df, tol=0.2)
+    bad = lin.filter(~pl.col("linear"))
+    assert bad.select(["kind", "omega", "alpha"]).rows() == [("P-", 2.0, 0.05)]
+    assert bad["median_dev"][0] == pytest.approx(3.3 / 1.02 - 1)  # median over leads 1, 2, 4
+    sel = {r["kind"]: r for r in A.linear_alphas(lin).iter_rows(named=True)}
+    assert sel["P+"]["alpha_linear"] == 0.05 and sel["P+"]["nonlinear_at"] is None
+    assert sel["P-"]["alpha_linear"] == 0.02 and sel["P-"]["nonlinear_at"] == [round(2.0 / math.pi, 4)]
+    kept = A.select_linear(df.with_columns(pl.lit(0.0).alias("dx")), A.linear_alphas(lin))
+    assert set(kept.filter(pl.col("kind") == "P-")["alpha"]) == {0.02}
+    # a 25 % deviation is flagged at tol = 0.2 and passes at tol = 0.3: the threshold acts
+    df2 = _lin_table({0.005: 1.0, 0.01: 1.25})
+    assert not A.linearity_table(df2, tol=0.2).filter(pl.col("alpha") == 0.01)["linear"].any()
+    assert A.linearity_table(df2, tol=0.3).filter(pl.col("alpha") == 0.01)["linear"].all()
+
+
+def test_linearity_of_the_real_response_at_small_alpha(loaded):
+    # far from a slip, α = 0.005 and 0.01 give the same Π within 20 % on the tiny fault; α = 0.5 does not
+    perts = [R.periodic("P+", alpha=a, omega=2 * math.pi, tau=1.0) for a in (0.005, 0.01, 0.5)]
+    rs = R.responses(loaded, perts, threads=2)
+    df = pl.DataFrame([{**{k: r[k] for k in ("kind", "omega", "tau", "t_obs", "alpha", "response")}, "seed": 7,
+                        "slip": 0, "lead": 1.0} for r in rs])
+    lin = {r["alpha"]: r["linear"] for r in A.linearity_table(df).iter_rows(named=True)}
+    assert lin[0.01] and not lin[0.5]
+
+
+def _adv_rows(means, sems_from):
+    rows = []
+    for s, shift in enumerate(sems_from):
+        for w, m in means.items():
+            rows.append({"seed": 1 + s % 2, "slip": s, "kind": "P+", "alpha": 0.01, "omega": w, "tau": 10.0,
+                         "t_obs": 0.0, "dt_a": m + shift, "censored": False})
+    return pl.DataFrame(rows)
+
+
+def test_peak_needs_twice_the_combined_error_above_both_neighbours():
+    shifts = [-1.0, 0.0, 1.0, 0.5, -0.5]  # the same scatter at every ω: sem = std(shifts)/sqrt(5)
+    sem = float(np.std(shifts, ddof=1) / math.sqrt(5))
+    err = math.sqrt(2) * sem
+    means = {1.0: 10.0, 2.0: 10.0 + 2.5 * err, 3.0: 10.0, 4.0: 10.0 + 1.5 * err, 5.0: 10.0, 6.0: 20.0}
+    st = A.advance_stats(_adv_rows(means, shifts))
+    assert st["n"].to_list() == [5] * 6 and np.allclose(st["sem"], sem)
+    pk = A.peaks(st)
+    assert pk.filter(pl.col("is_peak"))["omega"].to_list() == [2.0]  # 2.5σ counts, 1.5σ does not, edges never
+    assert pk.filter(pl.col("omega") == 2.0)["margin"][0] == pytest.approx(2.5)
+    # one slip: no error, no peak
+    assert not A.peaks(A.advance_stats(_adv_rows(means, [0.0])))["is_peak"].any()
+
+
+def test_advance_by_slip_uses_each_slips_size():
+    rows = []
+    for slip, size in ((0, 10.0), (1, 5.0)):
+        for lead, dx in ((1.0, 3.0), (2.0, 1.5), (4.0, 0.5)):
+            rows.append({"seed": 1, "slip": slip, "t_s": 100.0 * (slip + 1), "slip_size": size, "kind": "P-",
+                         "alpha": 0.01, "omega": 1.0, "tau": 10.0, "t_obs": 0.0, "lead": lead, "dx": dx})
+    adv = A.advance_by_slip(pl.DataFrame(rows))
+    # threshold 2.0 (slip 0): between leads 1 (3.0) and 2 (1.5) → 1 + 1/1.5; threshold 1.0 (slip 1): 2 + 2 · 0.5/1
+    assert adv["dt_a"].to_list() == pytest.approx([1 + 1 / 1.5, 3.0])
+    st = A.advance_stats(adv)
+    assert st["mean"][0] == pytest.approx((1 + 1 / 1.5 + 3.0) / 2)
+
+
+def test_omega_grid_and_tau_readings():
+    waf = 1.4 * math.pi
+    g = S.omega_grid(waf)
+    assert len(g) >= 15 and sum(0.5 * waf <= w <= 2 * waf for w in g) >= 6
+    assert g[0] == pytest.approx(0.2 * math.pi) and g[-1] == pytest.approx(20 * math.pi)
+    assert list(g) == sorted(g) and len(set(g)) == len(g)
+    assert S.resolve_tau("10") == 10.0 and S.resolve_tau(10) == 10.0
+    assert S.resolve_tau("10/omega_af", waf) == pytest.approx(10 / waf)
+    assert S.resolve_tau("1/omega_af", waf) == pytest.approx(1 / waf)
+    with pytest.raises(InvalidParameterError, match="`tau`"):
+        S.resolve_tau("1/omega_af")
+    with pytest.raises(InvalidParameterError, match="`omega_af`"):
+        S.omega_grid(20 * math.pi)
+
+
+def test_rattlers_are_grains_without_enough_backbone_contacts(loaded):
+    f = loaded.clone()
+    ratt = R.rattlers(f)
+    n = len(f.positions())
+    assert ratt.shape == (n,) and ratt.dtype == bool
+    c = f.contacts()
+    cnt = np.bincount(np.concatenate([c["i"].to_numpy(), c["j"].to_numpy()]), minlength=f.n_spheres)[:n]
+    assert ratt[cnt < R.MIN_CONTACTS].all()  # too few contacts at all: always a rattler
+    assert not R.rattlers(f, min_contacts=0).any() and R.rattlers(f, min_contacts=1000).all()
+    # iterative: a grain whose contacts are all with rattlers is a rattler too
+    assert R.rattlers(f, min_contacts=R.MIN_CONTACTS).sum() >= (cnt < R.MIN_CONTACTS).sum()
+
+
+def test_backbone_susceptibility_and_its_rest_convergence(loaded):
+    rest = R.RestCriterion(max_time=60.0)
+    one = R.susceptibilities(loaded, [0.02], rest=rest, threads=2)[0]
+    assert 0 < one["n_backbone"] <= one["n_grains"]
+    assert one["chi"] == pytest.approx(one["rms_dr"] / 0.02) and one["chi_all"] == pytest.approx(one["rms_dr_all"] / 0.02)
+    assert one["t_rest_tight"] >= one["t_rest"]
+    if one["at_rest_tight"]:
+        assert math.isfinite(one["chi_change"])
+    loose = R.RestCriterion(statistic="median", max_time=60.0, tighten=1.0)
+    lo = R.susceptibilities(loaded, [0.02], rest=loose, threads=2)[0]
+    assert lo["t_rest"] <= one["t_rest"]  # the median is the looser criterion
+    with pytest.raises(InvalidParameterError, match="`statistic`"):
+        R.RestCriterion(statistic="rms")
+
+
+def test_chi_alpha_slope_one_for_linear_zero_for_a_floor():
+    rows = []
+    for lead, law in ((1.0, lambda a: 0.03), (8.0, lambda a: 2.0 * a)):
+        for a in (0.0025, 0.005, 0.01, 0.02):
+            rows.append({"seed": 1, "slip": 0, "lead": lead, "alpha": a, "rms_dr": law(a), "slip_size": 0.5,
+                         "slip_kind": "micro"})
+    sl = A.chi_alpha_slope(pl.DataFrame(rows))
+    assert sl["slope"].to_list() == pytest.approx([0.0, 1.0], abs=1e-9)

@@ -168,3 +168,52 @@ def test_cli_scans_and_figures(run_dir, tmp_path, capsys):
     assert main(["scan", "response", str(run_dir), "--slip", "0", "--leads", "1", "--omegas=-2pi",
                  "--quiet"]) == 2
     assert "`omega`" in capsys.readouterr().err
+
+
+def test_scan_slips_is_the_per_slip_scans_concatenated(points):
+    pts, info, slip = points
+    params = gf.fault.params_from_dict(info["params"])
+    grid = S.ResponseGrid(kinds=("P-",), alphas=(0.02,), omegas=(2 * math.pi,), taus=(1.0,))
+    one = S.scan_response(pts, params=params, preparation=info["preparation"], grid=grid, slip=slip, threads=2)
+    other = dict(slip, slip=5)
+    both = S.scan_slips([{"points": pts, "params": params, "preparation": info["preparation"], "slip": slip},
+                         {"points": pts[:2], "params": params, "preparation": info["preparation"], "slip": other}],
+                        grid=grid, threads=2)
+    assert both.filter(pl.col("slip") == 0).equals(one)
+    assert both.filter(pl.col("slip") == 5).drop("slip").equals(one.head(2).drop("slip"))
+
+
+def test_select_slips():
+    cat = pl.DataFrame({"t_start": [5.0, 30.0, 60.0, 90.0], "t_end": [8.0, 40.0, 62.0, 95.0],
+                        "size": [0.1, 5.0, 0.2, 6.0], "kind": ["micro", "large", "micro", "large"],
+                        "complete": [True, True, True, False]})
+    assert S.select_slips(cat, "large") == [1]  # slip 3 is incomplete
+    assert S.select_slips(cat, "all", max_lead=10.0) == [1, 2]  # slip 0 is too early for a lead of 10
+    assert S.select_slips(cat, "micro", max_lead=10.0, min_gap=20.0) == []  # slip 2's branch points follow slip 1
+    assert S.select_slips(cat, "0,2", t_max=50.0) == [0]
+    with pytest.raises(InvalidParameterError, match="`slips`"):
+        S.select_slips(cat, "big")
+
+
+def test_cli_multi_slip_scan_writes_the_analysis_tables(run_dir, tmp_path):
+    import shutil
+
+    copy = tmp_path / "run"
+    shutil.copytree(run_dir, copy)
+    shutil.rmtree(copy / "branch_states", ignore_errors=True)
+    out = tmp_path / "multi.parquet"
+    rc = main(["scan", "response", str(copy), str(copy), "--slips", "all", "--leads", "1,4,9", "--kinds", "P-",
+               "--omegas", "2pi,4pi,6pi", "--alphas", "0.005,0.02", "--taus", "1,1/omega_af", "--omega-af", "eq41",
+               "--no-measure-af", "--cache-dir", str(tmp_path / "cache"), "--threads", "2", "--out", str(out),
+               "--quiet"])
+    assert rc == 0
+    df, meta = read_parquet(out)
+    assert sorted(meta["tau_readings"]) == ["1", "1/omega_af"]
+    assert meta["tau_readings"]["1/omega_af"] == pytest.approx(1 / meta["omega_af_eq41_gap"])
+    assert df["tau"].n_unique() == 2 and df["t_obs"].unique().to_list() == [0.0]
+    assert len(meta["slips"]) == 2 * df.filter(pl.col("replica") == 0).height // 2
+    assert (tmp_path / "cache" / f"seed{SLIPPY['seed']}").is_dir() and not (copy / "branch_states").exists()
+    for suffix in ("linearity", "alpha_linear", "advance", "advance_stats"):
+        assert (tmp_path / f"multi_{suffix}.csv").is_file()
+    st = pl.read_csv(tmp_path / "multi_advance_stats.csv")
+    assert {"mean", "sem", "n", "is_peak", "margin"} <= set(st.columns)

@@ -90,6 +90,8 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--dask", default=None, metavar="ADDRESS|local",
                        help="run on Dask: a scheduler address, or `local` for a LocalCluster")
         p.add_argument("--workers", type=int, default=2, help="LocalCluster workers (default 2)")
+        p.add_argument("--processes", type=int, default=1,
+                       help="local worker processes without Dask (default 1: in this process)")
         p.add_argument("--out", default=None, help="output table (default DIR/scans/<scan>_slip<K>.parquet)")
         p.add_argument("--no-cache", action="store_true", help="do not keep branch states in DIR/branch_states")
         p.add_argument("--quiet", action="store_true")
@@ -180,22 +182,29 @@ def _jobs(args, scan: str) -> tuple[list[dict], Path]:
                                   t_max=float(info.get("time", math.inf)))
             if args.max_slips is not None:
                 chosen = chosen[:args.max_slips]
-        for k in chosen:
-            slip = slip_info(slips, k)
-            if args.states is not None:
+        targets = [slip_info(slips, k) for k in chosen]
+        if args.states is not None:
+            for slip in targets:
                 points = load_states(sorted(Path(args.states).glob("*.gfs")))
                 late = [p.t for p in points if p.t >= slip["t_s"]]
                 if late:
                     raise InvalidParameterError(f"invalid parameter `--states`: states at t = {late} are not "
                                                 f"before the slip at t_s = {slip['t_s']}")
-                run_info = info
-            else:
-                assert leads is not None
-                times = branch_times(slip["t_s"], leads, t_min=0.0)
-                cache = None if args.cache_dir is None else Path(args.cache_dir) / f"seed{info['params']['seed']}"
-                points, run_info = states_from_run(out_dir, times, threads=args.threads, cache=not args.no_cache,
-                                                   progress=not args.quiet, cache_dir=cache)
-            jobs.append({"points": points, "params": params_from_dict(run_info["params"]),
+                jobs.append({"points": points, "params": params_from_dict(info["params"]),
+                             "preparation": info["preparation"], "slip": slip, "info": info, "dir": out_dir})
+            continue
+        assert leads is not None
+        # one re-run of the fault from its seed through the branch times of all its target slips
+        times = {s["slip"]: branch_times(s["t_s"], leads, t_min=0.0) for s in targets}
+        every = sorted({t for ts in times.values() for t in ts})
+        if not every:
+            continue
+        cache = None if args.cache_dir is None else Path(args.cache_dir) / f"seed{info['params']['seed']}"
+        points, run_info = states_from_run(out_dir, every, threads=args.threads, cache=not args.no_cache,
+                                           progress=not args.quiet, cache_dir=cache)
+        at = dict(zip(every, points))
+        for slip in targets:
+            jobs.append({"points": [at[t] for t in times[slip["slip"]]], "params": params_from_dict(run_info["params"]),
                          "preparation": run_info["preparation"], "slip": slip, "info": run_info, "dir": out_dir})
     if not jobs:
         raise InvalidParameterError(f"invalid parameter `--slips`: no {args.slips!r} slip of {args.dirs} fits "
@@ -274,7 +283,7 @@ def cmd_scan_response(args: argparse.Namespace) -> int:
               f"{len(grid.perturbations())} perturbations ({n_rep} replicas with the references)")
     t0 = time.perf_counter()
     try:
-        df = scan_slips(jobs, grid=grid, threads=args.threads, workers=1 if client else args.workers,
+        df = scan_slips(jobs, grid=grid, threads=args.threads, workers=args.processes,
                         client=client, progress=not args.quiet)
     finally:
         close_client(client)
@@ -284,7 +293,8 @@ def cmd_scan_response(args: argparse.Namespace) -> int:
             "slip": jobs[0]["slip"] if len(jobs) == 1 else None,
             "slips": [{"run_dir": str(j["dir"]), "seed": j["params"].seed, **j["slip"]} for j in jobs],
             "grid": grid.as_dict(), "tau_readings": taus, "threads": args.threads,
-            "backend": "dask" if args.dask else "local", "workers": args.workers, "wall_seconds": wall,
+            "backend": "dask" if args.dask else "local",
+            "workers": args.workers if args.dask else args.processes, "wall_seconds": wall,
             "replicas": n_rep, "replicas_per_second": n_rep / wall if wall > 0 else math.nan,
             "run_dir": str(jobs[0]["dir"]), **af}
     write_parquet(df, out, kind="response_scan", metadata=meta)
@@ -342,7 +352,8 @@ def cmd_scan_susceptibility(args: argparse.Namespace) -> int:
     try:
         frames = [scan_susceptibility(j["points"], params=j["params"], preparation=j["preparation"], alphas=alphas,
                                       duration=args.duration, rest=rest, slip=j["slip"], threads=args.threads,
-                                      client=client, progress=not args.quiet) for j in jobs]
+                                      workers=args.processes, client=client, progress=not args.quiet)
+                  for j in jobs]
     finally:
         close_client(client)
     df = pl.concat(frames)

@@ -314,8 +314,13 @@ def peaks(stats: pl.DataFrame, *, k: float = PEAK_SIGMAS) -> pl.DataFrame:
             z = []
             for j in (i - 1, i + 1):
                 err = math.sqrt(s[i] ** 2 + s[j] ** 2)
-                z.append((m[i] - m[j]) / err if err > 0 else (math.inf if m[i] > m[j] else -math.inf))
-            margin[i] = min(z)
+                if not math.isfinite(err):
+                    z.append(math.nan)  # unknown error (one slip): no peak can be established
+                elif err > 0:
+                    z.append((m[i] - m[j]) / err)
+                else:
+                    z.append(math.inf if m[i] > m[j] else -math.inf)
+            margin[i] = math.nan if any(math.isnan(v) for v in z) else min(z)
         parts.append(g.with_columns(pl.Series("margin", margin),
                                     pl.Series("is_peak", np.nan_to_num(margin, nan=-np.inf) > k)))
     return pl.concat(parts).sort(GROUP)
