@@ -354,7 +354,8 @@ def test_backbone_susceptibility_and_its_rest_convergence(loaded):
     rest = R.RestCriterion(max_time=60.0)
     one = R.susceptibilities(loaded, [0.02], rest=rest, threads=2)[0]
     assert 0 < one["n_backbone"] <= one["n_grains"]
-    assert one["chi"] == pytest.approx(one["rms_dr"] / 0.02) and one["chi_all"] == pytest.approx(one["rms_dr_all"] / 0.02)
+    assert one["chi"] == pytest.approx(one["rms_dr"] / 0.02)
+    assert one["chi_all"] == pytest.approx(one["rms_dr_all"] / 0.02)
     assert one["t_rest_tight"] >= one["t_rest"]
     if one["at_rest_tight"]:
         assert math.isfinite(one["chi_change"])
