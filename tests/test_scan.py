@@ -217,3 +217,28 @@ def test_cli_multi_slip_scan_writes_the_analysis_tables(run_dir, tmp_path):
         assert (tmp_path / f"multi_{suffix}.csv").is_file()
     st = pl.read_csv(tmp_path / "multi_advance_stats.csv")
     assert {"mean", "sem", "n", "is_peak", "margin"} <= set(st.columns)
+
+
+def test_series_params_and_runs(tmp_path):
+    from conftest import TINY_FAULT
+
+    from granfault.cli import rundir
+    from granfault.fault.scene import FaultParams
+    from granfault.replicas import series as SR
+
+    base = FaultParams(width=10.0, kn=2000.0, seed=1)
+    ps = SR.series_params(base, seeds=[1, 2])
+    pairs = sorted({(p.width, p.kn) for p in ps})
+    assert pairs == sorted({(5.0, 2000.0), (7.0, 2000.0), (10.0, 2000.0), (20.0, 2000.0), (10.0, 200.0),
+                            (10.0, 8000.0), (10.0, 20000.0)})
+    assert len(ps) == 14 and {p.seed for p in ps} == {1, 2}
+    stiff = next(p for p in ps if p.kn == 20000.0)
+    assert stiff.dt == pytest.approx(base.dt / math.sqrt(10)) and next(p for p in ps if p.kn == 200.0).dt == base.dt
+    tiny = FaultParams(**{**TINY_FAULT, "seed": 3})
+    two = SR.series_params(tiny, widths=(3.0,), kn_factors=(1.0, 2.0))
+    dirs = SR.run_series(tmp_path, two, until=1.0, threads=2, progress=False)
+    assert [d.name for d in dirs] == ["W3_kn2000_seed3", "W3_kn4000_seed3"]
+    for d in dirs:
+        _, info = rundir.read_run(d)
+        assert info["status"] == "finished" and info["time"] >= 1.0 and (d / "slips.parquet").is_file()
+    assert SR.run_series(tmp_path, two, until=1.0, progress=False) == dirs  # finished runs are kept

@@ -123,6 +123,10 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
                    help="convergence check: compare again at rest by v_rest/tighten (default 10)")
     s.set_defaults(func=cmd_scan_susceptibility)
 
+    from granfault.replicas.series import register as register_series
+
+    register_series(kinds)
+
     fig = sub.add_parser("figure", help="figures from response and susceptibility tables")
     figs = fig.add_subparsers(dest="figure", required=True, metavar="FIGURE")
     fr = figs.add_parser("response", help="Π(t) for several ω (Fig. 8) and Δt_a(ω) (Fig. 9 top)")

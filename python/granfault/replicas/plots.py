@@ -14,12 +14,21 @@ import numpy as np
 import polars as pl
 
 from granfault.figures import figure_or_new
-from granfault.replicas.response import ADVANCE_FRACTION, RHO_GRAIN, omega_max_vs_af, pi_table, time_advance
+from granfault.replicas.response import (
+    ADVANCE_FRACTION,
+    RHO_GRAIN,
+    advance_by_slip,
+    advance_stats,
+    omega_max_vs_af,
+    peaks,
+    pi_table,
+    time_advance,
+)
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["LABELS", "figure_chi", "figure_omega_max", "figure_pi", "figure_time_advance"]
+__all__ = ["LABELS", "departures", "figure_chi", "figure_omega_max", "figure_pi", "figure_time_advance"]
 
 LABELS = {"P+": r"$P_+$", "P-": r"$P_-$", "sigma+": r"$\sigma_+$", "sigma-": r"$\sigma_-$"}
 
@@ -34,6 +43,29 @@ def _plain_log_x(ax, ticks=None) -> None:
     ax.xaxis.set_minor_formatter(NullFormatter())
 
 
+def departures(table: pl.DataFrame, meta: dict[str, Any] | None = None) -> list[str]:
+    """Where a response scan departs from the review's protocol (§4c(i)), for figure titles:
+    Δx read later than t + τ, α at or above the linear bound 0.05, a fault other than the
+    paper's (W = 10, k_n = 2000, 10 × 10; the review gives no box size, 10 × 10 is our default)."""
+    out = []
+    t_obs = sorted(set(table["t_obs"].to_list())) if "t_obs" in table.columns else [0.0]
+    if any(t != 0 for t in t_obs):
+        out.append("Δx read at t+τ+" + ",".join(f"{t:g}" for t in t_obs) + " (review: t+τ)")
+    if "alpha" in table.columns and (table["alpha"] >= 0.05).any():
+        out.append("α ≥ 0.05 (review: linear for α < 0.05)")
+    p = (meta or {}).get("params") or {}
+    if p and (p.get("width") != 10.0 or p.get("kn") != 2000.0 or p.get("lx") != 10.0 or p.get("ly") != 10.0):
+        out.append(f"fault {p.get('lx'):g}×{p.get('ly'):g}, W = {p.get('width'):g}, k_n = {p.get('kn'):g} "
+                   "(review: W = 10, k_n = 2000)")
+    return out
+
+
+def _departure_title(fig, table, meta, head: str) -> None:
+    dep = departures(table, meta)
+    fig.suptitle(head + ("\nDEPARTS FROM THE REVIEW: " + "; ".join(dep) if dep else "\nthe review's protocol"),
+                 fontsize=8, color="firebrick" if dep else "black")
+
+
 def figure_pi(table: pl.DataFrame, *, meta: dict[str, Any] | None = None, alpha: float | None = None,
               tau: float | None = None, fig: Figure | None = None) -> Figure:
     """Π±(t) and Σ±(t) against t_s − t for every ω of the table, one panel per kind (Fig. 8).
@@ -44,6 +76,9 @@ def figure_pi(table: pl.DataFrame, *, meta: dict[str, Any] | None = None, alpha:
     from matplotlib import colormaps
 
     df = pi_table(table)
+    first = df.sort(["seed", "slip"]).select(["seed", "slip"]).row(0)
+    n_slips = df.select(["seed", "slip"]).n_unique()
+    df = df.filter((pl.col("seed") == first[0]) & (pl.col("slip") == first[1]))
     tau = float(np.min(df["tau"].to_numpy())) if tau is None else tau
     df = df.filter((pl.col("tau") == tau) & (pl.col("alpha") > 0))
     if alpha is None:
@@ -67,42 +102,69 @@ def figure_pi(table: pl.DataFrame, *, meta: dict[str, Any] | None = None, alpha:
         a_k = df.filter(pl.col("kind") == kind)["alpha"][0]
         ax.set_title(f"{LABELS[kind]}, α = {a_k:g}, τ = {tau:g}")
     axes[0][-1].legend(title="ω", fontsize=6, ncol=2, loc="best")
-    if meta and "slip" in meta:
+    head = "response"
+    if meta and meta.get("slip"):
         s = meta["slip"]
-        fig.suptitle(f"response before slip {s.get('slip')} (t_s = {s.get('t_s'):.1f}, "
-                     f"Δx_slip = {s.get('size'):.2f})", fontsize=9)
+        head = f"response before slip {s.get('slip')} (t_s = {s.get('t_s'):.1f}, Δx_slip = {s.get('size'):.2f})"
+    if n_slips > 1:
+        r = df.row(0, named=True)
+        head = (f"response before seed {first[0]} slip {first[1]} (t_s = {r['t_s']:.1f}, "
+                f"Δx_slip = {r['slip_size']:.2f}), the first of {n_slips} slips")
+    _departure_title(fig, table, meta, head)
     fig.tight_layout()
     return fig
 
 
 def figure_time_advance(table: pl.DataFrame, *, meta: dict[str, Any] | None = None,
                         fraction: float = ADVANCE_FRACTION, fig: Figure | None = None) -> Figure:
-    """Δt_a(ω) for every kind (and α, τ) of the table (Fig. 9 top), with ω_AF marked."""
-    adv = time_advance(table, fraction=fraction)
-    fig = figure_or_new(fig, size=(5.5, 3.8))
-    ax = fig.add_subplot()
+    """Δt_a(ω) for every kind and α, one panel per τ (Fig. 9 top), with ω_AF marked.
+
+    With several slips (seeds) the points are the mean over slips with the standard error as
+    error bars, and a star marks a peak (above both neighbours by more than twice the combined
+    error, :func:`~granfault.replicas.response.peaks`). Censored values are ringed. The title
+    states every departure from the review's protocol (:func:`departures`).
+    """
+    multi = table.select(["seed", "slip"]).n_unique() > 1
+    if multi:
+        st = peaks(advance_stats(advance_by_slip(table, fraction=fraction)))
+    else:
+        st = time_advance(table, fraction=fraction).with_columns(
+            pl.col("dt_a").alias("mean"), pl.lit(math.nan).alias("sem"), pl.col("censored").cast(pl.Int64)
+            .alias("n_censored"), pl.lit(False).alias("is_peak"))
+    taus = sorted(st["tau"].unique().to_list())
+    fig = figure_or_new(fig, size=(5.0 * len(taus), 4.0))
+    axes = fig.subplots(1, len(taus), squeeze=False)[0]
     markers = {"P+": "o", "P-": "s", "sigma+": "^", "sigma-": "v"}
-    for (kind, alpha, tau, _t_obs), g in adv.group_by(["kind", "alpha", "tau", "t_obs"], maintain_order=True):
-        g = g.sort("omega")
-        line, = ax.plot(g["omega"] / math.pi, g["dt_a"], marker=markers.get(kind, "o"), ms=4, lw=1,
-                        label=f"{LABELS.get(kind, kind)} α={alpha:g} τ={tau:g}")
-        c = g.filter(pl.col("censored"))
-        if c.height:  # Δt_a only bounded below: the grid of leads ends there
-            ax.plot(c["omega"] / math.pi, c["dt_a"], marker=markers.get(kind, "o"), ms=9, ls="none",
-                    mfc="none", color=line.get_color())
     meta = meta or {}
-    if "omega_af_measured" in meta:
-        ax.axvline(meta["omega_af_measured"] / math.pi, color="k", ls="--", lw=1, label="ω_AF measured")
-    if "omega_af_eq41" in meta:
-        ax.axvline(meta["omega_af_eq41"] / math.pi, color="orange", ls=":", lw=1.2, label="ω_AF Eq. 4.1 (ρ=6/π)")
-    _plain_log_x(ax)
-    ax.set_xlabel(r"$\omega/\pi$")
-    ax.set_ylabel(r"$\Delta t_a$")
-    t_obs = adv["t_obs"].unique().to_list()
-    ax.set_title(f"time advance: Δx(t_s−Δt_a) = {fraction:g} Δx_slip; Δx at t+τ+{t_obs[0]:g}", fontsize=8)
-    ax.legend(fontsize=6)
-    ax.text(0.01, 0.99, "large open symbol: censored (≥ largest lead)", transform=ax.transAxes, fontsize=6,
-            va="top")
+    for ax, tau in zip(axes, taus):
+        for (kind, alpha), g in st.filter(pl.col("tau") == tau).group_by(["kind", "alpha"], maintain_order=True):
+            g = g.sort("omega")
+            x = g["omega"].to_numpy() / math.pi
+            err = g["sem"].to_numpy()
+            line = ax.errorbar(x, g["mean"], yerr=None if np.isnan(err).all() else err, marker=markers.get(kind, "o"),
+                               ms=4, lw=1, capsize=2, label=f"{LABELS.get(kind, kind)} α={alpha:g}")
+            color = line[0].get_color()
+            c = g.filter(pl.col("n_censored") > 0)
+            if c.height:
+                ax.plot(c["omega"] / math.pi, c["mean"], marker="o", ms=10, ls="none", mfc="none", color=color)
+            pk = g.filter(pl.col("is_peak"))
+            if pk.height:
+                ax.plot(pk["omega"] / math.pi, pk["mean"], marker="*", ms=12, ls="none", color=color)
+        if "omega_af_measured" in meta:
+            ax.axvline(meta["omega_af_measured"] / math.pi, color="k", ls="--", lw=1, label="ω_AF measured")
+        if "omega_af_eq41" in meta:
+            ax.axvline(meta["omega_af_eq41"] / math.pi, color="orange", ls=":", lw=1.2, label="ω_AF Eq. 4.1 (ρ=6/π)")
+        _plain_log_x(ax)
+        ax.set_xlabel(r"$\omega/\pi$")
+        ax.set_ylabel(r"$\Delta t_a$")
+        reading = {round(v, 9): k for k, v in (meta.get("tau_readings") or {}).items()}.get(round(tau, 9))
+        ax.set_title(f"τ = {tau:.3g}" + (f" ({reading})" if reading and reading != f"{tau:g}" else ""), fontsize=8)
+        ax.legend(fontsize=6)
+    n = table.select(["seed", "slip"]).n_unique()
+    head = (f"time advance Δx(t_s−Δt_a) = {fraction:g} Δx_slip; "
+            + (f"mean ± s.e. over {n} slips, ★ peak > 2 combined errors" if multi else "one slip")
+            + "; ring: censored (≥ largest lead)")
+    _departure_title(fig, table, meta, head)
     fig.tight_layout()
     return fig
 

@@ -160,18 +160,24 @@ def omega_max_vs_af(tables: Sequence[tuple[pl.DataFrame, dict[str, Any]]], *, rh
 
     Each item is ``(table, metadata)`` as :func:`granfault.tables.read_parquet` returns; W and
     k_n come from ``metadata["params"]``, the measured ω_AF (if the scan measured it) from
-    ``metadata["omega_af_measured"]``.
+    ``metadata["omega_af_measured"]``, the measured gap from ``metadata["gap"]``. A table of
+    several slips gives ω_max of the mean Δt_a over them (:func:`advance_stats`).
     """
     rows = []
     for df, meta in tables:
         p = meta.get("params", {})
         if "width" not in p or "kn" not in p:
             raise InvalidParameterError("invalid parameter `tables`: a table's metadata lacks params.width/kn")
-        wm = omega_max(time_advance(df, fraction=fraction))
+        # several slips: ω_max of the mean Δt_a over them
+        adv = advance_stats(advance_by_slip(df, fraction=fraction)).rename({"mean": "dt_a"})
+        wm = omega_max(adv)
         for r in wm.iter_rows(named=True):
             rows.append({"width": float(p["width"]), "kn": float(p["kn"]),
                          "omega_af_eq41": omega_af_eq41(width=p["width"], kn=p["kn"], rho=rho),
-                         "omega_af_measured": float(meta.get("omega_af_measured", math.nan)), **r})
+                         "omega_af_eq41_gap": omega_af_eq41(width=meta["gap"], kn=p["kn"], rho=rho)
+                         if meta.get("gap") else math.nan,
+                         "omega_af_measured": float(meta.get("omega_af_measured", math.nan)),
+                         "n_slips": df.select(["seed", "slip"]).n_unique(), **r})
     return pl.DataFrame(rows)
 
 
