@@ -151,7 +151,8 @@ def test_cli_scans_and_figures(run_dir, tmp_path, capsys):
     assert main(["figure", "susceptibility", str(tmp_path / "chi.parquet"), "--out", str(tmp_path / "fig")]) == 0
     assert main(["figure", "omega-max", str(out), "--out", str(tmp_path / "fig" / "wmax.png")]) == 0
     pngs = sorted(p.name for p in (tmp_path / "fig").glob("*.png"))
-    assert pngs == ["resp_pi.png", "resp_time_advance.png", "susceptibility.png", "wmax.png"]
+    assert pngs == ["resp_pi.png", "resp_time_advance.png", "susceptibility.png", "susceptibility_alpha.png",
+                    "wmax.png"]
     # the same scan from saved states (the cached branch states of the run directory)
     out2 = tmp_path / "resp_states.parquet"
     assert main(["scan", "response", str(run_dir), "--slip", "0", "--states", str(run_dir / "branch_states"),
@@ -191,6 +192,7 @@ def test_select_slips():
     assert S.select_slips(cat, "all", max_lead=10.0) == [1, 2]  # slip 0 is too early for a lead of 10
     assert S.select_slips(cat, "micro", max_lead=10.0, min_gap=20.0) == []  # slip 2's branch points follow slip 1
     assert S.select_slips(cat, "0,2", t_max=50.0) == [0]
+    assert S.select_slips(cat, "all", min_size=1.0) == [1]
     with pytest.raises(InvalidParameterError, match="`slips`"):
         S.select_slips(cat, "big")
 
@@ -215,6 +217,8 @@ def test_cli_multi_slip_scan_writes_the_analysis_tables(run_dir, tmp_path):
     assert (tmp_path / "cache" / f"seed{SLIPPY['seed']}").is_dir() and not (copy / "branch_states").exists()
     for suffix in ("linearity", "alpha_linear", "advance", "advance_stats"):
         assert (tmp_path / f"multi_{suffix}.csv").is_file()
+    assert main(["figure", "response", str(out), "--out", str(tmp_path / "fig")]) == 0
+    assert sorted(p.name for p in (tmp_path / "fig").glob("*.png")) == ["multi_pi.png", "multi_time_advance.png"]
     st = pl.read_csv(tmp_path / "multi_advance_stats.csv")
     assert {"mean", "sem", "n", "is_peak", "margin"} <= set(st.columns)
 

@@ -80,6 +80,9 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
                        help="target slips of every DIR: large, micro, all or a comma list of indices "
                             "(complete slips with t_s >= the largest lead only)")
         p.add_argument("--max-slips", type=int, default=None, help="at most this many slips per DIR (the first)")
+        p.add_argument("--min-size", type=float, default=0.0, help="only slips of at least this size (d)")
+        p.add_argument("--min-gap", type=float, default=0.0,
+                       help="drop a slip whose earliest branch time is less than this after the previous slip ends")
         p.add_argument("--leads", default=None, help="times before the slip, t_s - t (comma list or LO:HI:N)")
         p.add_argument("--cache-dir", default=None,
                        help="keep branch states here (default DIR/branch_states; use it for a DIR still being written)")
@@ -104,7 +107,8 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--taus", default="10", help="durations τ: numbers or 10/omega_af, 1/omega_af (default 10)")
     r.add_argument("--omega-af", default="measured",
                    help="ω_AF for --omegas auto and τ = C/omega_af: measured (from the ringing at the first "
-                        "branch point, default), eq41 (Eq. 4.1 with the measured gap, ρ = 6/π) or a number")
+                        "branch point, peak within [1/4, 4] × Eq. 4.1, default), eq41 (Eq. 4.1 with the measured "
+                        "gap, ρ = 6/π) or a number")
     r.add_argument("--tol", type=float, default=0.2, help="linearity tolerance on Π (default 0.2)")
     r.add_argument("--t-obs", type=float, default=0.0,
                    help="observation delay after the perturbation: Δx read at t+τ+t_obs (default 0, the review's)")
@@ -183,7 +187,8 @@ def _jobs(args, scan: str) -> tuple[list[dict], Path]:
             chosen = [slip_info(slips, args.slip)["slip"]]
         else:
             chosen = select_slips(slips, args.slips, max_lead=max(leads) if leads else 0.0,
-                                  t_max=float(info.get("time", math.inf)))
+                                  t_max=float(info.get("time", math.inf)), min_size=args.min_size,
+                                  min_gap=args.min_gap)
             if args.max_slips is not None:
                 chosen = chosen[:args.max_slips]
         targets = [slip_info(slips, k) for k in chosen]
@@ -238,12 +243,22 @@ def _omega_af(args, job: dict) -> dict:
            "omega_af_eq41_gap": omega_af_eq41(width=gap, kn=params.kn), "gap": gap, "rho": RHO_GRAIN,
            "omega_af_t": point.t}
     if not args.no_measure_af:
+        # the peak within [1/4, 4] × Eq. 4.1 (measured gap): below it the spectrum of the replica
+        # difference holds the slow drift of the pair near a slip (a choice; the full-band peak is kept)
         spec = ringing_spectrum(f, threads=args.threads)
-        out["omega_af_measured"] = peak_frequency(spec["omega"], spec["power"])
+        eq = out["omega_af_eq41_gap"]
+        out["omega_af_measured"] = peak_frequency(spec["omega"], spec["power"], band=(eq / 4, eq * 4))
+        out["omega_af_measured_fullband"] = peak_frequency(spec["omega"], spec["power"])
+        if not eq / 4 * 1.25 < out["omega_af_measured"] < eq * 4 / 1.25:
+            out["omega_af_at_band_edge"] = True  # no peak in the band: the ringing is not resolved here
     choice = args.omega_af.strip().lower()
     if choice == "measured":
         # with --no-measure-af: NaN, refused later only where ω_AF is needed (--omegas auto, τ = C/omega_af)
         out["omega_af_used"] = out.get("omega_af_measured", math.nan)
+        if out.get("omega_af_at_band_edge"):
+            say(args, "granfault: WARNING: the ringing spectrum has no peak within [1/4, 4] × Eq. 4.1 at this branch "
+                      "point (near a slip the pair's slow drift dominates); using Eq. 4.1 with the measured gap")
+            out["omega_af_used"] = out["omega_af_eq41_gap"]
     elif choice == "eq41":
         out["omega_af_used"] = out["omega_af_eq41_gap"]
     else:
@@ -401,14 +416,15 @@ def cmd_figure_susceptibility(args: argparse.Namespace) -> int:
     import polars as pl
 
     from granfault.figures import save_figure
-    from granfault.replicas.plots import figure_chi
+    from granfault.replicas.plots import figure_chi, figure_chi_alpha
     from granfault.tables import read_parquet
 
     frames = [read_parquet(t)[0] for t in args.tables]
     df = pl.concat(frames)
     out = Path(args.out) if args.out else Path(args.tables[0]).parent
     p = save_figure(figure_chi(df), out / "susceptibility.png", bbox_inches="tight")
-    print(f"granfault: wrote {p}")
+    q = save_figure(figure_chi_alpha(df), out / "susceptibility_alpha.png", bbox_inches="tight")
+    print(f"granfault: wrote {p} and {q}")
     return 0
 
 

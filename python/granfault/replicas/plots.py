@@ -28,7 +28,8 @@ from granfault.replicas.response import (
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["LABELS", "departures", "figure_chi", "figure_omega_max", "figure_pi", "figure_time_advance"]
+__all__ = ["LABELS", "departures", "figure_chi", "figure_chi_alpha", "figure_omega_max", "figure_pi",
+           "figure_time_advance"]
 
 LABELS = {"P+": r"$P_+$", "P-": r"$P_-$", "sigma+": r"$\sigma_+$", "sigma-": r"$\sigma_-$"}
 
@@ -211,5 +212,37 @@ def figure_chi(table: pl.DataFrame, *, fig: Figure | None = None) -> Figure:
         ax.set_ylabel(r"$\chi_\alpha$")
         ax.set_title(f"before {sk or 'the'} slip(s) (× = not at rest)", fontsize=9)
         ax.legend(fontsize=6)
+    fig.tight_layout()
+    return fig
+
+
+def figure_chi_alpha(table: pl.DataFrame, *, column: str = "rms_dr", fig: Figure | None = None) -> Figure:
+    """Δr (backbone rms |r^α − r^0| at rest) against α for each lead, log–log, with the slope of
+    each (:func:`~granfault.replicas.response.chi_alpha_slope`) and a slope-1 guide: linear
+    response is slope 1, an α-independent (chaotic) floor slope 0 (χ ∝ 1/α)."""
+    from granfault.replicas.response import chi_alpha_slope
+
+    kinds: list[str | None] = [k for k in ("micro", "large") if k in table["slip_kind"].unique().to_list()] or [None]
+    slopes = chi_alpha_slope(table, column=column)
+    fig = figure_or_new(fig, size=(4.5 * len(kinds), 3.6))
+    axes = fig.subplots(1, len(kinds), squeeze=False)
+    for ax, sk in zip(axes[0], kinds):
+        g0 = table if sk is None else table.filter(pl.col("slip_kind") == sk)
+        g0 = g0.filter(pl.col("alpha") > 0)
+        for (seed, slip, lead), g in g0.group_by(["seed", "slip", "lead"], maintain_order=True):
+            g = g.sort("alpha")
+            sl = slopes.filter((pl.col("seed") == seed) & (pl.col("slip") == slip) & (pl.col("lead") == lead))["slope"]
+            ax.plot(g["alpha"], g[column], "o-", ms=3, lw=1,
+                    label=f"s{seed} slip {slip}, lead {lead:.3g}: slope {sl[0]:.2f}" if sl.len() else None)
+        a = np.array(sorted(g0["alpha"].unique().to_list()))
+        if len(a) and g0.height:
+            y0 = float(np.nanmedian(g0[column].to_numpy()))
+            ax.plot(a, y0 * a / a[len(a) // 2], "k--", lw=0.8, label="slope 1 (linear)")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(r"$\alpha$")
+        ax.set_ylabel(r"$\Delta r$ (backbone, d)" if column == "rms_dr" else r"$\Delta r$ (all grains, d)")
+        ax.set_title(f"before {sk or 'the'} slip(s)", fontsize=9)
+        ax.legend(fontsize=5)
     fig.tight_layout()
     return fig

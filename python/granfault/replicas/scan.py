@@ -205,11 +205,12 @@ def omega_grid(omega_af: float, *, lo: float = 0.2 * math.pi, hi: float = 20 * m
 
 
 def select_slips(slips: pl.DataFrame, which: str, *, max_lead: float = 0.0, t_max: float = math.inf,
-                 min_gap: float = 0.0) -> list[int]:
+                 min_gap: float = 0.0, min_size: float = 0.0) -> list[int]:
     """Indices of the catalogue's slips to scan: ``"large"``, ``"micro"``, ``"all"`` or a comma list
     of indices. Only complete slips with t_s − ``max_lead`` ≥ 0 and t_s ≤ ``t_max`` are kept; with
     ``min_gap`` a slip is dropped when the previous slip ends less than ``min_gap`` before its
-    earliest branch time (**choice**: the branch points then straddle the previous slip)."""
+    earliest branch time (**choice**: the branch points then straddle the previous slip); with
+    ``min_size`` slips smaller than it (d) are dropped."""
     which = which.strip().lower()
     if which in ("large", "micro", "all"):
         idx = [i for i, k in enumerate(slips["kind"].to_list()) if which == "all" or k == which]
@@ -225,7 +226,7 @@ def select_slips(slips: pl.DataFrame, which: str, *, max_lead: float = 0.0, t_ma
     out = []
     for i in idx:
         info = slip_info(slips, i)
-        if not info["complete"] or info["t_s"] - max_lead < 0 or info["t_s"] > t_max:
+        if not info["complete"] or info["t_s"] - max_lead < 0 or info["t_s"] > t_max or info["size"] < min_size:
             continue
         if min_gap > 0 and i > 0 and ends[i - 1] is not None and ends[i - 1] > info["t_s"] - max_lead - min_gap:
             continue
