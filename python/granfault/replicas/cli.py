@@ -265,7 +265,7 @@ def _omega_af(args, job: dict) -> dict:
         out["omega_af_used"] = _number(choice, "--omega-af")
     say(args, "granfault: ω_AF = " + ", ".join(
         f"{k.removeprefix('omega_af_')} {v / math.pi:.3f}π" for k, v in out.items()
-        if k.startswith("omega_af_") and k != "omega_af_t") + f" (gap {gap:.3f}, ρ = 6/π)")
+        if k.startswith("omega_af_") and k != "omega_af_t" and not isinstance(v, bool)) + f" (gap {gap:.3f}, ρ = 6/π)")
     return out
 
 

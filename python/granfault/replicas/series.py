@@ -105,7 +105,8 @@ def cmd_scan_omega_max(args: argparse.Namespace) -> int:
     params = series_params(base, widths=parse_values(args.widths, "--widths"),
                            kn_factors=parse_values(args.kn_factors, "--kn-factors"), seeds=seeds)
     out = Path(args.out_dir)
-    dirs = run_series(out, params, until=args.until, threads=args.threads, progress=not args.quiet)
+    dirs = run_series(out, params, until=args.until, threads=max(args.threads, args.processes),
+                      progress=not args.quiet)
     tables = []
     by_fault: dict[tuple[float, float], list[Path]] = {}
     for p, d in zip(params, dirs):
