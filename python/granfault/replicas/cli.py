@@ -325,6 +325,8 @@ def cmd_scan_response(args: argparse.Namespace) -> int:
 
 def _write_analysis(df, out: Path, *, tol: float, say_to=None) -> None:
     """The linearity table, the α selection, Δt_a per slip and its statistics with the peak test."""
+    import polars as pl
+
     from granfault.replicas.response import advance_by_slip, advance_stats, linear_alphas, linearity_table, peaks
 
     stem = out.with_suffix("")
@@ -332,7 +334,8 @@ def _write_analysis(df, out: Path, *, tol: float, say_to=None) -> None:
         lin = linearity_table(df, tol=tol)
         lin.write_csv(f"{stem}_linearity.csv")
         sel = linear_alphas(lin)
-        sel.with_columns(sel["nonlinear_at"].cast(str)).write_csv(f"{stem}_alpha_linear.csv")
+        sel.with_columns(pl.col("nonlinear_at").list.eval(pl.element().cast(pl.String)).list.join(";")
+                         ).write_csv(f"{stem}_alpha_linear.csv")
     sizes = df["slip_size"].drop_nans()
     if sizes.len() == 0:
         return

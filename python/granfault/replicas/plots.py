@@ -111,7 +111,7 @@ def figure_pi(table: pl.DataFrame, *, meta: dict[str, Any] | None = None, alpha:
         r = df.row(0, named=True)
         head = (f"response before seed {first[0]} slip {first[1]} (t_s = {r['t_s']:.1f}, "
                 f"Δx_slip = {r['slip_size']:.2f}), the first of {n_slips} slips")
-    _departure_title(fig, table, meta, head)
+    _departure_title(fig, df, meta, head)  # the rows drawn
     fig.tight_layout()
     return fig
 
@@ -151,10 +151,14 @@ def figure_time_advance(table: pl.DataFrame, *, meta: dict[str, Any] | None = No
             pk = g.filter(pl.col("is_peak"))
             if pk.height:
                 ax.plot(pk["omega"] / math.pi, pk["mean"], marker="*", ms=12, ls="none", color=color)
-        if "omega_af_measured" in meta:
+        if "omega_af_measured" in meta and not meta.get("omega_af_at_band_edge"):
             ax.axvline(meta["omega_af_measured"] / math.pi, color="k", ls="--", lw=1, label="ω_AF measured")
         if "omega_af_eq41" in meta:
-            ax.axvline(meta["omega_af_eq41"] / math.pi, color="orange", ls=":", lw=1.2, label="ω_AF Eq. 4.1 (ρ=6/π)")
+            ax.axvline(meta["omega_af_eq41"] / math.pi, color="orange", ls=":", lw=1.2,
+                       label="ω_AF Eq. 4.1, nominal W (ρ=6/π)")
+        if "omega_af_eq41_gap" in meta:
+            ax.axvline(meta["omega_af_eq41_gap"] / math.pi, color="tab:red", ls="-.", lw=1,
+                       label="ω_AF Eq. 4.1, measured gap (ρ=6/π)")
         _plain_log_x(ax)
         ax.set_xlabel(r"$\omega/\pi$")
         ax.set_ylabel(r"$\Delta t_a$")
