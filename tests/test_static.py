@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 TOP = Path(__file__).resolve().parent.parent
-needs_sources = pytest.mark.skipif(not (TOP / "python" / "granfault").is_dir(), reason="no source tree beside the tests")
+needs_sources = pytest.mark.skipif(not (TOP / "python" / "granfault").is_dir(),
+                                   reason="no source tree beside the tests")
 
 
 @needs_sources
