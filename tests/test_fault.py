@@ -9,7 +9,7 @@ import pytest
 from conftest import TINY_FAULT
 
 import granfault as gf
-from granfault.cli import main
+from granfault.cli import main, rundir
 from granfault.fault.scene import BOTTOM, TOP
 from granfault.tables import read_parquet, write_parquet
 
@@ -130,11 +130,10 @@ def test_cli_resume_gives_the_same_tables_as_a_straight_run(tmp_path, tiny_prese
     assert _cli("run", "fault", "--preset", "tiny", "--until", "30", "--out", str(straight), "--quiet") == 0
     assert _cli("run", "fault", "--preset", "tiny", "--until", "12", "--out", str(split), "--quiet") == 0
     assert _cli("resume", str(split), "--until", "30", "--quiet", "--threads", "1") == 0
-    a, _ = read_parquet(straight / "timeseries.parquet")
-    b, meta = read_parquet(split / "timeseries.parquet")
-    assert a.height == 30.0 / (20 * 5e-3) and a.equals(b)
-    assert meta["time"] == pytest.approx(30.0)
-    assert (straight / "state.gfs").read_bytes() == (split / "state.gfs").read_bytes()
+    a, b = rundir.open_checkpoint(straight), rundir.open_checkpoint(split)
+    assert a.series.height == 30.0 / (20 * 5e-3) and a.series.equals(b.series)
+    assert a.time == b.time == pytest.approx(30.0) and a.state == b.state
+    assert len(b.series.unique("t")) == b.series.height
     info = json.loads((split / "run.json").read_text())
     assert info["status"] == "done"
     assert (straight / "figures" / "staircase.png").stat().st_size > 1000

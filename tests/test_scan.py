@@ -9,7 +9,7 @@ import pytest
 from test_replicas import SLIPPY
 
 import granfault as gf
-from granfault.cli import main
+from granfault.cli import main, rundir
 from granfault.errors import InvalidParameterError
 from granfault.replicas import scan as S
 from granfault.sweep import dask_client
@@ -30,8 +30,8 @@ def run_dir(tmp_path_factory):
     info = {"scene": "fault", "preset": "test", "params": asdict(f.params), "until": 45.0,
             "preparation": f.preparation, "status": "running"}
     f.run(until=45.0)
-    fault_cli._checkpoint(f, out, info)
-    fault_cli._finish(f, out)
+    fault_cli._checkpoint(f, rundir.RunDir(out), info, rundir.SignalGuard())
+    fault_cli._finish(f, out, info, figures=False)
     return out
 
 
@@ -101,7 +101,7 @@ def test_states_from_run_are_cached_and_checked(run_dir, points):
     assert [p.state for p in again] == [p.state for p in pts]
     # a recording that disagrees with the re-run is detected
     f = gf.Fault(**SLIPPY)
-    ts = read_parquet(run_dir / "timeseries.parquet")[0]
+    ts = rundir.read_timeseries(run_dir)
     bad = ts.with_columns(pl.when((pl.col("t") - 20.0).abs() < 1e-9).then(pl.col("plate_x") + 1e-12)
                           .otherwise(pl.col("plate_x")).alias("plate_x"))
     with pytest.raises(InvalidParameterError, match="does not reproduce"):

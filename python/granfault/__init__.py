@@ -26,6 +26,7 @@ from granfault.errors import (
     Interrupted,
     InvalidParameterError,
     InvalidTypeError,
+    RunDirectoryError,
     SnapshotError,
 )
 from granfault.fault.scene import Fault, FaultParams
@@ -47,6 +48,7 @@ __all__ = [
     "InvalidParameterError",
     "InvalidTypeError",
     "Pulse",
+    "RunDirectoryError",
     "ShakenBed",
     "SnapshotError",
     "Spring",

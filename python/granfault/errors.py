@@ -7,7 +7,7 @@ The native module raises the same classes (they are created here and handed to i
 
 __all__ = [
     "GranfaultError", "InstabilityError", "Interrupted", "InvalidParameterError", "InvalidTypeError",
-    "SnapshotError",
+    "RunDirectoryError", "SnapshotError",
 ]
 
 
@@ -40,6 +40,11 @@ class InstabilityError(GranfaultError, RuntimeError):
 
 class SnapshotError(GranfaultError, ValueError):
     """A snapshot is corrupted, truncated, or of an unknown format version."""
+
+
+class RunDirectoryError(GranfaultError):
+    """A run directory is damaged, incomplete or cannot be written; the message says what is
+    missing, what is intact, and what to do."""
 
 
 class Interrupted(GranfaultError, KeyboardInterrupt):

@@ -9,11 +9,14 @@ the last checkpoint bit for bit as if the run had never stopped.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
+from granfault import checks
+from granfault.checks import count_option, float_option
 from granfault.cli import rundir
 from granfault.cli.options import preset, say
 from granfault.errors import InvalidParameterError
@@ -36,110 +39,173 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
     scenes = run.add_subparsers(dest="scene", required=True, metavar="SCENE")
     f = scenes.add_parser("fault", help="the granular fault under spring drive (stick-slip)")
     f.add_argument("--preset", default="quick", help=f"one of {sorted(PRESETS)} (default quick)")
-    f.add_argument("--until", type=float, default=None, help="end time (default: the preset's)")
-    f.add_argument("--seed", type=int, default=0, help="seed of the preparation (default 0)")
+    f.add_argument("--until", type=float_option("--until", gt=0), default=None,
+                   help="end time, > 0 and finite (default: the preset's)")
+    f.add_argument("--seed", type=count_option("--seed", ge=0), default=0, help="seed of the preparation (default 0)")
     f.add_argument("--out", required=True, help="output directory (new or empty)")
-    f.add_argument("--threads", type=int, default=2, help="worker threads (default 2)")
-    f.add_argument("--checkpoint", type=float, default=60.0, help="wall seconds between checkpoints")
+    f.add_argument("--threads", type=count_option("--threads"), default=2, help="worker threads (default 2)")
+    f.add_argument("--checkpoint", type=float_option("--checkpoint", ge=0), default=60.0,
+                   help="wall seconds between checkpoints, >= 0 (default 60; 0: after every chunk)")
     f.add_argument("--quiet", action="store_true", help="no progress line")
     f.set_defaults(func=cmd_run_fault)
 
     r = sub.add_parser("resume", help="continue a run directory from its last checkpoint")
     r.add_argument("dir", help="run directory written by `granfault run`")
-    r.add_argument("--until", type=float, default=None, help="new end time (default: the run's)")
-    r.add_argument("--threads", type=int, default=2)
-    r.add_argument("--checkpoint", type=float, default=60.0)
+    r.add_argument("--until", type=float_option("--until", gt=0), default=None,
+                   help="new end time, later than the checkpoint's (default: the run's)")
+    r.add_argument("--threads", type=count_option("--threads"), default=2, help="worker threads (default 2)")
+    r.add_argument("--checkpoint", type=float_option("--checkpoint", ge=0), default=60.0,
+                   help="wall seconds between checkpoints, >= 0 (default 60)")
     r.add_argument("--quiet", action="store_true")
     r.set_defaults(func=cmd_resume)
 
 
+#: Exit codes of a run stopped by a signal (128 + the signal number, as a shell reports it).
+SIGNAL_EXIT = {"SIGINT": 130, "SIGTERM": 143}
+
+
 def cmd_run_fault(args: argparse.Namespace) -> int:
-    from granfault.fault.scene import Fault, FaultParams
+    from granfault.fault.scene import FaultParams
 
     chosen = preset(PRESETS, args.preset)
-    until = chosen["until"] if args.until is None else args.until
-    if not until > 0:
-        raise InvalidParameterError(f"invalid parameter `--until`: must be > 0, got {until}")
+    until = checks.number("--until", chosen["until"] if args.until is None else args.until, gt=0)
     params = replace(FaultParams(**chosen["params"]), seed=args.seed)
     params.validate()
     out = rundir.create(args.out)
-    say(args, f"granfault: preparing the fault ({args.preset}, seed {args.seed}) in {out} ...")
+    info: dict[str, Any] = {"scene": "fault", "preset": args.preset, "params": asdict(params), "until": until,
+                            "status": "preparing"}
+    rundir.write_json(out / rundir.RUN_JSON, info)
+    with rundir.SignalGuard() as guard:
+        fault = _prepare(params, out, info, args, guard)
+        return _drive(fault, out, info, args, guard) if fault is not None else SIGNAL_EXIT[guard.received or "SIGINT"]
+
+
+def _prepare(params, out: Path, info: dict[str, Any], args: argparse.Namespace, guard: rundir.SignalGuard):
+    """Prepare the fault of ``params``; None if a signal stopped the preparation (the directory then
+    stays ``preparing``, and ``granfault resume`` prepares again: the preparation is reproducible)."""
+    from granfault.fault.scene import Fault
+
+    say(args, f"granfault: preparing the fault ({info.get('preset', '?')}, seed {params.seed}) in {out} ...")
     t0 = time.perf_counter()
-    fault = Fault.from_params(params, threads=args.threads)
+    try:
+        fault = Fault.from_params(params, threads=args.threads)
+    except KeyboardInterrupt:
+        print(f"granfault: stopped during the preparation ({guard.received or 'SIGINT'}); nothing was run yet, "
+              f"`granfault resume {out}` prepares again", file=sys.stderr)
+        return None
     say(args, f"granfault: prepared {fault.n_particles} grains + {fault.n_spheres - fault.n_particles} plate "
-               f"spheres in {time.perf_counter() - t0:.1f} s (glued: {fault.preparation['glued_bottom']} bottom, "
-               f"{fault.preparation['glued_top']} top)")
-    run_info = {"scene": "fault", "preset": args.preset, "params": asdict(params), "until": until,
-                "preparation": fault.preparation, "status": "running"}
-    return _drive(fault, out, run_info, args)
+              f"spheres in {time.perf_counter() - t0:.1f} s (glued: {fault.preparation['glued_bottom']} bottom, "
+              f"{fault.preparation['glued_top']} top)")
+    info["preparation"] = fault.preparation
+    return fault
 
 
 def cmd_resume(args: argparse.Namespace) -> int:
+    from granfault.errors import RunDirectoryError
     from granfault.fault.scene import Fault, params_from_dict
-    from granfault.tables import read_parquet
 
     out, info = rundir.read_run(args.dir)
     if info.get("scene") != "fault":
         raise InvalidParameterError(f"invalid parameter `DIR`: scene {info.get('scene')!r} cannot be resumed here")
-    if args.until is not None:
-        info["until"] = args.until
-    series = None
-    ts_path = out / "timeseries.parquet"
-    if ts_path.is_file():
-        series, _ = read_parquet(ts_path)
-    fault = Fault.restore((out / rundir.STATE).read_bytes(), params_from_dict(info["params"]),
-                          info["preparation"], series=series, threads=args.threads)
-    say(args, f"granfault: resuming {out} at t = {fault.time:.1f} (step {fault.step})")
-    info["status"] = "running"
-    return _drive(fault, out, info, args)
+    try:
+        params = params_from_dict(info["params"])
+    except (TypeError, ValueError, AttributeError) as exc:
+        raise RunDirectoryError(f"{out / rundir.RUN_JSON}: its `params` are not a fault's ({exc}); "
+                                f"start a new run") from None
+    params.validate()
+    unprepared = info.get("status") == "preparing" and not (out / rundir.MANIFEST).is_file() \
+        and not (out / rundir.LEGACY_STATE).is_file()
+    with rundir.SignalGuard() as guard:
+        if unprepared:
+            until = checks.until_after("--until", info["until"] if args.until is None else args.until, 0.0)
+            fault = _prepare(params, out, info, args, guard)
+            if fault is None:
+                return SIGNAL_EXIT[guard.received or "SIGINT"]
+        else:
+            if "preparation" not in info:
+                raise RunDirectoryError(f"{out / rundir.RUN_JSON} lacks `preparation`; start a new run")
+            cp = rundir.open_checkpoint(out)
+            fault = Fault.restore(cp.state, params, info["preparation"], series=cp.series, threads=args.threads)
+            for note in cp.notes:
+                say(args, f"granfault: {note}")
+            if args.until is None and info.get("status") == "done":
+                raise InvalidParameterError(
+                    f"invalid parameter `--until`: the run in {out} is done at t = {fault.time:.6g}; pass "
+                    f"`--until` later than that to extend it")
+            until = checks.until_after("--until", info["until"] if args.until is None else args.until,
+                                       fault.time)
+            say(args, f"granfault: resuming {out} at t = {fault.time:.1f} (step {fault.step})")
+        info["until"] = until
+        info["status"] = "running"
+        return _drive(fault, out, info, args, guard)
 
 
+def _checkpoint(fault, rd: rundir.RunDir, info: dict[str, Any], guard: rundir.SignalGuard) -> None:
+    """Commit the state and the rows recorded since the last checkpoint (one atomic generation),
+    then update run.json; a signal waits until it is done. A write failure (disk full, ...) raises
+    :class:`RunDirectoryError` naming the checkpoint the directory still holds."""
+    from granfault.errors import RunDirectoryError
 
-def _checkpoint(fault, out: Path, info: dict[str, Any]) -> None:
-    from granfault.tables import write_parquet
+    with guard.critical():
+        try:
+            # the series and the state describe the same instant: a resume continues exactly
+            rd.checkpoint(fault._sim.to_bytes(), fault.timeseries(), fault.time, fault.step,
+                          {"time": fault.time, "step": fault.step})
+            info["time"], info["step"] = fault.time, fault.step
+            rundir.write_json(rd.path / rundir.RUN_JSON, info)
+        except OSError as exc:
+            kept = info.get("time")
+            raise RunDirectoryError(
+                f"cannot write the checkpoint at t = {fault.time:.6g} in {rd.path}: {exc.strerror or exc}; "
+                + (f"the directory keeps the complete checkpoint at t = {kept:.6g}, "
+                   f"`granfault resume {rd.path}` continues from it once the problem is fixed"
+                   if kept is not None else "no checkpoint was written")) from None
 
-    # the series and the state describe the same instant: a resume continues exactly
-    write_parquet(fault.timeseries(), out / "timeseries.parquet", kind="timeseries", metadata=fault.metadata())
-    fault.save(out / rundir.STATE)
-    info["time"], info["step"] = fault.time, fault.step
-    rundir.write_json(out / rundir.RUN_JSON, info)
 
-
-def _drive(fault, out: Path, info: dict[str, Any], args: argparse.Namespace) -> int:
+def _drive(fault, out: Path, info: dict[str, Any], args: argparse.Namespace, guard: rundir.SignalGuard) -> int:
     from granfault.cli.progress import Progress
-    from granfault.errors import InstabilityError, Interrupted
+    from granfault.errors import InstabilityError
 
     until = float(info["until"])
     bar = Progress(until, enabled=not args.quiet)
+    rd = rundir.RunDir(out)
     steps0, wall0 = fault.step, time.perf_counter()
     last_ck = time.perf_counter()
     n_slips = 0
-    _checkpoint(fault, out, info)
     chunk = max(1.0, 2e6 * fault.dt / fault.n_spheres) * 10  # ~0.5 s of simulated work per update
     try:
+        _checkpoint(fault, rd, info, guard)
         while fault.time < until - 1e-9:
             fault.run(until=min(until, fault.time + chunk))
             if time.perf_counter() - last_ck > args.checkpoint:
-                _checkpoint(fault, out, info)
+                _checkpoint(fault, rd, info, guard)
                 last_ck = time.perf_counter()
                 n_slips = len(fault.slips())
             err = fault.error_indicators()
             bar.update(fault.time, steps=fault.step - steps0, particles=fault.n_spheres,
                        extra=f"slips {n_slips} | energy residual {err.energy_residual_relative:.1e} | "
                              f"max overlap {err.max_overlap:.1e}")
-    except Interrupted:
-        _checkpoint(fault, out, info)
-        bar.close(f"granfault: interrupted at t = {fault.time:.1f}; `granfault resume {out}` continues")
-        return 130
+    except KeyboardInterrupt:  # Ctrl-C (granfault.Interrupted from the engine) or SIGTERM
+        guard.ignore()
+        sig = guard.received or "SIGINT"
+        info["status"] = "terminated" if sig == "SIGTERM" else "interrupted"
+        _checkpoint(fault, rd, info, guard)
+        _finish(fault, out, info, figures=False)
+        bar.close(f"granfault: {sig} at t = {fault.time:.1f}; checkpoint and partial slip catalogue written, "
+                  f"`granfault resume {out}` continues")
+        return SIGNAL_EXIT.get(sig, 130)
     except InstabilityError as exc:
+        guard.ignore()
         info["status"] = f"unstable: {exc}"
-        _checkpoint(fault, out, info)
+        _checkpoint(fault, rd, info, guard)
+        _finish(fault, out, info, figures=False)
         bar.close(f"granfault: {exc}")
         return 3
+    guard.ignore()
     wall = time.perf_counter() - wall0
-    _checkpoint(fault, out, info)
-    figures = _finish(fault, out)
+    _checkpoint(fault, rd, info, guard)
     info["status"] = "done"
+    figures = _finish(fault, out, info, figures=True)
     info["wall_seconds_last_leg"] = wall
     info["error_indicators"] = asdict(fault.error_indicators())
     rundir.write_json(out / rundir.RUN_JSON, info)
@@ -150,8 +216,11 @@ def _drive(fault, out: Path, info: dict[str, Any], args: argparse.Namespace) -> 
     return 0
 
 
-def _finish(fault, out: Path) -> list[Path]:
-    """Slip catalogue, Gutenberg–Richter table and figures of a finished (or stopped) run."""
+def _finish(fault, out: Path, info: dict[str, Any], *, figures: bool) -> list[Path]:
+    """Slip catalogue, Gutenberg–Richter table (and the figures if ``figures``) of a finished or
+    stopped run. The tables' metadata say ``partial: True`` (with the run's ``status``) unless
+    the run reached its end time."""
+    from granfault.errors import RunDirectoryError
     from granfault.fault.gutenberg import gutenberg_richter
     from granfault.fault.plots import fault_figures
     from granfault.fault.slips import slip_criterion
@@ -159,10 +228,16 @@ def _finish(fault, out: Path) -> list[Path]:
 
     ts = fault.timeseries()
     slips = fault.slips()
-    meta = fault.metadata()
+    meta = {**fault.metadata(), "status": info["status"], "partial": info["status"] != "done",
+            "until": info["until"]}
     crit = slip_criterion(drive_velocity=fault.params.v_drive if fault.params.v_drive > 0 else 0.01).as_dict()
-    write_parquet(slips, out / "slips.parquet", kind="slips", metadata={**meta, "criterion": crit})
-    gr = gutenberg_richter(slips)
-    write_parquet(gr.distribution, out / "gutenberg.parquet", kind="gutenberg_richter",
-                  metadata={**meta, "summary": gr.table().to_dicts()})
-    return fault_figures(ts, slips, out / "figures")
+    try:
+        write_parquet(slips, out / "slips.parquet", kind="slips", metadata={**meta, "criterion": crit})
+        gr = gutenberg_richter(slips)
+        write_parquet(gr.distribution, out / "gutenberg.parquet", kind="gutenberg_richter",
+                      metadata={**meta, "summary": gr.table().to_dicts()})
+        return fault_figures(ts, slips, out / "figures") if figures else []
+    except OSError as exc:
+        raise RunDirectoryError(f"cannot write the tables of {out}: {exc.strerror or exc}; the checkpoint at "
+                                f"t = {fault.time:.6g} is complete, `granfault resume {out}` writes them again") \
+            from None

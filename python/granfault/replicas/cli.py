@@ -132,7 +132,7 @@ def _setup(args, scan: str):
     else:
         from granfault.fault.slips import detect_slips
 
-        slips = detect_slips(read_parquet(out_dir / "timeseries.parquet")[0],
+        slips = detect_slips(rundir.read_timeseries(out_dir),
                              drive_velocity=info["params"]["v_drive"] or 0.01)
     slip = slip_info(slips, args.slip)
     if args.threads < 1:

@@ -241,7 +241,6 @@ def states_from_run(run_dir: str | Path, times: Sequence[float], *, threads: int
     from granfault.cli import rundir
     from granfault.fault.scene import Fault, params_from_dict
     from granfault.system import System
-    from granfault.tables import read_parquet
 
     out_dir, info = rundir.read_run(run_dir)
     if info.get("scene") != "fault":
@@ -257,8 +256,7 @@ def states_from_run(run_dir: str | Path, times: Sequence[float], *, threads: int
     missing = [t for t in key if t not in points]
     if missing:
         params = params_from_dict(info["params"])
-        ts_path = out_dir / "timeseries.parquet"
-        series = read_parquet(ts_path)[0] if ts_path.is_file() else None
+        series = rundir.read_timeseries(out_dir)
         if progress:
             print(f"granfault: re-running the fault to t = {max(missing):.1f} for {len(missing)} branch states ...",
                   flush=True)
