@@ -5,7 +5,7 @@
 //! write the prepared packing as a LAMMPS data file + `gran/hooke/history` input running
 //! `steps` steps (the script of python/granfault/lammps.py `fault_input_script`), to time
 //! LAMMPS on the same system and the same (loaded) machine. GRANFAULT_PROFILE_STATE=file starts
-//! from a saved state instead (a fault run's `state.gfs`; GRANFAULT_PROFILE_SAVE=file saves the
+//! from a saved state instead (a fault run's `state/<generation>.gfs`; GRANFAULT_PROFILE_SAVE=file saves the
 //! prepared one and stops, so that runs to compare skip the preparation); GRANFAULT_PROFILE_SKIN sets the skin.
 //! GRANFAULT_ISA=base|avx2|avx512 picks the version of the force pass.
 //! GRANFAULT_PROFILE_SORT=b renumbers the grains by columns of b × b diameters (b = 0: keeps
@@ -60,7 +60,7 @@ fn main() {
     let threads: usize = f.get(2).map_or(1, |s| s.parse().unwrap());
     let v = Variant::parse(f.get(3).copied().unwrap_or("frictional"));
     let settle: u64 = std::env::var("GRANFAULT_PROFILE_SETTLE").map_or(2000, |s| s.parse().unwrap());
-    // GRANFAULT_PROFILE_STATE=file: start from a saved state (e.g. a fault run's state.gfs)
+    // GRANFAULT_PROFILE_STATE=file: start from a saved state (e.g. a fault run's state/<generation>.gfs)
     let mut s = match std::env::var("GRANFAULT_PROFILE_STATE") {
         Ok(path) => granfault_core::snapshot::from_bytes(&std::fs::read(path).unwrap()).unwrap(),
         Err(_) => variant_of(&settled_fault(l, settle / 200, settle / 2, threads), v),

@@ -72,13 +72,15 @@ def integer(name: str, value: Any, *, ge: int | None = None, le: int | None = No
     return v
 
 
-def index(name: str, value: Any, n: int, what: str) -> int:
-    """``value`` as an index into ``n`` items called ``what`` (0 ≤ value < n; no negative indices)."""
+def index(name: str, value: Any, n: int, what: str, plural: str | None = None) -> int:
+    """``value`` as an index into ``n`` items called ``what`` (``plural``, default what + "s"):
+    0 ≤ value < n, no negative indices."""
+    whats = plural or what + "s"
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise InvalidTypeError(f"invalid parameter `{name}`: expected an integer index, got {value!r}")
     if not 0 <= int(value) < n:
-        raise _fail(name, f"must be a {what} index in 0..{n - 1} (the system has {n} {what}s)"
-                    if n else f"the system has no {what}s", value)
+        raise _fail(name, f"must be a {what} index in 0..{n - 1} (the system has {n} {whats})"
+                    if n else f"the system has no {whats}", value)
     return int(value)
 
 

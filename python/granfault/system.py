@@ -29,7 +29,7 @@ from typing import Any, Literal, TypeVar
 import numpy as np
 import polars as pl
 
-from granfault import _core
+from granfault import _core, checks
 from granfault.contact import Contact
 from granfault.errors import InvalidParameterError, InvalidTypeError
 from granfault.laws import Fixed, Free, Law, Vibration, law_from_dict
@@ -137,11 +137,17 @@ class System:
         pos = _as_float_array(positions, "positions")
         if pos.ndim != 2 or pos.shape[1] != 3:
             raise InvalidTypeError(f"invalid argument `positions`: expected shape (n, 3), got {pos.shape}")
+        checks.finite_array("positions", pos)
         n = len(pos)
         radii = (np.broadcast_to(_as_float_array(radius, "radius"), (n,)).copy() if np.ndim(radius) == 0
                  else _as_float_array(radius, "radius"))
+        checks.finite_array("radius", radii)
         masses = 8.0 * radii**3 if mass is None else (
             np.full(n, float(mass)) if np.ndim(mass) == 0 else _as_float_array(mass, "mass"))
+        checks.finite_array("mass", masses)
+        for name, arr in (("velocities", velocities), ("omegas", omegas)):
+            if arr is not None:
+                checks.finite_array(name, _as_float_array(arr, name))
         if isinstance(gravity, (int, float)):
             if gravity < 0 or not np.isfinite(gravity):
                 raise InvalidParameterError(
@@ -154,6 +160,18 @@ class System:
         if not isinstance(threads, (int, np.integer)) or threads < 1:
             raise InvalidParameterError(f"invalid parameter `threads`: expected an integer >= 1, got {threads!r}")
         zmin, zmax = (-np.inf, np.inf) if z_bounds is None else map(float, z_bounds)
+        if z_bounds is not None and n:
+            lo, hi = zmin, zmax
+            if z_relative_to is not None:  # the bounds move with the bodies' reference heights (centroids)
+                a, b = (checks.index("z_relative_to", k, len(bodies), "body", "bodies") for k in z_relative_to)
+                lo += float(np.asarray(bodies[a].positions, dtype=float)[:, 2].mean())
+                hi += float(np.asarray(bodies[b].positions, dtype=float)[:, 2].mean())
+            out = np.flatnonzero((pos[:, 2] < lo) | (pos[:, 2] > hi))
+            if out.size:
+                k = int(out[0])
+                raise InvalidParameterError(
+                    f"invalid parameter `positions`: grain {k} starts at z = {pos[k, 2]:.6g}, outside z_bounds "
+                    f"[{lo:.6g}, {hi:.6g}] ({out.size} grains outside); move the grains in or widen z_bounds")
         config = {
             "lx": float(lx), "ly": float(ly), "gravity": gvec,
             "grain_grain": grain_grain.to_dict(),
@@ -183,7 +201,7 @@ class System:
         takes none. Returns the number of steps taken. Releases the GIL; Ctrl-C stops it
         cleanly between chunks with the state valid (raises :class:`granfault.Interrupted`).
         """
-        return self._sim.run(until)
+        return self._sim.run(checks.number("until", until, fix="an absolute time"))
 
     def steps(self, n: int) -> None:
         """Advance exactly ``n`` time steps."""
@@ -283,7 +301,10 @@ class System:
                              "fx": f[:, 0], "fy": f[:, 1], "fz": f[:, 2]})
 
     def set_velocities(self, velocities, *, omegas=None) -> None:
-        """Overwrite grain velocities (and spins), e.g. to quench a packing."""
+        """Overwrite grain velocities (and spins), e.g. to quench a packing; entries must be finite."""
+        checks.finite_array("velocities", _as_float_array(velocities, "velocities"))
+        if omegas is not None:
+            checks.finite_array("omegas", _as_float_array(omegas, "omegas"))
         self._sim.set_velocities(velocities, omegas)
 
     # -- energies and stats -------------------------------------------------------------
@@ -325,15 +346,24 @@ class System:
         return self._sim.dt_warnings()
 
     # -- bodies -------------------------------------------------------------------------
+    def _body_axis(self, b: Any, axis: Any = "x") -> tuple[int, Axis]:
+        """``b`` checked as a body index and ``axis`` as one of :data:`AXES`."""
+        b = checks.index("b", b, self.n_bodies, "body", "bodies")
+        if axis not in AXES:
+            raise InvalidParameterError(f"invalid parameter `axis`: expected one of {list(AXES)}, got {axis!r}")
+        return b, axis
+
     def body(self, b: int) -> BodyState:
         """State of body ``b`` (:class:`~granfault.state.BodyState`: pos, vel, angle, omega, mass,
         contact_force, external_force ...)."""
+        b, _ = self._body_axis(b)
         return BodyState.from_dict(self._sim.body(b))
 
     def law(self, b: int, axis: Axis) -> Law:
         """The law moving ``axis`` (x, y, z, rotation) of body ``b``: a :class:`~granfault.laws.Fixed`,
         :class:`~granfault.laws.Vibration` or :class:`~granfault.laws.Free` with every field set
         (base, spring anchor and t_ref, pulses), so ``set_law(b, axis, law(b, axis))`` changes nothing."""
+        b, axis = self._body_axis(b, axis)
         return law_from_dict(self._sim.law(b, axis))
 
     def set_law(self, b: int, axis: Axis, law: Law) -> None:
@@ -344,6 +374,7 @@ class System:
         if not isinstance(law, (Fixed, Vibration, Free)):
             raise InvalidTypeError(
                 f"invalid argument `law`: expected Fixed(), Vibration(...) or Free(...), got {law!r}")
+        b, axis = self._body_axis(b, axis)
         spec = law.to_dict()
         state = self.body(b)
         here = state.angle if axis == "rotation" else state.pos["xyz".index(axis)]
@@ -360,12 +391,14 @@ class System:
         from ``t_start`` for ``duration`` (time units), a raised cosine
         ``amplitude (1 - cos ω (t - t_start)) / 2`` of angular frequency ``omega``, or a square
         pulse for None. Raises :class:`InvalidParameterError` if the axis is not free."""
+        b, axis = self._body_axis(b, axis)  # the engine checks the pulse's numbers
         self._sim.add_pulse(b, axis, float(amplitude), float(t_start), float(duration),
                             None if omega is None else float(omega))
 
     def set_spring_velocity(self, b: int, axis: Axis, velocity: float) -> None:
         """Change the drive velocity (length/time) of the spring on ``axis`` of body ``b`` from
         now on; the spring's far end continues from where it is now."""
+        b, axis = self._body_axis(b, axis)
         self._sim.set_spring_velocity(b, axis, float(velocity))
 
     # -- recording ----------------------------------------------------------------------
@@ -378,12 +411,28 @@ class System:
         ``contacts_gb``, ``sliding``, ``max_overlap``, ``elastic``, ``builds``; with
         ``track_energy``: ``energy``, ``work_in``, ``dissipated``, ``energy_residual``.
         """
-        self._sim.set_recorder(int(every), None if names is None else list(names))
+        every = checks.integer("every", every, ge=1)
+        if names is not None and (isinstance(names, str) or not all(isinstance(x, str) for x in names)):
+            raise InvalidTypeError(f"invalid parameter `names`: expected a list of quantity names, got {names!r}")
+        self._sim.set_recorder(every, None if names is None else list(names))
+        self._recorder = None if names is None else (every, list(names))
 
     def recorded(self, *, clear: bool = False) -> pl.DataFrame:
         """What the recorder holds, one Float64 column per recorded name, one row per sample;
-        ``clear=True`` empties the recorder."""
-        return pl.DataFrame(self._sim.recorded(clear))
+        ``clear=True`` empties the recorder. Samples carried over by pickling come first."""
+        now = pl.DataFrame(self._sim.recorded(clear))
+        held = self.__dict__.get("_held")
+        if held is None:
+            return now
+        if clear:
+            del self.__dict__["_held"]
+        return pl.concat([held, now]) if now.height else held
+
+    def _restart_recorder(self) -> None:
+        """Set the engine's recorder again from the settings kept on the Python side (after a restore)."""
+        rec = self.__dict__.get("_recorder")
+        if rec is not None:
+            self._sim.set_recorder(int(rec[0]), list(rec[1]))
 
     # -- copies and files ---------------------------------------------------------------
     def clone(self: S) -> S:
@@ -398,33 +447,51 @@ class System:
         return obj
 
     def to_bytes(self) -> bytes:
-        """The full state (contact history included) as versioned, checksummed bytes."""
+        """The full state (contact history included) as versioned, checksummed bytes.
+
+        Only the engine's state: the recorder's settings and samples are not kept (pickling keeps
+        them; scenes keep their parameters and recorder settings, see :meth:`Scene.to_bytes`)."""
         return self._sim.to_bytes()
 
     @classmethod
     def from_bytes(cls: type[S], data: bytes, *, threads: int = 1) -> S:
-        """Restore a state written by :meth:`to_bytes`; raises :class:`granfault.SnapshotError`
-        for corrupted, truncated or foreign bytes."""
-        return cls._wrap(_core.Simulation.from_bytes(bytes(data), threads))
+        """Restore a state written by :meth:`to_bytes` (or a scene's :meth:`Scene.to_bytes`, whose
+        engine state it takes); raises :class:`granfault.SnapshotError` for corrupted, truncated
+        or foreign bytes. No recorder is set."""
+        return cls._from_engine_bytes(data, threads)
+
+    @classmethod
+    def _from_engine_bytes(cls: type[S], data: bytes, threads: int) -> S:
+        """An object of ``cls`` around the engine state of ``data`` (nothing else set)."""
+        return cls._wrap(_core.Simulation.from_bytes(_split_envelope(bytes(data))[1], threads))
+
+    def _file_bytes(self) -> bytes:
+        return self.to_bytes()
 
     def save(self, path: str | os.PathLike) -> Path:
-        """Write :meth:`to_bytes` to ``path`` (atomically)."""
+        """Write the object to ``path`` (atomically): :meth:`to_bytes` for a System (no recorder);
+        a scene also keeps its recorded samples (see :meth:`Scene.to_bytes`)."""
         path = Path(path)
         tmp = path.with_suffix(path.suffix + ".tmp")
-        tmp.write_bytes(self.to_bytes())
+        tmp.write_bytes(self._file_bytes())
         os.replace(tmp, path)
         return path
 
     @classmethod
     def load(cls: type[S], path: str | os.PathLike, *, threads: int = 1) -> S:
+        """Read what :meth:`save` wrote (see :meth:`from_bytes`)."""
         return cls.from_bytes(Path(path).read_bytes(), threads=threads)
 
     def __reduce__(self):
-        return (_restore, (self.__class__, self.to_bytes(), self._extra_state()))
+        return (_restore, (self.__class__, self._sim.to_bytes(), self._extra_state()))
 
     def _extra_state(self) -> dict[str, Any]:
-        """Python-side attributes that pickling keeps (scenes extend this)."""
-        return {k: v for k, v in self.__dict__.items() if k != "_sim"}
+        """Python-side attributes that pickling keeps, with the samples the recorder holds
+        (scenes extend this)."""
+        extra = {k: v for k, v in self.__dict__.items() if k != "_sim"}
+        if self._sim.n_recorded():
+            extra["_held"] = self.recorded(clear=False)
+        return extra
 
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(grains={self.n_particles}, bodies={self.n_bodies}, "
@@ -432,9 +499,36 @@ class System:
 
 
 def _restore(cls, data: bytes, extra: dict[str, Any]):
-    obj = cls.from_bytes(data)
+    obj = cls._wrap(_core.Simulation.from_bytes(data, 1))
     obj.__dict__.update(extra)
+    obj._restart_recorder()
     return obj
+
+
+#: Start of a scene's bytes (:meth:`Scene.to_bytes`): a JSON header, then the engine snapshot.
+ENVELOPE_MAGIC = b"GFSCENE1"
+
+
+def _split_envelope(data: bytes) -> tuple[dict[str, Any] | None, bytes, bytes]:
+    """(header, engine snapshot, recorded series as Arrow IPC) of a scene's bytes; (None, data, b"")
+    for a bare engine snapshot."""
+    import json
+
+    from granfault.errors import SnapshotError
+
+    if not data.startswith(ENVELOPE_MAGIC):
+        return None, data, b""
+    try:
+        n = int.from_bytes(data[8:16], "little")
+        header = json.loads(data[16:16 + n])
+        core_len = int(header["core_bytes"])
+        core = data[16 + n:16 + n + core_len]
+        series = data[16 + n + core_len:]
+        if len(core) != core_len or not isinstance(header["params"], dict):
+            raise ValueError("truncated")
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:
+        raise SnapshotError(f"corrupted scene snapshot: its header is damaged ({exc})") from None
+    return header, core, series
 
 
 def run_many(systems: Sequence[System], *, until: float, threads: int = 1, chunk: float = 10.0) -> None:
@@ -446,6 +540,21 @@ def run_many(systems: Sequence[System], *, until: float, threads: int = 1, chunk
     if len({id(s._sim) for s in systems}) != len(systems):
         raise InvalidParameterError("invalid parameter `systems`: the same system appears twice")
     _core.run_many([s._sim for s in systems], until, threads, chunk)
+
+
+def _params_from_dict(cls: type, d: dict[str, Any]) -> Any:
+    """A parameter dataclass from its ``asdict`` form (lists back to tuples where the field's
+    default is a tuple)."""
+    from granfault.errors import SnapshotError
+
+    kw = dict(d)
+    for f in fields(cls):
+        if isinstance(f.default, tuple) and isinstance(kw.get(f.name), list):
+            kw[f.name] = tuple(kw[f.name])
+    try:
+        return cls(**kw)
+    except TypeError as exc:
+        raise SnapshotError(f"the snapshot's parameters do not fit {cls.__name__}: {exc}") from None
 
 
 class Scene(System):
@@ -472,6 +581,71 @@ class Scene(System):
         """Prepare the scene from a parameter object."""
         obj = cls.__new__(cls)
         obj._prepare(params, threads)
+        return obj
+
+    def to_bytes(self, *, series: bool = False) -> bytes:
+        """The engine state plus the scene's parameters, its JSON-able attributes (preparation
+        record ...) and recorder settings; with ``series=True`` (what :meth:`save` and pickling
+        use) also the recorded samples. :meth:`from_bytes` gives the whole scene back, recording
+        on; :meth:`System.from_bytes` reads the engine state alone."""
+        import io
+        import json
+        from dataclasses import asdict
+
+        from granfault.tables import _jsonable
+
+        extra = self._extra_state()
+        frames = extra.pop("_series", None)
+        held = extra.pop("_held", None)
+        attrs = {}
+        for k, v in extra.items():
+            if k == "params":
+                continue
+            try:
+                attrs[k] = json.loads(json.dumps(_jsonable(v), allow_nan=False))
+            except (TypeError, ValueError):  # not JSON: not kept (documented per scene)
+                continue
+        tail = b""
+        if series:
+            df = pl.concat(frames) if frames else held
+            if df is not None and df.height:
+                buf = io.BytesIO()
+                df.write_ipc(buf)
+                tail = buf.getvalue()
+        core = self._sim.to_bytes()
+        header = json.dumps({"class": type(self).__name__, "params": _jsonable(asdict(self.params)),
+                             "attrs": attrs, "core_bytes": len(core), "series_is": "frames" if frames is not None
+                             else "held"}).encode()
+        return ENVELOPE_MAGIC + len(header).to_bytes(8, "little") + header + core + tail
+
+    def _file_bytes(self) -> bytes:
+        return self.to_bytes(series=True)
+
+    @classmethod
+    def from_bytes(cls: type[SceneT], data: bytes, *, threads: int = 1) -> SceneT:
+        """The scene written by :meth:`to_bytes` (parameters, attributes, recorder and, if saved,
+        the recorded samples). Bare engine bytes (:meth:`System.to_bytes`) hold no parameters:
+        they raise :class:`granfault.SnapshotError` naming the fix."""
+        import io
+
+        from granfault.errors import SnapshotError
+
+        header, core, tail = _split_envelope(bytes(data))
+        if header is None:
+            raise SnapshotError(f"these bytes are a bare engine state without the {cls.__name__}'s parameters; "
+                                f"read them with System.from_bytes, or {cls.__name__}.restore(data, params, "
+                                f"preparation) where the scene offers it")
+        if header.get("class") != cls.__name__:
+            raise SnapshotError(f"these bytes hold a {header.get('class')!r}, not a {cls.__name__}")
+        obj = cls._wrap(_core.Simulation.from_bytes(core, threads))
+        obj.params = _params_from_dict(cls.Params, header["params"])
+        obj.__dict__.update(header.get("attrs", {}))
+        df = pl.read_ipc(io.BytesIO(tail)) if tail else None
+        if header.get("series_is") == "frames":
+            obj.__dict__["_series"] = [df] if df is not None else []
+        elif df is not None:
+            obj.__dict__["_held"] = df
+        obj._restart_recorder()
         return obj
 
     def _prepare(self, params: Any, threads: int) -> None:

@@ -78,9 +78,16 @@ def write_parquet(df: pl.DataFrame, path: str | os.PathLike, *, kind: str,
 def read_parquet(path: str | os.PathLike) -> tuple[pl.DataFrame, dict[str, Any]]:
     """Read a table written by :func:`write_parquet`; returns ``(df, metadata)``.
 
-    A Parquet file without granfault metadata gives an empty metadata dict.
+    A Parquet file without granfault metadata gives an empty metadata dict; a missing or
+    unreadable file raises :class:`~granfault.errors.InvalidParameterError`.
     """
-    table = pq.read_table(path)
+    if not Path(path).is_file():
+        raise InvalidParameterError(f"invalid parameter `path`: {path} does not exist (or is not a file)")
+    try:
+        table = pq.read_table(path)
+    except (OSError, ValueError) as exc:  # pyarrow's ArrowInvalid is a ValueError
+        raise InvalidParameterError(f"invalid parameter `path`: {path} is not a readable Parquet file ({exc})") \
+            from None
     raw = (table.schema.metadata or {}).get(METADATA_KEY)
     meta = json.loads(raw) if raw else {}
     return cast(pl.DataFrame, pl.from_arrow(table)), meta

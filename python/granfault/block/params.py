@@ -19,9 +19,16 @@ __all__ = ["MODELS", "BlockParams"]
 MODELS = ("A", "B", "C")
 
 
+#: Largest magnitude of a block parameter (units m = k_d = 1): beyond it products such as V_d² overflow.
+MAX_MAGNITUDE = 1e12
+
+
 def _check(name: str, value: float, *, positive: bool) -> None:
     if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
         raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: must be a finite number")
+    if abs(value) > MAX_MAGNITUDE:
+        raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: must be at most {MAX_MAGNITUDE:g} "
+                                    "in magnitude (the model's products of parameters would overflow)")
     if positive and value <= 0:
         raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: must be > 0")
     if not positive and value < 0:
@@ -116,6 +123,11 @@ class BlockParams:
             _check(name, getattr(self, name), positive=True)
         for name in ("gamma_n", "gamma_t", "mu_s", "g", "p_l", "amp", "amp_x"):
             _check(name, getattr(self, name), positive=False)
+        if self.v_d < 1e-12:
+            # φ is normalised by V_d²: below ~1e-154 that underflows to 0 and φ becomes NaN
+            raise InvalidParameterError(
+                f"invalid parameter `v_d` = {self.v_d!r}: the drive speed must be >= 1e-12 (φ is normalised "
+                "by V_d²)")
         if self.model == "A" and self.amp_x != 0:
             raise InvalidParameterError(
                 f"invalid parameter `amp_x` = {self.amp_x!r}: model A is the flat plate; "

@@ -64,11 +64,19 @@ class BlockRun:
         return float(self.summary["phi"])
 
 
+#: Most steps one block run may take (t_end/dt): beyond it a run would take hours.
+MAX_STEPS = 1e10
+
+
 def _check_run(dt: float, t_end: float, t_transient: float, scheme: str) -> None:
     for name, value in (("dt", dt), ("t_end", t_end)):
-        if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) or value <= 0:
             raise InvalidParameterError(f"invalid parameter `{name}` = {value!r}: must be finite and > 0")
-    if not math.isfinite(t_transient) or t_transient < 0 or t_transient >= t_end:
+    if t_end / dt > MAX_STEPS:
+        raise InvalidParameterError(f"invalid parameter `t_end` = {t_end!r}: t_end/dt = {t_end / dt:.3g} steps, more "
+                                    f"than {MAX_STEPS:g}; shorten the run or raise dt")
+    if (not isinstance(t_transient, (int, float)) or not math.isfinite(t_transient) or t_transient < 0
+            or t_transient >= t_end):
         raise InvalidParameterError(
             f"invalid parameter `t_transient` = {t_transient!r}: use 0 <= t_transient < t_end = {t_end}")
     if scheme not in SCHEMES:

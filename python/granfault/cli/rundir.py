@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import signal
 from collections.abc import Iterator
@@ -102,9 +103,21 @@ def create(path: str | os.PathLike) -> Path:
     return writable_dir(p, "--out")
 
 
+def _finite_json(value: Any) -> Any:
+    """``value`` with non-finite floats as None (NaN and Infinity are not JSON)."""
+    if isinstance(value, dict):
+        return {k: _finite_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_json(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def write_json(path: Path, data: dict[str, Any]) -> None:
-    """Write ``data`` as JSON atomically; non-finite floats are refused (they are not JSON)."""
-    _write_atomic(path, json.dumps(data, indent=2, sort_keys=True, allow_nan=False).encode())
+    """Write ``data`` as JSON atomically (fsynced); non-finite floats become null, so the file is
+    valid JSON (the run's numbers themselves are checked where they enter)."""
+    _write_atomic(path, json.dumps(_finite_json(data), indent=2, sort_keys=True, allow_nan=False).encode())
 
 
 def read_run(path: str | os.PathLike) -> tuple[Path, dict[str, Any]]:

@@ -52,9 +52,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from granfault.replicas.response import omega_af_eq41
     from granfault.tables import write_parquet
 
-    leads = float_list(args.leads, "--leads")
-    perturbed = float_list(args.perturbed_leads, "--perturbed-leads")
-    traj = float_list(args.trajectory_leads, "--trajectory-leads")
+    leads = float_list(args.leads, "--leads", gt=0)
+    perturbed = float_list(args.perturbed_leads, "--perturbed-leads", gt=0)
+    traj = float_list(args.trajectory_leads, "--trajectory-leads", gt=0)
     _, info = rundir.read_run(args.dir)
     out = rundir.create(args.out)
     t0 = time.perf_counter()

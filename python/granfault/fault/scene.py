@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 import polars as pl
 
+from granfault import checks
 from granfault.contact import Contact
 from granfault.errors import InvalidParameterError
 from granfault.laws import Fixed, Free, Spring
@@ -106,36 +107,48 @@ class FaultParams:
     seed: int = 0
 
     def validate(self) -> None:
+        """Check every field (finite, in range, consistent); raise InvalidParameterError naming
+        the first bad one and the fix."""
         def need(cond: bool, name: str, msg: str) -> None:
             if not cond:
                 raise InvalidParameterError(f"invalid parameter `{name}`: {msg}, got {getattr(self, name)!r}")
 
-        for name in ("lx", "ly", "width", "kn", "pressure", "k_drive", "restitution", "mu", "v_drive",
-                     "prestretch", "friction_guess", "compress_time", "thermalize_time", "relax_time",
-                     "thermal_speed", "kick_interval", "glue_force"):
-            need(isinstance(getattr(self, name), (int, float)) and math.isfinite(getattr(self, name)), name,
-                 "must be a finite number")
-        need(self.lx >= 2.0, "lx", "the box must be at least 2 d long (the contact cut-off)")
-        need(self.ly >= 2.0, "ly", "the box must be at least 2 d long (the contact cut-off)")
-        need(self.width > 0, "width", "the gouge width W must be > 0 (in grain diameters)")
-        need(self.pressure > 0, "pressure", "P0 must be > 0")
-        need(self.v_drive >= 0, "v_drive", "the drive velocity V must be >= 0")
-        need(self.k_drive >= 0, "k_drive", "the drive stiffness must be >= 0")
-        need(0 < self.restitution <= 1, "restitution", "must lie in (0, 1]")
-        need(self.mu >= 0, "mu", "must be >= 0")
-        need(self.dt is None or (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0),
-             "dt", "must be > 0 (or None: a tenth of the shortest contact)")
+        num = checks.number
+        num("lx", self.lx, ge=2.0, fix="the box must be at least 2 d long, the contact cut-off")
+        num("ly", self.ly, ge=2.0, fix="the box must be at least 2 d long, the contact cut-off")
+        num("width", self.width, gt=0, fix="the gouge width W in grain diameters")
+        num("kn", self.kn, gt=0, fix="the contact stiffness; the review's is 2000")
+        num("pressure", self.pressure, gt=0, fix="P0")
+        num("v_drive", self.v_drive, ge=0, fix="the drive velocity V")
+        num("k_drive", self.k_drive, ge=0, fix="the drive stiffness")
+        num("restitution", self.restitution, gt=0, le=1)
+        num("mu", self.mu, ge=0)
+        num("prestretch", self.prestretch, ge=0, le=2,
+            fix="a fraction of the friction force friction_guess·P0·Lx·Ly; 1 is at the threshold")
+        num("friction_guess", self.friction_guess, gt=0)
+        for name in ("compress_time", "thermalize_time", "relax_time"):
+            num(name, getattr(self, name), ge=0, fix="a duration of the preparation, in time units")
+        num("compress_time", self.compress_time, gt=0, fix="the plate needs time to compress the gouge")
+        num("thermal_speed", self.thermal_speed, ge=0, fix="an rms speed in units of sqrt(P0 d/m)")
+        num("kick_interval", self.kick_interval, gt=0)
+        num("glue_force", self.glue_force, gt=0)
+        if self.dt is not None:
+            num("dt", self.dt, gt=0, fix="or None: a tenth of the shortest contact")
+            num("kick_interval", self.kick_interval, ge=self.dt,
+                fix="at least one time step dt between kicks")
+        if self.plate_mass is not None:
+            num("plate_mass", self.plate_mass, gt=0, fix="or None: Lx·Ly, the mass of its rough layer")
         # a dense layer carries ~P0 d² per contact: its overlap P0/k_n must stay well inside the guard
         need(self.pressure / self.kn <= 0.02, "pressure",
              f"P0/k_n = {self.pressure / self.kn:.3g} means static overlaps of ~{self.pressure / self.kn:.2g} d per "
              f"contact and transients near the 0.2 d guard (limit P0/k_n <= 0.02); raise kn to at least "
              f"{50 * self.pressure:g} or lower the pressure")
-        need(self.plate_mass is None or self.plate_mass > 0, "plate_mass", "must be > 0")
-        need(self.kick_interval > 0, "kick_interval", "must be > 0")
-        need(self.glue_force > 0, "glue_force", "must be > 0")
-        need(isinstance(self.record_every, int) and self.record_every >= 1, "record_every",
-             "must be an integer >= 1 (steps)")
-        need(isinstance(self.seed, int) and self.seed >= 0, "seed", "must be an integer >= 0")
+        need(self.n_grains() >= 1, "width", f"a gouge of W = {self.width:g} d in a {self.lx:g} × {self.ly:g} box "
+             f"holds no grain; W must be at least {math.pi / 6 / (0.6 * self.area) * 0.5:.2g} d")
+        checks.integer("record_every", self.record_every, ge=1)
+        checks.integer("seed", self.seed, ge=0)
+        need(isinstance(self.record, (tuple, list)) and all(isinstance(g, str) for g in self.record), "record",
+             f"a tuple of group names from {sorted(RECORD_GROUPS)}")
         unknown = set(self.record) - set(RECORD_GROUPS)
         need(not unknown, "record", f"unknown groups {sorted(unknown)}; choose from {sorted(RECORD_GROUPS)}")
 
@@ -267,6 +280,8 @@ class Fault(Scene):
             sim.set_velocities(v)
             t0 = sim.time
             sim.run(until=t0 + min(p.kick_interval, p.thermalize_time - elapsed))
+            if sim.time == t0:  # what is left of the thermalisation is shorter than one step
+                break
             elapsed += sim.time - t0
             kick += 1
             sim, newly = self._glue(sim, threads)
@@ -457,7 +472,7 @@ class Fault(Scene):
 
         ``series`` is the time series recorded before the save; recording continues after it.
         """
-        obj = cls.from_bytes(data, threads=threads)
+        obj = cls._from_engine_bytes(data, threads)
         obj.params = params
         obj.preparation = preparation
         obj._start_recorder()

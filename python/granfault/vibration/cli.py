@@ -126,9 +126,9 @@ def cmd_bed_scan(args: argparse.Namespace) -> int:
     base = BedParams(**bed_kw)
     spec_kw = dict(pre["spec"])
     if args.ratios:
-        spec_kw["ratios"] = float_list(args.ratios, "--ratios")
+        spec_kw["ratios"] = float_list(args.ratios, "--ratios", gt=0, nonempty=True)
     if args.amplitudes:
-        spec_kw["amplitudes"] = float_list(args.amplitudes, "--amplitudes")
+        spec_kw["amplitudes"] = float_list(args.amplitudes, "--amplitudes", ge=0, nonempty=True)
     if args.restitution:
         try:
             spec_kw["pairs"] = tuple(tuple(float(x) for x in p.split(":")) for p in args.restitution.split(","))
@@ -205,7 +205,8 @@ def cmd_fault_scan(args: argparse.Namespace) -> int:
 
     pre = preset(FAULT_PRESETS, args.preset)
     amp = pre["amplitude"] if args.amplitude is None else args.amplitude
-    freqs = pre["frequencies"] if args.frequencies is None else float_list(args.frequencies, "--frequencies")
+    freqs = (pre["frequencies"] if args.frequencies is None
+             else float_list(args.frequencies, "--frequencies", gt=0, nonempty=True))
     params = FaultParams(**SMALL_FAULT, seed=args.seed)
     out = rundir.create(args.out)
     say(args, f"granfault: vibrated-fault scan {args.preset} (A = {amp}, {len(freqs)} frequencies) -> {out}")
