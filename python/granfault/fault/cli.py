@@ -177,14 +177,16 @@ def _drive(fault, out: Path, info: dict[str, Any], args: argparse.Namespace, gua
         _checkpoint(fault, rd, info, guard)
         while fault.time < until - 1e-9:
             fault.run(until=min(until, fault.time + chunk))
-            if time.perf_counter() - last_ck > args.checkpoint:
-                _checkpoint(fault, rd, info, guard)
-                last_ck = time.perf_counter()
-                n_slips = len(fault.slips())
-            err = fault.error_indicators()
-            bar.update(fault.time, steps=fault.step - steps0, particles=fault.n_spheres,
-                       extra=f"slips {n_slips} | energy residual {err.energy_residual_relative:.1e} | "
-                             f"max overlap {err.max_overlap:.1e}")
+            # between chunks a signal waits: draining the recorder must not be cut in half
+            with guard.critical():
+                if time.perf_counter() - last_ck > args.checkpoint:
+                    _checkpoint(fault, rd, info, guard)
+                    last_ck = time.perf_counter()
+                    n_slips = len(fault.slips())
+                err = fault.error_indicators()
+                bar.update(fault.time, steps=fault.step - steps0, particles=fault.n_spheres,
+                           extra=f"slips {n_slips} | energy residual {err.energy_residual_relative:.1e} | "
+                                 f"max overlap {err.max_overlap:.1e}")
     except KeyboardInterrupt:  # Ctrl-C (granfault.Interrupted from the engine) or SIGTERM
         guard.ignore()
         sig = guard.received or "SIGINT"
