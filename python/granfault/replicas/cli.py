@@ -158,10 +158,10 @@ def _slips_of(out_dir: Path, info: dict):
     slips_path = out_dir / "slips.parquet"
     if slips_path.is_file():
         return read_parquet(slips_path)[0]
+    from granfault.cli import rundir
     from granfault.fault.slips import detect_slips
 
-    return detect_slips(read_parquet(out_dir / "timeseries.parquet")[0],
-                        drive_velocity=info["params"]["v_drive"] or 0.01)
+    return detect_slips(rundir.read_timeseries(out_dir), drive_velocity=info["params"]["v_drive"] or 0.01)
 
 
 def _jobs(args, scan: str) -> tuple[list[dict], Path]:

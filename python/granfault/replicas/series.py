@@ -21,7 +21,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
-from granfault.errors import InvalidParameterError
+from granfault.errors import GranfaultError, InvalidParameterError
 
 __all__ = ["SERIES_KN_FACTORS", "SERIES_WIDTHS", "cmd_scan_omega_max", "run_dir_name", "run_series",
            "series_params"]
@@ -72,7 +72,7 @@ def run_series(out: str | Path, params: Sequence, *, until: float, threads: int 
         d = out / run_dir_name(p)
         if (d / rundir.RUN_JSON).is_file():
             _, old = rundir.read_run(d)
-            if old.get("status") == "finished" and float(old.get("time", 0)) >= until - 1e-9:
+            if old.get("status") == "done" and float(old.get("time", 0)) >= until - 1e-9:
                 dirs.append(d)
                 continue
             raise InvalidParameterError(f"invalid parameter `OUT`: {d} exists but is not finished at t = {until}; "
@@ -83,13 +83,12 @@ def run_series(out: str | Path, params: Sequence, *, until: float, threads: int 
         f = Fault.from_params(p, threads=threads)
         info: dict[str, Any] = {"scene": "fault", "preset": "series", "params": asdict(p), "until": until,
                                 "preparation": f.preparation, "status": "running"}
-        chunk = 500.0
-        while f.time < until - 1e-9:
-            f.run(until=min(until, f.time + chunk))
-            fault_cli._checkpoint(f, d, info)
-        fault_cli._finish(f, d)
-        info["status"] = "finished"
-        rundir.write_json(d / rundir.RUN_JSON, info)
+        # the run directory of `granfault run fault`: atomic checkpoints, signals, the slip catalogue
+        with rundir.SignalGuard() as guard:
+            rc = fault_cli._drive(f, d, info, argparse.Namespace(quiet=True, checkpoint=60.0), guard)
+        if rc != 0:
+            raise GranfaultError(f"the series run in {d} stopped ({info['status']}); "
+                                 f"`granfault resume {d}` continues it, then run the series again")
         dirs.append(d)
     return dirs
 
