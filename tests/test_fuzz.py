@@ -45,11 +45,18 @@ def _no_nan(df: pl.DataFrame, where: str) -> None:
             assert not df[c].is_nan().any(), f"NaN in column {c} of {where}"
 
 
-def _quiet():
-    ctx = warnings.catch_warnings()
-    ctx.__enter__()
-    warnings.simplefilter("ignore")
-    return ctx
+def _attempt(build):
+    """``build()`` with warnings silenced: what it returns, or None when it raised one of the
+    documented exceptions. Either outcome is counted as a hypothesis event."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            out = build()
+        except DOCUMENTED as exc:
+            ran(type(exc).__name__)
+            return None
+    ran("ran")
+    return out
 
 
 @pytest.mark.timeout(90)
@@ -61,17 +68,14 @@ def _quiet():
                   "thermal_speed": st.floats(0, 1), "prestretch": st.floats(0, 2),
                   "dt": st.one_of(st.none(), st.floats(1e-3, 5e-3))}))
 def test_fault_parameters(kw):
-    ctx = _quiet()
-    try:
+    def build():
         f = gf.Fault(**kw)
         f.steps(20)
-    except DOCUMENTED as exc:
-        ran(type(exc).__name__)
-        return
-    finally:
-        ctx.__exit__(None, None, None)
-    ran("ran")
-    _no_nan(f.timeseries(), "the fault's time series")
+        return f
+
+    f = _attempt(build)
+    if f is not None:
+        _no_nan(f.timeseries(), "the fault's time series")
 
 
 @pytest.mark.timeout(90)
@@ -82,18 +86,15 @@ def test_fault_parameters(kw):
                   "quench_interval": st.floats(0.1, 2),
                   "preload_time": st.floats(0, 2), "probe": st.sampled_from([None, "cross", "vane"])}))
 def test_bed_parameters(kw):
-    ctx = _quiet()
-    try:
+    def build():
         bed = gf.ShakenBed(**kw)
         bed.record(["time", "ke_trans", "max_overlap"], every=5)
         bed.steps(20)
-    except DOCUMENTED as exc:
-        ran(type(exc).__name__)
-        return
-    finally:
-        ctx.__exit__(None, None, None)
-    ran("ran")
-    _no_nan(bed.recorded(), "the bed's recorder")
+        return bed
+
+    bed = _attempt(build)
+    if bed is not None:
+        _no_nan(bed.recorded(), "the bed's recorder")
 
 
 @pytest.mark.timeout(60)
@@ -112,19 +113,16 @@ def test_system_arguments(kw, n, speed, zlo, every, with_body, nan_at):
     vel = np.full((n, 3), speed)
     bodies = [gf.Body(np.array([[box / 2, box / 2, -1.0]]), z=gf.Vibration(amplitude=0.1, frequency=1.0))] \
         if with_body else []
-    ctx = _quiet()
-    try:
+    def build():
         s = gf.System(pos, ly=kw["lx"], velocities=vel, z_bounds=None if zlo is None else (zlo, box + 5),
                       bodies=bodies, **kw)
         s.record(["time", "ke_trans", "max_overlap"], every=every)
         s.steps(30)
-    except DOCUMENTED as exc:
-        ran(type(exc).__name__)
-        return
-    finally:
-        ctx.__exit__(None, None, None)
-    ran("ran")
-    _no_nan(s.recorded(), "the system's recorder")
+        return s
+
+    s = _attempt(build)
+    if s is not None:
+        _no_nan(s.recorded(), "the system's recorder")
 
 
 @pytest.mark.timeout(60)
@@ -134,13 +132,10 @@ def test_system_arguments(kw, n, speed, zlo, every, with_body, nan_at):
        run_kw=params({"dt": st.floats(1e-4, 1e-2), "t_end": st.floats(0.1, 5)}),
        model=st.sampled_from(["A", "B", "C", "D"]), scheme=st.sampled_from(["event", "fixed"]))
 def test_block_models(kw, run_kw, model, scheme):
-    try:
-        p = BlockParams(model=model, **kw)
-        run = simulate(p, t_transient=0.0, scheme=scheme, record_every=10, **run_kw)
-    except DOCUMENTED as exc:
-        ran(type(exc).__name__)
+    run = _attempt(lambda: simulate(BlockParams(model=model, **kw), t_transient=0.0, scheme=scheme,
+                                    record_every=10, **run_kw))
+    if run is None:
         return
-    ran("ran")
     _no_nan(run.trajectory, "the block's trajectory")
     assert all(not (isinstance(v, float) and math.isnan(v)) for v in run.summary.values()), run.summary
 
