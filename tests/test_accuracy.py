@@ -140,19 +140,23 @@ def test_stability_cli_refuses_a_nonsense_until(tmp_path, capsys, value):
     from granfault.cli.main import main
 
     out = tmp_path / "out"
-    assert main(["stability", "--quick", "--out", str(out), f"--until={value}"]) == 2
+    with pytest.raises(SystemExit) as stop:  # refused by the parser, before any work
+        main(["stability", "--quick", "--out", str(out), f"--until={value}"])
+    assert stop.value.code == 2
     err = capsys.readouterr().err
-    assert "invalid parameter `--until`" in err and "finite and > 0" in err
+    assert "`--until`" in err and ("must be > 0" in err or "must be a finite number" in err), err
     assert not out.exists()
 
 
 def test_stability_cli_refuses_nonsense_workers_and_wall_limit(tmp_path, capsys):
     from granfault.cli.main import main
 
-    assert main(["stability", "--quick", "--out", str(tmp_path / "a"), "--workers", "0"]) == 2
-    assert main(["stability", "--quick", "--out", str(tmp_path / "b"), "--wall-limit", "-3"]) == 2
-    err = capsys.readouterr().err
-    assert "`--workers`" in err and "`--wall-limit`" in err
+    for bad in (["--workers", "0"], ["--wall-limit", "-3"]):
+        with pytest.raises(SystemExit) as stop:
+            main(["stability", "--quick", "--out", str(tmp_path / "a"), *bad])
+        assert stop.value.code == 2
+        assert f"`{bad[0]}`" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists()
     with pytest.raises(gf.InvalidParameterError, match="until"):
         stability.matrix([{"kn": 200.0}], until=float("nan"))
 

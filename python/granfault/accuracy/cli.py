@@ -68,20 +68,11 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
 
 
 def _check_stability_args(args: argparse.Namespace) -> None:
-    """Refuse nonsense options before anything runs (named errors)."""
-    import math
-
+    """Refuse nonsense options before anything runs. The parser already refused non-finite or
+    out-of-range numbers (:func:`granfault.cli.options.harden`); what is left is the matrix's own
+    consistency (:func:`granfault.accuracy.stability.check_options`)."""
     from granfault.accuracy import stability
-    from granfault.errors import InvalidParameterError
 
-    if not (math.isfinite(args.until) and args.until > 0):
-        raise InvalidParameterError(f"invalid parameter `--until`: the driven time per cell must be finite and > 0, "
-                                    f"got {args.until!r} (a cell that does not run cannot be judged stable)")
-    if args.workers < 1:
-        raise InvalidParameterError(f"invalid parameter `--workers`: expected an integer >= 1, got {args.workers}")
-    if args.wall_limit is not None and not (math.isfinite(args.wall_limit) and args.wall_limit > 0):
-        raise InvalidParameterError(
-            f"invalid parameter `--wall-limit`: must be finite and > 0 s, got {args.wall_limit!r}")
     stability.check_options(until=args.until, wall_limit=args.wall_limit or stability.WALL_LIMIT)
 
 
