@@ -2,6 +2,7 @@
 
 import errno
 import json
+import math
 import os
 import shutil
 import signal
@@ -395,3 +396,13 @@ def test_system_arguments_are_named():
         with pytest.raises(gf.InvalidParameterError) as exc:
             call()
         assert needle in str(exc.value)
+
+
+@pytest.mark.parametrize("option,text", [("--leads", "4,-1"), ("--alphas", "0.01,nan"), ("--omegas", "0"),
+                                         ("--omegas", "1pi:inf:4"), ("--omegas", "1:2:x"), ("--taus", "inf")])
+def test_replica_grids_refuse_nonsense_values(option, text):
+    from granfault.replicas.cli import parse_values
+
+    with pytest.raises(gf.InvalidParameterError, match=f"`{option}`"):
+        parse_values(text, option)
+    assert parse_values("1,0.5pi,1:4:3", option)[:2] == (1.0, 0.5 * math.pi)

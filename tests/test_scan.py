@@ -168,7 +168,7 @@ def test_cli_scans_and_figures(run_dir, tmp_path, capsys):
     assert "not in the catalogue" in capsys.readouterr().err
     assert main(["scan", "response", str(run_dir), "--slip", "0", "--leads", "1", "--omegas=-2pi",
                  "--quiet"]) == 2
-    assert "`omega`" in capsys.readouterr().err
+    assert "`--omegas`" in capsys.readouterr().err  # refused with the option the user typed
 
 
 def test_scan_slips_is_the_per_slip_scans_concatenated(points):

@@ -50,7 +50,9 @@ def _number(text: str, name: str) -> float:
 
 
 def parse_values(text: str, name: str) -> tuple[float, ...]:
-    """``"1,2,3"``, ``"0.2pi,1.4pi"`` or ``"LO:HI:N"`` (N geometric values), items joined by commas."""
+    """``"1,2,3"``, ``"0.2pi,1.4pi"`` or ``"LO:HI:N"`` (N geometric values), items joined by commas.
+    Every value of these grids (leads, α, ω, τ, widths, k_n factors) must be finite and > 0."""
+    from granfault.checks import numbers
     from granfault.replicas.scan import geometric_omegas
 
     out: list[float] = []
@@ -61,12 +63,16 @@ def parse_values(text: str, name: str) -> tuple[float, ...]:
             parts = item.split(":")
             if len(parts) != 3:
                 raise InvalidParameterError(f"invalid parameter `{name}`: expected LO:HI:N, got {item!r}")
-            out += geometric_omegas(_number(parts[0], name), _number(parts[1], name), int(parts[2]))
+            lo, hi = numbers(name, (_number(parts[0], name), _number(parts[1], name)), gt=0.0)
+            if not parts[2].strip().isdigit() or int(parts[2]) < 1:
+                raise InvalidParameterError(f"invalid parameter `{name}`: N of LO:HI:N must be an integer >= 1, "
+                                            f"got {parts[2]!r}")
+            out += geometric_omegas(lo, hi, int(parts[2]))
         else:
             out.append(_number(item, name))
     if not out:
         raise InvalidParameterError(f"invalid parameter `{name}`: no values in {text!r}")
-    return tuple(out)
+    return numbers(name, out, gt=0.0)
 
 
 def register_cli(sub: argparse._SubParsersAction) -> None:
