@@ -18,6 +18,7 @@ Two grains colliding head on::
 
 from __future__ import annotations
 
+import abc
 import copy
 import os
 import warnings
@@ -581,7 +582,7 @@ def _params_from_dict(cls: type, d: dict[str, Any]) -> Any:
         raise SnapshotError(f"the snapshot's parameters do not fit {cls.__name__}: {exc}") from None
 
 
-class Scene(System):
+class Scene(System, abc.ABC):
     """A system built by a preparation protocol from a frozen parameter dataclass.
 
     Subclasses set ``Params`` (the dataclass) and implement ``_prepare(params, threads)``, which
@@ -672,7 +673,7 @@ class Scene(System):
         obj._restart_recorder()
         return obj
 
+    @abc.abstractmethod
     def _prepare(self, params: Any, threads: int) -> None:
         """Run the preparation protocol of ``params`` on ``threads`` threads: set ``self.params``
         and ``self._sim`` (each scene implements it)."""
-        raise NotImplementedError(f"{type(self).__name__} does not define its preparation")
