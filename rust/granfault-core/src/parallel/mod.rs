@@ -5,7 +5,6 @@
 
 pub(crate) mod team;
 
-use crate::math::Vec3;
 use team::Team;
 
 /// Where the parallel sections run: here, or one share per thread of a team.
@@ -45,22 +44,17 @@ pub(crate) fn split_at_offsets<T, I: Iterator<Item = (usize, usize)>>(
     v: &mut [T],
     cuts: I,
 ) -> Pieces<'_, T, I> {
-    Pieces {
-        rest: v,
-        pos: 0,
-        cuts,
-        used: true,
-    }
+    pieces_if(true, v, cuts)
 }
 
 /// The pieces of `v` for `cuts` when `used`, else as many empty pieces (the spring list of a
 /// frictionless system, the drift buffer of a pass that does not drift, the pair forces of
 /// one that does).
-pub(crate) fn pieces_if<I: Iterator<Item = (usize, usize)>>(
+pub(crate) fn pieces_if<T, I: Iterator<Item = (usize, usize)>>(
     used: bool,
-    v: &mut [Vec3],
+    v: &mut [T],
     cuts: I,
-) -> Pieces<'_, Vec3, I> {
+) -> Pieces<'_, T, I> {
     Pieces {
         rest: v,
         pos: 0,
