@@ -215,10 +215,11 @@ def test_cli_multi_slip_scan_writes_the_analysis_tables(run_dir, tmp_path):
     assert df["tau"].n_unique() == 2 and df["t_obs"].unique().to_list() == [0.0]
     assert len(meta["slips"]) == 2 * df.filter(pl.col("replica") == 0).height // 2
     assert (tmp_path / "cache" / f"seed{SLIPPY['seed']}").is_dir() and not (copy / "branch_states").exists()
-    for suffix in ("linearity", "alpha_linear", "advance", "advance_stats"):
+    for suffix in ("linearity", "alpha_linear", "advance", "advance_stats", "selectivity"):
         assert (tmp_path / f"multi_{suffix}.csv").is_file()
     assert main(["figure", "response", str(out), "--out", str(tmp_path / "fig")]) == 0
-    assert sorted(p.name for p in (tmp_path / "fig").glob("*.png")) == ["multi_pi.png", "multi_time_advance.png"]
+    assert sorted(p.name for p in (tmp_path / "fig").glob("*.png")) == ["multi_pi.png", "multi_selectivity.png",
+                                                                       "multi_time_advance.png"]
     st = pl.read_csv(tmp_path / "multi_advance_stats.csv")
     assert {"mean", "sem", "n", "is_peak", "margin"} <= set(st.columns)
 
@@ -246,3 +247,48 @@ def test_series_params_and_runs(tmp_path):
         _, info = rundir.read_run(d)
         assert info["status"] == "done" and info["time"] >= 1.0 and (d / "slips.parquet").is_file()
     assert SR.run_series(tmp_path, two, until=1.0, progress=False) == dirs  # finished runs are kept
+
+
+def _synthetic_response(resonant: float | None) -> pl.DataFrame:
+    """A response table of 3 slips × 2 leads × 5 ω: |Π| = 1 (plus a little slip-dependent scatter),
+    and 10 at ω = ``resonant`` when given."""
+    omegas = [0.5, 1.0, 2.0, 4.0, 8.0]
+    rows = []
+    for slip in range(3):
+        for lead in (1.0, 20.0):
+            for w in omegas:
+                r = (10.0 if resonant is not None and w == resonant else 1.0) * (1 + 0.01 * slip)
+                rows.append({"seed": 1, "slip": slip, "lead": lead, "kind": "P-", "alpha": 0.01, "omega": w,
+                             "tau": 10.0, "t_obs": 0.0, "response": r})
+    return pl.DataFrame(rows)
+
+
+def test_pi_selectivity_finds_a_resonance_and_only_one():
+    from granfault.replicas.response import pi_selectivity
+
+    flat = pi_selectivity(_synthetic_response(None))
+    assert set(flat["band"]) == {"near", "far"}
+    assert np.allclose(flat["mean"], 1.0) and not flat["is_peak"].any()
+    res = pi_selectivity(_synthetic_response(2.0))
+    at = res.filter(pl.col("omega") == 2.0)
+    assert at["is_peak"].all() and np.allclose(at["argmax_share"], 1.0)
+    assert np.allclose(at["mean"], 10.0 / (14.0 / 5.0))  # q = |Π| / mean over the 5 ω
+    assert not res.filter(pl.col("omega") != 2.0)["is_peak"].any()
+
+
+def test_combine_pools_scans_of_several_seeds_and_refuses_a_scan_twice(points, tmp_path, capsys):
+    df = _scan(points)
+    _pts, info, slip = points
+    meta = {"params": info["params"], "slips": [slip], "slip": slip}
+    a, b = tmp_path / "a.parquet", tmp_path / "b.parquet"
+    write_parquet(df, a, kind="response_scan", metadata=meta)
+    write_parquet(df.with_columns(pl.col("seed") + 1), b, kind="response_scan", metadata=meta)
+    assert main(["figure", "response", str(a), str(b), "--combine", "both"]) == 0
+    pooled, pmeta = read_parquet(tmp_path / "both.parquet")
+    assert pooled.height == 2 * df.height and pooled.select(["seed", "slip"]).n_unique() == 2
+    assert len(pmeta["slips"]) == 2 and pmeta["pooled_from"] == [str(a), str(b)]
+    st = pl.read_csv(tmp_path / "both_advance_stats.csv")
+    assert st["n"].unique().to_list() == [2]
+    assert (tmp_path / "both_selectivity.png").is_file()
+    assert main(["figure", "response", str(a), str(a), "--combine", "twice"]) != 0
+    assert "the same (seed, slip, replica)" in capsys.readouterr().err

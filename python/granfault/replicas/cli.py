@@ -28,6 +28,7 @@ import argparse
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 from granfault.cli.options import say
 from granfault.errors import InvalidParameterError
@@ -144,7 +145,9 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
     fr.add_argument("--out", default=None, help="output directory (default: beside the table)")
     fr.add_argument("--fraction", type=float, default=0.2, help="threshold fraction of Δx_slip (default 0.2)")
     fr.add_argument("--combine", default=None, metavar="NAME",
-                    help="concatenate the tables (scans of the same slip) into one figure pair NAME_*.png")
+                    help="pool the tables (scans of one ω grid, e.g. one per seed) into NAME.parquet with its "
+                         "analysis CSVs (linearity, Δt_a per slip and over slips, Π selectivity) and figures")
+    fr.add_argument("--tol", type=float, default=0.2, help="linearity tolerance on Π for --combine (default 0.2)")
     fr.set_defaults(func=cmd_figure_response)
     fs = figs.add_parser("susceptibility", help="χ_α(t) before microslips and large slips")
     fs.add_argument("tables", nargs="+")
@@ -333,7 +336,14 @@ def _write_analysis(df, out: Path, *, tol: float, say_to=None) -> None:
     """The linearity table, the α selection, Δt_a per slip and its statistics with the peak test."""
     import polars as pl
 
-    from granfault.replicas.response import advance_by_slip, advance_stats, linear_alphas, linearity_table, peaks
+    from granfault.replicas.response import (
+        advance_by_slip,
+        advance_stats,
+        linear_alphas,
+        linearity_table,
+        peaks,
+        pi_selectivity,
+    )
 
     stem = out.with_suffix("")
     if df.filter(df["alpha"] > 0)["alpha"].n_unique() >= 2:
@@ -349,6 +359,7 @@ def _write_analysis(df, out: Path, *, tol: float, say_to=None) -> None:
     adv.write_csv(f"{stem}_advance.csv")
     st = peaks(advance_stats(adv))
     st.write_csv(f"{stem}_advance_stats.csv")
+    pi_selectivity(df).write_csv(f"{stem}_selectivity.csv")
     if say_to is not None:
         pk = st.filter(st["is_peak"])
         say(say_to, f"granfault: wrote {stem}_*.csv; peaks above 2 combined errors: "
@@ -398,26 +409,48 @@ def cmd_scan_susceptibility(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_figure_response(args: argparse.Namespace) -> int:
+def _pool_scans(loaded) -> tuple[Any, dict]:
+    """One response table of several scans (of the same grid): their rows, the union of their
+    slips, and the first scan's metadata otherwise. The same (seed, slip) twice is refused (the
+    statistics over slips would count it twice); so is a second ω grid (Δt_a(ω) would mix them)."""
+    import numpy as np
     import polars as pl
 
+    df = pl.concat([d for _, d, _ in loaded], how="vertical_relaxed")
+    keys = df.select(["seed", "slip", "replica"])
+    if keys.n_unique() != keys.height:
+        raise InvalidParameterError("invalid parameter `--combine`: two tables hold the same (seed, slip, replica); "
+                                    "pass each scan once")
+    grids = {tuple(np.round(d["omega"].unique().sort().to_numpy(), 9)) for _, d, _ in loaded}
+    if len(grids) != 1:
+        raise InvalidParameterError("invalid parameter `--combine`: the tables use different ω grids; scan them "
+                                    "with the same --omegas / --omega-af")
+    meta = dict(loaded[0][2])
+    meta["slips"] = [s for _, _, m in loaded for s in (m.get("slips") or [m.get("slip")]) if s]
+    meta["slip"] = None
+    meta["pooled_from"] = [str(t) for t, _, _ in loaded]
+    return df, meta
+
+
+def cmd_figure_response(args: argparse.Namespace) -> int:
     from granfault.figures import save_figure
-    from granfault.replicas.plots import figure_pi, figure_time_advance
-    from granfault.tables import read_parquet
+    from granfault.replicas.plots import figure_pi, figure_selectivity, figure_time_advance
+    from granfault.tables import read_parquet, write_parquet
 
     loaded = [(Path(t), *read_parquet(t)) for t in args.tables]
     if args.combine:
-        slips = {(m.get("slip") or {}).get("t_s") for _, _, m in loaded}
-        if len(slips) != 1:
-            raise InvalidParameterError("invalid parameter `--combine`: the tables are scans of different slips")
-        df = pl.concat([d for _, d, _ in loaded])
-        loaded = [(Path(args.tables[0]).with_name(args.combine + ".parquet"), df, loaded[0][2])]
+        df, meta = _pool_scans(loaded)
+        target = Path(args.tables[0]).with_name(args.combine + ".parquet")
+        write_parquet(df, target, kind="response_scan", metadata=meta)
+        _write_analysis(df, target, tol=args.tol, say_to=args)
+        loaded = [(target, df, meta)]
     for t, df, meta in loaded:
         out = Path(args.out) if args.out else t.parent
         a = save_figure(figure_pi(df, meta=meta), out / f"{t.stem}_pi.png", bbox_inches="tight")
         b = save_figure(figure_time_advance(df, meta=meta, fraction=args.fraction), out / f"{t.stem}_time_advance.png",
                         bbox_inches="tight")
-        print(f"granfault: wrote {a} and {b}")
+        c = save_figure(figure_selectivity(df, meta=meta), out / f"{t.stem}_selectivity.png", bbox_inches="tight")
+        print(f"granfault: wrote {a}, {b} and {c}")
     return 0
 
 
@@ -440,10 +473,13 @@ def cmd_figure_susceptibility(args: argparse.Namespace) -> int:
 def cmd_figure_omega_max(args: argparse.Namespace) -> int:
     from granfault.figures import save_figure
     from granfault.replicas.plots import figure_omega_max
-    from granfault.replicas.response import RHO_GRAIN
+    from granfault.replicas.response import RHO_GRAIN, omega_max_vs_af
     from granfault.tables import read_parquet
 
     tables = [read_parquet(t) for t in args.tables]
-    p = save_figure(figure_omega_max(tables, rho=args.rho or RHO_GRAIN), args.out, bbox_inches="tight")
-    print(f"granfault: wrote {p}")
+    rho = args.rho or RHO_GRAIN
+    p = save_figure(figure_omega_max(tables, rho=rho), args.out, bbox_inches="tight")
+    csv = Path(args.out).with_suffix(".csv")
+    omega_max_vs_af(tables, rho=rho).write_csv(csv)
+    print(f"granfault: wrote {p} and {csv}")
     return 0

@@ -16,11 +16,13 @@ import polars as pl
 from granfault.figures import figure_or_new
 from granfault.replicas.response import (
     ADVANCE_FRACTION,
+    GROUP,
     RHO_GRAIN,
     advance_by_slip,
     advance_stats,
     omega_max_vs_af,
     peaks,
+    pi_selectivity,
     pi_table,
     time_advance,
 )
@@ -29,7 +31,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = ["LABELS", "departures", "figure_chi", "figure_chi_alpha", "figure_omega_max", "figure_pi",
-           "figure_time_advance"]
+           "figure_selectivity", "figure_time_advance"]
 
 LABELS = {"P+": r"$P_+$", "P-": r"$P_-$", "sigma+": r"$\sigma_+$", "sigma-": r"$\sigma_-$"}
 
@@ -77,9 +79,12 @@ def figure_pi(table: pl.DataFrame, *, meta: dict[str, Any] | None = None, alpha:
     from matplotlib import colormaps
 
     df = pi_table(table)
-    first = df.sort(["seed", "slip"]).select(["seed", "slip"]).row(0)
     n_slips = df.select(["seed", "slip"]).n_unique()
-    df = df.filter((pl.col("seed") == first[0]) & (pl.col("slip") == first[1]))
+    if n_slips > 1:
+        # several slips: the mean over slips at each (kind, α, ω, τ, lead), its standard error kept
+        df = (df.group_by(GROUP + ["lead"])
+              .agg(pl.col("response").mean(), (pl.col("response").std(ddof=1) / pl.len().sqrt()).alias("sem"))
+              .sort(GROUP + ["lead"]))
     tau = float(np.min(df["tau"].to_numpy())) if tau is None else tau
     df = df.filter((pl.col("tau") == tau) & (pl.col("alpha") > 0))
     if alpha is None:
@@ -108,9 +113,7 @@ def figure_pi(table: pl.DataFrame, *, meta: dict[str, Any] | None = None, alpha:
         s = meta["slip"]
         head = f"response before slip {s.get('slip')} (t_s = {s.get('t_s'):.1f}, Δx_slip = {s.get('size'):.2f})"
     if n_slips > 1:
-        r = df.row(0, named=True)
-        head = (f"response before seed {first[0]} slip {first[1]} (t_s = {r['t_s']:.1f}, "
-                f"Δx_slip = {r['slip_size']:.2f}), the first of {n_slips} slips")
+        head = f"response: mean over {n_slips} slips (seeds {sorted(table['seed'].unique().to_list())})"
     _departure_title(fig, df, meta, head)  # the rows drawn
     fig.tight_layout()
     return fig
@@ -174,14 +177,63 @@ def figure_time_advance(table: pl.DataFrame, *, meta: dict[str, Any] | None = No
     return fig
 
 
+def figure_selectivity(table: pl.DataFrame, *, meta: dict[str, Any] | None = None, alpha: float | None = None,
+                       tau: float | None = None, fig: Figure | None = None) -> Figure:
+    """Frequency selectivity of the response, q(ω) = |Π(ω)| / mean_ω |Π| per curve, mean ± s.e.
+    over slips and leads (:func:`~granfault.replicas.response.pi_selectivity`), one panel per
+    lead band: a flat q ≈ 1 is no selectivity, the review's item (b) is q(ω_AF) ≫ 1.
+
+    ``alpha``/``tau`` select one amplitude/duration (default: the smallest of each).
+    """
+    sel = pi_selectivity(table)
+    alpha = float(np.min(sel["alpha"].to_numpy())) if alpha is None else alpha
+    tau = float(np.min(sel["tau"].to_numpy())) if tau is None else tau
+    sel = sel.filter((pl.col("alpha") == alpha) & (pl.col("tau") == tau))
+    bands = sel.select(["lead_lo", "band"]).unique().sort("lead_lo")["band"].to_list()
+    fig = figure_or_new(fig, size=(4.2 * len(bands), 3.6))
+    axes = fig.subplots(1, len(bands), squeeze=False)[0]
+    markers = {"P+": "o", "P-": "s", "sigma+": "^", "sigma-": "v"}
+    meta = meta or {}
+    for ax, band in zip(axes, bands):
+        g_band = sel.filter(pl.col("band") == band)
+        for kind in [k for k in LABELS if k in g_band["kind"].unique().to_list()]:
+            g = g_band.filter(pl.col("kind") == kind).sort("omega")
+            line = ax.errorbar(g["omega"] / math.pi, g["mean"], yerr=g["sem"], marker=markers[kind], ms=4, lw=1,
+                               capsize=2, label=LABELS[kind])
+            pk = g.filter(pl.col("is_peak"))
+            if pk.height:
+                ax.plot(pk["omega"] / math.pi, pk["mean"], marker="*", ms=12, ls="none", color=line[0].get_color())
+        for key, style in (("omega_af_used", dict(color="k", ls="--")),
+                           ("omega_af_eq41_gap", dict(color="tab:red", ls="-."))):
+            if math.isfinite(meta.get(key, math.nan)):
+                ax.axvline(meta[key] / math.pi, lw=1, label=key.removeprefix("omega_af_"), **style)
+        ax.axhline(1.0, color="0.6", lw=0.8)
+        _plain_log_x(ax)
+        lo, hi = g_band["lead_lo"][0], g_band["lead_hi"][0]
+        ax.set_title(f"{band}: {lo:g} ≤ t_s − t < {hi:g} (n = {int(np.max(g_band['n'].to_numpy()))} curves)", fontsize=8)
+        ax.set_xlabel(r"$\omega/\pi$")
+        ax.set_ylabel(r"$|\Pi(\omega)|\,/\,\langle|\Pi|\rangle_\omega$")
+        ax.legend(fontsize=6)
+    _departure_title(fig, table.filter((pl.col("alpha") == alpha) & (pl.col("tau") == tau)), meta,
+                     f"frequency selectivity, α = {alpha:g}, τ = {tau:.3g}; mean ± s.e. over curves, "
+                     "★ > 2 combined errors above both neighbours")
+    fig.tight_layout()
+    return fig
+
+
 def figure_omega_max(tables: Sequence[tuple[pl.DataFrame, dict[str, Any]]], *, rho: float = RHO_GRAIN,
                      fig: Figure | None = None) -> Figure:
-    """ω_max against ω_AF of Eq. 4.1 for faults of several W and k_n (Fig. 9 bottom)."""
+    """ω_max against ω_AF of Eq. 4.1 for faults of several W and k_n (Fig. 9 bottom): filled, the ω
+    of the largest mean Δt_a (absent where Δt_a = 0 at every ω); open, the ω of the largest
+    relative response q(ω) (:func:`~granfault.replicas.response.pi_selectivity`)."""
     df = omega_max_vs_af(tables, rho=rho)
     fig = figure_or_new(fig, size=(4.5, 4.0))
     ax = fig.add_subplot()
     for kind, g in df.group_by("kind", maintain_order=True):
-        ax.plot(g["omega_af_eq41"] / math.pi, g["omega_max"] / math.pi, "o", label=LABELS.get(kind[0], kind[0]))
+        line = ax.plot(g["omega_af_eq41"] / math.pi, g["omega_max"] / math.pi, "o",
+                       label=LABELS.get(kind[0], kind[0]) + " (largest Δt_a)")
+        ax.plot(g["omega_af_eq41"] / math.pi, g["omega_max_q"] / math.pi, "o", mfc="none", ms=9,
+                color=line[0].get_color(), label=LABELS.get(kind[0], kind[0]) + " (largest |Π|/⟨|Π|⟩_ω)")
     if df["omega_af_measured"].is_not_nan().any():
         ax.plot(df["omega_af_eq41"] / math.pi, df["omega_af_measured"] / math.pi, "kx", label="ω_AF measured")
     lim = [0.1, max(1.0, float(np.nanmax(df["omega_af_eq41"].to_numpy())) / math.pi * 2)]

@@ -41,6 +41,7 @@ from granfault.errors import InvalidParameterError
 __all__ = [
     "ADVANCE_FRACTION",
     "GROUP",
+    "LEAD_BANDS",
     "LINEAR_TOLERANCE",
     "PEAK_SIGMAS",
     "RHO_GRAIN",
@@ -55,6 +56,7 @@ __all__ = [
     "omega_max_vs_af",
     "peak_frequency",
     "peaks",
+    "pi_selectivity",
     "pi_table",
     "select_linear",
     "time_advance",
@@ -154,6 +156,16 @@ def omega_max(advance: pl.DataFrame) -> pl.DataFrame:
     return pl.DataFrame(rows).sort(["kind", "alpha", "tau", "t_obs"])
 
 
+def _omega_max_selectivity(table: pl.DataFrame) -> pl.DataFrame:
+    """Per (kind, α, τ, t_obs): the ω where the selectivity q(ω) of :func:`pi_selectivity`, pooled
+    over all leads, is largest (``omega_max_q``), that largest q (``q_max``) and whether it is a
+    peak by :func:`peaks` (``q_max_is_peak``). It defines ω_max where Δt_a is 0 at every ω."""
+    sel = pi_selectivity(table, bands=((0.0, math.inf, "all"),))
+    best = sel.sort("mean", descending=True).group_by(["kind", "alpha", "tau", "t_obs"]).first()
+    return best.select(["kind", "alpha", "tau", "t_obs", pl.col("omega").alias("omega_max_q"),
+                        pl.col("mean").alias("q_max"), pl.col("is_peak").alias("q_max_is_peak")])
+
+
 def omega_max_vs_af(tables: Sequence[tuple[pl.DataFrame, dict[str, Any]]], *, rho: float = RHO_GRAIN,
                     fraction: float = ADVANCE_FRACTION) -> pl.DataFrame:
     """ω_max against ω_AF (Eq. 4.1 with ``rho``) for scans of several faults (Fig. 9 bottom).
@@ -161,7 +173,9 @@ def omega_max_vs_af(tables: Sequence[tuple[pl.DataFrame, dict[str, Any]]], *, rh
     Each item is ``(table, metadata)`` as :func:`granfault.tables.read_parquet` returns; W and
     k_n come from ``metadata["params"]``, the measured ω_AF (if the scan measured it) from
     ``metadata["omega_af_measured"]``, the measured gap from ``metadata["gap"]``. A table of
-    several slips gives ω_max of the mean Δt_a over them (:func:`advance_stats`).
+    several slips gives ω_max of the mean Δt_a over them (:func:`advance_stats`), and
+    ``omega_max_q`` the ω of the strongest response relative to the other ω
+    (:func:`pi_selectivity` pooled over leads), which stays defined when Δt_a = 0 everywhere.
     """
     rows = []
     for df, meta in tables:
@@ -170,7 +184,7 @@ def omega_max_vs_af(tables: Sequence[tuple[pl.DataFrame, dict[str, Any]]], *, rh
             raise InvalidParameterError("invalid parameter `tables`: a table's metadata lacks params.width/kn")
         # several slips: ω_max of the mean Δt_a over them
         adv = advance_stats(advance_by_slip(df, fraction=fraction)).rename({"mean": "dt_a"})
-        wm = omega_max(adv)
+        wm = omega_max(adv).join(_omega_max_selectivity(df), on=["kind", "alpha", "tau", "t_obs"], how="left")
         for r in wm.iter_rows(named=True):
             rows.append({"width": float(p["width"]), "kn": float(p["kn"]),
                          "omega_af_eq41": omega_af_eq41(width=p["width"], kn=p["kn"], rho=rho),
@@ -330,6 +344,49 @@ def peaks(stats: pl.DataFrame, *, k: float = PEAK_SIGMAS) -> pl.DataFrame:
         parts.append(g.with_columns(pl.Series("margin", margin),
                                     pl.Series("is_peak", np.nan_to_num(margin, nan=-np.inf) > k)))
     return pl.concat(parts).sort(GROUP)
+
+
+# -- frequency selectivity of Π (item (b) of §4c(i)) -----------------------------------------
+#: Lead bands (t_s − t) over which :func:`pi_selectivity` pools response curves (a choice:
+#: "near" is within the duration of one pulse of τ = 10, "far" is beyond the lead grid's middle).
+LEAD_BANDS = ((0.0, 2.0, "near"), (2.0, 10.0, "mid"), (10.0, math.inf, "far"))
+
+
+def pi_selectivity(table: pl.DataFrame, *, bands: Sequence[tuple[float, float, str]] = LEAD_BANDS) -> pl.DataFrame:
+    """How strongly Π(ω) (or Σ(ω)) depends on ω: the review's item (b), Π(t, ω) ≃ 0 away from ω_AF.
+
+    Each response curve — one (seed, slip, lead, kind, α, τ, t_obs) over the ω grid — is
+    normalised by its mean over ω of |Π|: q(ω) = |Π(ω)| / mean_ω |Π|. A flat response gives
+    q ≈ 1 at every ω; a resonance at ω_AF gives q(ω_AF) ≫ 1 and q ≈ 0 far from it. The curves
+    are pooled per lead band (``bands``: (lo, hi, name), lo ≤ lead < hi) and the mean and
+    standard error of q over the curves are returned per (band, kind, α, ω, τ, t_obs), with the
+    columns ``mean`` and ``sem`` that :func:`peaks` reads, plus ``argmax_share``: the fraction of
+    the curves whose largest |Π| falls at this ω. Curves with |Π| = 0 at every ω (α = 0) are
+    left out.
+    """
+    pert = table.filter(pl.col("alpha") > 0)
+    curve = ["seed", "slip", "lead", "kind", "alpha", "tau", "t_obs"]
+    q = (pert.with_columns(pl.col("response").abs().alias("abs_r"))
+         .with_columns((pl.col("abs_r") / pl.col("abs_r").mean().over(curve)).alias("q"),
+                       (pl.col("abs_r") == pl.col("abs_r").max().over(curve)).alias("is_max"))
+         .filter(pl.col("q").is_finite()))
+    parts = []
+    for lo, hi, name in bands:
+        g = q.filter((pl.col("lead") >= lo) & (pl.col("lead") < hi))
+        if g.height == 0:
+            continue
+        parts.append(g.group_by(GROUP)
+                     .agg(pl.len().alias("n"), pl.col("q").mean().alias("mean"),
+                          (pl.col("q").std(ddof=1) / pl.len().sqrt()).alias("sem"),
+                          pl.col("is_max").mean().alias("argmax_share"))
+                     .with_columns(pl.col("sem").fill_null(math.nan), pl.lit(name).alias("band"),
+                                   pl.lit(lo).alias("lead_lo"), pl.lit(hi).alias("lead_hi")))
+    if not parts:
+        raise InvalidParameterError("invalid parameter `table`: no perturbed replica in any lead band")
+    out = pl.concat([peaks(p) for p in parts])
+    return out.select(["band", "lead_lo", "lead_hi"] + [c for c in out.columns
+                                                        if c not in ("band", "lead_lo", "lead_hi")]
+                      ).sort(["lead_lo"] + GROUP)
 
 
 # -- susceptibility: linear response in α ----------------------------------------------------

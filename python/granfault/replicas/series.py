@@ -122,9 +122,13 @@ def cmd_scan_omega_max(args: argparse.Namespace) -> int:
             argv += ["--max-slips", str(args.max_slips)]
         if args.quiet:
             argv.append("--quiet")
-        rc = main(argv)
-        if rc != 0:
-            return rc
+        if main(argv) != 0:
+            # e.g. no large slip of this fault fits the leads: the others are still scanned
+            print(f"granfault: WARNING: no response scan for W = {w:g}, k_n = {kn:g} (see the message above); "
+                  "it is left out of the figure", flush=True)
+            tables.pop()
+    if not tables:
+        raise GranfaultError("no fault of the series could be scanned; run them longer (--until)")
     return main(["figure", "omega-max", *map(str, tables), "--out", str(out / "omega_max.png")])
 
 
