@@ -210,7 +210,8 @@ def figure_selectivity(table: pl.DataFrame, *, meta: dict[str, Any] | None = Non
         ax.axhline(1.0, color="0.6", lw=0.8)
         _plain_log_x(ax)
         lo, hi = g_band["lead_lo"][0], g_band["lead_hi"][0]
-        ax.set_title(f"{band}: {lo:g} ≤ t_s − t < {hi:g} (n = {int(np.max(g_band['n'].to_numpy()))} curves)", fontsize=8)
+        n = int(np.max(g_band["n"].to_numpy()))
+        ax.set_title(f"{band}: {lo:g} ≤ t_s − t < {hi:g} (n = {n} curves)", fontsize=8)
         ax.set_xlabel(r"$\omega/\pi$")
         ax.set_ylabel(r"$|\Pi(\omega)|\,/\,\langle|\Pi|\rangle_\omega$")
         ax.legend(fontsize=6)
