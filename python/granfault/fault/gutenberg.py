@@ -36,7 +36,7 @@ import numpy as np
 import polars as pl
 
 from granfault.errors import InvalidParameterError, InvalidTypeError
-from granfault.fault.slips import DEFAULT_LARGE_SIZE
+from granfault.fault.slips import DEFAULT_LARGE_SIZE, inter_event_times
 from granfault.tables import require_columns
 
 __all__ = [
@@ -91,14 +91,22 @@ class PowerLawFit:
     s_min_method: str
     error_method: str = "fisher"
 
-    def pdf(self, s: np.ndarray) -> np.ndarray:
-        """The fitted probability density at ``s`` (0 outside [s_min, s_max]), per d."""
+    def log_pdf(self, s: np.ndarray) -> np.ndarray:
+        """Log of the fitted density at ``s`` (-inf outside [s_min, s_max])."""
         s = np.asarray(s, dtype=float)
         beta = self.tau - 1.0
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             norm = _log_norm(beta, np.log(self.s_max / self.s_min))
-            dens = np.exp(-beta * np.log(s / self.s_min) - norm) / s
-        return np.where((s >= self.s_min) & (s <= self.s_max), dens, 0.0)
+            logp = -beta * np.log(s / self.s_min) - norm - np.log(s)
+        return np.where((s >= self.s_min) & (s <= self.s_max), logp, -np.inf)
+
+    def pdf(self, s: np.ndarray) -> np.ndarray:
+        """The fitted probability density at ``s`` (0 outside [s_min, s_max]), per d."""
+        return np.exp(self.log_pdf(s))
+
+    def ppf(self, q: np.ndarray) -> np.ndarray:
+        """Quantile function: the sizes (d) at which the fitted CDF equals ``q`` in [0, 1)."""
+        return _ppf(np.asarray(q, dtype=float), self.tau - 1.0, self.s_min, self.s_max)
 
 
 @dataclass(frozen=True)
@@ -242,13 +250,19 @@ def _v(x: np.ndarray) -> np.ndarray:
 
 
 def _log_norm(beta: float, log_range: float) -> float:
-    """ln((1 - e^(-beta L)) / beta): the log normalisation of e^(-beta u) on [0, L]."""
+    """ln((1 - e^(-beta L)) / beta): the log normalisation of e^(-beta u) on [0, L].
+
+    Any real beta when L is finite (for beta L < 0 written as -beta L + ln((1 - e^(beta L)) / -beta),
+    which does not overflow); beta > 0 when L is infinite.
+    """
     if not np.isfinite(log_range):
         return -np.log(beta)
     x = beta * log_range
     if abs(x) < 1e-8:
         return np.log(log_range)
-    return np.log(-np.expm1(-x) / beta)
+    if x > 0:
+        return np.log(-np.expm1(-x)) - np.log(beta)
+    return -x + np.log(-np.expm1(x)) - np.log(-beta)
 
 
 def _solve_beta(mean_u: np.ndarray, log_range) -> np.ndarray:
@@ -292,6 +306,18 @@ def _cdf(s: np.ndarray, beta: float, s_min: float, s_max: float) -> np.ndarray:
     if abs(beta * log_range) < 1e-8:
         return u / log_range
     return np.expm1(-beta * u) / np.expm1(-beta * log_range)
+
+
+def _ppf(q: np.ndarray, beta: float, s_min: float, s_max: float) -> np.ndarray:
+    """Inverse of :func:`_cdf`: the sizes at CDF values ``q`` in [0, 1)."""
+    log_range = np.log(s_max / s_min)
+    if not np.isfinite(log_range):
+        u = -np.log1p(-q) / beta
+    elif abs(beta * log_range) < 1e-8:
+        u = q * log_range
+    else:
+        u = -np.log1p(q * np.expm1(-beta * log_range)) / beta
+    return s_min * np.exp(u)
 
 
 def _ks(tail_sorted: np.ndarray, beta: float, s_min: float, s_max: float) -> float:
@@ -407,7 +433,7 @@ def large_slip_stats(slips: pl.DataFrame, *,
     _require(slips, ("t_start", "size", "stress_drop", "complete"), "large_slip_stats")
     big = slips.filter(pl.col("complete") & (pl.col("size") >= large_size)).sort("t_start")
     size = big.get_column("size").to_numpy()
-    recur = np.diff(big.get_column("t_start").to_numpy())
+    recur = inter_event_times(big, large_size=large_size)
     return LargeSlipStats(count=big.height, large_size=float(large_size),
                           mean_size=_mean(size), std_size=_std(size),
                           mean_stress_drop=_mean(big.get_column("stress_drop").to_numpy()),

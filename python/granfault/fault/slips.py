@@ -65,6 +65,7 @@ __all__ = [
     "SlipCriterion",
     "detect_slips",
     "empty_catalogue",
+    "inter_event_times",
     "slip_criterion",
 ]
 
@@ -262,3 +263,21 @@ def detect_slips(ts: pl.DataFrame, *, drive_velocity: float = DEFAULT_DRIVE_VELO
     cat = cat.filter((pl.col("duration") >= crit.min_duration)
                      & (pl.col("size") >= crit.min_size))
     return cat.with_columns(pl.int_range(pl.len(), dtype=pl.Int64).alias("event"))
+
+
+def inter_event_times(slips: pl.DataFrame, *, large_size: float | None = None) -> np.ndarray:
+    """Times between the starts of consecutive complete slips, sqrt(m/k_d), in time order.
+
+    Reads ``t_start``, ``size`` and ``complete`` of a catalogue (from :func:`detect_slips`).
+    Only complete slips count: the record's ends cut the incomplete ones, and the first of them
+    starts at the record's first sample, not at its true onset. With ``large_size`` (d) only the
+    complete slips of size >= large_size count (the recurrence times of the large slips).
+    Fewer than two such slips give an empty array.
+
+    Example: complete slips starting at t = 0, 300 and 700, of sizes 0.1, 5 and 6, give
+    ``[300, 400]``, and with ``large_size=0.5`` give ``[400]``.
+    """
+    require_columns(slips, ("t_start", "size", "complete"), "inter_event_times",
+                    "pass the catalogue returned by detect_slips")
+    keep = pl.col("complete") if large_size is None else pl.col("complete") & (pl.col("size") >= large_size)
+    return np.diff(np.sort(slips.filter(keep).get_column("t_start").to_numpy()))
