@@ -290,6 +290,22 @@ def test_too_few_events_give_notes_not_errors():
     assert empty.n_events == 0 and math.isnan(empty.bump.position) and empty.waiting.fit is None
 
 
+def test_plot_slip_statistics_draws_three_panels_outside_pyplot():
+    import matplotlib.pyplot as plt
+
+    from granfault.fault.plots import plot_slip_statistics, plot_tail
+
+    st = slip_statistics(synthetic_catalogue(5), n_bootstrap=10)
+    fig = plot_slip_statistics(st)
+    assert len(fig.axes) == 3 and all(ax.get_xscale() == "log" for ax in fig.axes)
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert any(lab.startswith(r"$\tau") for lab in labels) and any("bump" in lab for lab in labels)
+    assert len(fig.axes[1].get_legend().get_texts()) >= 3  # all slips, large slips and fits
+    assert plot_tail(st.stress_drops).axes[0].get_yscale() == "log"
+    assert plt.get_fignums() == []
+    plt.close("all")
+
+
 def test_bad_input_raises():
     sizes = power_law(np.random.default_rng(0), 2.0, 200)
     fit = fit_power_law(sizes, s_min=1.0)

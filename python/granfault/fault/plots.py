@@ -1,5 +1,6 @@
 """Figures of fault runs: the plate-position staircase (the review's Fig. 7), friction against
-time and the slip-size distribution.
+time, the slip-size distribution and the statistics of a catalogue (sizes, inter-event times,
+stress drops, from :mod:`granfault.fault.statistics`).
 
 Each ``plot_*`` draws into ``ax`` (default None: a new figure outside pyplot, see
 :mod:`granfault.figures`) and returns the figure; :func:`fault_figures` writes the PNGs of a
@@ -16,6 +17,7 @@ import polars as pl
 
 from granfault.fault.gutenberg import PowerLawFit, gutenberg_richter
 from granfault.fault.slips import DEFAULT_LARGE_SIZE
+from granfault.fault.statistics import SlipStatistics, TailStatistics
 from granfault.figures import axes_or_new, figure_of, figure_or_new, save_figure
 from granfault.tables import require_columns
 
@@ -23,7 +25,8 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["fault_figures", "plot_friction", "plot_size_distribution", "plot_staircase"]
+__all__ = ["fault_figures", "plot_friction", "plot_size_distribution", "plot_slip_statistics", "plot_staircase",
+           "plot_tail"]
 
 
 def _need(df: pl.DataFrame, columns: tuple[str, ...], where: str) -> None:
@@ -83,16 +86,9 @@ def plot_size_distribution(dist_table: pl.DataFrame, fit: PowerLawFit | None = N
     """
     _need(dist_table, ("s_centre", "count", "density", "density_err"), "plot_size_distribution")
     ax = axes_or_new(ax, size=(7, 4))
-    nz = dist_table.filter(pl.col("count") > 0)
-    ax.errorbar(nz.get_column("s_centre").to_numpy(), nz.get_column("density").to_numpy(),
-                yerr=nz.get_column("density_err").to_numpy(), fmt="o", color="k", ms=4,
-                capsize=2, label="slips")
+    _draw_points(ax, dist_table, label="slips", color="k")
     if fit is not None:
-        hi = fit.s_max if np.isfinite(fit.s_max) else float(np.max(dist_table.get_column("s_hi").to_numpy()))
-        s = np.geomspace(fit.s_min, hi, 200)
-        total = dist_table.get_column("count").sum()
-        ax.plot(s, fit.pdf(s) * fit.n_tail / total, color="tab:red",
-                label=rf"$\tau = {fit.tau:.2f} \pm {fit.tau_err:.2f}$")
+        _draw_fit(ax, dist_table, fit, color="tab:red", label=rf"$\tau = {fit.tau:.2f} \pm {fit.tau_err:.2f}$")
     if large_size is not None:
         ax.axvline(large_size, color="0.5", ls="--", lw=1, label="large-slip threshold")
     ax.set_xscale("log")
@@ -101,6 +97,95 @@ def plot_size_distribution(dist_table: pl.DataFrame, fit: PowerLawFit | None = N
     ax.set_ylabel(r"$P(\Delta x)$  [$d^{-1}$]")
     ax.legend(frameon=False)
     return figure_of(ax)
+
+
+def _draw_points(ax: Axes, dist_table: pl.DataFrame, *, label: str, color: str, marker: str = "o") -> None:
+    """The log-binned density of a :func:`size_distribution` table with Poisson error bars."""
+    nz = dist_table.filter(pl.col("count") > 0)
+    ax.errorbar(nz.get_column("s_centre").to_numpy(), nz.get_column("density").to_numpy(),
+                yerr=nz.get_column("density_err").to_numpy(), fmt=marker, color=color, ms=4,
+                capsize=2, label=label)
+
+
+def _draw_fit(ax: Axes, dist_table: pl.DataFrame, fit: PowerLawFit, *, color: str, label: str | None) -> None:
+    """``fit`` on [s_min, s_max] scaled by n_tail / N, N the table's total count, so that it overlays
+    the density of every value binned, not only of those fitted; an infinite s_max is drawn up to
+    the table's last edge."""
+    hi = fit.s_max if np.isfinite(fit.s_max) else float(np.max(dist_table.get_column("s_hi").to_numpy()))
+    s = np.geomspace(fit.s_min, hi, 200)
+    total = dist_table.get_column("count").sum()
+    ax.plot(s, fit.pdf(s) * fit.n_tail / total, color=color, label=label)
+
+
+def _draw_tail(ax: Axes, tail: TailStatistics, *, label: str, color: str, fit_color: str,
+               marker: str = "o") -> None:
+    _draw_points(ax, tail.distribution, label=label, color=color, marker=marker)
+    if tail.fit is not None:
+        _draw_fit(ax, tail.distribution, tail.fit, color=fit_color, label=_fit_label(tail))
+
+
+def _fit_label(tail: TailStatistics) -> str | None:
+    """τ ± error, and the bootstrap p when there is one."""
+    fit = tail.fit
+    if fit is None:
+        return None
+    text = rf"$\tau = {fit.tau:.2f} \pm {fit.tau_err:.2f}$"
+    return text if tail.goodness is None else text + f", p = {tail.goodness.p_value:.2f}"
+
+
+def plot_tail(tail: TailStatistics, ax: Axes | None = None, *, xlabel: str = "value", label: str | None = None,
+              color: str = "k", fit_color: str = "tab:red", marker: str = "o") -> Figure:
+    """Log-log density of one quantity of :func:`~granfault.fault.statistics.tail_statistics` with its fit.
+
+    The points are the log-binned density with Poisson errors (``label`` default: the quantity);
+    the line is the power law over its fitted range, labelled with τ ± error and the bootstrap
+    p. Example: ``plot_tail(stats.waiting, xlabel="waiting time")``. Returns the figure.
+    """
+    ax = axes_or_new(ax, size=(5, 4))
+    if tail.distribution.height:
+        _draw_tail(ax, tail, label=label or tail.quantity, color=color, fit_color=fit_color, marker=marker)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.legend(frameon=False, fontsize="small")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("probability density")
+    return figure_of(ax)
+
+
+def plot_slip_statistics(stats: SlipStatistics, *, fig: Figure | None = None) -> Figure:
+    """Three panels of :func:`~granfault.fault.statistics.slip_statistics`: sizes, inter-event times, stress drops.
+
+    Sizes: the density of all complete slips with the microslip power law over its range, the
+    micro/large threshold (dashed) and the bump's median ± error (shaded). Inter-event times:
+    between consecutive slips and between consecutive large slips, each with its fit. Stress
+    drops: the positive ones (the count left out is in the title). Example:
+    ``save_figure(plot_slip_statistics(slip_statistics(cat)), "statistics.png")``.
+    """
+    fig = figure_or_new(fig, size=(14, 4.2))
+    ax_s, ax_t, ax_d = fig.subplots(1, 3)
+    plot_size_distribution(stats.sizes.distribution, None, ax=ax_s, large_size=stats.large_size)
+    if stats.sizes.fit is not None:
+        _draw_fit(ax_s, stats.sizes.distribution, stats.sizes.fit, color="tab:red", label=_fit_label(stats.sizes))
+    bump = stats.bump
+    if np.isfinite(bump.position):
+        err = bump.position_err if np.isfinite(bump.position_err) else 0.0
+        ax_s.axvspan(bump.position - err, bump.position + err, color="tab:orange", alpha=0.3, lw=0,
+                     label=f"bump: median {bump.position:.2f}, {100 * bump.event_fraction:.0f} % of events")
+    if stats.sizes.distribution.height:
+        ax_s.legend(frameon=False, fontsize="small")
+    plot_tail(stats.waiting, ax=ax_t, label="all slips", color="k",
+              xlabel=r"inter-event time  [$\sqrt{m/k_d}$]")
+    if stats.waiting_large.distribution.height:
+        _draw_tail(ax_t, stats.waiting_large, label="large slips", color="tab:blue", fit_color="tab:cyan",
+                   marker="s")
+        ax_t.set_xscale("log")
+        ax_t.set_yscale("log")
+        ax_t.legend(frameon=False, fontsize="small")
+    plot_tail(stats.stress_drops, ax=ax_d, label="positive stress drops",
+              xlabel=r"stress drop $\Delta\sigma$  [$k_d/d$]")
+    ax_d.set_title(f"{stats.stress_drops.n_excluded} non-positive left out", fontsize="small")
+    fig.set_layout_engine("constrained")
+    return fig
 
 
 def fault_figures(ts: pl.DataFrame, slips: pl.DataFrame, out_dir, *,
