@@ -118,13 +118,6 @@ def _cli(*args) -> int:
     return main(list(args))
 
 
-@pytest.fixture
-def tiny_preset(monkeypatch):
-    from granfault.fault import cli as fault_cli
-    monkeypatch.setitem(fault_cli.PRESETS, "tiny", {"params": {k: v for k, v in TINY_FAULT.items() if k != "seed"},
-                                                    "until": 30.0})
-
-
 def test_cli_resume_gives_the_same_tables_as_a_straight_run(tmp_path, tiny_preset):
     straight, split = tmp_path / "straight", tmp_path / "split"
     assert _cli("run", "fault", "--preset", "tiny", "--until", "30", "--out", str(straight), "--quiet") == 0
