@@ -14,7 +14,7 @@ from granfault.fault.gutenberg import (
     size_distribution,
 )
 from granfault.fault.scene import BOTTOM, TOP, Fault, FaultParams, params_from_dict
-from granfault.fault.slips import SlipCriterion, detect_slips, empty_catalogue, slip_criterion
+from granfault.fault.slips import SlipCriterion, detect_slips, empty_catalogue, settled_slips, slip_criterion
 
 __all__ = [
     "BOTTOM",
@@ -31,6 +31,7 @@ __all__ = [
     "gutenberg_richter",
     "large_slip_stats",
     "params_from_dict",
+    "settled_slips",
     "size_distribution",
     "slip_criterion",
 ]

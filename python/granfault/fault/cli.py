@@ -1,27 +1,36 @@
 """``granfault run fault`` and ``granfault resume``: the main job of the package.
 
 A run prepares a fault (or loads it), drives it to ``--until`` with a progress line, checkpoints
-state and time series every ``--checkpoint`` wall seconds, and at the end writes the slip
-catalogue, the Gutenberg–Richter table and the figures. ``granfault resume DIR`` continues from
-the last checkpoint bit for bit as if the run had never stopped.
+state, time series and the slips settled so far every ``--checkpoint`` wall seconds, and at the
+end writes the slip catalogue, the Gutenberg–Richter table and the figures. ``granfault resume
+DIR`` continues from the last checkpoint bit for bit as if the run had never stopped.
+
+Memory does not grow with the run: after each checkpoint the fault keeps only the rows the next
+slip detection needs (:func:`granfault.fault.slips.settled_slips`: the open slip and the quiet
+stretch after the last one); the engine's recorder holds the rows of one checkpoint interval, and
+the figures draw at most :data:`FIGURE_ROWS` rows of the stored series (docs/reliability.md).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
+import polars as pl
+
 from granfault import checks
 from granfault.checks import count_option, float_option
 from granfault.cli import rundir
 from granfault.cli.options import preset, say
 from granfault.errors import InvalidParameterError
+from granfault.fault.slips import SlipCriterion, settled_slips, slip_criterion
 
-__all__ = ["PRESETS", "cmd_resume", "cmd_run_fault", "register_cli"]
+__all__ = ["FIGURE_ROWS", "PRESETS", "cmd_resume", "cmd_run_fault", "register_cli"]
 
 #: Presets: fault parameters and the default end time.
 PRESETS: dict[str, dict[str, Any]] = {
@@ -32,6 +41,10 @@ PRESETS: dict[str, dict[str, Any]] = {
     # the review's fault (W ≈ 10, 10 × 10); large slips recur every ~2000 time units
     "paper": {"params": {"lx": 10.0, "ly": 10.0, "width": 10.0}, "until": 20000.0},
 }
+
+#: Most rows of the time series that a run's figures draw; a longer series is drawn every k-th row
+#: (the smallest k that keeps at most this many: the paper preset, 200 000 rows, is drawn whole).
+FIGURE_ROWS = 200_000
 
 
 def register_cli(sub: argparse._SubParsersAction) -> None:
@@ -124,7 +137,8 @@ def cmd_resume(args: argparse.Namespace) -> int:
         else:
             if "preparation" not in info:
                 raise RunDirectoryError(f"{out / rundir.RUN_JSON} lacks `preparation`; start a new run")
-            cp = rundir.open_checkpoint(out)
+            # only the rows the next slip detection needs come back into memory (all are verified)
+            cp = rundir.open_checkpoint(out, from_row=rundir.RunDir(out).carry_from)
             fault = Fault.restore(cp.state, params, info["preparation"], series=cp.series, threads=args.threads)
             for note in cp.notes:
                 say(args, f"granfault: {note}")
@@ -140,17 +154,29 @@ def cmd_resume(args: argparse.Namespace) -> int:
         return _drive(fault, out, info, args, guard)
 
 
+def _criterion(fault) -> SlipCriterion:
+    """The criterion of a run's catalogue: the defaults of :func:`slip_criterion` at the fault's
+    drive velocity (0.01 d per time unit for an undriven fault)."""
+    return slip_criterion(drive_velocity=fault.params.v_drive if fault.params.v_drive > 0 else 0.01)
+
+
 def _checkpoint(fault, rd: rundir.RunDir, info: dict[str, Any], guard: rundir.SignalGuard) -> None:
-    """Commit the state and the rows recorded since the last checkpoint (one atomic generation),
-    then update run.json; a signal waits until it is done. A write failure (disk full, ...) raises
-    :class:`RunDirectoryError` naming the checkpoint the directory still holds."""
+    """Commit the state, the rows recorded since the last checkpoint and the slips they settle
+    (one atomic generation), then let the fault forget the rows the next slip detection does not
+    need and update run.json; a signal waits until it is done. The fault's series must start at
+    row ``rd.carry_from`` of the run's series (as :func:`_drive` and ``resume`` keep it). A write
+    failure (disk full, ...) raises :class:`RunDirectoryError` naming the checkpoint the
+    directory still holds."""
     from granfault.errors import RunDirectoryError
 
     with guard.critical():
         try:
+            ts = fault.timeseries()
+            settled, cut = settled_slips(ts, _criterion(fault), first_event=rd.events)
             # the series and the state describe the same instant: a resume continues exactly
-            rd.checkpoint(fault._sim.to_bytes(), fault.timeseries(), fault.time, fault.step,
-                          {"time": fault.time, "step": fault.step})
+            rd.checkpoint(fault._sim.to_bytes(), _new_rows(ts, rd), fault.time, fault.step,
+                          {"time": fault.time, "step": fault.step}, slips=settled, carry_from=rd.carry_from + cut)
+            fault.forget_timeseries(cut)
             info["time"], info["step"] = fault.time, fault.step
             rundir.write_json(rd.path / rundir.RUN_JSON, info)
         except OSError as exc:
@@ -160,6 +186,18 @@ def _checkpoint(fault, rd: rundir.RunDir, info: dict[str, Any], guard: rundir.Si
                 + (f"the directory keeps the complete checkpoint at t = {kept:.6g}, "
                    f"`granfault resume {rd.path}` continues from it once the problem is fixed"
                    if kept is not None else "no checkpoint was written")) from None
+
+
+def _new_rows(ts: pl.DataFrame, rd: rundir.RunDir) -> pl.DataFrame:
+    """The rows of the fault's series ``ts`` that ``rd`` does not store yet. ``ts`` starts at row
+    ``rd.carry_from`` of the run's series: its rows up to ``rd.rows`` are stored, the last of them
+    as the last stored part's last row (checked: a series that does not line up would lose or
+    repeat rows)."""
+    stored = rd.rows - rd.carry_from
+    if stored and (ts.height < stored or float(ts["t"][stored - 1]) != rd.parts[-1]["t_last"]):
+        raise RuntimeError(f"the fault's series ({ts.height} rows) does not continue the {rd.rows} rows stored in "
+                           f"{rd.path} from row {rd.carry_from} on")
+    return ts.slice(stored)
 
 
 def _drive(fault, out: Path, info: dict[str, Any], args: argparse.Namespace, guard: rundir.SignalGuard) -> int:
@@ -182,7 +220,7 @@ def _drive(fault, out: Path, info: dict[str, Any], args: argparse.Namespace, gua
                 if time.perf_counter() - last_ck > args.checkpoint:
                     _checkpoint(fault, rd, info, guard)
                     last_ck = time.perf_counter()
-                    n_slips = len(fault.slips())
+                    n_slips = rd.events
                 err = fault.error_indicators()
                 bar.update(fault.time, steps=fault.step - steps0, particles=fault.n_spheres,
                            extra=f"slips {n_slips} | energy residual {err.energy_residual_relative:.1e} | "
@@ -207,39 +245,53 @@ def _drive(fault, out: Path, info: dict[str, Any], args: argparse.Namespace, gua
     wall = time.perf_counter() - wall0
     _checkpoint(fault, rd, info, guard)
     info["status"] = "done"
-    figures = _finish(fault, out, info, figures=True)
+    slips, figures = _finish(fault, out, info, figures=True)
     info["wall_seconds_last_leg"] = wall
     info["error_indicators"] = asdict(fault.error_indicators())
     rundir.write_json(out / rundir.RUN_JSON, info)
-    slips = fault.slips()
     n_large = int((slips["kind"] == "large").sum()) if len(slips) else 0
     bar.close(f"granfault: t = {fault.time:.1f} in {wall:.1f} s; {len(slips)} slips ({n_large} large); "
               f"tables and {len(figures)} figures in {out}")
     return 0
 
 
-def _finish(fault, out: Path, info: dict[str, Any], *, figures: bool) -> list[Path]:
+def _finish(fault, out: Path, info: dict[str, Any], *, figures: bool) -> tuple[pl.DataFrame, list[Path]]:
     """Slip catalogue, Gutenberg–Richter table (and the figures if ``figures``) of a finished or
-    stopped run. The tables' metadata say ``partial: True`` (with the run's ``status``) unless
-    the run reached its end time."""
+    stopped run, after its last checkpoint; returns the catalogue and the figures written. The
+    catalogue is the stored settled slips followed by those of the rows the fault still holds
+    (the last one open if the run ended inside it). The tables' metadata say ``partial: True``
+    (with the run's ``status``) unless the run reached its end time."""
     from granfault.errors import RunDirectoryError
     from granfault.fault.gutenberg import gutenberg_richter
     from granfault.fault.plots import fault_figures
-    from granfault.fault.slips import slip_criterion
     from granfault.tables import write_parquet
 
-    ts = fault.timeseries()
-    slips = fault.slips()
+    rd = rundir.RunDir(out)
+    crit = _criterion(fault)
+    unsettled, _ = settled_slips(fault.timeseries(), crit, first_event=rd.events, final=True)
+    slips = pl.concat([rundir.read_slips(out), unsettled])
     meta = {**fault.metadata(), "status": info["status"], "partial": info["status"] != "done",
             "until": info["until"]}
-    crit = slip_criterion(drive_velocity=fault.params.v_drive if fault.params.v_drive > 0 else 0.01).as_dict()
     try:
-        write_parquet(slips, out / "slips.parquet", kind="slips", metadata={**meta, "criterion": crit})
+        write_parquet(slips, out / "slips.parquet", kind="slips", metadata={**meta, "criterion": crit.as_dict()})
         gr = gutenberg_richter(slips)
         write_parquet(gr.distribution, out / "gutenberg.parquet", kind="gutenberg_richter",
                       metadata={**meta, "summary": gr.table().to_dicts()})
-        return fault_figures(ts, slips, out / "figures") if figures else []
+        return slips, fault_figures(_figure_series(rd), slips, out / "figures") if figures else []
     except OSError as exc:
         raise RunDirectoryError(f"cannot write the tables of {out}: {exc.strerror or exc}; the checkpoint at "
                                 f"t = {fault.time:.6g} is complete, `granfault resume {out}` writes them again") \
             from None
+
+
+def _figure_series(rd: rundir.RunDir) -> pl.DataFrame:
+    """What the figures draw of the stored series (``t``, ``plate_x``, ``friction``), read part
+    by part: every k-th row, k the smallest that keeps at most :data:`FIGURE_ROWS` rows."""
+    columns = ["t", "plate_x", "friction"]
+    k = max(1, math.ceil(rd.rows / FIGURE_ROWS))
+    frames, first = [], 0
+    for part in rd.parts:
+        df = pl.read_parquet(rd.path / part["file"], columns=columns)
+        frames.append(df.gather_every(k, offset=-first % k))
+        first += df.height
+    return pl.concat(frames) if frames else pl.DataFrame(schema=dict.fromkeys(columns, pl.Float64))

@@ -379,13 +379,22 @@ class Fault(Scene):
             self._series.append(self._raw_to_frame({k: raw[k].to_numpy() for k in raw.columns}))
 
     def timeseries(self) -> pl.DataFrame:
-        """The recorded time series (schema: see :data:`TIMESERIES_COLUMNS`)."""
+        """The recorded time series (schema: see :data:`TIMESERIES_COLUMNS`), from its start or
+        from the first row :meth:`forget_timeseries` kept."""
         self._drain()
         if not self._series:
             return self._raw_to_frame({k: np.empty(0) for k in self._recorded_names()})
         df = pl.concat(self._series)
         self._series = [df]
         return df
+
+    def forget_timeseries(self, rows: int) -> None:
+        """Drop the first ``rows`` rows of :meth:`timeseries` (an integer >= 0): a long run that
+        stores its series as it goes (``granfault run fault``) keeps in memory only the rows it
+        still needs, not the whole run. :meth:`slips` then sees only the rows kept."""
+        rows = checks.integer("rows", rows, ge=0)
+        if rows:
+            self._series = [self.timeseries().slice(rows)]
 
     def _recorded_names(self) -> list[str]:
         return ["time"] + [q for g in self.params.record for q in RECORD_GROUPS[g]]
@@ -470,7 +479,8 @@ class Fault(Scene):
                 series: pl.DataFrame | None = None, threads: int = 1) -> Fault:
         """A fault from saved state bytes and its parameters (what ``granfault resume`` uses).
 
-        ``series`` is the time series recorded before the save; recording continues after it.
+        ``series`` is the time series recorded before the save that the fault holds (``granfault
+        resume``: the rows from the slip detection's restart row on); recording continues after it.
         """
         obj = cls._from_engine_bytes(data, threads)
         obj.params = params

@@ -43,6 +43,18 @@ Schema of the catalogue (one row per slip, in time order)
 k_d/d; positive when the slip released stress), ``peak_velocity`` (max ``plate_vx``, d per time
 unit), ``friction_before``, ``friction_after`` (sigma/P at ``t_start`` and ``t_end``), all
 Float64; ``kind`` String (``"large"``/``"micro"``); ``complete`` Boolean.
+
+A catalogue built part by part (long runs)
+------------------------------------------
+:func:`settled_slips` catalogues a series that arrives in parts (``granfault run fault`` at each
+checkpoint) with :func:`detect_slips` itself: it returns the slips no later sample can change and
+the row from which the series must be kept (the carry-over: the open slip, and the quiet stretch
+within which a later slip could still merge with the last one). Detection restarts only at a
+quiet sample at least ``merge_gap`` after the sample that closed the last slip, where nothing
+before it can grow into or merge with anything after it, so the parts' slips, concatenated, are
+exactly ``detect_slips`` of the whole series, wherever the parts begin and end. The carry-over
+is as long as the open slip plus ``merge_gap`` (a stick phase whose noise keeps reaching ``v_on``
+within ``merge_gap`` is one open slip to the detector, and is carried over whole).
 """
 
 from __future__ import annotations
@@ -53,6 +65,7 @@ from typing import Any
 import numpy as np
 import polars as pl
 
+from granfault import checks
 from granfault.errors import InvalidParameterError
 from granfault.tables import require_columns
 
@@ -65,6 +78,7 @@ __all__ = [
     "SlipCriterion",
     "detect_slips",
     "empty_catalogue",
+    "settled_slips",
     "slip_criterion",
 ]
 
@@ -171,14 +185,20 @@ def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
 
 
+def _slip_runs(vx: np.ndarray, crit: SlipCriterion) -> tuple[np.ndarray, np.ndarray]:
+    """First and last index of every run of ``vx > v_off`` that reaches ``v_on`` (the slips
+    before merging)."""
+    first, last = _runs(vx > crit.v_off)
+    n_on = np.concatenate(([0], np.cumsum(vx > crit.v_on)))  # n_on[i] = count in vx[:i]
+    keep = n_on[last + 1] > n_on[first]
+    return first[keep], last[keep]
+
+
 def _slip_brackets(vx: np.ndarray, t: np.ndarray, crit: SlipCriterion
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Bracketing sample indices (start, end) and completeness of every slip, merged."""
     n = len(vx)
-    first, last = _runs(vx > crit.v_off)
-    n_on = np.concatenate(([0], np.cumsum(vx > crit.v_on)))  # n_on[i] = count in vx[:i]
-    keep = n_on[last + 1] > n_on[first]
-    first, last = first[keep], last[keep]
+    first, last = _slip_runs(vx, crit)
     starts = np.maximum(first - 1, 0)
     ends = np.minimum(last + 1, n - 1)
     complete = (first > 0) & (last < n - 1)
@@ -262,3 +282,60 @@ def detect_slips(ts: pl.DataFrame, *, drive_velocity: float = DEFAULT_DRIVE_VELO
     cat = cat.filter((pl.col("duration") >= crit.min_duration)
                      & (pl.col("size") >= crit.min_size))
     return cat.with_columns(pl.int_range(pl.len(), dtype=pl.Int64).alias("event"))
+
+
+def _restart_row(t: np.ndarray, vx: np.ndarray, crit: SlipCriterion) -> int:
+    """The last row from which detection can start afresh: quiet (``vx <= v_off``, so no run
+    crosses it) and at least ``merge_gap`` after the quiet sample that closed the last slip run
+    before it (so no slip before it can merge with one after it); 0 if no row qualifies. Runs
+    that ended without reaching ``v_on`` never become slips and do not hold detection back."""
+    n = len(vx)
+    _, last = _slip_runs(vx, crit)
+    ends = last[last + 1 < n] + 1
+    closes = np.full(n, -1)
+    closes[ends] = ends
+    closed = np.maximum.accumulate(closes)  # the row that closed the last slip run up to row i, or -1
+    ok = (vx <= crit.v_off) & ((closed < 0) | (t - t[np.maximum(closed, 0)] >= crit.merge_gap))
+    rows = np.flatnonzero(ok)
+    return int(rows[-1]) if len(rows) else 0
+
+
+def settled_slips(ts: pl.DataFrame, criterion: SlipCriterion | None = None, *, first_event: int = 0,
+                  final: bool = False) -> tuple[pl.DataFrame, int]:
+    """The slips of a series no later sample can change, for a catalogue built part by part.
+
+    Parameters
+    ----------
+    ts : polars.DataFrame
+        The series so far: the start of the record, or the rows from the ``cut`` of the previous
+        call on (the carry-over) followed by the rows recorded since; columns as in
+        :func:`detect_slips`.
+    criterion : SlipCriterion, optional
+        From :func:`slip_criterion`; default ``slip_criterion()`` (the defaults of
+        :func:`detect_slips`).
+    first_event : int, default 0
+        Number of the first slip returned: the count of slips the previous calls returned.
+    final : bool, default False
+        The record ends with ``ts`` (the run ended or stopped): every slip of ``ts`` is
+        returned, an open last one with ``complete`` False, and ``cut = ts.height``.
+
+    Returns ``(slips, cut)``: the slips of ``detect_slips(ts, **criterion.as_dict())`` that start
+    before row ``cut``, with ``event`` numbered from ``first_event``, and ``cut``, the row of
+    ``ts`` the next call's series must start at (``ts[cut:]`` + the new rows). Over successive
+    calls (the last one ``final``) the slips concatenate to ``detect_slips`` of the whole series,
+    wherever it was split (see the module docstring). Raises as :func:`detect_slips`.
+
+    Example: a series whose plate is still moving at its last sample returns no slip for that
+    motion and a ``cut`` before it; called again with ``ts[cut:]`` and the samples that follow,
+    it returns the slip once, whole.
+    """
+    checks.integer("first_event", first_event, ge=0)
+    crit = slip_criterion() if criterion is None else criterion
+    cat = detect_slips(ts, **crit.as_dict())
+    if final:
+        cut = ts.height
+    else:
+        cols = ts.select("t", "plate_vx").cast(pl.Float64)
+        cut = _restart_row(cols["t"].to_numpy(), cols["plate_vx"].to_numpy(), crit)
+        cat = cat.filter(pl.col("t_start") < cols["t"][cut]) if ts.height else cat
+    return cat.with_columns(pl.col("event") + first_event), cut
