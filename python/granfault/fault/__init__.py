@@ -15,7 +15,14 @@ from granfault.fault.gutenberg import (
     size_distribution,
 )
 from granfault.fault.scene import BOTTOM, TOP, Fault, FaultParams, params_from_dict
-from granfault.fault.slips import SlipCriterion, detect_slips, empty_catalogue, inter_event_times, slip_criterion
+from granfault.fault.slips import (
+    SlipCriterion,
+    detect_slips,
+    empty_catalogue,
+    inter_event_times,
+    settled_slips,
+    slip_criterion,
+)
 from granfault.fault.statistics import (
     Bump,
     SlipStatistics,
@@ -54,6 +61,7 @@ __all__ = [
     "likelihood_ratio",
     "params_from_dict",
     "power_law_p_value",
+    "settled_slips",
     "size_distribution",
     "slip_criterion",
     "slip_statistics",
