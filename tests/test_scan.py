@@ -218,8 +218,9 @@ def test_cli_multi_slip_scan_writes_the_analysis_tables(run_dir, tmp_path):
     for suffix in ("linearity", "alpha_linear", "advance", "advance_stats", "selectivity"):
         assert (tmp_path / f"multi_{suffix}.csv").is_file()
     assert main(["figure", "response", str(out), "--out", str(tmp_path / "fig")]) == 0
-    assert sorted(p.name for p in (tmp_path / "fig").glob("*.png")) == ["multi_pi.png", "multi_selectivity.png",
-                                                                       "multi_time_advance.png"]
+    taus = sorted(df["tau"].unique().to_list())
+    assert sorted(p.name for p in (tmp_path / "fig").glob("*.png")) == sorted(
+        ["multi_time_advance.png"] + [f"multi_{what}_tau{t:.3g}.png" for t in taus for what in ("pi", "selectivity")])
     st = pl.read_csv(tmp_path / "multi_advance_stats.csv")
     assert {"mean", "sem", "n", "is_peak", "margin"} <= set(st.columns)
 
@@ -292,3 +293,28 @@ def test_combine_pools_scans_of_several_seeds_and_refuses_a_scan_twice(points, t
     assert (tmp_path / "both_selectivity.png").is_file()
     assert main(["figure", "response", str(a), str(a), "--combine", "twice"]) != 0
     assert "the same (seed, slip, replica)" in capsys.readouterr().err
+
+
+def test_free_mass_response_of_the_pulse_shape():
+    from granfault.replicas.response import free_mass_response
+
+    tau = 2.0
+    # ωτ = 2π: the cosine integrates out, x = τ²/4; ωτ ≫ 1 tends to the same; ωτ ≪ 1 gives ω²τ⁴/48
+    assert free_mass_response(math.pi, tau) == pytest.approx(tau**2 / 4)
+    assert free_mass_response(1e4, tau) == pytest.approx(tau**2 / 4, rel=1e-6)
+    assert free_mass_response(1e-3, tau) == pytest.approx(1e-6 * tau**4 / 48, rel=1e-4)
+    # against direct quadrature of ∫₀^τ (τ − s)(1 − cos ωs)/2 ds
+    s = np.linspace(0.0, tau, 200001)
+    for w in (0.7, 3.0, 11.0):
+        y = (tau - s) * (1 - np.cos(w * s)) / 2
+        assert free_mass_response(w, tau) == pytest.approx(float(np.sum((y[1:] + y[:-1]) / 2) * (s[1] - s[0])),
+                                                           rel=1e-8)
+
+
+def test_selectivity_of_a_pure_kinematic_response_is_its_free_mass_profile():
+    from granfault.replicas.response import free_mass_response, pi_selectivity
+
+    df = _synthetic_response(None)
+    df = df.with_columns(pl.Series("response", free_mass_response(df["omega"].to_numpy(), 0.7)), pl.lit(0.7).alias("tau"))
+    sel = pi_selectivity(df)
+    assert np.allclose(sel["mean"], sel["q_free_mass"]) and sel["q_free_mass"].n_unique() > 1

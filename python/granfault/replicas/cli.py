@@ -446,11 +446,16 @@ def cmd_figure_response(args: argparse.Namespace) -> int:
         loaded = [(target, df, meta)]
     for t, df, meta in loaded:
         out = Path(args.out) if args.out else t.parent
-        a = save_figure(figure_pi(df, meta=meta), out / f"{t.stem}_pi.png", bbox_inches="tight")
-        b = save_figure(figure_time_advance(df, meta=meta, fraction=args.fraction), out / f"{t.stem}_time_advance.png",
-                        bbox_inches="tight")
-        c = save_figure(figure_selectivity(df, meta=meta), out / f"{t.stem}_selectivity.png", bbox_inches="tight")
-        print(f"granfault: wrote {a}, {b} and {c}")
+        written = [save_figure(figure_time_advance(df, meta=meta, fraction=args.fraction),
+                               out / f"{t.stem}_time_advance.png", bbox_inches="tight")]
+        taus = sorted(df["tau"].unique().to_list())
+        for tau in taus:  # Π(t) and the selectivity per τ: their ω-dependence changes with τ
+            tag = "" if len(taus) == 1 else f"_tau{tau:.3g}"
+            written.append(save_figure(figure_pi(df, meta=meta, tau=tau), out / f"{t.stem}_pi{tag}.png",
+                                       bbox_inches="tight"))
+            written.append(save_figure(figure_selectivity(df, meta=meta, tau=tau),
+                                       out / f"{t.stem}_selectivity{tag}.png", bbox_inches="tight"))
+        print("granfault: wrote " + ", ".join(map(str, written)))
     return 0
 
 

@@ -102,7 +102,8 @@ def figure_pi(table: pl.DataFrame, *, meta: dict[str, Any] | None = None, alpha:
             ax.plot(g["lead"], g["response"], "o-", ms=3, lw=1, color=cmap(i / max(1, len(omegas) - 1)),
                     label=f"{w / math.pi:.2g}π")
         name = "Sigma" if kind.startswith("sigma") else "Pi"
-        _plain_log_x(ax, [round(v, 2) for v in df["lead"].unique().to_list()])
+        leads = sorted(df["lead"].unique().to_list())
+        _plain_log_x(ax, [round(v, 2) for v in leads] if len(leads) <= 6 else None)
         ax.set_xlabel(r"$t_s - t$")
         ax.set_ylabel((r"$\Sigma$" if name == "Sigma" else r"$\Pi$") + f" ({LABELS[kind]})")
         a_k = df.filter(pl.col("kind") == kind)["alpha"][0]
@@ -196,6 +197,9 @@ def figure_selectivity(table: pl.DataFrame, *, meta: dict[str, Any] | None = Non
     meta = meta or {}
     for ax, band in zip(axes, bands):
         g_band = sel.filter(pl.col("band") == band)
+        kin = g_band.group_by("omega").agg(pl.col("q_free_mass").first()).sort("omega")
+        ax.plot(kin["omega"] / math.pi, kin["q_free_mass"], color="0.4", ls="--", lw=1.2,
+                label="pulse kinematics (free mass)")
         for kind in [k for k in LABELS if k in g_band["kind"].unique().to_list()]:
             g = g_band.filter(pl.col("kind") == kind).sort("omega")
             line = ax.errorbar(g["omega"] / math.pi, g["mean"], yerr=g["sem"], marker=markers[kind], ms=4, lw=1,

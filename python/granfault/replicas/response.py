@@ -49,6 +49,7 @@ __all__ = [
     "advance_stats",
     "chi_alpha_slope",
     "chi_table",
+    "free_mass_response",
     "linear_alphas",
     "linearity_table",
     "omega_af_eq41",
@@ -352,6 +353,16 @@ def peaks(stats: pl.DataFrame, *, k: float = PEAK_SIGMAS) -> pl.DataFrame:
 LEAD_BANDS = ((0.0, 2.0, "near"), (2.0, 10.0, "mid"), (10.0, math.inf, "far"))
 
 
+def free_mass_response(omega: np.ndarray | float, tau: np.ndarray | float) -> np.ndarray:
+    """Displacement at t + τ of a free unit mass at rest pushed by the review's pulse shape
+    f(s) = [1 − cos ωs]/2 for 0 ≤ s ≤ τ (P± and σ± all have it): ∫₀^τ (τ − s) f(s) ds =
+    τ²/4 − (1 − cos ωτ)/(2ω²). It depends on ω only through the pulse's kinematics: largest
+    when ωτ is a multiple of 2π, ∝ ω² for ωτ ≪ 1, → τ²/4 for ωτ ≫ 1. Its ω-profile is what
+    the response of a fault with no frequency of its own would show."""
+    w = np.asarray(omega, dtype=float)
+    return tau**2 / 4 - (1 - np.cos(w * tau)) / (2 * w**2)
+
+
 def pi_selectivity(table: pl.DataFrame, *, bands: Sequence[tuple[float, float, str]] = LEAD_BANDS) -> pl.DataFrame:
     """How strongly Π(ω) (or Σ(ω)) depends on ω: the review's item (b), Π(t, ω) ≃ 0 away from ω_AF.
 
@@ -361,8 +372,10 @@ def pi_selectivity(table: pl.DataFrame, *, bands: Sequence[tuple[float, float, s
     are pooled per lead band (``bands``: (lo, hi, name), lo ≤ lead < hi) and the mean and
     standard error of q over the curves are returned per (band, kind, α, ω, τ, t_obs), with the
     columns ``mean`` and ``sem`` that :func:`peaks` reads, plus ``argmax_share``: the fraction of
-    the curves whose largest |Π| falls at this ω. Curves with |Π| = 0 at every ω (α = 0) are
-    left out.
+    the curves whose largest |Π| falls at this ω, and ``q_free_mass``: the same normalisation of
+    :func:`free_mass_response` over the group's ω grid, the ω-profile that the pulse shape alone
+    gives (a peak of ``mean`` that ``q_free_mass`` also has is kinematics, not a resonance).
+    Curves with |Π| = 0 at every ω (α = 0) are left out.
     """
     pert = table.filter(pl.col("alpha") > 0)
     curve = ["seed", "slip", "lead", "kind", "alpha", "tau", "t_obs"]
@@ -384,6 +397,10 @@ def pi_selectivity(table: pl.DataFrame, *, bands: Sequence[tuple[float, float, s
     if not parts:
         raise InvalidParameterError("invalid parameter `table`: no perturbed replica in any lead band")
     out = pl.concat([peaks(p) for p in parts])
+    kin = free_mass_response(out["omega"].to_numpy(), out["tau"].to_numpy())
+    out = out.with_columns(pl.Series("kin", kin)).with_columns(
+        (pl.col("kin") / pl.col("kin").mean().over(["band", "kind", "alpha", "tau", "t_obs"])).alias("q_free_mass")
+    ).drop("kin")
     return out.select(["band", "lead_lo", "lead_hi"] + [c for c in out.columns
                                                         if c not in ("band", "lead_lo", "lead_hi")]
                       ).sort(["lead_lo"] + GROUP)
