@@ -315,6 +315,7 @@ def test_selectivity_of_a_pure_kinematic_response_is_its_free_mass_profile():
     from granfault.replicas.response import free_mass_response, pi_selectivity
 
     df = _synthetic_response(None)
-    df = df.with_columns(pl.Series("response", free_mass_response(df["omega"].to_numpy(), 0.7)), pl.lit(0.7).alias("tau"))
+    kin = free_mass_response(df["omega"].to_numpy(), 0.7)
+    df = df.with_columns(pl.Series("response", kin), pl.lit(0.7).alias("tau"))
     sel = pi_selectivity(df)
     assert np.allclose(sel["mean"], sel["q_free_mass"]) and sel["q_free_mass"].n_unique() > 1
