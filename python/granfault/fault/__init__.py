@@ -2,7 +2,8 @@
 its slip catalogue (:mod:`~granfault.fault.slips`), Gutenberg–Richter statistics
 (:mod:`~granfault.fault.gutenberg`), goodness of fit, rival laws, the large-slip bump, inter-event
 times and stress drops (:mod:`~granfault.fault.statistics`), figures (:mod:`~granfault.fault.plots`) and the
-``granfault run fault`` / ``resume`` commands (:mod:`~granfault.fault.cli`).
+``granfault run fault`` / ``resume`` commands (:mod:`~granfault.fault.cli`) and ``granfault figure
+statistics`` (:mod:`~granfault.fault.stats_cli`).
 """
 
 from granfault.fault.gutenberg import (

@@ -11,6 +11,9 @@ Examples::
     granfault figure susceptibility runs/q1/scans/susceptibility_slip1.parquet
     granfault figure omega-max a.parquet b.parquet ... --out omega_max.png
 
+(``granfault figure statistics DIR ...``, the slip statistics of run directories, lives in
+:mod:`granfault.fault.stats_cli` and is registered here.)
+
 Frequencies accept a ``pi`` suffix (``1.4pi``) and ``LO:HI:N`` for N geometric values; the
 default ``--omegas auto`` is :func:`~granfault.replicas.scan.omega_grid` around the measured
 ω_AF (15 values from 0.2π to 20π, 7 of them in [0.5, 2] ω_AF). ``--taus`` accepts the review's
@@ -138,7 +141,8 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
 
     register_series(kinds)
 
-    fig = sub.add_parser("figure", help="figures from response and susceptibility tables")
+    fig = sub.add_parser("figure", help="figures from scan tables (response, susceptibility, ω_max) and from run "
+                                        "directories (slip statistics)")
     figs = fig.add_subparsers(dest="figure", required=True, metavar="FIGURE")
     fr = figs.add_parser("response", help="Π(t) for several ω (Fig. 8) and Δt_a(ω) (Fig. 9 top)")
     fr.add_argument("tables", nargs="+")
@@ -158,6 +162,10 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
     fo.add_argument("--out", required=True, help="output PNG")
     fo.add_argument("--rho", type=float, default=None, help="density ρ in Eq. 4.1 (default 6/π, the grains')")
     fo.set_defaults(func=cmd_figure_omega_max)
+
+    from granfault.fault.stats_cli import register as register_statistics
+
+    register_statistics(figs)
 
 
 
