@@ -3,7 +3,7 @@
 
 Usage::
 
-    python scripts/detector_sensitivity.py DIR [DIR ...] --out OUTDIR
+    python benches/detector_sensitivity.py DIR [DIR ...] --out OUTDIR
 
 Reads each run directory (format 1 or 2, read-only: nothing is written into it) and writes to
 OUTDIR:
