@@ -260,7 +260,7 @@ def _synthetic_response(resonant: float | None) -> pl.DataFrame:
             for w in omegas:
                 r = (10.0 if resonant is not None and w == resonant else 1.0) * (1 + 0.01 * slip)
                 rows.append({"seed": 1, "slip": slip, "lead": lead, "kind": "P-", "alpha": 0.01, "omega": w,
-                             "tau": 10.0, "t_obs": 0.0, "response": r})
+                             "tau": 10.0, "t_obs": 0.0, "response": r, "dx": 0.01 * r})
     return pl.DataFrame(rows)
 
 
@@ -274,6 +274,8 @@ def test_pi_selectivity_finds_a_resonance_and_only_one():
     at = res.filter(pl.col("omega") == 2.0)
     assert at["is_peak"].all() and np.allclose(at["argmax_share"], 1.0)
     assert np.allclose(at["mean"], 10.0 / (14.0 / 5.0))  # q = |Π| / mean over the 5 ω
+    # the signed excess over the ω-median: 0.01 × (10 − 1) × (1 + 0.01 slip), averaged over the 3 slips
+    assert np.allclose(at["excess"], 0.09 * 1.01) and np.allclose(res.filter(pl.col("omega") != 2.0)["excess"], 0)
     assert not res.filter(pl.col("omega") != 2.0)["is_peak"].any()
 
 
@@ -316,6 +318,6 @@ def test_selectivity_of_a_pure_kinematic_response_is_its_free_mass_profile():
 
     df = _synthetic_response(None)
     kin = free_mass_response(df["omega"].to_numpy(), 0.7)
-    df = df.with_columns(pl.Series("response", kin), pl.lit(0.7).alias("tau"))
+    df = df.with_columns(pl.Series("response", kin), pl.Series("dx", 0.01 * kin), pl.lit(0.7).alias("tau"))
     sel = pi_selectivity(df)
     assert np.allclose(sel["mean"], sel["q_free_mass"]) and sel["q_free_mass"].n_unique() > 1

@@ -181,8 +181,9 @@ def figure_time_advance(table: pl.DataFrame, *, meta: dict[str, Any] | None = No
 def figure_selectivity(table: pl.DataFrame, *, meta: dict[str, Any] | None = None, alpha: float | None = None,
                        tau: float | None = None, fig: Figure | None = None) -> Figure:
     """Frequency selectivity of the response, q(ω) = |Π(ω)| / mean_ω |Π| per curve, mean ± s.e.
-    over slips and leads (:func:`~granfault.replicas.response.pi_selectivity`), one panel per
-    lead band: a flat q ≈ 1 is no selectivity, the review's item (b) is q(ω_AF) ≫ 1.
+    over slips and leads (:func:`~granfault.replicas.response.pi_selectivity`), one column per
+    lead band: a flat q ≈ 1 is no selectivity, the review's item (b) is q(ω_AF) ≫ 1. The lower
+    row is the signed excess Δx(ω) − median_ω Δx (10⁻³ d) of the same curves.
 
     ``alpha``/``tau`` select one amplitude/duration (default: the smallest of each).
     """
@@ -191,8 +192,9 @@ def figure_selectivity(table: pl.DataFrame, *, meta: dict[str, Any] | None = Non
     tau = float(np.min(sel["tau"].to_numpy())) if tau is None else tau
     sel = sel.filter((pl.col("alpha") == alpha) & (pl.col("tau") == tau))
     bands = sel.select(["lead_lo", "band"]).unique().sort("lead_lo")["band"].to_list()
-    fig = figure_or_new(fig, size=(4.2 * len(bands), 3.6))
-    axes = fig.subplots(1, len(bands), squeeze=False)[0]
+    fig = figure_or_new(fig, size=(4.2 * len(bands), 6.6))
+    grid = fig.subplots(2, len(bands), squeeze=False)
+    axes, lower = grid[0], grid[1]
     markers = {"P+": "o", "P-": "s", "sigma+": "^", "sigma-": "v"}
     meta = meta or {}
     for ax, band in zip(axes, bands):
@@ -219,6 +221,18 @@ def figure_selectivity(table: pl.DataFrame, *, meta: dict[str, Any] | None = Non
         ax.set_xlabel(r"$\omega/\pi$")
         ax.set_ylabel(r"$|\Pi(\omega)|\,/\,\langle|\Pi|\rangle_\omega$")
         ax.legend(fontsize=6)
+        low = lower[bands.index(band)]
+        for kind in [k for k in LABELS if k in g_band["kind"].unique().to_list()]:
+            g = g_band.filter(pl.col("kind") == kind).sort("omega")
+            low.errorbar(g["omega"] / math.pi, g["excess"] * 1e3, yerr=g["excess_sem"] * 1e3, marker=markers[kind],
+                         ms=4, lw=1, capsize=2, label=LABELS[kind])
+        low.axhline(0.0, color="0.6", lw=0.8)
+        if math.isfinite(meta.get("omega_af_used", math.nan)):
+            low.axvline(meta["omega_af_used"] / math.pi, color="k", ls="--", lw=1)
+        _plain_log_x(low)
+        low.set_xlabel(r"$\omega/\pi$")
+        low.set_ylabel(r"$\Delta x(\omega) - \mathrm{median}_\omega\,\Delta x$ ($10^{-3}$ d)")
+        low.legend(fontsize=6)
     _departure_title(fig, table.filter((pl.col("alpha") == alpha) & (pl.col("tau") == tau)), meta,
                      f"frequency selectivity, α = {alpha:g}, τ = {tau:.3g}; mean ± s.e. over curves, "
                      "★ > 2 combined errors above both neighbours")

@@ -375,13 +375,17 @@ def pi_selectivity(table: pl.DataFrame, *, bands: Sequence[tuple[float, float, s
     the curves whose largest |Π| falls at this ω, and ``q_free_mass``: the same normalisation of
     :func:`free_mass_response` over the group's ω grid, the ω-profile that the pulse shape alone
     gives (a peak of ``mean`` that ``q_free_mass`` also has is kinematics, not a resonance).
-    Curves with |Π| = 0 at every ω (α = 0) are left out.
+    ``excess`` ± ``excess_sem`` is the signed displacement Δx(ω) − median_ω Δx of the curve (d),
+    averaged the same way: a forward (> 0) excess at one ω under both signs of a perturbation
+    (P+ and P−) is a weakening that does not follow the sign of the load, which a linear
+    response cannot give. Curves with |Π| = 0 at every ω (α = 0) are left out.
     """
     pert = table.filter(pl.col("alpha") > 0)
     curve = ["seed", "slip", "lead", "kind", "alpha", "tau", "t_obs"]
     q = (pert.with_columns(pl.col("response").abs().alias("abs_r"))
          .with_columns((pl.col("abs_r") / pl.col("abs_r").mean().over(curve)).alias("q"),
-                       (pl.col("abs_r") == pl.col("abs_r").max().over(curve)).alias("is_max"))
+                       (pl.col("abs_r") == pl.col("abs_r").max().over(curve)).alias("is_max"),
+                       (pl.col("dx") - pl.col("dx").median().over(curve)).alias("ex"))
          .filter(pl.col("q").is_finite()))
     parts = []
     for lo, hi, name in bands:
@@ -391,7 +395,9 @@ def pi_selectivity(table: pl.DataFrame, *, bands: Sequence[tuple[float, float, s
         parts.append(g.group_by(GROUP)
                      .agg(pl.len().alias("n"), pl.col("q").mean().alias("mean"),
                           (pl.col("q").std(ddof=1) / pl.len().sqrt()).alias("sem"),
-                          pl.col("is_max").mean().alias("argmax_share"))
+                          pl.col("is_max").mean().alias("argmax_share"),
+                          pl.col("ex").mean().alias("excess"),
+                          (pl.col("ex").std(ddof=1) / pl.len().sqrt()).alias("excess_sem"))
                      .with_columns(pl.col("sem").fill_null(math.nan), pl.lit(name).alias("band"),
                                    pl.lit(lo).alias("lead_lo"), pl.lit(hi).alias("lead_hi")))
     if not parts:
