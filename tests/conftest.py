@@ -1,6 +1,7 @@
 """Shared fixtures: small systems that run in well under a second, and the helpers of the
 run-directory tests (the ``tiny`` preset, a `granfault` child process to kill)."""
 
+import contextlib
 import json
 import os
 import subprocess
@@ -48,6 +49,21 @@ def tiny_preset(monkeypatch):
     """``granfault run fault --preset tiny``: the tiny fault, until 30 by default."""
     from granfault.fault import cli as fault_cli
     monkeypatch.setitem(fault_cli.PRESETS, "tiny", {"params": TINY, "until": 30.0})
+
+
+@contextlib.contextmanager
+def preset_as(name: str, params: dict, until: float = 30.0):
+    """``granfault run fault --preset NAME`` runs ``params`` inside the block (for module-scope
+    fixtures, where ``monkeypatch`` is not available); the presets are restored after it."""
+    from granfault.fault import cli as fault_cli
+
+    saved = dict(fault_cli.PRESETS)
+    fault_cli.PRESETS[name] = {"params": params, "until": until}
+    try:
+        yield
+    finally:
+        fault_cli.PRESETS.clear()
+        fault_cli.PRESETS.update(saved)
 
 
 def cli(*args) -> int:

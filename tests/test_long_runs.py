@@ -11,7 +11,7 @@ from itertools import pairwise
 import numpy as np
 import polars as pl
 import pytest
-from conftest import checkpoint_time, cli, spawn, wait_for
+from conftest import checkpoint_time, cli, preset_as, spawn, wait_for
 from test_replicas import SLIPPY
 from test_slips import DT, EVENTS, staircase
 
@@ -47,13 +47,8 @@ def _catalogue(out) -> pl.DataFrame:
 def straight(tmp_path_factory):
     """The slippy fault run straight to t = 180 (three large slips, the last open at the end)."""
     out = tmp_path_factory.mktemp("straight") / "run"
-    saved = dict(fault_cli.PRESETS)
-    fault_cli.PRESETS["tiny"] = {"params": SLIPPY_PRESET, "until": 30.0}
-    try:
+    with preset_as("tiny", SLIPPY_PRESET):
         _run(out, 180)
-    finally:
-        fault_cli.PRESETS.clear()
-        fault_cli.PRESETS.update(saved)
     return out
 
 

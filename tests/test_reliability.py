@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import TINY, checkpoint_time, cli, spawn, wait_for
+from conftest import TINY, checkpoint_time, cli, preset_as, spawn, wait_for
 
 import granfault as gf
 from granfault.cli import rundir
@@ -228,16 +228,9 @@ def test_kick_interval_below_a_step_is_refused_not_a_hang():
 
 @pytest.fixture(scope="module")
 def done_run(tmp_path_factory):
-    from granfault.fault import cli as fault_cli
-
     out = tmp_path_factory.mktemp("done") / "run"
-    saved = dict(fault_cli.PRESETS)
-    fault_cli.PRESETS["tiny"] = {"params": TINY, "until": 30.0}
-    try:
+    with preset_as("tiny", TINY):
         assert cli("run", "fault", "--preset", "tiny", "--until", 12, "--out", out, "--quiet", "--threads", 1) == 0
-    finally:
-        fault_cli.PRESETS.clear()
-        fault_cli.PRESETS.update(saved)
     return out
 
 

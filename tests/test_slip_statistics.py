@@ -7,6 +7,7 @@ from dataclasses import replace
 import numpy as np
 import polars as pl
 import pytest
+from test_gutenberg import power_law
 
 from granfault.errors import InvalidParameterError, InvalidTypeError
 from granfault.fault import (
@@ -25,15 +26,6 @@ from granfault.fault import (
 from granfault.fault.slips import SLIP_SCHEMA
 from granfault.fault.statistics import _log_norm_gauss
 from granfault.tables import to_markdown
-
-
-def power_law(rng, tau, n, s_min=1.0, s_max=np.inf):
-    """n values from P(s) ∝ s^-tau on [s_min, s_max] by inverting the CDF."""
-    u = rng.random(n)
-    if np.isinf(s_max):
-        return s_min * (1.0 - u) ** (-1.0 / (tau - 1.0))
-    e = 1.0 - tau
-    return (s_min**e + u * (s_max**e - s_min**e)) ** (1.0 / e)
 
 
 def catalogue(sizes, t_start, stress_drop=None, complete=None):
