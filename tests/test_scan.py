@@ -151,8 +151,9 @@ def test_cli_scans_and_figures(run_dir, tmp_path, capsys):
     assert main(["figure", "susceptibility", str(tmp_path / "chi.parquet"), "--out", str(tmp_path / "fig")]) == 0
     assert main(["figure", "omega-max", str(out), "--out", str(tmp_path / "fig" / "wmax.png")]) == 0
     pngs = sorted(p.name for p in (tmp_path / "fig").glob("*.png"))
-    assert pngs == ["resp_pi.png", "resp_time_advance.png", "susceptibility.png", "susceptibility_alpha.png",
-                    "wmax.png"]
+    assert pngs == ["resp_pi.png", "resp_selectivity.png", "resp_time_advance.png", "susceptibility.png",
+                    "susceptibility_alpha.png", "wmax.png"]
+    assert (tmp_path / "fig" / "wmax.csv").is_file()
     # the same scan from saved states (the cached branch states of the run directory)
     out2 = tmp_path / "resp_states.parquet"
     assert main(["scan", "response", str(run_dir), "--slip", "0", "--states", str(run_dir / "branch_states"),
