@@ -356,3 +356,17 @@ def test_replica_grids_refuse_nonsense_values(option, text):
     with pytest.raises(gf.InvalidParameterError, match=f"`{option}`"):
         parse_values(text, option)
     assert parse_values("1,0.5pi,1:4:3", option)[:2] == (1.0, 0.5 * math.pi)
+
+
+def test_progress_eta_of_a_resumed_run_extrapolates_this_process_only(monkeypatch):
+    """A run resumed at t = 70 of 100 that reached t = 80 after 10 s has 20 s to go, not 2.5 s."""
+    import io
+
+    from granfault.cli import progress
+
+    clock = iter([0.0, 10.0])
+    monkeypatch.setattr(progress.time, "perf_counter", lambda: next(clock))
+    out = io.StringIO()
+    bar = progress.Progress(100.0, start_at=70.0, stream=out)
+    bar.update(80.0)
+    assert "t = 80.0 / 100.0 (80.0%)" in out.getvalue() and out.getvalue().endswith("ETA 0m20s")

@@ -17,12 +17,16 @@ class Progress:
     """Prints ``t = … / … | steps/s | particle-steps/s | extra | ETA`` on one refreshed line.
 
     ``total`` is the amount of work (simulated time, replicas, points ...) and ``label`` its
-    name on the line (default ``"t"``); ``enabled=False`` prints nothing but the final summary.
+    name on the line (default ``"t"``); ``start_at`` is where this process starts (default 0;
+    a resumed run starts at its checkpoint's time), so the ETA extrapolates the work done here,
+    not the work a previous process did. ``enabled=False`` prints nothing but the final summary.
     The rates are shown when :meth:`update` is given the steps taken.
     """
 
-    def __init__(self, total: float, *, label: str = "t", enabled: bool = True, stream=None):
+    def __init__(self, total: float, *, label: str = "t", start_at: float = 0.0, enabled: bool = True,
+                 stream=None):
         self.total = total
+        self.start_at = start_at
         self.label = label
         self.stream = stream or sys.stderr
         self.enabled = enabled
@@ -36,7 +40,9 @@ class Progress:
             return
         el = time.perf_counter() - self.start
         frac = min(1.0, done / self.total) if self.total > 0 else 1.0
-        eta = el * (1 - frac) / frac if frac > 0 else float("inf")
+        todo = self.total - self.start_at
+        here = min(1.0, (done - self.start_at) / todo) if todo > 0 else 1.0  # fraction of this process's work
+        eta = el * (1 - here) / here if here > 0 else float("inf")
         line = f"{self.label} = {done:.1f} / {self.total:.1f} ({100 * frac:4.1f}%)"
         if steps is not None:
             sps = steps / el if el > 0 else 0.0

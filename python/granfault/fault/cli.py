@@ -205,14 +205,14 @@ def _drive(fault, out: Path, info: dict[str, Any], args: argparse.Namespace, gua
     from granfault.errors import InstabilityError
 
     until = float(info["until"])
-    bar = Progress(until, enabled=not args.quiet)
+    bar = Progress(until, start_at=fault.time, enabled=not args.quiet)
     rd = rundir.RunDir(out)
     steps0, wall0 = fault.step, time.perf_counter()
     last_ck = time.perf_counter()
-    n_slips = 0
     chunk = max(1.0, 2e6 * fault.dt / fault.n_spheres) * 10  # ~0.5 s of simulated work per update
     try:
         _checkpoint(fault, rd, info, guard)
+        n_slips = rd.events  # the slips settled so far (a resumed run's earlier ones included)
         while fault.time < until - 1e-9:
             fault.run(until=min(until, fault.time + chunk))
             # between chunks a signal waits: draining the recorder must not be cut in half
