@@ -34,6 +34,7 @@ __all__ = ["LABELS", "departures", "figure_chi", "figure_chi_alpha", "figure_ome
            "figure_selectivity", "figure_time_advance"]
 
 LABELS = {"P+": r"$P_+$", "P-": r"$P_-$", "sigma+": r"$\sigma_+$", "sigma-": r"$\sigma_-$"}
+MARKERS = {"P+": "o", "P-": "s", "sigma+": "^", "sigma-": "v"}
 
 
 def _plain_log_x(ax, ticks=None) -> None:
@@ -81,10 +82,8 @@ def figure_pi(table: pl.DataFrame, *, meta: dict[str, Any] | None = None, alpha:
     df = pi_table(table)
     n_slips = df.select(["seed", "slip"]).n_unique()
     if n_slips > 1:
-        # several slips: the mean over slips at each (kind, α, ω, τ, lead), its standard error kept
-        df = (df.group_by(GROUP + ["lead"])
-              .agg(pl.col("response").mean(), (pl.col("response").std(ddof=1) / pl.len().sqrt()).alias("sem"))
-              .sort(GROUP + ["lead"]))
+        # several slips: the mean over slips at each (kind, α, ω, τ, lead)
+        df = df.group_by(GROUP + ["lead"]).agg(pl.col("response").mean()).sort(GROUP + ["lead"])
     tau = float(np.min(df["tau"].to_numpy())) if tau is None else tau
     df = df.filter((pl.col("tau") == tau) & (pl.col("alpha") > 0))
     if alpha is None:
@@ -139,14 +138,13 @@ def figure_time_advance(table: pl.DataFrame, *, meta: dict[str, Any] | None = No
     taus = sorted(st["tau"].unique().to_list())
     fig = figure_or_new(fig, size=(5.0 * len(taus), 4.0))
     axes = fig.subplots(1, len(taus), squeeze=False)[0]
-    markers = {"P+": "o", "P-": "s", "sigma+": "^", "sigma-": "v"}
     meta = meta or {}
     for ax, tau in zip(axes, taus):
         for (kind, alpha), g in st.filter(pl.col("tau") == tau).group_by(["kind", "alpha"], maintain_order=True):
             g = g.sort("omega")
             x = g["omega"].to_numpy() / math.pi
             err = g["sem"].to_numpy()
-            line = ax.errorbar(x, g["mean"], yerr=None if np.isnan(err).all() else err, marker=markers.get(kind, "o"),
+            line = ax.errorbar(x, g["mean"], yerr=None if np.isnan(err).all() else err, marker=MARKERS.get(kind, "o"),
                                ms=4, lw=1, capsize=2, label=f"{LABELS.get(kind, kind)} α={alpha:g}")
             color = line[0].get_color()
             c = g.filter(pl.col("n_censored") > 0)
@@ -187,28 +185,30 @@ def figure_selectivity(table: pl.DataFrame, *, meta: dict[str, Any] | None = Non
 
     ``alpha``/``tau`` select one amplitude/duration (default: the smallest of each).
     """
-    sel = pi_selectivity(table)
-    alpha = float(np.min(sel["alpha"].to_numpy())) if alpha is None else alpha
-    tau = float(np.min(sel["tau"].to_numpy())) if tau is None else tau
-    sel = sel.filter((pl.col("alpha") == alpha) & (pl.col("tau") == tau))
+    pert = table.filter(pl.col("alpha") > 0)
+    alpha = float(np.min(pert["alpha"].to_numpy())) if alpha is None else alpha
+    tau = float(np.min(pert["tau"].to_numpy())) if tau is None else tau
+    drawn = table.filter((pl.col("alpha") == alpha) & (pl.col("tau") == tau))
+    sel = pi_selectivity(drawn)  # each curve is one (α, τ): the subset gives the same rows
     bands = sel.select(["lead_lo", "band"]).unique().sort("lead_lo")["band"].to_list()
     fig = figure_or_new(fig, size=(4.2 * len(bands), 6.6))
     grid = fig.subplots(2, len(bands), squeeze=False)
     axes, lower = grid[0], grid[1]
-    markers = {"P+": "o", "P-": "s", "sigma+": "^", "sigma-": "v"}
     meta = meta or {}
-    for ax, band in zip(axes, bands):
+    for ax, low, band in zip(axes, lower, bands):
         g_band = sel.filter(pl.col("band") == band)
         kin = g_band.group_by("omega").agg(pl.col("q_free_mass").first()).sort("omega")
         ax.plot(kin["omega"] / math.pi, kin["q_free_mass"], color="0.4", ls="--", lw=1.2,
                 label="pulse kinematics (free mass)")
         for kind in [k for k in LABELS if k in g_band["kind"].unique().to_list()]:
             g = g_band.filter(pl.col("kind") == kind).sort("omega")
-            line = ax.errorbar(g["omega"] / math.pi, g["mean"], yerr=g["sem"], marker=markers[kind], ms=4, lw=1,
+            line = ax.errorbar(g["omega"] / math.pi, g["mean"], yerr=g["sem"], marker=MARKERS[kind], ms=4, lw=1,
                                capsize=2, label=LABELS[kind])
             pk = g.filter(pl.col("is_peak"))
             if pk.height:
                 ax.plot(pk["omega"] / math.pi, pk["mean"], marker="*", ms=12, ls="none", color=line[0].get_color())
+            low.errorbar(g["omega"] / math.pi, g["excess"] * 1e3, yerr=g["excess_sem"] * 1e3, marker=MARKERS[kind],
+                         ms=4, lw=1, capsize=2, label=LABELS[kind])
         for key, style in (("omega_af_used", dict(color="k", ls="--")),
                            ("omega_af_eq41_gap", dict(color="tab:red", ls="-."))):
             if math.isfinite(meta.get(key, math.nan)):
@@ -221,11 +221,6 @@ def figure_selectivity(table: pl.DataFrame, *, meta: dict[str, Any] | None = Non
         ax.set_xlabel(r"$\omega/\pi$")
         ax.set_ylabel(r"$|\Pi(\omega)|\,/\,\langle|\Pi|\rangle_\omega$")
         ax.legend(fontsize=6)
-        low = lower[bands.index(band)]
-        for kind in [k for k in LABELS if k in g_band["kind"].unique().to_list()]:
-            g = g_band.filter(pl.col("kind") == kind).sort("omega")
-            low.errorbar(g["omega"] / math.pi, g["excess"] * 1e3, yerr=g["excess_sem"] * 1e3, marker=markers[kind],
-                         ms=4, lw=1, capsize=2, label=LABELS[kind])
         low.axhline(0.0, color="0.6", lw=0.8)
         if math.isfinite(meta.get("omega_af_used", math.nan)):
             low.axvline(meta["omega_af_used"] / math.pi, color="k", ls="--", lw=1)
@@ -233,7 +228,7 @@ def figure_selectivity(table: pl.DataFrame, *, meta: dict[str, Any] | None = Non
         low.set_xlabel(r"$\omega/\pi$")
         low.set_ylabel(r"$\Delta x(\omega) - \mathrm{median}_\omega\,\Delta x$ ($10^{-3}$ d)")
         low.legend(fontsize=6)
-    _departure_title(fig, table.filter((pl.col("alpha") == alpha) & (pl.col("tau") == tau)), meta,
+    _departure_title(fig, drawn, meta,
                      f"frequency selectivity, α = {alpha:g}, τ = {tau:.3g}; mean ± s.e. over curves, "
                      "★ > 2 combined errors above both neighbours")
     fig.tight_layout()
