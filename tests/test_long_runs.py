@@ -189,3 +189,29 @@ def test_damaged_slip_part_is_refused(tmp_path, slippy_preset, capsys):
     assert cli("resume", out, "--until", 180, "--quiet") == 2
     err = capsys.readouterr().err
     assert part.name in err and "does not match its checksum" in err
+
+
+def test_set_overrides_a_preset_field_and_is_recorded(tmp_path, tiny_preset, capsys):
+    """`--set k_drive=3 --set dt=none` runs the preset with those fields changed: the same fault as
+    FaultParams with them, recorded in run.json (and so resumed with them)."""
+    out = tmp_path / "run"
+    assert cli("run", "fault", "--preset", "tiny", "--until", 5, "--set", "k_drive=3", "--set", "dt=none",
+               "--out", out, "--quiet", "--threads", 1) == 0
+    info = json.loads((out / "run.json").read_text())
+    assert info["overrides"] == {"k_drive": 3.0, "dt": None}
+    assert info["params"]["k_drive"] == 3.0 and info["params"]["dt"] is None
+    f = gf.Fault(**{**fault_cli.PRESETS["tiny"]["params"], "k_drive": 3.0, "dt": None, "seed": 0})
+    f.run(until=5.0)
+    assert rundir.open_checkpoint(out).state == f._sim.to_bytes()
+
+
+@pytest.mark.parametrize(("item", "needle"), [
+    ("kdrive=3", "NAME one of"), ("k_drive", "NAME=VALUE"), ("k_drive=soft", "is not a number"),
+    ("seed=2", "the seed has --seed"), ("record_every=2.5", "is not an integer"),
+    ("k_drive=-1", "`k_drive`"),
+])
+def test_set_refuses_bad_items_naming_them(tmp_path, tiny_preset, capsys, item, needle):
+    assert cli("run", "fault", "--preset", "tiny", "--set", item, "--out", tmp_path / "r", "--quiet") == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
+    assert not (tmp_path / "r").exists()

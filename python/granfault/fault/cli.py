@@ -30,7 +30,7 @@ from granfault.cli.options import preset, say
 from granfault.errors import InvalidParameterError
 from granfault.fault.slips import SlipCriterion, settled_slips, slip_criterion
 
-__all__ = ["FIGURE_ROWS", "PRESETS", "cmd_resume", "cmd_run_fault", "register_cli"]
+__all__ = ["FIGURE_ROWS", "PRESETS", "cmd_resume", "cmd_run_fault", "parse_overrides", "register_cli"]
 
 #: Presets: fault parameters and the default end time.
 PRESETS: dict[str, dict[str, Any]] = {
@@ -55,6 +55,9 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--until", type=float_option("--until", gt=0), default=None,
                    help="end time, > 0 and finite (default: the preset's)")
     f.add_argument("--seed", type=count_option("--seed", ge=0), default=0, help="seed of the preparation (default 0)")
+    f.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="overrides",
+                   help="override one field of the preset's FaultParams, e.g. --set k_drive=0.3 --set lx=14 "
+                        "(repeatable; `none` for an optional field; run.json records them)")
     f.add_argument("--out", required=True, help="output directory (new or empty)")
     f.add_argument("--threads", type=count_option("--threads"), default=2, help="worker threads (default 2)")
     f.add_argument("--checkpoint", type=float_option("--checkpoint", ge=0), default=60.0,
@@ -82,15 +85,49 @@ def cmd_run_fault(args: argparse.Namespace) -> int:
 
     chosen = preset(PRESETS, args.preset)
     until = checks.number("--until", chosen["until"] if args.until is None else args.until, gt=0)
-    params = replace(FaultParams(**chosen["params"]), seed=args.seed)
+    overrides = parse_overrides(args.overrides)
+    params = replace(FaultParams(**chosen["params"]), seed=args.seed, **overrides)
     params.validate()
     out = rundir.create(args.out)
-    info: dict[str, Any] = {"scene": "fault", "preset": args.preset, "params": asdict(params), "until": until,
-                            "status": "preparing"}
+    info: dict[str, Any] = {"scene": "fault", "preset": args.preset, "overrides": overrides,
+                            "params": asdict(params), "until": until, "status": "preparing"}
     rundir.write_json(out / rundir.RUN_JSON, info)
     with rundir.SignalGuard() as guard:
         fault = _prepare(params, out, info, args, guard)
         return _drive(fault, out, info, args, guard) if fault is not None else SIGNAL_EXIT[guard.received or "SIGINT"]
+
+
+def parse_overrides(items: list[str]) -> dict[str, Any]:
+    """The ``--set NAME=VALUE`` items as FaultParams fields: NAME a field (not ``seed``, which has
+    ``--seed``, nor ``record``), VALUE a number (an integer for ``record_every``) or ``none`` for
+    ``dt`` and ``plate_mass``. A bad item is an InvalidParameterError naming it and the fix; the
+    values' ranges are checked afterwards by :meth:`FaultParams.validate`."""
+    from dataclasses import fields
+
+    from granfault.fault.scene import FaultParams
+
+    settable = {f.name: f for f in fields(FaultParams) if f.name not in ("seed", "record")}
+    out: dict[str, Any] = {}
+    for item in items:
+        name, eq, text = item.partition("=")
+        name, text = name.strip(), text.strip()
+        if not eq or name not in settable:
+            raise InvalidParameterError(f"invalid parameter `--set`: {item!r} is not NAME=VALUE with NAME one of "
+                                        f"{sorted(settable)} (the seed has --seed)")
+        if name in out:
+            raise InvalidParameterError(f"invalid parameter `--set`: {name} is set twice; keep one")
+        optional = "None" in str(settable[name].type)
+        try:
+            if optional and text.lower() == "none":
+                out[name] = None
+            elif name == "record_every":
+                out[name] = int(text)
+            else:
+                out[name] = float(text)
+        except ValueError:
+            kind = "an integer" if name == "record_every" else "a number" + (" or none" if optional else "")
+            raise InvalidParameterError(f"invalid parameter `--set`: {name}={text!r} is not {kind}") from None
+    return out
 
 
 def _prepare(params, out: Path, info: dict[str, Any], args: argparse.Namespace, guard: rundir.SignalGuard):
