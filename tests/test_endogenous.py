@@ -113,6 +113,9 @@ def test_orbit_axes_of_ellipses_with_known_orientation():
     d[:, -1] = 1e-3 * np.column_stack([np.cos(ph), np.sin(ph), 0 * ph])  # a circle in x–y
     o = orbit_axes(d, t)
     assert o["theta_deg"][:4].to_numpy() == pytest.approx(np.degrees(tilts), abs=0.5)
+    assert o["x_theta_deg"][:4].to_numpy() == pytest.approx(90 - np.degrees(tilts), abs=0.5)  # in the x–z plane
+    assert o["normal_theta_deg"][:4].to_numpy() == pytest.approx(90.0, abs=0.5)             # normal along y
+    assert o["normal_theta_deg"][5] == pytest.approx(0.0, abs=0.5)                          # x–y circle
     assert o["amplitude"][:4].to_numpy() == pytest.approx(2e-3 / math.sqrt(2), rel=0.02)
     assert o["flatness"][:4].to_numpy() == pytest.approx(0.5, abs=0.02)
     assert o["planarity"].to_numpy().max() < 1e-6
@@ -188,19 +191,27 @@ def test_sampled_record_of_a_fault_and_its_tables():
     assert f.time == pytest.approx(5.0, abs=f.dt)  # the source did not move
     tabs = E.analyse(rec, lead=10.0, omegas=np.linspace(0.1, 20, 50))
     corr = tabs["correlation"]
-    assert set(corr["component"].unique()) == set(E.COMPONENTS)
-    for comp in ("xyz", "z"):
-        assert corr.filter(corr["component"] == comp)["C"][0] == pytest.approx(1.0)
+    keys = set(corr.select("component", "reference").unique().iter_rows())
+    assert keys == {(c, r) for c in E.GRAIN_COMPONENTS for r in ("raw", "global", "layer")} | \
+        {(c, "raw") for c in E.COLLECTIVE_COMPONENTS}
+    for comp in E.GRAIN_COMPONENTS:
+        for ref in ("raw", "layer"):
+            assert corr.filter((corr["component"] == comp) & (corr["reference"] == ref))["C"][0] == pytest.approx(1.0)
+    frac = tabs["angle_fractions"]
+    assert frac.height == 6 and frac["near_90"].is_between(0, 1).all()
+    assert (frac["below_45"] <= frac["within_45_of_z"]).all()
     rat = tabs["rattlers"].row(0, named=True)
     assert 0 <= rat["fraction_held"] <= 1 and 0 <= rat["fraction_contacts"] <= 1
     ang = tabs["angles"]
-    assert set(ang["grains"].unique()) == {"all", "backbone"} and set(ang["reference"].unique()) == {"global", "layer"}
+    assert set(ang["grains"].unique()) == {"all", "backbone"}
+    assert set(ang["reference"].unique()) == {"raw", "global", "layer"}
     backbone = ~R.rattlers_by_holding(rec.held)
     grains = choose_grains(rec.positions[0], backbone, lx=5.0, ly=5.0)
     assert all(backbone[grains[:4]]) and len(set(grains)) == len(grains)
     traj = trajectories(rec, grains, lead=10.0, backbone=backbone)
     assert traj.height == len(grains) * len(rec.t)
-    assert traj.filter(traj["t_rel"] == 0.0)["dx"].abs().max() == 0.0
+    # high-passed: no straight-line creep and no slow part is left in the displacements
+    assert abs(traj["dx"].mean()) < 1e-12
     orb = orbits(rec, lead=10.0, backbone=backbone)
     assert orb.height == f.n_particles and set(orb["role"].unique()) <= {"backbone", "rattler"}
     assert orb["theta_deg"].is_between(0.0, 90.0).all()
@@ -221,3 +232,90 @@ def test_bad_inputs_name_the_parameter():
         choose_grains(np.zeros((5, 3)), np.zeros(5, bool), lx=5.0, ly=5.0)
     with pytest.raises(gf.InvalidParameterError, match="`h`"):
         spectrum(np.ones(5), 0.0)
+
+
+def _standing_wave_record(omega, *, layers=10, per_layer=40, n=2001, h=0.02, amp=1e-3, noise=1e-4, seed=4):
+    """A VelocityRecord whose grains move with a vertical standing wave at ``omega`` uniform in
+    each layer (v_z = amp·sin(π z / W)·cos(ω t), the shape of Eq. 4.1's mode) plus white noise."""
+    rng = np.random.default_rng(seed)
+    z = np.repeat(np.arange(layers) + 0.5, per_layer)
+    t = np.arange(n) * h
+    v = noise * rng.normal(size=(n, len(z), 3))
+    v[:, :, 2] += amp * np.sin(math.pi * z / layers)[None, :] * np.cos(omega * t)[:, None]
+    k = np.arange(0, n, 25)
+    return E.VelocityRecord(t0=0.0, t=t, v=v, z0=z, plate_v=np.zeros((n, 3)), snapshots=k,
+                            held=np.ones((len(k), len(z)), bool), contacts=np.full((len(k), len(z)), 6))
+
+
+def test_raw_correlation_shows_a_layer_uniform_standing_wave_and_the_layer_option_removes_it():
+    """The review's raw C has a line at the wave's ω in Ĉ; the layer-relative option removes any
+    motion uniform within a layer, so this wave, by construction (what the option does)."""
+    omega = 1.25 * math.pi
+    rec = _standing_wave_record(omega)
+    om = np.linspace(0.3 * math.pi, 4 * math.pi, 371)
+    tabs = E.analyse(rec, lead=10.0, omegas=om)
+    spec = tabs["spectrum"]
+
+    def line(comp, ref):
+        d = spec.filter((spec["component"] == comp) & (spec["reference"] == ref))
+        return d["omega"].to_numpy(), d["C_hat"].to_numpy()
+
+    for comp in ("xyz", "z", "layer_mean_z"):
+        o, a = line(comp, "raw")
+        assert spectral_peak(o, a, band=(0.5 * math.pi, 3 * math.pi)) == pytest.approx(omega, rel=0.02)
+        assert a.max() > 0.3  # a cosine gives 1/2; the noise takes a little
+    o, a = line("xyz", "layer")
+    assert a.max() < 0.05 * line("xyz", "raw")[1].max()      # the wave is gone: noise only
+    # the global-mean reference keeps it only partly: the mode has a non-zero mean over the gouge
+    assert line("xyz", "global")[1].max() > 0.1
+
+
+def test_high_pass_removes_creep_and_keeps_the_oscillation_and_its_frequency():
+    from granfault.endogenous.trajectories import HIGH_PASS, dominant_frequency, high_pass
+
+    t = np.arange(2001) * 0.02
+    osc = 1e-5 * np.sin(1.25 * math.pi * t)
+    creep = 1e-3 * np.expm1(t / 20) / np.expm1(2.0)       # accelerating, 100× the oscillation
+    x = np.column_stack([osc + creep, creep])
+    hp = high_pass(x, t)
+    assert np.abs(hp[200:-200, 0] - osc[200:-200]).max() < 0.15 * 1e-5   # away from the record's ends
+    assert np.abs(hp[:, 1]).max() < 0.1 * np.abs(creep).max() and HIGH_PASS == pytest.approx(0.25 * math.pi)
+    assert dominant_frequency(hp, t)[0] == pytest.approx(1.25 * math.pi, abs=2 * math.pi / 40)
+
+
+def test_endogenous_run_before_and_after_slips_then_pool(tmp_path):
+    """`endogenous run` on two slips of a slippy tiny fault (before and after each), then `pool`:
+    the tables carry phase and offset, and every pooled mean is the mean over the two slips."""
+    import polars as pl
+    from conftest import cli, preset_as
+    from test_replicas import SLIPPY
+
+    with preset_as("slippy", {k: v for k, v in SLIPPY.items() if k != "seed"}, until=100.0):
+        assert cli("run", "fault", "--preset", "slippy", "--seed", SLIPPY["seed"], "--out", tmp_path / "run",
+                   "--quiet", "--threads", 1) == 0
+    slips = pl.read_parquet(tmp_path / "run" / "slips.parquet")
+    done = [i for i, r in enumerate(slips.iter_rows(named=True)) if r["complete"] and r["t_start"] > 8]
+    assert len(done) >= 2
+    outs = []
+    for k in done[:2]:
+        outs.append(tmp_path / f"slip{k}")
+        assert cli("endogenous", "run", tmp_path / "run", "--slip", k, "--leads", "2,4", "--after", "1",
+                   "--perturbed-leads", "2", "--trajectory-leads", "4", "--window", "2", "--out", outs[-1]) == 0
+    spec = pl.read_parquet(outs[0] / "spectrum.parquet")
+    assert set(spec.select("phase", "offset").unique().iter_rows()) == {("before", 2.0), ("before", 4.0),
+                                                                         ("after", 1.0)}
+    te = float(slips["t_end"][done[0]])
+    after = spec.filter(pl.col("phase") == "after")
+    assert after["t"][0] == pytest.approx(te + 1.0, abs=0.01) and after["lead"][0] < 0
+    assert cli("endogenous", "pool", *outs, "--omega-af", 4.0, "--out", tmp_path / "pool") == 0
+    pooled = pl.read_csv(tmp_path / "pool" / "chat_pooled.csv")
+    per = pl.read_csv(tmp_path / "pool" / "chat_per_slip.csv")
+    sel = dict(component="xyz", reference="raw", phase="before", offset=2.0, label="ω_AF measured")
+    row = pooled.filter(**sel)
+    assert row["n_slips"][0] == 2 and row["C_hat_mean"][0] == pytest.approx(per.filter(**sel)["C_hat"].mean())
+    fr = pl.read_csv(tmp_path / "pool" / "angle_fractions_pooled.csv")
+    assert set(fr["perturbation"].unique()) == {"none", "P+"}
+    assert pl.read_csv(tmp_path / "pool" / "rattlers_per_slip.csv").height == 2
+    assert (tmp_path / "pool" / "chat_pooled.png").is_file() and (tmp_path / "pool" / "orbits_pooled.csv").is_file()
+    # the same slip twice is refused
+    assert cli("endogenous", "pool", outs[0], outs[0], "--omega-af", 4.0, "--out", tmp_path / "p2") == 2

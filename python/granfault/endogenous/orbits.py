@@ -1,12 +1,13 @@
 """Orientation of grain orbits (review §4d: backbone grains move on ellipse-like orbits).
 
-For each grain, the displacement record d(t') (layer-relative, see
+For each grain, the displacement record d(t') (high-passed, see
 :mod:`granfault.endogenous.trajectories`) minus its least-squares straight line (the slow creep
 of a V = 0 replica, **choice**) is reduced to its 3 × 3 covariance. Its eigenvectors are the
 orbit's axes: the largest is the major axis, ``theta_deg`` its angle with z in [0°, 90°] (an
-axis has no sign), ``amplitude`` = sqrt of the largest eigenvalue (rms displacement along it,
-d), ``flatness`` = sqrt(λ2/λ1) (0 for a line, 1 for a circle) and ``planarity`` =
-sqrt(λ3/λ1) (0 for an orbit in a plane).
+axis has no sign), ``x_theta_deg`` its angle with x in [0°, 90°], ``normal_theta_deg`` the angle of the smallest (the normal of the orbit's
+plane) with z (0° for an orbit in the x–y plane), ``amplitude`` = sqrt of the largest
+eigenvalue (rms displacement along it, d), ``flatness`` = sqrt(λ2/λ1) (0 for a line, 1 for a
+circle: the ellipticity) and ``planarity`` = sqrt(λ3/λ1) (0 for an orbit in a plane).
 
 An isotropic distribution of axes gives P(θ) = sin θ per radian on [0, π/2]: the baseline
 drawn beside the histograms.
@@ -27,8 +28,8 @@ __all__ = ["axis_histogram", "orbit_axes"]
 def orbit_axes(disp: np.ndarray, t: np.ndarray) -> pl.DataFrame:
     """Orbit axes of every grain of a displacement record ``disp`` (n, N, 3) at times ``t`` (n,).
 
-    Returns one row per grain: ``grain``, ``theta_deg``, ``amplitude``, ``flatness``,
-    ``planarity`` (see the module doc).
+    Returns one row per grain: ``grain``, ``theta_deg``, ``x_theta_deg``, ``normal_theta_deg``, ``amplitude``,
+    ``flatness``, ``planarity`` (see the module doc).
     """
     d = np.asarray(disp, dtype=float)
     t = np.asarray(t, dtype=float)
@@ -41,10 +42,12 @@ def orbit_axes(disp: np.ndarray, t: np.ndarray) -> pl.DataFrame:
     cov = np.einsum("kga,kgb->gab", r, r) / len(t)
     w, v = np.linalg.eigh(cov)  # ascending eigenvalues
     w = np.clip(w, 0.0, None)
-    major = v[:, :, 2]
-    theta = np.degrees(np.arccos(np.clip(np.abs(major[:, 2]), 0.0, 1.0)))
+    theta, normal = (np.degrees(np.arccos(np.clip(np.abs(v[:, 2, k]), 0.0, 1.0))) for k in (2, 0))
+    x_theta = np.degrees(np.arccos(np.clip(np.abs(v[:, 0, 2]), 0.0, 1.0)))
     big = np.where(w[:, 2] > 0, w[:, 2], 1.0)
-    return pl.DataFrame({"grain": np.arange(d.shape[1]), "theta_deg": theta, "amplitude": np.sqrt(w[:, 2]),
+    return pl.DataFrame({"grain": np.arange(d.shape[1]), "theta_deg": theta, "x_theta_deg": x_theta,
+                         "normal_theta_deg": normal,
+                         "amplitude": np.sqrt(w[:, 2]),
                          "flatness": np.sqrt(w[:, 1] / big), "planarity": np.sqrt(w[:, 0] / big)})
 
 

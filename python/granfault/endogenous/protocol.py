@@ -8,23 +8,27 @@ trajectories: per-grain positions are sampled only when asked).
 
 Per branch time (:func:`analyse`):
 
-- C(t, t') and |Ĉ(t, ω)| (:mod:`granfault.endogenous.velocity_correlation`) for four
-  *components*: ``xyz`` the review's C of the full grain velocities, ``z`` the vertical
-  components only (the standing wave of Eq. 4.1 is vertical), ``plate_x`` and ``plate_z`` the
-  top plate's velocity components (a check). Grain velocities are relative to the mean velocity
-  of their height layer (**choice**, see that module). The plate's C is normalised by its mean
-  square over the window, not by its value at t (**choice**: one component may vanish at t).
+- C(t, t') and |Ĉ(t, ω)| (:mod:`granfault.endogenous.velocity_correlation`) for the
+  *components* of :data:`GRAIN_COMPONENTS` — ``xyz`` the review's C of the full grain velocities,
+  ``x``, ``y``, ``z`` one component each (the standing wave of Eq. 4.1 is vertical) — in each
+  *reference* of :data:`~granfault.endogenous.velocity_correlation.REFERENCES` (``raw``, the
+  review's, then ``global`` and ``layer``), and for the collective signals of
+  :data:`COLLECTIVE_COMPONENTS` (reference ``raw``): ``layer_mean_z`` the z velocity of the
+  grains' height layers (exactly what the ``layer`` reference removes), ``plate_x`` and
+  ``plate_z`` the top plate's velocity. A collective signal's C is normalised by its mean square
+  over the window, not by its value at t (**choice**: it may pass through zero at t).
 - P(θ) of θ_i = angle(v_i, z) (:mod:`granfault.endogenous.velocity_angles`), pooled over the
   samples every ``snapshot_every`` in t' ∈ [t, t + ANGLE_WINDOW] (**choice**: ANGLE_WINDOW = 10,
   the duration τ of the P+ perturbation, so perturbed and unperturbed replicas are compared over
   the time the perturbation acts; pooling gives ~20 × N angles, and the counting errors are
-  optimistic because successive samples are correlated). Two *references*: ``global`` (v minus
-  the mean grain velocity, which keeps the collective vertical motion a pressure pulse drives) and
-  ``layer`` (v relative to its layer). For all grains and for the backbone.
+  optimistic because successive samples are correlated). In the three references, for all grains
+  and for the backbone.
 - rattlers (:mod:`granfault.endogenous.rattlers`) by both criteria.
 
 :func:`endogenous_scan` runs this at branch times t_s − lead before a slip of a run directory
-and returns the tables (written as Parquet with metadata by ``granfault endogenous run``).
+and after its end, and returns the tables (written as Parquet with metadata by ``granfault
+endogenous run``). Every table has ``lead`` = t_s − t (negative after the slip's start) and
+``phase`` (``before`` a slip's start, ``after`` its end).
 """
 
 from __future__ import annotations
@@ -41,21 +45,27 @@ import polars as pl
 from granfault.endogenous import rattlers as R
 from granfault.endogenous.velocity_angles import angle_histogram, velocity_angles
 from granfault.endogenous.velocity_correlation import (
+    REFERENCES,
     autocorrelation,
     detrend,
-    relative_to_layers,
+    in_reference,
+    layer_means,
     spectral_peak,
     spectrum,
 )
 from granfault.errors import InvalidParameterError
 
 __all__ = [
+    "ANGLE_TABLES",
     "ANGLE_WINDOW",
-    "COMPONENTS",
+    "TABLES",
+    "COLLECTIVE_COMPONENTS",
+    "GRAIN_COMPONENTS",
     "PEAK_BAND",
     "PEAK_LEADS",
     "VelocityRecord",
     "analyse",
+    "angle_fractions",
     "angle_tables",
     "correlations",
     "endogenous_scan",
@@ -65,12 +75,18 @@ __all__ = [
 
 #: Time span of pooled angles after the branch time (choice: τ of the P+ perturbation).
 ANGLE_WINDOW = 10.0
+#: Tables of one unperturbed branch point (:func:`analyse`), and those of a P+ replica.
+TABLES = ("correlation", "spectrum", "angles", "angle_fractions", "rattlers")
+ANGLE_TABLES = ("angles", "angle_fractions", "rattlers")
 #: Band searched for the measured ω_AF, rad per time unit.
 PEAK_BAND = (0.5 * math.pi, 10 * math.pi)
 #: Largest lead t_s − t of the branch times averaged for the measured ω_AF (choice: the review
 #: sees the AF peak build up near slips).
 PEAK_LEADS = 20.0
-COMPONENTS = ("xyz", "z", "plate_x", "plate_z")
+#: Components of the grains' C (each in every reference) and their velocity axes.
+GRAIN_COMPONENTS = {"xyz": slice(0, 3), "x": slice(0, 1), "y": slice(1, 2), "z": slice(2, 3)}
+#: Collective signals (reference ``raw`` only): the layers' mean v_z and the top plate's v.
+COLLECTIVE_COMPONENTS = ("layer_mean_z", "plate_x", "plate_z")
 
 
 @dataclass
@@ -145,38 +161,63 @@ def sample_velocities(fault, *, window: float = 40.0, sample_every: int = 4, sna
                           perturbation="none" if perturbation is None else perturbation.kind)
 
 
-def correlations(rec: VelocityRecord) -> dict[str, np.ndarray]:
-    """C(t, t') of each of :data:`COMPONENTS` (see the module doc)."""
-    vl = relative_to_layers(rec.v, rec.z0)
-    out = {"xyz": autocorrelation(vl), "z": autocorrelation(vl[:, :, 2:3])}
-    for name, a in (("plate_x", 0), ("plate_z", 2)):
-        p = rec.plate_v[:, a]
-        ms = float(np.mean(p * p))
-        out[name] = p[0] * p / ms if ms > 0 else np.zeros_like(p)
+def correlations(rec: VelocityRecord) -> dict[tuple[str, str], np.ndarray]:
+    """C(t, t') keyed by (component, reference): every grain component in every reference, and
+    the collective signals in ``raw`` (see the module doc)."""
+    out = {}
+    for ref in REFERENCES:
+        v = in_reference(rec.v, rec.z0, ref)
+        for comp, axes in GRAIN_COMPONENTS.items():
+            out[comp, ref] = autocorrelation(v[:, :, axes])
+    collective = {"layer_mean_z": layer_means(rec.v, rec.z0)[:, :, 2], "plate_x": rec.plate_v[:, 0:1],
+                  "plate_z": rec.plate_v[:, 2:3]}
+    for name, sig in collective.items():
+        c = sig @ sig[0]                              # Σ_j s_j(t) s_j(t') over the signal's entries
+        ms = float(np.mean(np.einsum("kj,kj->k", sig, sig)))
+        out[name, "raw"] = c / ms if ms > 0 else np.zeros(len(sig))
     return out
 
 
 def angle_tables(rec: VelocityRecord, backbone: np.ndarray, *, bins: int = 18) -> pl.DataFrame:
     """P(θ) pooled over the snapshots in [t, t + ANGLE_WINDOW], for all grains and the backbone,
-    with velocities relative to the global mean and to their layer."""
+    with the velocities in each reference (raw, global, layer)."""
     k = rec.snapshots[rec.t[rec.snapshots] <= rec.t0 + ANGLE_WINDOW + 1e-9]
-    refs = {"global": rec.v[k] - rec.v[k].mean(axis=1, keepdims=True), "layer": relative_to_layers(rec.v[k], rec.z0)}
     parts = []
-    for ref, v in refs.items():
+    for ref in REFERENCES:
+        v = in_reference(rec.v[k], rec.z0, ref)
         for grains, mask in (("all", np.ones(len(backbone), bool)), ("backbone", backbone)):
             parts.append(angle_histogram(velocity_angles(v[:, mask]), bins=bins).with_columns(
                 pl.lit(grains).alias("grains"), pl.lit(ref).alias("reference")))
     return pl.concat(parts).with_columns(pl.lit(rec.t0).alias("t"), pl.lit(rec.perturbation).alias("perturbation"))
 
 
+def angle_fractions(rec: VelocityRecord, backbone: np.ndarray) -> pl.DataFrame:
+    """Fractions of the velocity angles of :func:`angle_tables` (same snapshots, references and
+    grain sets) in three windows of θ in [0°, 180°]: ``near_90`` |θ − 90°| < 10° (isotropic
+    0.174), ``below_45`` θ < 45° (0.146), ``within_45_of_z`` θ < 45° or θ > 135° (0.293)."""
+    k = rec.snapshots[rec.t[rec.snapshots] <= rec.t0 + ANGLE_WINDOW + 1e-9]
+    rows = []
+    for ref in REFERENCES:
+        v = in_reference(rec.v[k], rec.z0, ref)
+        for grains, mask in (("all", np.ones(len(backbone), bool)), ("backbone", backbone)):
+            th = velocity_angles(v[:, mask])
+            rows.append({"reference": ref, "grains": grains, "n_angles": len(th),
+                         "near_90": float(np.mean(np.abs(th - 90.0) < 10.0)),
+                         "below_45": float(np.mean(th < 45.0)),
+                         "within_45_of_z": float(np.mean((th < 45.0) | (th > 135.0)))})
+    return pl.DataFrame(rows).with_columns(pl.lit(rec.t0).alias("t"), pl.lit(rec.perturbation).alias("perturbation"))
+
+
 def analyse(rec: VelocityRecord, *, lead: float, omegas: np.ndarray, bins: int = 18) -> dict[str, pl.DataFrame]:
-    """The tables of one branch time: correlation, spectrum, angles, rattlers (module doc)."""
+    """The tables of one branch time: correlation, spectrum, angles, angle_fractions, rattlers
+    (module doc)."""
     h = float(rec.t[1] - rec.t[0]) if len(rec.t) > 1 else 1.0
     corr, spec = [], []
-    for comp, c in correlations(rec).items():
+    for (comp, ref), c in correlations(rec).items():
         om, amp = spectrum(detrend(c), h, omegas=omegas)
-        corr.append(pl.DataFrame({"t_prime": rec.t, "C": c}).with_columns(pl.lit(comp).alias("component")))
-        spec.append(pl.DataFrame({"omega": om, "C_hat": amp}).with_columns(pl.lit(comp).alias("component")))
+        key = [pl.lit(comp).alias("component"), pl.lit(ref).alias("reference")]
+        corr.append(pl.DataFrame({"t_prime": rec.t, "C": c}).with_columns(key))
+        spec.append(pl.DataFrame({"omega": om, "C_hat": amp}).with_columns(key))
     old = R.rattlers_by_contacts(rec.contacts.mean(axis=0))
     new = R.rattlers_by_holding(rec.held)
     stamp = [pl.lit(rec.t0).alias("t"), pl.lit(float(lead)).alias("lead")]
@@ -184,6 +225,7 @@ def analyse(rec: VelocityRecord, *, lead: float, omegas: np.ndarray, bins: int =
         "correlation": pl.concat(corr).with_columns(stamp),
         "spectrum": pl.concat(spec).with_columns(stamp),
         "angles": angle_tables(rec, ~new, bins=bins).with_columns(pl.lit(float(lead)).alias("lead")),
+        "angle_fractions": angle_fractions(rec, ~new).with_columns(pl.lit(float(lead)).alias("lead")),
         "rattlers": pl.DataFrame([{"t": rec.t0, "lead": float(lead), "perturbation": rec.perturbation,
                                    "fraction_contacts": float(old.mean()), "fraction_held": float(new.mean()),
                                    "held_mean": float(rec.held.mean()),
@@ -192,14 +234,14 @@ def analyse(rec: VelocityRecord, *, lead: float, omegas: np.ndarray, bins: int =
 
 
 def measured_peaks(spec: pl.DataFrame, *, max_lead: float = PEAK_LEADS, band=PEAK_BAND) -> dict[str, float]:
-    """Per component: the ω of the peak of |Ĉ| averaged over the branch times with lead ≤
-    ``max_lead`` (default 20), searched in ``band`` (default 0.5π–10π); NaN without a peak."""
+    """Per ``component/reference``: the ω of the peak of |Ĉ| averaged over the branch times
+    before the slip with lead ≤ ``max_lead`` (default 20), searched in ``band`` (default
+    0.5π–10π); NaN without a peak (a maximum on the band's edge)."""
     out = {}
-    near = spec.filter(pl.col("lead") <= max_lead)
-    for comp in COMPONENTS:
-        mean = near.filter(pl.col("component") == comp).group_by("omega").agg(pl.col("C_hat").mean()).sort("omega")
-        out[comp] = (spectral_peak(mean["omega"].to_numpy(), mean["C_hat"].to_numpy(), band=band)
-                     if mean.height else float("nan"))
+    near = spec.filter((pl.col("lead") > 0) & (pl.col("lead") <= max_lead))
+    for (comp, ref), d in sorted(near.group_by(["component", "reference"]), key=lambda g: g[0]):
+        mean = d.group_by("omega").agg(pl.col("C_hat").mean()).sort("omega")
+        out[f"{comp}/{ref}"] = spectral_peak(mean["omega"].to_numpy(), mean["C_hat"].to_numpy(), band=band)
     return out
 
 
@@ -225,13 +267,18 @@ def _sample_point(state: bytes, params: dict[str, Any], preparation: dict[str, A
     return tables, record
 
 
-def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], perturbed_leads: Sequence[float] = (20.0, 5.0),
-                    trajectory_leads: Sequence[float] = (), omega_p: float | None = None, alpha_p: float = 0.05,
-                    window: float = 40.0, sample_every: int = 4, omegas: np.ndarray | None = None,
-                    threads: int = 1, workers: int = 1, client: Any = None, progress: bool = True) -> dict[str, Any]:
-    """V = 0 replicas branched at t_s − lead before slip ``slip`` of a run directory.
+def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], after: Sequence[float] = (),
+                    perturbed_leads: Sequence[float] = (20.0, 5.0), trajectory_leads: Sequence[float] = (),
+                    omega_p: float | None = None, alpha_p: float = 0.05, window: float = 40.0,
+                    sample_every: int = 4, omegas: np.ndarray | None = None, threads: int = 1, workers: int = 1,
+                    client: Any = None, cache_dir: str | Path | None = None,
+                    progress: bool = True) -> dict[str, Any]:
+    """V = 0 replicas branched at t_s − lead before slip ``slip`` of a run directory, and after it.
 
-    leads : t_s − t of the unperturbed replicas (C, Ĉ, P(θ), rattlers).
+    leads : t_s − t (> 0) of the unperturbed replicas before the slip's start t_s (C, Ĉ, P(θ),
+        rattlers).
+    after : delays t − t_e (≥ 0) after the slip's end t_e of further unperturbed replicas (the
+        review's panels g–i); their ``lead`` t_s − t is negative (default none).
     perturbed_leads : where a second replica gets P+ (α = ``alpha_p``, default 0.05; ω =
         ``omega_p``, default Eq. 4.1 of the run's W and k_n; τ = 10) for P(θ) (default 20 and 5).
     trajectory_leads : where grain positions are recorded too (default none), for the tables
@@ -242,11 +289,14 @@ def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], perturbed_lea
     workers, client : where the branch points run (:func:`granfault.sweep.sweep`: default one
         after the other in this process; ``workers`` local processes; or a ``distributed.Client``);
         the tables are the same bit for bit.
+    cache_dir : where the branch states are cached (default ``RUN_DIR/branch_states``,
+        :func:`granfault.replicas.scan.states_from_run`).
     progress : progress lines (stderr, default True).
 
-    Returns the tables of :func:`analyse` concatenated over the leads (angles and rattlers of the
-    perturbed replicas too), ``trajectories`` and ``orbits`` when asked, ``omega_af`` (per component,
-    :func:`measured_peaks`), ``omega_p``, ``alpha_p`` and the slip.
+    Returns the tables of :func:`analyse` concatenated over the branch points (angles and rattlers
+    of the perturbed replicas too), each with ``phase`` (``before``/``after``), ``trajectories``
+    and ``orbits`` when asked, ``omega_af`` (:func:`measured_peaks`), ``omega_p``, ``alpha_p`` and
+    the slip (with its end ``t_end``).
     """
     from granfault.fault.scene import params_from_dict
     from granfault.replicas.protocol import periodic
@@ -257,33 +307,47 @@ def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], perturbed_lea
 
     slips = read_parquet(Path(run_dir) / "slips.parquet")[0]
     info_slip = slip_info(slips, slip)
-    all_leads = sorted({float(x) for x in (*leads, *perturbed_leads, *trajectory_leads)})
-    times = branch_times(info_slip["t_s"], all_leads)
-    points, info = states_from_run(run_dir, times, threads=threads, progress=progress)
+    t_s = info_slip["t_s"]
+    info_slip["t_end"] = t_end = float(slips["t_end"][slip])
+    delays = sorted({float(x) for x in after})
+    if any(not (math.isfinite(x) and x >= 0) for x in delays):
+        raise InvalidParameterError(f"invalid parameter `after`: every delay after the slip's end must be >= 0, "
+                                    f"got {delays}")
+    if delays and not info_slip["complete"]:
+        raise InvalidParameterError(f"invalid parameter `after`: slip {slip} has not ended in the run; "
+                                    f"choose a complete slip or no `after` delays")
+    before = sorted({float(x) for x in (*leads, *perturbed_leads, *trajectory_leads)})
+    all_leads = before + [t_s - t_end - x for x in delays]
+    times = branch_times(t_s, before) + [t_end + x for x in delays]
+    points, info = states_from_run(run_dir, times, threads=threads, progress=progress, cache_dir=cache_dir)
     params = params_from_dict(info["params"])
     if omega_p is None:
         omega_p = omega_af_eq41(width=params.width, kn=params.kn)
     pplus = periodic("P+", alpha=alpha_p, omega=omega_p)
     om = np.linspace(0.05, 12 * math.pi, 480) if omegas is None else np.asarray(omegas, dtype=float)
-    parts: dict[str, list[pl.DataFrame]] = {"correlation": [], "spectrum": [], "angles": [], "rattlers": []}
+    parts: dict[str, list[pl.DataFrame]] = {name: [] for name in TABLES}
     traj: dict[float, VelocityRecord] = {}
     near = lambda x, xs: any(abs(x - y) < 1e-6 for y in xs)  # noqa: E731
+    unperturbed = (*leads, *(t_s - t_end - x for x in delays))
     argsets, keys = [], []
     for bp in points:
-        lead = info_slip["t_s"] - bp.t
-        lead_key = min(all_leads, key=lambda x: abs(x - lead))
+        lead_key = min(all_leads, key=lambda x: abs(x - (t_s - bp.t)))
         runs: list[tuple[Any, bool, tuple[str, ...]]] = []
-        if near(lead_key, (*leads, *trajectory_leads)):
+        if near(lead_key, (*unperturbed, *trajectory_leads)):
             runs.append((None, near(lead_key, trajectory_leads),
-                         tuple(parts) if near(lead_key, leads) else ("angles", "rattlers")))
+                         TABLES if near(lead_key, unperturbed) else ANGLE_TABLES))
         if near(lead_key, perturbed_leads):
-            runs.append((pplus, False, ("angles", "rattlers")))
-        argsets.append((bp.state, info["params"], info["preparation"], lead, runs, window, sample_every, om, threads))
+            runs.append((pplus, False, ANGLE_TABLES))
+        argsets.append((bp.state, info["params"], info["preparation"], lead_key, runs, window, sample_every, om,
+                        threads))
         keys.append(lead_key)
     results = sweep(_sample_point, argsets, workers=workers, client=client, progress=progress, label="branch points")
     for lead_key, (tables, record) in zip(keys, results):
+        # offset: the lead before the slip, the delay after its end (what pools across slips)
+        stamp = [pl.lit("before" if lead_key > 0 else "after").alias("phase"),
+                 pl.lit(lead_key if lead_key > 0 else t_s - lead_key - t_end).alias("offset")]
         for name, df in tables:
-            parts[name].append(df)
+            parts[name].append(df.with_columns(stamp))
         if record is not None:
             traj[lead_key] = record
     out: dict[str, Any] = {name: pl.concat(dfs) for name, dfs in parts.items() if dfs}

@@ -8,9 +8,15 @@ neighbours and the nearest rattler (the review shows three backbone grains and o
 
 Columns of the table: ``lead`` (t_s − t), ``grain`` (index), ``role`` (``backbone`` or
 ``rattler`` at that branch time, adopted criterion), ``t_rel`` = t' − t, ``x``, ``y``, ``z``
-(unwrapped, d), and ``dx``, ``dy``, ``dz``: the displacement from the grain's position at t minus
-the mean displacement of its height layer (**choice**: near a slip the V = 0 replica keeps
-sliding, and the layer's collective slide would hide the grain's own oscillation).
+(unwrapped, d), and ``dx``, ``dy``, ``dz``: the displacement from the grain's position at t,
+high-pass filtered (:func:`high_pass`) to remove the creep of the V = 0 replica, which is
+10⁻⁴–10⁻² d over a window, against oscillations of ~10⁻⁵ d.
+
+The filter (**choice**): each displacement component minus its least-squares cubic in time over
+the window (the smooth, accelerating creep; without it the record's ends would not meet and
+their step would leak into every frequency), then its Fourier components below
+``omega_c`` = :data:`HIGH_PASS` = 0.25π set to zero (period 8 time units: a fifth of ω_AF ≈
+1.2–1.3π, below the plate's shear mode at 0.5–0.7π, so both pass unchanged).
 """
 
 from __future__ import annotations
@@ -18,10 +24,13 @@ from __future__ import annotations
 import numpy as np
 import polars as pl
 
-from granfault.endogenous.velocity_correlation import LAYER_THICKNESS
 from granfault.errors import InvalidParameterError
 
-__all__ = ["choose_grains", "layer_displacements", "orbits", "trajectories"]
+__all__ = ["HIGH_PASS", "choose_grains", "dominant_frequency", "filtered_displacements", "high_pass", "orbits",
+           "trajectories"]
+
+#: Cut-off of :func:`high_pass`, rad per time unit (see the module doc).
+HIGH_PASS = 0.25 * np.pi
 
 
 def choose_grains(positions: np.ndarray, backbone: np.ndarray, *, lx: float, ly: float,
@@ -50,35 +59,60 @@ def choose_grains(positions: np.ndarray, backbone: np.ndarray, *, lx: float, ly:
     return chosen
 
 
-def layer_displacements(rec) -> np.ndarray:
-    """(n, N, 3) displacement of every grain from its position at t minus the mean displacement
-    of its height layer (see module doc)."""
+def high_pass(d: np.ndarray, t: np.ndarray, *, omega_c: float = HIGH_PASS) -> np.ndarray:
+    """``d`` (n, ...) sampled at the equally spaced ``t`` (n,), minus its least-squares cubic in
+    time along axis 0, with the Fourier components below ``omega_c`` (rad per time unit) removed."""
+    d = np.asarray(d, dtype=float)
+    t = np.asarray(t, dtype=float)
+    if d.shape[0] != len(t) or len(t) < 5:
+        raise InvalidParameterError(f"invalid parameter `d`: expected n >= 5 samples matching t, got {d.shape}")
+    flat = d.reshape(len(t), -1)
+    s = (t - t.mean()) / max(float(np.ptp(t)), 1e-300)    # scaled time: a well-conditioned fit
+    basis = np.vander(s, 4)
+    r = flat - basis @ np.linalg.lstsq(basis, flat, rcond=None)[0]
+    spec = np.fft.rfft(r.reshape(d.shape), axis=0)
+    omega = 2 * np.pi * np.fft.rfftfreq(len(t), d=float(t[1] - t[0]))
+    spec[omega < omega_c] = 0.0
+    return np.fft.irfft(spec, n=len(t), axis=0)
+
+
+def dominant_frequency(x: np.ndarray, t: np.ndarray, *, omega_c: float = HIGH_PASS) -> np.ndarray:
+    """ω (rad per time unit) of the largest Fourier component above ``omega_c`` of each column
+    of the high-passed ``x`` (n, ...) (Hann window; resolution 2π over the window)."""
+    x = np.asarray(x, dtype=float)
+    w = np.hanning(len(t)).reshape((-1,) + (1,) * (x.ndim - 1))
+    amp = np.abs(np.fft.rfft(x * w, axis=0))
+    omega = 2 * np.pi * np.fft.rfftfreq(len(t), d=float(t[1] - t[0]))
+    amp[omega < omega_c] = -1.0
+    return omega[np.argmax(amp, axis=0)]
+
+
+def filtered_displacements(rec) -> np.ndarray:
+    """(n, N, 3) displacement of every grain from its position at t, high-passed (module doc)."""
     if rec.positions is None:
         raise InvalidParameterError(
             "invalid parameter `rec`: the record has no positions; sample it with positions=True")
-    layer = np.floor((rec.z0 - rec.z0.min()) / LAYER_THICKNESS).astype(np.int64)
-    disp = rec.positions - rec.positions[0]
-    rel = np.empty_like(disp)
-    for lay in np.unique(layer):
-        same = layer == lay
-        rel[:, same] = disp[:, same] - disp[:, same].mean(axis=1, keepdims=True)
-    return rel
+    return high_pass(rec.positions - rec.positions[0], rec.t)
 
 
 def orbits(rec, *, lead: float, backbone: np.ndarray) -> pl.DataFrame:
     """Orbit axes of every grain over ``rec`` (:func:`granfault.endogenous.orbits.orbit_axes` of the
-    layer-relative displacements), with ``lead`` and ``role``."""
+    high-passed displacements) with ``omega_x`` and ``omega_z``, the dominant frequencies of its
+    x and z motion (:func:`dominant_frequency`), ``lead`` and ``role``."""
     from granfault.endogenous.orbits import orbit_axes
 
-    return orbit_axes(layer_displacements(rec), rec.t).with_columns(
+    disp = filtered_displacements(rec)
+    return orbit_axes(disp, rec.t).with_columns(
+        pl.Series("omega_x", dominant_frequency(disp[:, :, 0], rec.t)),
+        pl.Series("omega_z", dominant_frequency(disp[:, :, 2], rec.t)),
         pl.lit(float(lead)).alias("lead"),
         pl.Series("role", np.where(np.asarray(backbone, dtype=bool), "backbone", "rattler")))
 
 
 def trajectories(rec, grains: list[int], *, lead: float, backbone: np.ndarray) -> pl.DataFrame:
-    """Positions and layer-relative displacements of ``grains`` over ``rec`` (see module doc)."""
+    """Positions and high-passed displacements of ``grains`` over ``rec`` (see module doc)."""
     p = rec.positions
-    disp = layer_displacements(rec)
+    disp = filtered_displacements(rec)
     rows = []
     for g in grains:
         rel = disp[:, g]

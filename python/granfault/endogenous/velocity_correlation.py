@@ -6,10 +6,13 @@
   ω = 0 and a unit cosine 1/2 at its frequency; the window removes the leakage of the finite
   record; the detrending removes the slow growth or decay of C, which otherwise dominates every
   frequency below ~0.3π).
-- :func:`relative_to_layers`: velocities relative to the mean velocity of their height layer
-  (**choice**, adopted after measuring the alternatives, see ``docs/results/endogenous.md``:
-  near a slip a V = 0 replica keeps sliding with a shear profile across the gouge; one global mean
-  leaves that profile in, and C(t, t + 40) grew to 20–30 while the layer-relative C stays O(1)).
+- *References* (:data:`REFERENCES`, :func:`in_reference`): ``raw`` the grains' velocities as they
+  are — the review's definition and the default; ``global`` minus the mean velocity of all
+  grains at each sample; ``layer`` minus the mean velocity of the grain's 1-d height layer
+  (:func:`relative_to_layers`). The two variants are reported beside the raw one, never instead of
+  it: near a slip a V = 0 replica keeps sliding with a shear profile across the gouge, which the
+  layer reference removes — and so does it remove any motion uniform within a layer, such as the
+  vertical standing wave of Eq. 4.1 (:func:`layer_means` is exactly what it removes).
 """
 
 from __future__ import annotations
@@ -22,8 +25,11 @@ from granfault.errors import InvalidParameterError
 
 __all__ = [
     "LAYER_THICKNESS",
+    "REFERENCES",
     "autocorrelation",
     "detrend",
+    "in_reference",
+    "layer_means",
     "relative_to_layers",
     "spectral_peak",
     "spectrum",
@@ -31,12 +37,34 @@ __all__ = [
 
 #: Thickness of the height layers of :func:`relative_to_layers`, in d (choice: one grain).
 LAYER_THICKNESS = 1.0
+#: Velocity references, the review's first (see the module doc).
+REFERENCES = ("raw", "global", "layer")
+
+
+def in_reference(v: np.ndarray, z: np.ndarray, reference: str) -> np.ndarray:
+    """Velocities (n, N, 3) in ``reference`` (one of :data:`REFERENCES`; ``z`` (N,) the heights
+    of the grains at the first sample, used by ``layer`` only)."""
+    v = np.asarray(v, dtype=float)
+    if reference == "raw":
+        return v
+    if reference == "global":
+        return v - v.mean(axis=1, keepdims=True)
+    if reference == "layer":
+        return relative_to_layers(v, z)
+    raise InvalidParameterError(f"invalid parameter `reference`: {reference!r}; choose one of {list(REFERENCES)}")
 
 
 def relative_to_layers(v: np.ndarray, z: np.ndarray, *, thickness: float = LAYER_THICKNESS) -> np.ndarray:
     """Velocities (n, N, 3) minus, at each sample, the mean velocity of the grains of the same
-    height layer. Layers are slabs of ``thickness`` (default 1 d) in the heights ``z`` (N,) of
-    the grains at the first sample, counted from the lowest grain."""
+    height layer (:func:`layer_means`). Layers are slabs of ``thickness`` (default 1 d) in the
+    heights ``z`` (N,) of the grains at the first sample, counted from the lowest grain."""
+    v = np.asarray(v, dtype=float)
+    return v - layer_means(v, z, thickness=thickness)
+
+
+def layer_means(v: np.ndarray, z: np.ndarray, *, thickness: float = LAYER_THICKNESS) -> np.ndarray:
+    """(n, N, 3): at each sample, every grain's entry is the mean velocity of its height layer
+    (the part :func:`relative_to_layers` removes; layers as there)."""
     v = np.asarray(v, dtype=float)
     z = np.asarray(z, dtype=float)
     if not (math.isfinite(thickness) and thickness > 0):
@@ -48,7 +76,7 @@ def relative_to_layers(v: np.ndarray, z: np.ndarray, *, thickness: float = LAYER
     out = np.empty_like(v)
     for k in range(v.shape[0]):
         mean = np.stack([np.bincount(layer, weights=v[k, :, a], minlength=len(count)) for a in range(3)], 1)
-        out[k] = v[k] - (mean / np.maximum(count, 1.0)[:, None])[layer]
+        out[k] = (mean / np.maximum(count, 1.0)[:, None])[layer]
     return out
 
 

@@ -1,0 +1,138 @@
+"""Pooling the endogenous study over slips (review §4c(ii)–§4d with error bars).
+
+Each input is the output directory of one ``granfault endogenous run`` (one slip). Branch points
+are matched across slips by ``phase`` and ``offset`` (the lead t_s − t before the slip, the
+delay t − t_e after its end), and every pooled number is the mean over slips with its standard
+error (the sample standard deviation over slips / √n; slips are independent events, the branch
+points of one slip are not).
+
+- :func:`chat_at` — |Ĉ(t, ω)| at named frequencies, and the *selectivity* |Ĉ(t, ω)| / median
+  over 0.3π–4π of |Ĉ(t, ·)| (1 for a flat spectrum; a line at ω gives ≫ 1).
+- :func:`spectral_peaks` — the ω of the largest |Ĉ| in 0.3π–4π per slip and branch point.
+- :func:`pooled_fractions` — the angle fractions of P(θ) (near 90°, below 45°, within 45° of z).
+- :func:`pooled_rattlers` — both rattler criteria per slip (mean over its unperturbed branch
+  points) and over slips.
+- :func:`pooled_orbits` — per slip and lead, over the backbone: the median ellipticity
+  (flatness), planarity and amplitude, the fraction of major axes within 30° of x (isotropic
+  0.134) and of z (0.134), the median dominant frequencies of x and z, and the fraction of grains
+  whose x frequency is within 15 % of ω_AF.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import polars as pl
+
+from granfault.errors import InvalidParameterError
+
+__all__ = [
+    "BAND",
+    "chat_at",
+    "load",
+    "mean_se",
+    "pooled_fractions",
+    "pooled_orbits",
+    "pooled_rattlers",
+    "spectral_peaks",
+]
+
+#: Band of the selectivity's median and of the spectral peaks, rad per time unit.
+BAND = (0.3 * math.pi, 4 * math.pi)
+
+
+def load(dirs: Sequence[str | Path]) -> dict[str, pl.DataFrame]:
+    """The tables of several ``endogenous run`` outputs, concatenated, each row tagged with
+    ``source`` (``seed<k>-slip<j>``) from the tables' metadata; two inputs of the same slip are
+    refused."""
+    from granfault.tables import read_parquet
+
+    out: dict[str, list[pl.DataFrame]] = {}
+    seen: dict[str, str] = {}
+    for d in dirs:
+        d = Path(d)
+        if not (d / "spectrum.parquet").is_file():
+            raise InvalidParameterError(f"invalid parameter `DIR`: {d} has no spectrum.parquet; pass the output of "
+                                        f"`granfault endogenous run`")
+        for f in sorted(d.glob("*.parquet")):
+            df, meta = read_parquet(f)
+            source = f"seed{meta['seed']}-slip{meta['slip']['slip']}"
+            if f.stem == "spectrum":
+                if source in seen:
+                    raise InvalidParameterError(f"invalid parameter `DIR`: {d} and {seen[source]} are both {source}")
+                seen[source] = str(d)
+            out.setdefault(f.stem, []).append(df.with_columns(pl.lit(source).alias("source")))
+    return {name: pl.concat(dfs, how="diagonal_relaxed") for name, dfs in out.items()}
+
+
+def mean_se(df: pl.DataFrame, by: list[str], values: list[str]) -> pl.DataFrame:
+    """Mean, standard error (std over rows / √n, null for one row) and n of ``values`` per ``by``."""
+    aggs = []
+    for v in values:
+        aggs += [pl.col(v).mean().alias(f"{v}_mean"),
+                 (pl.col(v).std() / pl.col(v).count().sqrt()).alias(f"{v}_se")]
+    return df.group_by(by).agg(*aggs, pl.len().alias("n_slips")).sort(by)
+
+
+def chat_at(spectrum: pl.DataFrame, omegas: dict[str, float]) -> pl.DataFrame:
+    """Per slip and branch point: |Ĉ| at the grid ω nearest each of ``omegas`` (label → ω) and
+    the selectivity (module doc). Columns: source, component, reference, phase, offset, lead,
+    label, omega, C_hat, selectivity."""
+    grid = np.sort(spectrum["omega"].unique().to_numpy())
+    inband = spectrum.filter(pl.col("omega").is_between(*BAND))
+    keys = ["source", "component", "reference", "phase", "offset", "lead"]
+    med = inband.group_by(keys).agg(pl.col("C_hat").median().alias("median"))
+    picks = pl.DataFrame({"label": list(omegas), "omega": [float(grid[np.argmin(np.abs(grid - w))])
+                                                           for w in omegas.values()]})
+    return (spectrum.join(picks, on="omega").join(med, on=keys)
+            .with_columns((pl.col("C_hat") / pl.col("median")).alias("selectivity"))
+            .select(*keys, "label", "omega", "C_hat", "selectivity"))
+
+
+def spectral_peaks(spectrum: pl.DataFrame) -> pl.DataFrame:
+    """Per slip, branch point, component and reference: ``omega_peak``, the ω of the largest
+    |Ĉ| in :data:`BAND` (the band's edges included: a maximum there is a tail, not a line, and
+    shows as BAND's edge)."""
+    keys = ["source", "component", "reference", "phase", "offset", "lead"]
+    return (spectrum.filter(pl.col("omega").is_between(*BAND)).sort("C_hat", descending=True)
+            .group_by(keys).first().select(*keys, pl.col("omega").alias("omega_peak")).sort(keys))
+
+
+def pooled_fractions(fractions: pl.DataFrame) -> pl.DataFrame:
+    """Mean ± s.e. over slips of the angle fractions per perturbation, phase, offset, reference
+    and grains."""
+    return mean_se(fractions, ["perturbation", "phase", "offset", "reference", "grains"],
+                   ["near_90", "below_45", "within_45_of_z"])
+
+
+def pooled_rattlers(rattlers: pl.DataFrame) -> tuple[pl.DataFrame, pl.DataFrame]:
+    """(per slip, over slips): the rattler fractions by holding (the adopted criterion) and by
+    mean contact count, of the unperturbed branch points before the slip: mean, min and max over
+    the points of a slip; then mean ± s.e. over slips."""
+    before = rattlers.filter((pl.col("perturbation") == "none") & (pl.col("phase") == "before"))
+    per = before.group_by("source").agg(
+        *(f(pl.col(c)).alias(f"{c}_{n}") for c in ("fraction_held", "fraction_contacts")
+          for n, f in (("mean", pl.Expr.mean), ("min", pl.Expr.min), ("max", pl.Expr.max))),
+        pl.len().alias("branch_points")).sort("source")
+    over = mean_se(per.with_columns(pl.lit("all").alias("slips")), ["slips"],
+                   ["fraction_held_mean", "fraction_contacts_mean"])
+    return per, over
+
+
+def pooled_orbits(orbits: pl.DataFrame, omega_af: float) -> tuple[pl.DataFrame, pl.DataFrame]:
+    """(per slip and lead, over slips) of the backbone orbits (module doc)."""
+    bb = orbits.filter(pl.col("role") == "backbone")
+    near = (pl.col("omega_x") - omega_af).abs() <= 0.15 * omega_af
+    per = bb.group_by("source", "lead").agg(
+        pl.col("flatness").median().alias("flatness"), pl.col("planarity").median().alias("planarity"),
+        pl.col("amplitude").median().alias("amplitude"),
+        (pl.col("x_theta_deg") < 30).mean().alias("major_within_30_of_x"),
+        (pl.col("theta_deg") < 30).mean().alias("major_within_30_of_z"),
+        (pl.col("normal_theta_deg") < 30).mean().alias("plane_within_30_of_xy"),
+        pl.col("omega_x").median().alias("omega_x"), pl.col("omega_z").median().alias("omega_z"),
+        near.mean().alias("omega_x_near_af"), pl.len().alias("grains")).sort("source", "lead")
+    values = [c for c in per.columns if c not in ("source", "lead", "grains")]
+    return per, mean_se(per, ["lead"], values)
