@@ -65,10 +65,15 @@ def test_statistics_of_format_2_and_format_1_directories_and_their_pool(tmp_path
     same = [c for c in summary.columns if c != "label"]
     assert summary[0].select(same).equals(summary[1].select(same))  # format 1 = format 2
     assert pl.read_csv(out / "tails.csv").height == 3 * len(QUANTITIES)
+    # --s-min fixes the fitted range of every group
+    fixed = float(cat2.filter(pl.col("complete"))["size"].min()) * 0.9
+    assert cli("figure", "statistics", run, "--s-min", fixed, "--min-tail", 2, "--bootstrap", 0, "--quiet",
+               "--out", tmp_path / "fixed") == 0
+    assert pl.read_csv(tmp_path / "fixed" / "summary.csv")["s_min"][0] == pytest.approx(fixed)
 
 
 def _args(dirs, out, **kw):
-    base = {"dirs": [str(d) for d in dirs], "label": None, "pool": False, "min_tail": 50, "bootstrap": 0,
+    base = {"dirs": [str(d) for d in dirs], "label": None, "pool": False, "min_tail": 50, "bootstrap": 0, "s_min": None,
             "out": str(out), "quiet": True}
     return argparse.Namespace(**(base | kw))
 
@@ -83,6 +88,7 @@ def test_bad_options_are_refused_naming_the_option(tmp_path, capsys):
         (_args([a, tmp_path / "a"], out), "`DIR`"),                    # twice
         (_args([a], out, min_tail=1), "`--min-tail`"),
         (_args([a], out, bootstrap=-1), "`--bootstrap`"),
+        (_args([a], out, s_min=0.0), "`--s-min`"),
         (_args([tmp_path], out), "`DIR`"),                              # no run.json
     ]
     for args, name in cases:

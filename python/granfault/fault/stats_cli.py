@@ -4,6 +4,7 @@ Examples::
 
     granfault figure statistics runs/s1 runs/s2 --label "seed 1" --label "seed 2" --pool --out stats
     granfault figure statistics runs/s1 --min-tail 10 --bootstrap 2000 --out stats
+    granfault figure statistics runs/kd3 runs/kd1 --s-min 0.1 --out stats   # one fitted range for all
 
 For every ``DIR`` (and, with ``--pool``, for all of them pooled: events concatenated, inter-event
 times within each directory, :func:`~granfault.fault.statistics.slip_statistics`) the command
@@ -62,6 +63,9 @@ def register(figs: argparse._SubParsersAction) -> None:
     p.add_argument("--min-tail", type=count_option("--min-tail", ge=2), default=DEFAULT_MIN_TAIL, metavar="N",
                    help=f"fewest values the KS choice of s_min may leave in a fitted tail (>= 2, default "
                         f"{DEFAULT_MIN_TAIL}); fewer values than N give no fit and a note")
+    p.add_argument("--s-min", type=float, default=None, metavar="D",
+                   help="lower cutoff of the size fit, d, the same for every group (default: the KS choice per "
+                        "group); a fixed range compares exponents across parameter sets")
     p.add_argument("--bootstrap", type=count_option("--bootstrap", ge=0), default=DEFAULT_N_BOOTSTRAP, metavar="N",
                    help=f"bootstrap samples of the goodness-of-fit p and of the bump errors (0 skips them, "
                         f"default {DEFAULT_N_BOOTSTRAP})")
@@ -142,6 +146,7 @@ def cmd_figure_statistics(args: argparse.Namespace) -> int:
 
     min_tail = checks.integer("--min-tail", args.min_tail, ge=2)
     n_bootstrap = checks.integer("--bootstrap", args.bootstrap, ge=0)
+    s_min = None if args.s_min is None else checks.number("--s-min", args.s_min, gt=0)
     labels = _labels(args)
     for d in args.dirs:  # every DIR is a run directory, before anything is written
         rundir.read_run(d)
@@ -155,7 +160,7 @@ def cmd_figure_statistics(args: argparse.Namespace) -> int:
         groups[POOL_LABEL] = list(cats.values())
     summaries, tails = [], []
     for label, group in groups.items():
-        st = slip_statistics(group, min_tail=min_tail, n_bootstrap=n_bootstrap)
+        st = slip_statistics(group, s_min=s_min, min_tail=min_tail, n_bootstrap=n_bootstrap)
         sub = out / _slug(label)
         sub.mkdir(parents=True, exist_ok=True)
         row, tail = st.row(label), st.tails_table(label)
