@@ -217,6 +217,10 @@ def test_sampled_record_of_a_fault_and_its_tables():
     assert orb["theta_deg"].is_between(0.0, 90.0).all()
     pert = E.sample_velocities(f, window=0.5, perturbation=gf.replicas.periodic("P+", alpha=0.05, omega=4.0))
     assert pert.perturbation == "P+" and not np.array_equal(pert.plate_v, rec.plate_v[: len(pert.t)])
+    # the driven run (V kept) is another replica: the spring's end moves, the plate feels it
+    drv = E.sample_velocities(f, window=0.5, keep_drive=True)
+    assert drv.v.shape == pert.v.shape and not np.array_equal(drv.plate_v, rec.plate_v[: len(drv.t)])
+    assert f.time == pytest.approx(5.0, abs=f.dt)
 
 
 def test_bad_inputs_name_the_parameter():

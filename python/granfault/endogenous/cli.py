@@ -44,6 +44,8 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
                    help="leads at which grain positions are recorded (default 30,20,5; '' for none)")
     r.add_argument("--omega-p", type=float, default=None, help="ω of P+ (default Eq. 4.1 of the run)")
     r.add_argument("--alpha-p", type=float, default=0.05, help="α of P+ (default 0.05)")
+    r.add_argument("--keep-drive", action="store_true",
+                   help="every replica keeps the drive V (the driven run) instead of V = 0")
     r.add_argument("--window", type=float, default=40.0, help="sampled time per replica (default 40)")
     r.add_argument("--sample-every", type=int, default=4, help="steps between samples (default 4)")
     r.add_argument("--threads", type=int, default=1)
@@ -81,11 +83,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     res = endogenous.endogenous_scan(args.dir, slip=args.slip, leads=leads, after=after, perturbed_leads=perturbed,
                                      trajectory_leads=traj, omega_p=args.omega_p, alpha_p=args.alpha_p,
-                                     window=args.window, sample_every=args.sample_every, threads=args.threads,
+                                     keep_drive=args.keep_drive, window=args.window, sample_every=args.sample_every, threads=args.threads,
                                      cache_dir=args.cache_dir)
     p = info["params"]
     meta = {"run": str(args.dir), "params": p, "seed": p["seed"], "slip": res["slip"], "leads": leads,
-            "after": after, "perturbed_leads": perturbed, "trajectory_leads": traj, "window": args.window,
+            "after": after, "keep_drive": args.keep_drive, "perturbed_leads": perturbed, "trajectory_leads": traj, "window": args.window,
             "sample_every": args.sample_every, "omega_af_measured": res["omega_af"],
             "omega_af_eq41": omega_af_eq41(width=p["width"], kn=p["kn"]), "omega_p": res["omega_p"],
             "alpha_p": res["alpha_p"], "angle_window": endogenous.ANGLE_WINDOW,
@@ -153,12 +155,11 @@ def cmd_pool(args: argparse.Namespace) -> int:
     csv(chat.sort("source", "component", "reference", "phase", "offset", "label"), "chat_per_slip.csv")
     csv(P.mean_se(chat, ["component", "reference", "phase", "offset", "label"], ["C_hat", "selectivity"]),
         "chat_pooled.csv")
-    peaks = P.spectral_peaks(tabs["spectrum"])
-    csv(peaks, "peaks_per_slip.csv")
-    bucket = (pl.when(pl.col("phase") == "after").then(pl.lit("after"))
-              .when(pl.col("offset") > 20).then(pl.lit("far (lead > 20)")).otherwise(pl.lit("near (lead <= 20)")))
-    csv(P.mean_se(peaks.with_columns(bucket.alias("bucket")), ["component", "reference", "bucket"], ["omega_peak"])
-        .with_columns((pl.col("omega_peak_mean") / math.pi).alias("omega_peak_mean_over_pi")), "peaks_pooled.csv")
+    lines = P.spectral_lines(tabs["spectrum"])
+    csv(lines, "lines_per_slip.csv")
+    csv(P.mean_se(lines, ["component", "reference", "bucket"], ["omega_peak", "omega_line", "line_height", "line_inside"])
+        .with_columns((pl.col(f"omega_{c}_mean") / math.pi).alias(f"omega_{c}_over_pi") for c in ("peak", "line")),
+        "lines_pooled.csv")
     csv(P.pooled_fractions(tabs["angle_fractions"]), "angle_fractions_pooled.csv")
     per, over = P.pooled_rattlers(tabs["rattlers"])
     csv(per, "rattlers_per_slip.csv")

@@ -8,7 +8,8 @@ points of one slip are not).
 
 - :func:`chat_at` — |Ĉ(t, ω)| at named frequencies, and the *selectivity* |Ĉ(t, ω)| / median
   over 0.3π–4π of |Ĉ(t, ·)| (1 for a flat spectrum; a line at ω gives ≫ 1).
-- :func:`spectral_peaks` — the ω of the largest |Ĉ| in 0.3π–4π per slip and branch point.
+- :func:`spectral_lines` — per slip and phase (far, near, after), the peak of the mean spectrum
+  in 0.3π–4π and the line near ω_AF with its height over the spectrum's median.
 - :func:`pooled_fractions` — the angle fractions of P(θ) (near 90°, below 45°, within 45° of z).
 - :func:`pooled_rattlers` — both rattler criteria per slip (mean over its unperturbed branch
   points) and over slips.
@@ -31,27 +32,32 @@ from granfault.errors import InvalidParameterError
 
 __all__ = [
     "BAND",
+    "LINE_WINDOW",
+    "buckets",
     "chat_at",
     "load",
     "mean_se",
     "pooled_fractions",
     "pooled_orbits",
     "pooled_rattlers",
-    "spectral_peaks",
+    "spectral_lines",
 ]
 
 #: Band of the selectivity's median and of the spectral peaks, rad per time unit.
 BAND = (0.3 * math.pi, 4 * math.pi)
+#: Where :func:`spectral_lines` looks for the line of ω_AF (1.0π–1.5π: Eq. 4.1 gives 1.2–1.3π).
+LINE_WINDOW = (1.0 * math.pi, 1.5 * math.pi)
 
 
 def load(dirs: Sequence[str | Path]) -> dict[str, pl.DataFrame]:
     """The tables of several ``endogenous run`` outputs, concatenated, each row tagged with
-    ``source`` (``seed<k>-slip<j>``) from the tables' metadata; two inputs of the same slip are
-    refused."""
+    ``source`` (``seed<k>-slip<j>``) from the tables' metadata; two inputs of the same slip, and
+    V = 0 inputs mixed with driven ones (``--keep-drive``), are refused."""
     from granfault.tables import read_parquet
 
     out: dict[str, list[pl.DataFrame]] = {}
     seen: dict[str, str] = {}
+    drives: dict[bool, str] = {}
     for d in dirs:
         d = Path(d)
         if not (d / "spectrum.parquet").is_file():
@@ -64,6 +70,10 @@ def load(dirs: Sequence[str | Path]) -> dict[str, pl.DataFrame]:
                 if source in seen:
                     raise InvalidParameterError(f"invalid parameter `DIR`: {d} and {seen[source]} are both {source}")
                 seen[source] = str(d)
+                drives.setdefault(bool(meta.get("keep_drive", False)), str(d))
+                if len(drives) > 1:
+                    raise InvalidParameterError(f"invalid parameter `DIR`: {drives[True]} kept the drive and "
+                                                f"{drives[False]} did not; pool V = 0 and driven replicas apart")
             out.setdefault(f.stem, []).append(df.with_columns(pl.lit(source).alias("source")))
     return {name: pl.concat(dfs, how="diagonal_relaxed") for name, dfs in out.items()}
 
@@ -92,13 +102,34 @@ def chat_at(spectrum: pl.DataFrame, omegas: dict[str, float]) -> pl.DataFrame:
             .select(*keys, "label", "omega", "C_hat", "selectivity"))
 
 
-def spectral_peaks(spectrum: pl.DataFrame) -> pl.DataFrame:
-    """Per slip, branch point, component and reference: ``omega_peak``, the ω of the largest
-    |Ĉ| in :data:`BAND` (the band's edges included: a maximum there is a tail, not a line, and
-    shows as BAND's edge)."""
-    keys = ["source", "component", "reference", "phase", "offset", "lead"]
-    return (spectrum.filter(pl.col("omega").is_between(*BAND)).sort("C_hat", descending=True)
-            .group_by(keys).first().select(*keys, pl.col("omega").alias("omega_peak")).sort(keys))
+def buckets() -> pl.Expr:
+    """The three phases the spectra are averaged over: ``far`` (lead > 20), ``near`` (0 < lead
+    ≤ 20) and ``after`` (the slip's end)."""
+    return (pl.when(pl.col("phase") == "after").then(pl.lit("after"))
+            .when(pl.col("offset") > 20).then(pl.lit("far")).otherwise(pl.lit("near")))
+
+
+def spectral_lines(spectrum: pl.DataFrame, *, window: tuple[float, float] = LINE_WINDOW) -> pl.DataFrame:
+    """Per slip, component, reference and bucket (:func:`buckets`): the spectrum |Ĉ| / its median
+    over :data:`BAND` averaged over the bucket's branch points, and of that mean: ``omega_peak``
+    the ω of its maximum in BAND, ``omega_line`` and ``line_height`` those of its maximum inside
+    ``window`` (default :data:`LINE_WINDOW`, around ω_AF), and ``line_inside`` whether that
+    maximum is inside the window rather than on its edge (on the edge it is the flank of a
+    falling spectrum, not a line). A line stands out as height ≫ 1."""
+    keys = ["source", "component", "reference", "phase", "offset"]
+    inband = spectrum.filter(pl.col("omega").is_between(*BAND))
+    med = inband.group_by(keys).agg(pl.col("C_hat").median().alias("median"))
+    by = ["source", "component", "reference", "bucket"]
+    mean = (inband.join(med, on=keys).with_columns(buckets().alias("bucket"),
+                                                    (pl.col("C_hat") / pl.col("median")).alias("norm"))
+            .group_by(*by, "omega").agg(pl.col("norm").mean()))
+    peak = mean.sort("norm", descending=True).group_by(by).first().select(*by, pl.col("omega").alias("omega_peak"))
+    win = mean.filter(pl.col("omega").is_between(*window))
+    lo, hi = win["omega"].min(), win["omega"].max()
+    line = (win.sort("norm", descending=True).group_by(by).first()
+            .select(*by, pl.col("omega").alias("omega_line"), pl.col("norm").alias("line_height"),
+                    ((pl.col("omega") > lo) & (pl.col("omega") < hi)).alias("line_inside")))
+    return peak.join(line, on=by).sort(by)
 
 
 def pooled_fractions(fractions: pl.DataFrame) -> pl.DataFrame:

@@ -118,7 +118,8 @@ def _positive_int(value: Any, name: str) -> int:
 
 
 def sample_velocities(fault, *, window: float = 40.0, sample_every: int = 4, snapshot_every: int = 25,
-                      positions: bool = False, perturbation=None, threads: int = 1) -> VelocityRecord:
+                      positions: bool = False, perturbation=None, keep_drive: bool = False,
+                      threads: int = 1) -> VelocityRecord:
     """Branch a V = 0 replica at the fault's time and sample it (the fault is not advanced).
 
     window : time span sampled (default 40 — a choice: ~25 periods at ω_AF ≈ 1.3π, resolution
@@ -127,6 +128,8 @@ def sample_velocities(fault, *, window: float = 40.0, sample_every: int = 4, sna
     snapshot_every : samples between contact snapshots (default 25 = 0.5 time units).
     positions : also record unwrapped grain positions (default False).
     perturbation : a :class:`granfault.replicas.protocol.Perturbation` applied from the branch time, or None.
+    keep_drive : branch the driven run instead (V kept, default False): the other reading of the
+        review's "unperturbed evolution".
     """
     from granfault.fault.scene import BOTTOM, TOP
     from granfault.replicas.protocol import branch
@@ -135,7 +138,7 @@ def sample_velocities(fault, *, window: float = 40.0, sample_every: int = 4, sna
         raise InvalidParameterError(f"invalid parameter `window`: must be > 0, got {window}")
     sample_every = _positive_int(sample_every, "sample_every")
     snapshot_every = _positive_int(snapshot_every, "snapshot_every")
-    rep = branch(fault)
+    rep = branch(fault, stop_drive=not keep_drive)
     rep.threads = threads
     if perturbation is not None:
         perturbation.apply(rep)
@@ -247,7 +250,7 @@ def measured_peaks(spec: pl.DataFrame, *, max_lead: float = PEAK_LEADS, band=PEA
 
 def _sample_point(state: bytes, params: dict[str, Any], preparation: dict[str, Any], lead: float,
                   runs: list[tuple[Any, bool, tuple[str, ...]]], window: float, sample_every: int, omegas: np.ndarray,
-                  threads: int) -> tuple[list[tuple[str, pl.DataFrame]], VelocityRecord | None]:
+                  keep_drive: bool, threads: int) -> tuple[list[tuple[str, pl.DataFrame]], VelocityRecord | None]:
     """Sweep task of :func:`endogenous_scan`: one branch point. Each run ``(perturbation or None,
     with positions, table names kept)`` samples a V = 0 replica of the restored fault and keeps
     those tables of :func:`analyse`; returns them in order, and the record with positions if any."""
@@ -259,7 +262,7 @@ def _sample_point(state: bytes, params: dict[str, Any], preparation: dict[str, A
     record = None
     for pert, with_pos, names in runs:
         rec = sample_velocities(fault, window=window, sample_every=sample_every, positions=with_pos,
-                                perturbation=pert, threads=threads)
+                                perturbation=pert, keep_drive=keep_drive, threads=threads)
         tabs = analyse(rec, lead=lead, omegas=omegas)
         tables += [(name, tabs[name]) for name in names]
         if with_pos:
@@ -269,7 +272,8 @@ def _sample_point(state: bytes, params: dict[str, Any], preparation: dict[str, A
 
 def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], after: Sequence[float] = (),
                     perturbed_leads: Sequence[float] = (20.0, 5.0), trajectory_leads: Sequence[float] = (),
-                    omega_p: float | None = None, alpha_p: float = 0.05, window: float = 40.0,
+                    omega_p: float | None = None, alpha_p: float = 0.05, keep_drive: bool = False,
+                    window: float = 40.0,
                     sample_every: int = 4, omegas: np.ndarray | None = None, threads: int = 1, workers: int = 1,
                     client: Any = None, cache_dir: str | Path | None = None,
                     progress: bool = True) -> dict[str, Any]:
@@ -285,6 +289,8 @@ def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], after: Sequen
         ``trajectories`` (:mod:`granfault.endogenous.trajectories`; the grains are chosen at the
         largest of these leads and followed at all of them) and ``orbits`` (every grain's orbit
         axes, :mod:`granfault.endogenous.orbits`).
+    keep_drive : every replica keeps the drive V (default False: V = 0, the review's replica);
+        the driven run is the other reading of the review's "unperturbed evolution".
     threads : engine threads per replica (default 1).
     workers, client : where the branch points run (:func:`granfault.sweep.sweep`: default one
         after the other in this process; ``workers`` local processes; or a ``distributed.Client``);
@@ -339,7 +345,7 @@ def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], after: Sequen
         if near(lead_key, perturbed_leads):
             runs.append((pplus, False, ANGLE_TABLES))
         argsets.append((bp.state, info["params"], info["preparation"], lead_key, runs, window, sample_every, om,
-                        threads))
+                        keep_drive, threads))
         keys.append(lead_key)
     results = sweep(_sample_point, argsets, workers=workers, client=client, progress=progress, label="branch points")
     for lead_key, (tables, record) in zip(keys, results):
