@@ -323,3 +323,12 @@ def test_endogenous_run_before_and_after_slips_then_pool(tmp_path):
     assert (tmp_path / "pool" / "chat_pooled.png").is_file() and (tmp_path / "pool" / "orbits_pooled.csv").is_file()
     # the same slip twice is refused
     assert cli("endogenous", "pool", outs[0], outs[0], "--omega-af", 4.0, "--out", tmp_path / "p2") == 2
+
+
+def test_band_rms_of_two_tones_separates_them():
+    from granfault.endogenous.trajectories import AF_BAND, band_rms
+
+    t = np.arange(2001) * 0.02
+    x = np.column_stack([3e-5 * np.sin(1.25 * math.pi * t), 3e-5 * np.sin(0.6 * math.pi * t)])
+    rms = band_rms(x, t, AF_BAND)
+    assert rms[0] == pytest.approx(3e-5 / math.sqrt(2), rel=0.02) and rms[1] < 0.02 * rms[0]

@@ -15,8 +15,10 @@ points of one slip are not).
   points) and over slips.
 - :func:`pooled_orbits` — per slip and lead, over the backbone: the median ellipticity
   (flatness), planarity and amplitude, the fraction of major axes within 30° of x (isotropic
-  0.134) and of z (0.134), the median dominant frequencies of x and z, and the fraction of grains
-  whose x frequency is within 15 % of ω_AF.
+  0.134) and of z (0.134), the median dominant frequencies of x and z, the fraction of grains
+  whose x frequency is within 15 % of ω_AF, and at ω_AF (the rms displacements in 1.0π–1.5π of
+  :mod:`granfault.endogenous.trajectories`) the median amplitudes along x and z, their median
+  ratio z/x and the fraction of grains moving more along x than along z.
 """
 
 from __future__ import annotations
@@ -164,6 +166,10 @@ def pooled_orbits(orbits: pl.DataFrame, omega_af: float) -> tuple[pl.DataFrame, 
         (pl.col("theta_deg") < 30).mean().alias("major_within_30_of_z"),
         (pl.col("normal_theta_deg") < 30).mean().alias("plane_within_30_of_xy"),
         pl.col("omega_x").median().alias("omega_x"), pl.col("omega_z").median().alias("omega_z"),
-        near.mean().alias("omega_x_near_af"), pl.len().alias("grains")).sort("source", "lead")
+        near.mean().alias("omega_x_near_af"),
+        *((pl.col("af_x").median().alias("af_x"), pl.col("af_z").median().alias("af_z"),
+           (pl.col("af_z") / pl.col("af_x")).median().alias("af_z_over_x"),
+           (pl.col("af_x") > pl.col("af_z")).mean().alias("af_x_above_z")) if "af_x" in orbits.columns else ()),
+        pl.len().alias("grains")).sort("source", "lead")
     values = [c for c in per.columns if c not in ("source", "lead", "grains")]
     return per, mean_se(per, ["lead"], values)

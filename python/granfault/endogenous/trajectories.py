@@ -26,11 +26,13 @@ import polars as pl
 
 from granfault.errors import InvalidParameterError
 
-__all__ = ["HIGH_PASS", "choose_grains", "dominant_frequency", "filtered_displacements", "high_pass", "orbits",
+__all__ = ["AF_BAND", "HIGH_PASS", "band_rms", "choose_grains", "dominant_frequency", "filtered_displacements", "high_pass", "orbits",
            "trajectories"]
 
 #: Cut-off of :func:`high_pass`, rad per time unit (see the module doc).
 HIGH_PASS = 0.25 * np.pi
+#: Band of the orbits' motion at ω_AF (1.0π–1.5π: Eq. 4.1 and the plate's ringing give 1.2–1.3π).
+AF_BAND = (1.0 * np.pi, 1.5 * np.pi)
 
 
 def choose_grains(positions: np.ndarray, backbone: np.ndarray, *, lx: float, ly: float,
@@ -87,6 +89,17 @@ def dominant_frequency(x: np.ndarray, t: np.ndarray, *, omega_c: float = HIGH_PA
     return omega[np.argmax(amp, axis=0)]
 
 
+def band_rms(x: np.ndarray, t: np.ndarray, band: tuple[float, float]) -> np.ndarray:
+    """rms over the record of the part of each column of ``x`` (n, ...) whose Fourier components
+    lie in ``band`` (rad per time unit), by Parseval on the rfft."""
+    x = np.asarray(x, dtype=float)
+    spec = np.fft.rfft(x, axis=0)
+    omega = 2 * np.pi * np.fft.rfftfreq(len(t), d=float(t[1] - t[0]))
+    inside = (omega >= band[0]) & (omega <= band[1])
+    spec[~inside] = 0.0
+    return np.sqrt(np.mean(np.fft.irfft(spec, n=len(t), axis=0) ** 2, axis=0))
+
+
 def filtered_displacements(rec) -> np.ndarray:
     """(n, N, 3) displacement of every grain from its position at t, high-passed (module doc)."""
     if rec.positions is None:
@@ -98,13 +111,17 @@ def filtered_displacements(rec) -> np.ndarray:
 def orbits(rec, *, lead: float, backbone: np.ndarray) -> pl.DataFrame:
     """Orbit axes of every grain over ``rec`` (:func:`granfault.endogenous.orbits.orbit_axes` of the
     high-passed displacements) with ``omega_x`` and ``omega_z``, the dominant frequencies of its
-    x and z motion (:func:`dominant_frequency`), ``lead`` and ``role``."""
+    x and z motion (:func:`dominant_frequency`), ``af_x``, ``af_y``, ``af_z`` the rms of its x, y,
+    z displacement in :data:`AF_BAND` (:func:`band_rms`: how it moves at ω_AF), ``lead`` and
+    ``role``."""
     from granfault.endogenous.orbits import orbit_axes
 
     disp = filtered_displacements(rec)
+    af = band_rms(disp, rec.t, AF_BAND)
     return orbit_axes(disp, rec.t).with_columns(
         pl.Series("omega_x", dominant_frequency(disp[:, :, 0], rec.t)),
         pl.Series("omega_z", dominant_frequency(disp[:, :, 2], rec.t)),
+        *(pl.Series(f"af_{c}", af[:, k]) for k, c in enumerate("xyz")),
         pl.lit(float(lead)).alias("lead"),
         pl.Series("role", np.where(np.asarray(backbone, dtype=bool), "backbone", "rattler")))
 
