@@ -172,7 +172,7 @@ def cmd_pool(args: argparse.Namespace) -> int:
                         out / "chat_pooled.png", dpi=110),
             save_figure(plots.plot_pooled_spectra(tabs["spectrum"], omega_marks=marks), out / "spectra_pooled.png",
                         dpi=110),
-            save_figure(plots.plot_pooled_angles(tabs["angles"]), out / "angles_pooled.png", dpi=110)]
+            save_figure(plots.plot_angles(tabs["angles"]), out / "angles_pooled.png", dpi=110)]
     n = tabs["spectrum"]["source"].n_unique()
     print(f"granfault: {n} slips pooled; {len(written)} tables and {len(figs)} figures in {out}")
     return 0

@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "PI", "SPECTRUM_LINES", "endogenous_figures", "nine_leads", "plot_angles", "plot_chat_map", "plot_chat_vs_lead",
-    "plot_correlation", "plot_orbits", "plot_pooled_angles", "plot_pooled_chat", "plot_pooled_spectra",
+    "plot_correlation", "plot_orbits", "plot_pooled_chat", "plot_pooled_spectra",
     "plot_spectrum_components", "plot_trajectories",
 ]
 
@@ -141,25 +141,37 @@ def plot_spectrum_components(spectrum: pl.DataFrame, *, omega_marks: dict[str, f
     return fig
 
 
-def plot_angles(angles: pl.DataFrame, *, grains: str = "backbone", reference: str = "raw",
-                fig: Figure | None = None) -> Figure:
-    """Fig. 12: P(θ) at every lead of the perturbed replicas, unperturbed (left) and under P+
-    (right), beside the isotropic sin θ / 2."""
-    a = angles.filter((pl.col("grains") == grains) & (pl.col("reference") == reference))
+def plot_angles(angles: pl.DataFrame, *, leads: Sequence[float] | None = None, grains: str = "backbone",
+                reference: str = "raw", fig: Figure | None = None) -> Figure:
+    """Fig. 12: P(θ) before the slip at ``leads`` (default those of the P+ replicas),
+    unperturbed (left) and under P+ (right), beside the isotropic sin θ / 2. A table of one slip
+    shows its counting errors; a table of several (``source`` column, :mod:`granfault.endogenous.pool`)
+    the mean over slips ± its standard error."""
+    from granfault.endogenous.pool import mean_se
+
+    a = angles.filter((pl.col("grains") == grains) & (pl.col("reference") == reference) &
+                      (pl.col("lead") > 0))
     kinds = [k for k in ("none", "P+") if k in a["perturbation"].unique().to_list()]
-    leads = sorted(a.filter(pl.col("perturbation") == kinds[-1])["lead"].unique().to_list(), reverse=True)
+    if leads is None:
+        leads = sorted(a.filter(pl.col("perturbation") == kinds[-1])["lead"].unique().to_list(), reverse=True)
+    pooled = "source" in a.columns and a["source"].n_unique() > 1
+    if pooled:
+        a = mean_se(a, ["perturbation", "lead", "theta_deg", "isotropic"], ["p"]).rename(
+            {"p_mean": "p", "p_se": "p_err"}).with_columns(pl.col("p_err").fill_null(0.0))
     fig = figure_or_new(fig, size=(4.5 * len(kinds), 3.5))
     axes = np.atleast_1d(fig.subplots(1, len(kinds), sharey=True))
     for ax, kind in zip(axes, kinds):
         for lead in leads:
-            d = a.filter((pl.col("perturbation") == kind) & ((pl.col("lead") - lead).abs() < 1e-6))
+            d = a.filter((pl.col("perturbation") == kind) & ((pl.col("lead") - lead).abs() < 1e-6)).sort("theta_deg")
             if d.height:
-                ax.errorbar(d["theta_deg"], d["p"], yerr=d["p_err"], fmt="o-", ms=3, label=f"t_s − t = {lead:g}")
-        ax.plot(d["theta_deg"], d["isotropic"], "k--", label="isotropic: sin θ / 2")
-        ax.set_title("unperturbed (V = 0)" if kind == "none" else "P+ at ω_AF, α = 0.05", fontsize=9)
+                n = f" ({d['n_slips'][0]} slips)" if pooled else ""
+                ax.errorbar(d["theta_deg"], d["p"], yerr=d["p_err"], fmt="o-", ms=3, capsize=2,
+                            label=f"t_s − t = {lead:g}{n}")
+        ax.plot(d["theta_deg"], d["isotropic"], "k:", label="isotropic: sin θ / 2")
+        ax.set_title("unperturbed" if kind == "none" else "P+ (α = 0.05, τ = 10)", fontsize=9)
         ax.set_xlabel("θ [deg] (velocity vs z)")
         ax.legend(fontsize=7)
-    axes[0].set_ylabel(f"P(θ) [1/rad], {grains}, v − ⟨v⟩_{reference}")
+    axes[0].set_ylabel(f"P(θ) [1/rad], {grains}, {reference} v")
     return fig
 
 
@@ -326,32 +338,4 @@ def plot_pooled_spectra(spectrum: pl.DataFrame, *, omega_marks: dict[str, float]
         ax.set_xlim(BAND[0] / PI, BAND[1] / PI)
     axes[0].legend(fontsize=6, ncol=4)
     axes[-1].set_xlabel("ω / π")
-    return fig
-
-
-def plot_pooled_angles(angles: pl.DataFrame, *, leads: Sequence[float] = (20.0, 5.0), reference: str = "raw",
-                       grains: str = "backbone", fig: Figure | None = None) -> Figure:
-    """Fig. 12 pooled over slips: P(θ) at ``leads`` (default 20 and 5), unperturbed (left) and
-    under P+ (right), mean ± standard error over slips, beside the isotropic sin θ / 2."""
-    from granfault.endogenous.pool import mean_se
-
-    a = angles.filter((pl.col("grains") == grains) & (pl.col("reference") == reference) &
-                      (pl.col("phase") == "before"))
-    pooled = mean_se(a, ["perturbation", "offset", "theta_deg"], ["p"])
-    kinds = [k for k in ("none", "P+") if k in a["perturbation"].unique().to_list()]
-    fig = figure_or_new(fig, size=(4.5 * len(kinds), 3.5))
-    axes = np.atleast_1d(fig.subplots(1, len(kinds), sharey=True))
-    for ax, kind in zip(axes, kinds):
-        for lead, fmt in zip(leads, ("o--", "s-")):
-            d = pooled.filter((pl.col("perturbation") == kind) & ((pl.col("offset") - lead).abs() < 1e-6))
-            if d.height:
-                ax.errorbar(d["theta_deg"], d["p_mean"], yerr=d["p_se"].fill_null(0.0), fmt=fmt, ms=3, capsize=2,
-                            label=f"t_s − t = {lead:g} ({d['n_slips'][0]} slips)")
-        iso = a.filter(pl.col("perturbation") == kind).group_by("theta_deg").agg(pl.col("isotropic").first())
-        iso = iso.sort("theta_deg")
-        ax.plot(iso["theta_deg"], iso["isotropic"], "k:", label="isotropic: sin θ / 2")
-        ax.set_title("unperturbed (V = 0)" if kind == "none" else "P+ (α = 0.05, τ = 10)", fontsize=9)
-        ax.set_xlabel("θ [deg] (velocity vs z)")
-        ax.legend(fontsize=7)
-    axes[0].set_ylabel(f"P(θ) [1/rad], {grains}, {reference} v")
     return fig
