@@ -17,7 +17,9 @@ written into the run directories. Writes to OUTDIR:
   ratio of the position to the default set's (label ``default``) beside the ratios the two
   hypotheses predict if the bump is proportional to the variable (the review: it is set by k_d
   relative to the system size);
-- ``collapse.png``: the bump position against Lx·Ly/k_d and against L/k_d.
+- ``collapse.png``: the bump position against Lx·Ly/k_d and against L/k_d;
+- ``<label>/statistics.png``: each set's distributions with their fits
+  (:func:`granfault.fault.plots.plot_slip_statistics`, KS choice).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from pathlib import Path
 
 import polars as pl
 
+from granfault.fault.plots import plot_slip_statistics
 from granfault.fault.statistics import slip_statistics
 from granfault.fault.stats_cli import run_catalogue
 from granfault.figures import figure_or_new, save_figure
@@ -58,7 +61,10 @@ def main() -> None:
         paths = [Path(x) for x in dirs.split(",")]
         params = [_params(p) for p in paths]
         cats = [run_catalogue(p)[0] for p in paths]
-        ks = slip_statistics(cats, min_tail=10, n_bootstrap=args.bootstrap).row(label)
+        st = slip_statistics(cats, min_tail=10, n_bootstrap=args.bootstrap)
+        (out / label).mkdir(exist_ok=True)
+        save_figure(plot_slip_statistics(st), out / label / "statistics.png", bbox_inches="tight")
+        ks = st.row(label)
         fix = slip_statistics(cats, s_min=FIXED_RANGE[0], min_tail=5, n_bootstrap=args.bootstrap).row(label)
         row = {"label": label, "runs": len(paths), **{k: v for k, v in params[0].items() if k != "t_end"},
                "t_covered": sum(p["t_end"] or 0.0 for p in params)}
