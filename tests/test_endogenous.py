@@ -10,7 +10,7 @@ import granfault as gf
 from granfault.endogenous import protocol as E
 from granfault.endogenous import rattlers as R
 from granfault.endogenous.orbits import axis_histogram, orbit_axes
-from granfault.endogenous.trajectories import choose_grains, orbits, trajectories
+from granfault.endogenous.trajectories import EDGE, choose_grains, orbits, trajectories
 from granfault.endogenous.velocity_angles import angle_histogram, velocity_angles
 from granfault.endogenous.velocity_correlation import (
     autocorrelation,
@@ -185,9 +185,10 @@ def test_rattlers_of_a_packing_with_loose_grains_in_cages():
 def test_sampled_record_of_a_fault_and_its_tables():
     f = gf.Fault(**TINY_FAULT)
     f.run(until=5.0)
-    rec = E.sample_velocities(f, window=2.0, sample_every=4, snapshot_every=10, positions=True)
-    assert rec.v.shape == (101, f.n_particles, 3) and rec.t[0] == f.time
-    assert rec.held.shape == (11, f.n_particles) and rec.positions.shape == rec.v.shape
+    # 25 time units: the trajectories keep the central 9 (8 dropped at each end)
+    rec = E.sample_velocities(f, window=25.0, sample_every=20, snapshot_every=10, positions=True)
+    assert rec.v.shape == (251, f.n_particles, 3) and rec.t[0] == f.time
+    assert rec.held.shape == (26, f.n_particles) and rec.positions.shape == rec.v.shape
     assert f.time == pytest.approx(5.0, abs=f.dt)  # the source did not move
     tabs = E.analyse(rec, lead=10.0, omegas=np.linspace(0.1, 20, 50))
     corr = tabs["correlation"]
@@ -209,9 +210,8 @@ def test_sampled_record_of_a_fault_and_its_tables():
     grains = choose_grains(rec.positions[0], backbone, lx=5.0, ly=5.0)
     assert all(backbone[grains[:4]]) and len(set(grains)) == len(grains)
     traj = trajectories(rec, grains, lead=10.0, backbone=backbone)
-    assert traj.height == len(grains) * len(rec.t)
-    # high-passed: no straight-line creep and no slow part is left in the displacements
-    assert abs(traj["dx"].mean()) < 1e-12
+    central = (rec.t >= rec.t[0] + EDGE) & (rec.t <= rec.t[-1] - EDGE)
+    assert traj.height == len(grains) * central.sum() and traj["t_rel"].min() == pytest.approx(EDGE, abs=0.1)
     orb = orbits(rec, lead=10.0, backbone=backbone)
     assert orb.height == f.n_particles and set(orb["role"].unique()) <= {"backbone", "rattler"}
     assert orb["theta_deg"].is_between(0.0, 90.0).all()
@@ -232,6 +232,9 @@ def test_bad_inputs_name_the_parameter():
     rec = E.sample_velocities(f, window=0.1)
     with pytest.raises(gf.InvalidParameterError, match="`rec`"):
         trajectories(rec, [0], lead=1.0, backbone=np.ones(f.n_particles, bool))
+    short = E.sample_velocities(f, window=20.0, sample_every=50, positions=True)
+    with pytest.raises(gf.InvalidParameterError, match="`window`.*at least 24"):
+        trajectories(short, [0], lead=1.0, backbone=np.ones(f.n_particles, bool))
     with pytest.raises(gf.InvalidParameterError, match="backbone"):
         choose_grains(np.zeros((5, 3)), np.zeros(5, bool), lx=5.0, ly=5.0)
     with pytest.raises(gf.InvalidParameterError, match="`h`"):
@@ -304,7 +307,7 @@ def test_endogenous_run_before_and_after_slips_then_pool(tmp_path):
     for k in done[:2]:
         outs.append(tmp_path / f"slip{k}")
         assert cli("endogenous", "run", tmp_path / "run", "--slip", k, "--leads", "2,4", "--after", "1",
-                   "--perturbed-leads", "2", "--trajectory-leads", "4", "--window", "2", "--out", outs[-1]) == 0
+                   "--perturbed-leads", "2", "--trajectory-leads", "", "--window", "2", "--out", outs[-1]) == 0
     spec = pl.read_parquet(outs[0] / "spectrum.parquet")
     assert set(spec.select("phase", "offset").unique().iter_rows()) == {("before", 2.0), ("before", 4.0),
                                                                          ("after", 1.0)}
@@ -320,7 +323,7 @@ def test_endogenous_run_before_and_after_slips_then_pool(tmp_path):
     fr = pl.read_csv(tmp_path / "pool" / "angle_fractions_pooled.csv")
     assert set(fr["perturbation"].unique()) == {"none", "P+"}
     assert pl.read_csv(tmp_path / "pool" / "rattlers_per_slip.csv").height == 2
-    assert (tmp_path / "pool" / "chat_pooled.png").is_file() and (tmp_path / "pool" / "orbits_pooled.csv").is_file()
+    assert (tmp_path / "pool" / "chat_pooled.png").is_file() and (tmp_path / "pool" / "lines_pooled.csv").is_file()
     # the same slip twice is refused
     assert cli("endogenous", "pool", outs[0], outs[0], "--omega-af", 4.0, "--out", tmp_path / "p2") == 2
 

@@ -76,7 +76,10 @@ def load(dirs: Sequence[str | Path]) -> dict[str, pl.DataFrame]:
                 if len(drives) > 1:
                     raise InvalidParameterError(f"invalid parameter `DIR`: {drives[True]} kept the drive and "
                                                 f"{drives[False]} did not; pool V = 0 and driven replicas apart")
-            out.setdefault(f.stem, []).append(df.with_columns(pl.lit(source).alias("source")))
+            df = df.with_columns(pl.lit(source).alias("source"))
+            if "offset" in df.columns:  # matched to 1e-6 across slips (round-off of the branch times)
+                df = df.with_columns(pl.col("offset").round(6))
+            out.setdefault(f.stem, []).append(df)
     return {name: pl.concat(dfs, how="diagonal_relaxed") for name, dfs in out.items()}
 
 

@@ -323,7 +323,8 @@ def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], after: Sequen
         raise InvalidParameterError(f"invalid parameter `after`: slip {slip} has not ended in the run; "
                                     f"choose a complete slip or no `after` delays")
     before = sorted({float(x) for x in (*leads, *perturbed_leads, *trajectory_leads)})
-    all_leads = before + [t_s - t_end - x for x in delays]
+    offsets = {t_s - t_end - x: x for x in delays}  # lead of an after point -> its delay
+    all_leads = before + list(offsets)
     times = branch_times(t_s, before) + [t_end + x for x in delays]
     points, info = states_from_run(run_dir, times, threads=threads, progress=progress, cache_dir=cache_dir)
     params = params_from_dict(info["params"])
@@ -351,7 +352,7 @@ def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], after: Sequen
     for lead_key, (tables, record) in zip(keys, results):
         # offset: the lead before the slip, the delay after its end (what pools across slips)
         stamp = [pl.lit("before" if lead_key > 0 else "after").alias("phase"),
-                 pl.lit(lead_key if lead_key > 0 else t_s - lead_key - t_end).alias("offset")]
+                 pl.lit(lead_key if lead_key > 0 else offsets[lead_key]).alias("offset")]
         for name, df in tables:
             parts[name].append(df.with_columns(stamp))
         if record is not None:

@@ -16,7 +16,11 @@ The filter (**choice**): each displacement component minus its least-squares cub
 the window (the smooth, accelerating creep; without it the record's ends would not meet and
 their step would leak into every frequency), then its Fourier components below
 ``omega_c`` = :data:`HIGH_PASS` = 0.25π set to zero (period 8 time units: a fifth of ω_AF ≈
-1.2–1.3π, below the plate's shear mode at 0.5–0.7π, so both pass unchanged).
+1.2–1.3π, below the plate's shear mode at 0.5–0.7π, so both pass unchanged). The filter rings
+at the record's ends, and a V = 0 replica relaxes fastest just after it branches: the first and
+last :data:`EDGE` = 2π/``omega_c`` = 8 time units (one period of the cut-off) of the filtered
+record are dropped, and everything here — the table, the orbits, their frequencies and band
+amplitudes — is of the central part (24 time units of the default 40-unit window).
 """
 
 from __future__ import annotations
@@ -26,11 +30,13 @@ import polars as pl
 
 from granfault.errors import InvalidParameterError
 
-__all__ = ["AF_BAND", "HIGH_PASS", "band_rms", "choose_grains", "dominant_frequency", "filtered_displacements", "high_pass", "orbits",
+__all__ = ["AF_BAND", "EDGE", "HIGH_PASS", "band_rms", "choose_grains", "dominant_frequency", "filtered_displacements", "high_pass", "orbits",
            "trajectories"]
 
 #: Cut-off of :func:`high_pass`, rad per time unit (see the module doc).
 HIGH_PASS = 0.25 * np.pi
+#: Time dropped at each end of a filtered record (see the module doc), time units.
+EDGE = 2 * np.pi / HIGH_PASS
 #: Band of the orbits' motion at ω_AF (1.0π–1.5π: Eq. 4.1 and the plate's ringing give 1.2–1.3π).
 AF_BAND = (1.0 * np.pi, 1.5 * np.pi)
 
@@ -100,12 +106,18 @@ def band_rms(x: np.ndarray, t: np.ndarray, band: tuple[float, float]) -> np.ndar
     return np.sqrt(np.mean(np.fft.irfft(spec, n=len(t), axis=0) ** 2, axis=0))
 
 
-def filtered_displacements(rec) -> np.ndarray:
-    """(n, N, 3) displacement of every grain from its position at t, high-passed (module doc)."""
+def filtered_displacements(rec) -> tuple[np.ndarray, np.ndarray]:
+    """(t, d): the central sample times of ``rec`` and the (n, N, 3) high-passed displacements
+    of every grain from its position at the branch time over them (module doc)."""
     if rec.positions is None:
         raise InvalidParameterError(
             "invalid parameter `rec`: the record has no positions; sample it with positions=True")
-    return high_pass(rec.positions - rec.positions[0], rec.t)
+    span = float(rec.t[-1] - rec.t[0])
+    if span < 3 * EDGE:
+        raise InvalidParameterError(f"invalid parameter `window`: trajectories need a window of at least "
+                                    f"{3 * EDGE:g} time units (the filter drops {EDGE:g} at each end), got {span:g}")
+    keep = (rec.t >= rec.t[0] + EDGE) & (rec.t <= rec.t[-1] - EDGE)
+    return rec.t[keep], high_pass(rec.positions - rec.positions[0], rec.t)[keep]
 
 
 def orbits(rec, *, lead: float, backbone: np.ndarray) -> pl.DataFrame:
@@ -116,24 +128,26 @@ def orbits(rec, *, lead: float, backbone: np.ndarray) -> pl.DataFrame:
     ``role``."""
     from granfault.endogenous.orbits import orbit_axes
 
-    disp = filtered_displacements(rec)
-    af = band_rms(disp, rec.t, AF_BAND)
-    return orbit_axes(disp, rec.t).with_columns(
-        pl.Series("omega_x", dominant_frequency(disp[:, :, 0], rec.t)),
-        pl.Series("omega_z", dominant_frequency(disp[:, :, 2], rec.t)),
+    t, disp = filtered_displacements(rec)
+    af = band_rms(disp, t, AF_BAND)
+    return orbit_axes(disp, t).with_columns(
+        pl.Series("omega_x", dominant_frequency(disp[:, :, 0], t)),
+        pl.Series("omega_z", dominant_frequency(disp[:, :, 2], t)),
         *(pl.Series(f"af_{c}", af[:, k]) for k, c in enumerate("xyz")),
         pl.lit(float(lead)).alias("lead"),
         pl.Series("role", np.where(np.asarray(backbone, dtype=bool), "backbone", "rattler")))
 
 
 def trajectories(rec, grains: list[int], *, lead: float, backbone: np.ndarray) -> pl.DataFrame:
-    """Positions and high-passed displacements of ``grains`` over ``rec`` (see module doc)."""
-    p = rec.positions
-    disp = filtered_displacements(rec)
+    """Positions and high-passed displacements of ``grains`` over the central part of ``rec``
+    (see module doc)."""
+    t, disp = filtered_displacements(rec)
+    keep = np.isin(rec.t, t)
+    p = rec.positions[keep]
     rows = []
     for g in grains:
         rel = disp[:, g]
-        rows.append(pl.DataFrame({"t_rel": rec.t - rec.t0, "x": p[:, g, 0], "y": p[:, g, 1], "z": p[:, g, 2],
+        rows.append(pl.DataFrame({"t_rel": t - rec.t0, "x": p[:, g, 0], "y": p[:, g, 1], "z": p[:, g, 2],
                                   "dx": rel[:, 0], "dy": rel[:, 1], "dz": rel[:, 2]}).with_columns(
             pl.lit(float(lead)).alias("lead"), pl.lit(int(g)).alias("grain"),
             pl.lit("backbone" if backbone[g] else "rattler").alias("role")))
