@@ -12,7 +12,7 @@ written into the run directories. Writes to OUTDIR:
   run time covered, the particle-steps per second of its last leg where run.json records it, and
   the statistics of :func:`granfault.fault.statistics.slip_statistics` twice: with the KS choice
   of s_min (``ks_*``, min_tail 10) and on the fixed range 0.1–0.5 d (``fix_*``), so that the
-  exponents of all sets are fitted on the same sizes;
+  exponents of all sets are fitted on the same sizes (left empty with fewer than 10 sizes there);
 - ``collapse.csv``: per set, Lx·Ly/k_d and L/k_d and the bump's position with its error, and the
   ratio of the position to the default set's (label ``default``) beside the ratios the two
   hypotheses predict if the bump is proportional to the variable (the review: it is set by k_d
@@ -37,6 +37,8 @@ from granfault.figures import figure_or_new, save_figure
 
 #: Fixed fitted range of the microslip power law, d (the same for every set).
 FIXED_RANGE = (0.1, 0.5)
+#: Fewest sizes in FIXED_RANGE for a reported fixed-range exponent (fewer: its columns are empty).
+MIN_FIXED_FIT = 10
 
 
 def _params(d: Path) -> dict:
@@ -71,9 +73,12 @@ def main() -> None:
         row |= {f"ks_{k}": v for k, v in ks.row(0, named=True).items() if k != "label"}
         row |= {f"fix_{k}": fix[k][0] for k in ("tau", "tau_err", "s_min", "s_max", "n_fit", "p_bootstrap",
                                                 "lr_exp_R", "lr_exp_p", "lr_lognormal_R", "lr_lognormal_p")}
+        if (row["fix_n_fit"] or 0) < MIN_FIXED_FIT:  # an exponent of a handful of sizes is no measurement
+            row |= {k: None for k in row if k.startswith("fix_") and k not in ("fix_s_min", "fix_s_max", "fix_n_fit")}
         rows.append(row)
         print(f"{label}: {ks['n_events'][0]} slips ({ks['n_micro'][0]} micro) over t = {row['t_covered']:.0f}; "
-              f"tau (0.1–0.5 d) = {fix['tau'][0]:.2f} ± {fix['tau_err'][0]:.2f} ({fix['n_fit'][0]} slips); "
+              f"tau (0.1–0.5 d) = {row['fix_tau'] or float('nan'):.2f} ± {row['fix_tau_err'] or float('nan'):.2f} "
+              f"({fix['n_fit'][0]} slips); "
               f"bump {ks['bump_position'][0]:.2f} ± {ks['bump_position_err'][0]:.2f} d", flush=True)
     series = pl.DataFrame(rows)
     series.write_csv(out / "series.csv")
