@@ -170,9 +170,9 @@ def pooled_orbits(orbits: pl.DataFrame, omega_af: float) -> tuple[pl.DataFrame, 
         (pl.col("normal_theta_deg") < 30).mean().alias("plane_within_30_of_xy"),
         pl.col("omega_x").median().alias("omega_x"), pl.col("omega_z").median().alias("omega_z"),
         near.mean().alias("omega_x_near_af"),
-        *((pl.col("af_x").median().alias("af_x"), pl.col("af_z").median().alias("af_z"),
-           (pl.col("af_z") / pl.col("af_x")).median().alias("af_z_over_x"),
-           (pl.col("af_x") > pl.col("af_z")).mean().alias("af_x_above_z")) if "af_x" in orbits.columns else ()),
+        pl.col("af_x").median().alias("af_x"), pl.col("af_z").median().alias("af_z"),
+        (pl.col("af_z") / pl.col("af_x")).median().alias("af_z_over_x"),
+        (pl.col("af_x") > pl.col("af_z")).mean().alias("af_x_above_z"),
         pl.len().alias("grains")).sort("source", "lead")
     values = [c for c in per.columns if c not in ("source", "lead", "grains")]
     return per, mean_se(per, ["lead"], values)
