@@ -335,3 +335,26 @@ def test_band_rms_of_two_tones_separates_them():
     x = np.column_stack([3e-5 * np.sin(1.25 * math.pi * t), 3e-5 * np.sin(0.6 * math.pi * t)])
     rms = band_rms(x, t, AF_BAND)
     assert rms[0] == pytest.approx(3e-5 / math.sqrt(2), rel=0.02) and rms[1] < 0.02 * rms[0]
+
+
+def test_pooled_orbits_are_medians_per_slip_then_means_over_slips():
+    import polars as pl
+
+    from granfault.endogenous.pool import mean_se, pooled_orbits
+
+    rows = []
+    for source, fx in (("a", 0.2), ("b", 0.4)):
+        for g in range(5):  # 5 backbone grains, all with the slip's values; one rattler to be ignored
+            rows.append({"source": source, "lead": 20.0, "role": "backbone", "flatness": fx, "planarity": 0.1,
+                         "amplitude": 1e-5, "x_theta_deg": 10.0 if g < 4 else 60.0, "theta_deg": 80.0,
+                         "normal_theta_deg": 50.0, "omega_x": 4.0 if g < 2 else 2.0, "omega_z": 3.0,
+                         "af_x": 2e-6, "af_z": 1e-6})
+        rows.append({**rows[-1], "role": "rattler", "flatness": 0.99})
+    per, over = pooled_orbits(pl.DataFrame(rows), omega_af=3.96)
+    assert per["flatness"].to_list() == [0.2, 0.4] and per["major_within_30_of_x"].to_list() == [0.8, 0.8]
+    assert per["omega_x_near_af"].to_list() == [0.4, 0.4] and per["af_z_over_x"].to_list() == [0.5, 0.5]
+    r = over.row(0, named=True)
+    assert r["flatness_mean"] == pytest.approx(0.3) and r["n_slips"] == 2
+    assert r["flatness_se"] == pytest.approx(np.std([0.2, 0.4], ddof=1) / math.sqrt(2))
+    one = mean_se(pl.DataFrame({"k": ["x"], "v": [1.0]}), ["k"], ["v"])
+    assert one["v_se"][0] is None and one["n_slips"][0] == 1  # one slip: no error, not a zero error
