@@ -233,7 +233,7 @@ def test_bad_inputs_name_the_parameter():
     with pytest.raises(gf.InvalidParameterError, match="`rec`"):
         trajectories(rec, [0], lead=1.0, backbone=np.ones(f.n_particles, bool))
     short = E.sample_velocities(f, window=20.0, sample_every=50, positions=True)
-    with pytest.raises(gf.InvalidParameterError, match="`window`.*at least 24"):
+    with pytest.raises(gf.InvalidParameterError, match=r"`window`.*at least 24"):
         trajectories(short, [0], lead=1.0, backbone=np.ones(f.n_particles, bool))
     with pytest.raises(gf.InvalidParameterError, match="backbone"):
         choose_grains(np.zeros((5, 3)), np.zeros(5, bool), lx=5.0, ly=5.0)

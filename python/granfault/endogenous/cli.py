@@ -83,11 +83,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     res = endogenous.endogenous_scan(args.dir, slip=args.slip, leads=leads, after=after, perturbed_leads=perturbed,
                                      trajectory_leads=traj, omega_p=args.omega_p, alpha_p=args.alpha_p,
-                                     keep_drive=args.keep_drive, window=args.window, sample_every=args.sample_every, threads=args.threads,
-                                     cache_dir=args.cache_dir)
+                                     keep_drive=args.keep_drive, window=args.window,
+                                     sample_every=args.sample_every, threads=args.threads, cache_dir=args.cache_dir)
     p = info["params"]
     meta = {"run": str(args.dir), "params": p, "seed": p["seed"], "slip": res["slip"], "leads": leads,
-            "after": after, "keep_drive": args.keep_drive, "perturbed_leads": perturbed, "trajectory_leads": traj, "window": args.window,
+            "after": after, "keep_drive": args.keep_drive, "perturbed_leads": perturbed, "trajectory_leads": traj,
+            "window": args.window,
             "sample_every": args.sample_every, "omega_af_measured": res["omega_af"],
             "omega_af_eq41": omega_af_eq41(width=p["width"], kn=p["kn"]), "omega_p": res["omega_p"],
             "alpha_p": res["alpha_p"], "angle_window": endogenous.ANGLE_WINDOW,
@@ -157,7 +158,8 @@ def cmd_pool(args: argparse.Namespace) -> int:
         "chat_pooled.csv")
     lines = P.spectral_lines(tabs["spectrum"])
     csv(lines, "lines_per_slip.csv")
-    csv(P.mean_se(lines, ["component", "reference", "bucket"], ["omega_peak", "omega_line", "line_height", "line_inside"])
+    csv(P.mean_se(lines, ["component", "reference", "bucket"],
+                  ["omega_peak", "omega_line", "line_height", "line_inside"])
         .with_columns((pl.col(f"omega_{c}_mean") / math.pi).alias(f"omega_{c}_over_pi") for c in ("peak", "line")),
         "lines_pooled.csv")
     csv(P.pooled_fractions(tabs["angle_fractions"]), "angle_fractions_pooled.csv")
@@ -170,7 +172,7 @@ def cmd_pool(args: argparse.Namespace) -> int:
         csv(over, "orbits_pooled.csv")
     figs = [save_figure(plots.plot_pooled_chat(chat, spectrum=tabs["spectrum"], marks=[*marks, *OFF_RESONANCE]),
                         out / "chat_pooled.png", dpi=110),
-            save_figure(plots.plot_pooled_spectra(tabs["spectrum"], omega_marks=marks), out / "spectra_pooled.png",
+            save_figure(plots.plot_spectra(tabs["spectrum"], omega_marks=marks), out / "spectra_pooled.png",
                         dpi=110),
             save_figure(plots.plot_angles(tabs["angles"]), out / "angles_pooled.png", dpi=110)]
     n = tabs["spectrum"]["source"].n_unique()

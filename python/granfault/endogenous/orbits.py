@@ -4,8 +4,9 @@ For each grain, the displacement record d(t') (high-passed, see
 :mod:`granfault.endogenous.trajectories`) minus its least-squares straight line (the slow creep
 of a V = 0 replica, **choice**) is reduced to its 3 × 3 covariance. Its eigenvectors are the
 orbit's axes: the largest is the major axis, ``theta_deg`` its angle with z in [0°, 90°] (an
-axis has no sign), ``x_theta_deg`` its angle with x in [0°, 90°], ``normal_theta_deg`` the angle of the smallest (the normal of the orbit's
-plane) with z (0° for an orbit in the x–y plane), ``amplitude`` = sqrt of the largest
+axis has no sign), ``x_theta_deg`` its angle with x in [0°, 90°], ``normal_theta_deg`` the
+angle of the smallest (the normal of the orbit's plane) with z (0° for an orbit in the x–y
+plane), ``amplitude`` = sqrt of the largest
 eigenvalue (rms displacement along it, d), ``flatness`` = sqrt(λ2/λ1) (0 for a line, 1 for a
 circle: the ellipticity) and ``planarity`` = sqrt(λ3/λ1) (0 for an orbit in a plane).
 

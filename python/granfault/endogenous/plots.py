@@ -10,8 +10,8 @@ after the slip). The review's C is component ``xyz`` in reference ``raw``, the d
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -25,8 +25,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "PI", "SPECTRUM_LINES", "endogenous_figures", "nine_leads", "plot_angles", "plot_chat_map", "plot_chat_vs_lead",
-    "plot_correlation", "plot_orbits", "plot_pooled_chat", "plot_pooled_spectra",
-    "plot_spectrum_components", "plot_trajectories",
+    "plot_correlation", "plot_orbits", "plot_pooled_chat", "plot_spectra", "plot_trajectories",
 ]
 
 PI = math.pi
@@ -111,34 +110,9 @@ def plot_correlation(correlation: pl.DataFrame, *, reference: str = "raw", fig: 
     return fig
 
 
-#: Spectra drawn by :func:`plot_spectrum_components`: (component, reference).
+#: Spectra drawn by :func:`plot_spectra`: (component, reference).
 SPECTRUM_LINES = (("xyz", "raw"), ("x", "raw"), ("y", "raw"), ("z", "raw"), ("layer_mean_z", "raw"),
                   ("plate_z", "raw"), ("plate_x", "raw"), ("xyz", "layer"), ("xyz", "global"))
-
-
-def plot_spectrum_components(spectrum: pl.DataFrame, *, omega_marks: dict[str, float],
-                             fig: Figure | None = None) -> Figure:
-    """The spectrum of each of :data:`SPECTRUM_LINES` averaged over the branch points far before
-    (t_s − t > 20), near (0 < t_s − t ≤ 20) and after the slip, each normalised by its maximum."""
-    phases = (("t_s − t > 20", pl.col("lead") > 20), ("0 < t_s − t ≤ 20", pl.col("lead").is_between(0, 20)),
-              ("after the slip", pl.col("lead") <= 0))
-    phases = [p for p in phases if spectrum.filter(p[1]).height]
-    fig = figure_or_new(fig, size=(8, 2.6 * len(phases)))
-    axes = np.atleast_1d(fig.subplots(len(phases), 1, sharex=True))
-    for ax, (title, sel) in zip(axes, phases):
-        for comp, ref in SPECTRUM_LINES:
-            m = (_select(spectrum.filter(sel), comp, ref).group_by("omega").agg(pl.col("C_hat").mean()).sort("omega"))
-            if m.height:
-                ax.plot(m["omega"] / PI, m["C_hat"] / m["C_hat"].max(), lw=0.9,
-                        ls="-" if ref == "raw" else "--", label=f"{comp} ({ref})")
-        for w in omega_marks.values():
-            ax.axvline(w / PI, color="k", ls=":", lw=0.8)
-        ax.set_title(title, fontsize=9)
-        ax.set_ylabel("mean |Ĉ| / max")
-        ax.set_xlim(0, 4)
-    axes[0].legend(fontsize=6, ncol=5)
-    axes[-1].set_xlabel("ω / π")
-    return fig
 
 
 def plot_angles(angles: pl.DataFrame, *, leads: Sequence[float] | None = None, grains: str = "backbone",
@@ -224,7 +198,7 @@ def plot_orbits(orbits: pl.DataFrame, *, role: str = "backbone", fig: Figure | N
 def endogenous_figures(tables: dict[str, pl.DataFrame], meta: dict[str, Any], out: Path, *,
                        only: str | None = None) -> list[Path]:
     """Write the PNGs (110 dpi) the ``tables`` of a run support into ``out``: spectrum
-    (chat_map, chat_vs_lead, correlation, spectrum_components), angles (raw, global, layer),
+    (chat_map, chat_vs_lead, correlation, spectra), angles (raw, global, layer),
     trajectories, orbits; ``only`` one of these groups (default all). ``meta`` is the tables'
     metadata (ω_AF of Eq. 4.1 and the measured peak are marked)."""
     out = Path(out)
@@ -243,7 +217,7 @@ def endogenous_figures(tables: dict[str, pl.DataFrame], meta: dict[str, Any], ou
         save(plot_chat_map(spectrum, omega_marks=marks), "chat_map.png")
         save(plot_chat_vs_lead(spectrum, omega_marks=marks), "chat_vs_lead.png")
         save(plot_correlation(tables["correlation"]), "correlation.png")
-        save(plot_spectrum_components(spectrum, omega_marks=marks), "spectrum_components.png")
+        save(plot_spectra(spectrum, omega_marks=marks), "spectra.png")
     if only in (None, "angles") and "angles" in tables:
         for ref in ("raw", "global", "layer"):
             save(plot_angles(tables["angles"], reference=ref), f"angles_{ref}.png")
@@ -307,23 +281,24 @@ def plot_pooled_chat(chat: pl.DataFrame, *, spectrum: pl.DataFrame, marks: Seque
     return fig
 
 
-def plot_pooled_spectra(spectrum: pl.DataFrame, *, omega_marks: dict[str, float],
-                        fig: Figure | None = None) -> Figure:
+def plot_spectra(spectrum: pl.DataFrame, *, omega_marks: dict[str, float], fig: Figure | None = None) -> Figure:
     """Where the mode lives: the spectrum in 0.3π–4π of each of :data:`SPECTRUM_LINES`, each
     branch point's divided by its median over that band (a line stands out as ≫ 1 whatever the
-    signal's level), averaged over branch points and slips, far before (t_s − t > 20), near
-    (0 < t_s − t ≤ 20) and after the slip."""
+    signal's level), averaged over the branch points (and slips, for a pooled table with
+    ``source``) far before (t_s − t > 20), near (0 < t_s − t ≤ 20) and after the slip."""
     from granfault.endogenous.pool import BAND
 
-    phases = (("t_s − t > 20", (pl.col("phase") == "before") & (pl.col("offset") > 20)),
-              ("0 < t_s − t ≤ 20", (pl.col("phase") == "before") & (pl.col("offset") <= 20)),
-              ("after the slip's end", pl.col("phase") == "after"))
+    if "source" not in spectrum.columns:
+        spectrum = spectrum.with_columns(pl.lit("").alias("source"))
+    phases = [p for p in (("t_s − t > 20", (pl.col("phase") == "before") & (pl.col("offset") > 20)),
+                          ("0 < t_s − t ≤ 20", (pl.col("phase") == "before") & (pl.col("offset") <= 20)),
+                          ("after the slip's end", pl.col("phase") == "after")) if spectrum.filter(p[1]).height]
     keys = ["source", "component", "reference", "phase", "offset"]
     inband = spectrum.filter(pl.col("omega").is_between(*BAND))
     med = inband.group_by(keys).agg(pl.col("C_hat").median().alias("median"))
     spec = inband.join(med, on=keys).with_columns((pl.col("C_hat") / pl.col("median")).alias("norm"))
-    fig = figure_or_new(fig, size=(9, 8))
-    axes = fig.subplots(3, 1, sharex=True)
+    fig = figure_or_new(fig, size=(9, 2.7 * len(phases)))
+    axes = np.atleast_1d(fig.subplots(len(phases), 1, sharex=True))
     for ax, (title, sel) in zip(axes, phases):
         for comp, ref in SPECTRUM_LINES:
             m = (_select(spec.filter(sel), comp, ref).group_by("omega").agg(pl.col("norm").mean()).sort("omega"))

@@ -58,11 +58,11 @@ from granfault.errors import InvalidParameterError
 __all__ = [
     "ANGLE_TABLES",
     "ANGLE_WINDOW",
-    "TABLES",
     "COLLECTIVE_COMPONENTS",
     "GRAIN_COMPONENTS",
     "PEAK_BAND",
     "PEAK_LEADS",
+    "TABLES",
     "VelocityRecord",
     "analyse",
     "angle_fractions",

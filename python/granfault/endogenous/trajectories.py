@@ -30,8 +30,8 @@ import polars as pl
 
 from granfault.errors import InvalidParameterError
 
-__all__ = ["AF_BAND", "EDGE", "HIGH_PASS", "band_rms", "choose_grains", "dominant_frequency", "filtered_displacements", "high_pass", "orbits",
-           "trajectories"]
+__all__ = ["AF_BAND", "EDGE", "HIGH_PASS", "band_rms", "choose_grains", "dominant_frequency", "filtered_displacements",
+           "high_pass", "orbits", "trajectories"]
 
 #: Cut-off of :func:`high_pass`, rad per time unit (see the module doc).
 HIGH_PASS = 0.25 * np.pi
