@@ -150,25 +150,29 @@ def plot_angles(angles: pl.DataFrame, *, leads: Sequence[float] | None = None, g
 
 
 def plot_trajectories(traj: pl.DataFrame, *, fig: Figure | None = None) -> Figure:
-    """Fig. 11: high-passed displacements dx, dy, dz against t' − t of the chosen grains, one
-    row per lead (:mod:`granfault.endogenous.trajectories`)."""
+    """Fig. 11: high-passed displacements dx, dy, dz against t' − t of the chosen grains, and
+    their orbits superposed at a common centre (dy and dz against dx; every curve has mean 0 by
+    the filter), one row per lead (:mod:`granfault.endogenous.trajectories`)."""
     leads = sorted(traj["lead"].unique().to_list(), reverse=True)
-    fig = figure_or_new(fig, size=(10, 2.4 * len(leads)))
-    axes = np.atleast_2d(fig.subplots(len(leads), 3, sharex=True))
+    fig = figure_or_new(fig, size=(13, 2.5 * len(leads)))
+    axes = np.atleast_2d(fig.subplots(len(leads), 4))
     for row, lead in zip(axes, leads):
         d = traj.filter(pl.col("lead") == lead)
         for g in d["grain"].unique(maintain_order=True).to_list():
             dg = d.filter(pl.col("grain") == g)
+            ls = "-" if dg["role"][0] == "backbone" else "--"
             for ax, c in zip(row, ("dx", "dy", "dz")):
-                y = dg[c].to_numpy()
-                ax.plot(dg["t_rel"], y, lw=0.8, ls="-" if dg["role"][0] == "backbone" else "--",
-                        label=f"{g} ({dg['role'][0]})")
+                ax.plot(dg["t_rel"], dg[c], lw=0.8, ls=ls, label=f"{g} ({dg['role'][0]})")
+            line = row[3].plot(dg["dx"], dg["dz"], lw=0.7, ls=ls)[0]
+            row[3].plot(dg["dx"], dg["dy"], lw=0.5, ls=":", color=line.get_color())
         for ax, c in zip(row, ("x", "y", "z")):
             ax.set_title(f"t_s − t = {lead:g}: {c}, high-passed", fontsize=9)
+            ax.set_xlabel("t' − t", fontsize=8)
+        row[3].set_title(f"t_s − t = {lead:g}: dz (—), dy (⋯) vs dx", fontsize=9)
+        row[3].set_xlabel("dx [d]", fontsize=8)
+        row[3].set_aspect("equal", adjustable="datalim")
         row[0].set_ylabel("displacement [d]")
     axes[0, 0].legend(fontsize=6)
-    for ax in axes[-1]:
-        ax.set_xlabel("t' − t")
     return fig
 
 
