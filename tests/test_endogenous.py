@@ -324,6 +324,9 @@ def test_endogenous_run_before_and_after_slips_then_pool(tmp_path):
     assert set(fr["perturbation"].unique()) == {"none", "P+"}
     assert pl.read_csv(tmp_path / "pool" / "rattlers_per_slip.csv").height == 2
     assert (tmp_path / "pool" / "chat_pooled.png").is_file() and (tmp_path / "pool" / "lines_pooled.csv").is_file()
+    import json
+    info = json.loads((tmp_path / "pool" / "pool.json").read_text())  # what the CSVs were pooled from
+    assert len(info["sources"]) == 2 and all(m["params"]["seed"] == SLIPPY["seed"] for m in info["sources"].values())
     # the same slip twice is refused
     assert cli("endogenous", "pool", outs[0], outs[0], "--omega-af", 4.0, "--out", tmp_path / "p2") == 2
 

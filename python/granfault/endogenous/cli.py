@@ -3,7 +3,7 @@
     granfault endogenous run DIR --slip K --out OUT     tables (Parquet with metadata) + figures
     granfault endogenous figure OUT [--only NAME]       figures again from OUT's tables
     granfault endogenous pool OUT [OUT ...] --omega-af W --out POOLED
-                                                        means ± errors over slips (CSV + figures)
+                                                        means ± errors over slips (CSV + pool.json + figures)
 """
 
 from __future__ import annotations
@@ -18,11 +18,15 @@ import polars as pl
 
 from granfault.cli.options import float_list
 
-__all__ = ["FIGURES", "OFF_RESONANCE", "TABLES", "cmd_figure", "cmd_pool", "cmd_run", "draw", "register_cli"]
+__all__ = ["FIGURES", "OFF_RESONANCE", "POOL_META", "TABLES", "cmd_figure", "cmd_pool", "cmd_run", "draw",
+           "register_cli"]
 
 #: Tables written by ``run`` and the figures drawn from each.
 TABLES = ("correlation", "spectrum", "angles", "angle_fractions", "rattlers", "trajectories", "orbits")
 FIGURES = ("spectrum", "angles", "trajectories", "orbits")
+#: The metadata of each input that ``pool.json`` keeps.
+POOL_META = ("run", "seed", "slip", "params", "leads", "after", "keep_drive", "perturbed_leads", "trajectory_leads",
+             "window", "sample_every", "omega_p", "alpha_p", "high_pass", "wall_seconds")
 #: The ω ≠ ω_AF at which ``pool`` reads |Ĉ| (label → rad per time unit): the top plate's shear
 #: line (~0.6π), and π/2, 2π, 3π.
 OFF_RESONANCE = {"ω = π/2": 0.5 * math.pi, "ω = 0.6π": 0.6 * math.pi, "ω = 2π": 2 * math.pi, "ω = 3π": 3 * math.pi}
@@ -136,16 +140,19 @@ def cmd_pool(args: argparse.Namespace) -> int:
     from granfault.endogenous import plots
     from granfault.endogenous import pool as P
     from granfault.figures import save_figure
-    from granfault.tables import read_parquet
 
-    tabs = P.load(args.dirs)
+    tabs, metas = P.load(args.dirs)
     omega_af = checks.number("--omega-af", args.omega_af, gt=0)
     marks = {"ω_AF measured": omega_af}
     if args.omega_gap is not None:
         marks["ω_AF Eq. 4.1 (gap)"] = checks.number("--omega-gap", args.omega_gap, gt=0)
     # Eq. 4.1 with the nominal W, from the first input's metadata (the same run parameters in all)
-    marks["ω_AF Eq. 4.1 (W)"] = float(read_parquet(Path(args.dirs[0]) / "spectrum.parquet")[1]["omega_af_eq41"])
+    marks["ω_AF Eq. 4.1 (W)"] = float(next(iter(metas.values()))["omega_af_eq41"])
     out = rundir.create(args.out)
+    # the CSVs carry no metadata: pool.json says what they were pooled from
+    rundir.write_json(out / "pool.json", {
+        "inputs": [str(d) for d in args.dirs], "omega_marks": marks, "off_resonance": OFF_RESONANCE, "band": P.BAND,
+        "line_window": P.LINE_WINDOW, "sources": {k: {key: m.get(key) for key in POOL_META} for k, m in metas.items()}})
     chat = P.chat_at(tabs["spectrum"], {**marks, **OFF_RESONANCE})
     written = []
 

@@ -6,9 +6,9 @@ of a V = 0 replica, **choice**) is reduced to its 3 × 3 covariance. Its eigenve
 orbit's axes: the largest is the major axis, ``theta_deg`` its angle with z in [0°, 90°] (an
 axis has no sign), ``x_theta_deg`` its angle with x in [0°, 90°], ``normal_theta_deg`` the
 angle of the smallest (the normal of the orbit's plane) with z (0° for an orbit in the x–y
-plane), ``amplitude`` = sqrt of the largest
-eigenvalue (rms displacement along it, d), ``flatness`` = sqrt(λ2/λ1) (0 for a line, 1 for a
-circle: the ellipticity) and ``planarity`` = sqrt(λ3/λ1) (0 for an orbit in a plane).
+plane), ``amplitude`` = sqrt of the largest eigenvalue (rms displacement along it, d),
+``flatness`` = sqrt(λ2/λ1) (0 for a line, 1 for a circle: the ellipticity) and ``planarity`` =
+sqrt(λ3/λ1) (0 for an orbit in a plane).
 
 An isotropic distribution of axes gives P(θ) = sin θ per radian on [0, π/2]: the baseline
 drawn beside the histograms.
@@ -29,8 +29,8 @@ __all__ = ["axis_histogram", "orbit_axes"]
 def orbit_axes(disp: np.ndarray, t: np.ndarray) -> pl.DataFrame:
     """Orbit axes of every grain of a displacement record ``disp`` (n, N, 3) at times ``t`` (n,).
 
-    Returns one row per grain: ``grain``, ``theta_deg``, ``x_theta_deg``, ``normal_theta_deg``, ``amplitude``,
-    ``flatness``, ``planarity`` (see the module doc).
+    Returns one row per grain: ``grain``, ``theta_deg``, ``x_theta_deg``, ``normal_theta_deg``,
+    ``amplitude``, ``flatness``, ``planarity`` (see the module doc).
     """
     d = np.asarray(disp, dtype=float)
     t = np.asarray(t, dtype=float)
@@ -43,11 +43,13 @@ def orbit_axes(disp: np.ndarray, t: np.ndarray) -> pl.DataFrame:
     cov = np.einsum("kga,kgb->gab", r, r) / len(t)
     w, v = np.linalg.eigh(cov)  # ascending eigenvalues
     w = np.clip(w, 0.0, None)
-    theta, normal = (np.degrees(np.arccos(np.clip(np.abs(v[:, 2, k]), 0.0, 1.0))) for k in (2, 0))
-    x_theta = np.degrees(np.arccos(np.clip(np.abs(v[:, 0, 2]), 0.0, 1.0)))
+    def angle(cos: np.ndarray) -> np.ndarray:  # of an axis (no sign) with a coordinate axis, degrees
+        return np.degrees(np.arccos(np.clip(np.abs(cos), 0.0, 1.0)))
+
     big = np.where(w[:, 2] > 0, w[:, 2], 1.0)
-    return pl.DataFrame({"grain": np.arange(d.shape[1]), "theta_deg": theta, "x_theta_deg": x_theta,
-                         "normal_theta_deg": normal,
+    # v[:, i, k]: component i of eigenvector k (k = 2 the major axis, k = 0 the plane's normal)
+    return pl.DataFrame({"grain": np.arange(d.shape[1]), "theta_deg": angle(v[:, 2, 2]),
+                         "x_theta_deg": angle(v[:, 0, 2]), "normal_theta_deg": angle(v[:, 2, 0]),
                          "amplitude": np.sqrt(w[:, 2]),
                          "flatness": np.sqrt(w[:, 1] / big), "planarity": np.sqrt(w[:, 0] / big)})
 

@@ -290,17 +290,11 @@ def plot_spectra(spectrum: pl.DataFrame, *, omega_marks: dict[str, float], fig: 
     branch point's divided by its median over that band (a line stands out as ≫ 1 whatever the
     signal's level), averaged over the branch points (and slips, for a pooled table with
     ``source``) far before (t_s − t > 20), near (0 < t_s − t ≤ 20) and after the slip."""
-    from granfault.endogenous.pool import BAND
+    from granfault.endogenous.pool import BAND, normalised_spectra
 
-    if "source" not in spectrum.columns:
-        spectrum = spectrum.with_columns(pl.lit("").alias("source"))
-    phases = [p for p in (("t_s − t > 20", (pl.col("phase") == "before") & (pl.col("offset") > 20)),
-                          ("0 < t_s − t ≤ 20", (pl.col("phase") == "before") & (pl.col("offset") <= 20)),
-                          ("after the slip's end", pl.col("phase") == "after")) if spectrum.filter(p[1]).height]
-    keys = ["source", "component", "reference", "phase", "offset"]
-    inband = spectrum.filter(pl.col("omega").is_between(*BAND))
-    med = inband.group_by(keys).agg(pl.col("C_hat").median().alias("median"))
-    spec = inband.join(med, on=keys).with_columns((pl.col("C_hat") / pl.col("median")).alias("norm"))
+    spec = normalised_spectra(spectrum)
+    titles = {"far": "t_s − t > 20", "near": "0 < t_s − t ≤ 20", "after": "after the slip's end"}
+    phases = [(title, pl.col("bucket") == b) for b, title in titles.items() if (spec["bucket"] == b).any()]
     fig = figure_or_new(fig, size=(9, 2.7 * len(phases)))
     axes = np.atleast_1d(fig.subplots(len(phases), 1, sharex=True))
     for ax, (title, sel) in zip(axes, phases):

@@ -35,10 +35,12 @@ from granfault.errors import InvalidParameterError
 __all__ = [
     "BAND",
     "LINE_WINDOW",
+    "branch_medians",
     "buckets",
     "chat_at",
     "load",
     "mean_se",
+    "normalised_spectra",
     "pooled_fractions",
     "pooled_orbits",
     "pooled_rattlers",
@@ -51,14 +53,16 @@ BAND = (0.3 * math.pi, 4 * math.pi)
 LINE_WINDOW = (1.0 * math.pi, 1.5 * math.pi)
 
 
-def load(dirs: Sequence[str | Path]) -> dict[str, pl.DataFrame]:
+def load(dirs: Sequence[str | Path]) -> tuple[dict[str, pl.DataFrame], dict[str, dict]]:
     """The tables of several ``endogenous run`` outputs, concatenated, each row tagged with
-    ``source`` (``seed<k>-slip<j>``) from the tables' metadata; two inputs of the same slip, and
-    V = 0 inputs mixed with driven ones (``--keep-drive``), are refused."""
+    ``source`` (``seed<k>-slip<j>``) from the tables' metadata, and each source's metadata (that
+    of its spectrum table). Two inputs of the same slip, and V = 0 inputs mixed with driven ones
+    (``--keep-drive``), are refused."""
     from granfault.tables import read_parquet
 
     out: dict[str, list[pl.DataFrame]] = {}
     seen: dict[str, str] = {}
+    metas: dict[str, dict] = {}
     drives: dict[bool, str] = {}
     for d in dirs:
         d = Path(d)
@@ -72,15 +76,13 @@ def load(dirs: Sequence[str | Path]) -> dict[str, pl.DataFrame]:
                 if source in seen:
                     raise InvalidParameterError(f"invalid parameter `DIR`: {d} and {seen[source]} are both {source}")
                 seen[source] = str(d)
+                metas[source] = meta
                 drives.setdefault(bool(meta.get("keep_drive", False)), str(d))
                 if len(drives) > 1:
                     raise InvalidParameterError(f"invalid parameter `DIR`: {drives[True]} kept the drive and "
                                                 f"{drives[False]} did not; pool V = 0 and driven replicas apart")
-            df = df.with_columns(pl.lit(source).alias("source"))
-            if "offset" in df.columns:  # matched to 1e-6 across slips (round-off of the branch times)
-                df = df.with_columns(pl.col("offset").round(6))
-            out.setdefault(f.stem, []).append(df)
-    return {name: pl.concat(dfs, how="diagonal_relaxed") for name, dfs in out.items()}
+            out.setdefault(f.stem, []).append(df.with_columns(pl.lit(source).alias("source")))
+    return {name: pl.concat(dfs, how="diagonal_relaxed") for name, dfs in out.items()}, metas
 
 
 def mean_se(df: pl.DataFrame, by: list[str], values: list[str]) -> pl.DataFrame:
@@ -92,19 +94,25 @@ def mean_se(df: pl.DataFrame, by: list[str], values: list[str]) -> pl.DataFrame:
     return df.group_by(by).agg(*aggs, pl.len().alias("n_slips")).sort(by)
 
 
+def branch_medians(spectrum: pl.DataFrame) -> pl.DataFrame:
+    """The median over :data:`BAND` of |Ĉ| of each branch point (source, component, reference,
+    phase, offset) of ``spectrum``: what the selectivity and the normalised spectra divide by."""
+    keys = ["source", "component", "reference", "phase", "offset"]
+    return spectrum.filter(pl.col("omega").is_between(*BAND)).group_by(keys).agg(
+        pl.col("C_hat").median().alias("median"))
+
+
 def chat_at(spectrum: pl.DataFrame, omegas: dict[str, float]) -> pl.DataFrame:
     """Per slip and branch point: |Ĉ| at the grid ω nearest each of ``omegas`` (label → ω) and
     the selectivity (module doc). Columns: source, component, reference, phase, offset, lead,
     label, omega, C_hat, selectivity."""
     grid = np.sort(spectrum["omega"].unique().to_numpy())
-    inband = spectrum.filter(pl.col("omega").is_between(*BAND))
-    keys = ["source", "component", "reference", "phase", "offset", "lead"]
-    med = inband.group_by(keys).agg(pl.col("C_hat").median().alias("median"))
+    keys = ["source", "component", "reference", "phase", "offset"]
     picks = pl.DataFrame({"label": list(omegas), "omega": [float(grid[np.argmin(np.abs(grid - w))])
                                                            for w in omegas.values()]})
-    return (spectrum.join(picks, on="omega").join(med, on=keys)
+    return (spectrum.join(picks, on="omega").join(branch_medians(spectrum), on=keys)
             .with_columns((pl.col("C_hat") / pl.col("median")).alias("selectivity"))
-            .select(*keys, "label", "omega", "C_hat", "selectivity"))
+            .select(*keys, "lead", "label", "omega", "C_hat", "selectivity"))
 
 
 def buckets() -> pl.Expr:
@@ -114,20 +122,27 @@ def buckets() -> pl.Expr:
             .when(pl.col("offset") > 20).then(pl.lit("far")).otherwise(pl.lit("near")))
 
 
+def normalised_spectra(spectrum: pl.DataFrame) -> pl.DataFrame:
+    """The rows of ``spectrum`` in :data:`BAND` with ``norm`` = |Ĉ| / its branch point's median
+    over BAND (per source, component, reference, phase, offset) and ``bucket``
+    (:func:`buckets`). A table without ``source`` (one slip) is one source."""
+    if "source" not in spectrum.columns:
+        spectrum = spectrum.with_columns(pl.lit("").alias("source"))
+    keys = ["source", "component", "reference", "phase", "offset"]
+    return (spectrum.filter(pl.col("omega").is_between(*BAND)).join(branch_medians(spectrum), on=keys)
+            .with_columns(buckets().alias("bucket"), (pl.col("C_hat") / pl.col("median")).alias("norm")))
+
+
 def spectral_lines(spectrum: pl.DataFrame, *, window: tuple[float, float] = LINE_WINDOW) -> pl.DataFrame:
     """Per slip, component, reference and bucket (:func:`buckets`): the spectrum |Ĉ| / its median
-    over :data:`BAND` averaged over the bucket's branch points, and of that mean: ``omega_peak``
-    the ω of its maximum in BAND, ``omega_line`` and ``line_height`` those of its maximum inside
-    ``window`` (default :data:`LINE_WINDOW`, around ω_AF), and ``line_inside`` whether that
-    maximum is inside the window rather than on its edge (on the edge it is the flank of a
-    falling spectrum, not a line). A line stands out as height ≫ 1."""
-    keys = ["source", "component", "reference", "phase", "offset"]
-    inband = spectrum.filter(pl.col("omega").is_between(*BAND))
-    med = inband.group_by(keys).agg(pl.col("C_hat").median().alias("median"))
+    over :data:`BAND` (:func:`normalised_spectra`) averaged over the bucket's branch points, and
+    of that mean: ``omega_peak`` the ω of its maximum in BAND, ``omega_line`` and
+    ``line_height`` those of its maximum inside ``window`` (default :data:`LINE_WINDOW`, around
+    ω_AF), and ``line_inside`` whether that maximum is inside the window rather than on its edge
+    (on the edge it is the flank of a falling spectrum, not a line). A line stands out as
+    height ≫ 1."""
     by = ["source", "component", "reference", "bucket"]
-    mean = (inband.join(med, on=keys).with_columns(buckets().alias("bucket"),
-                                                    (pl.col("C_hat") / pl.col("median")).alias("norm"))
-            .group_by(*by, "omega").agg(pl.col("norm").mean()))
+    mean = normalised_spectra(spectrum).group_by(*by, "omega").agg(pl.col("norm").mean())
     peak = mean.sort("norm", descending=True).group_by(by).first().select(*by, pl.col("omega").alias("omega_peak"))
     win = mean.filter(pl.col("omega").is_between(*window))
     lo, hi = win["omega"].min(), win["omega"].max()

@@ -71,6 +71,7 @@ __all__ = [
     "endogenous_scan",
     "measured_peaks",
     "sample_velocities",
+    "snapshot_angles",
 ]
 
 #: Time span of pooled angles after the branch time (choice: τ of the P+ perturbation).
@@ -168,12 +169,11 @@ def correlations(rec: VelocityRecord) -> dict[tuple[str, str], np.ndarray]:
     """C(t, t') keyed by (component, reference): every grain component in every reference, and
     the collective signals in ``raw`` (see the module doc)."""
     out = {}
-    for ref in REFERENCES:
-        v = in_reference(rec.v, rec.z0, ref)
+    lm = layer_means(rec.v, rec.z0)  # the layer reference and the layers' v_z both need it
+    for ref, v in (("raw", rec.v), ("global", in_reference(rec.v, rec.z0, "global")), ("layer", rec.v - lm)):
         for comp, axes in GRAIN_COMPONENTS.items():
             out[comp, ref] = autocorrelation(v[:, :, axes])
-    collective = {"layer_mean_z": layer_means(rec.v, rec.z0)[:, :, 2], "plate_x": rec.plate_v[:, 0:1],
-                  "plate_z": rec.plate_v[:, 2:3]}
+    collective = {"layer_mean_z": lm[:, :, 2], "plate_x": rec.plate_v[:, 0:1], "plate_z": rec.plate_v[:, 2:3]}
     for name, sig in collective.items():
         c = sig @ sig[0]                              # Σ_j s_j(t) s_j(t') over the signal's entries
         ms = float(np.mean(np.einsum("kj,kj->k", sig, sig)))
@@ -181,33 +181,32 @@ def correlations(rec: VelocityRecord) -> dict[tuple[str, str], np.ndarray]:
     return out
 
 
-def angle_tables(rec: VelocityRecord, backbone: np.ndarray, *, bins: int = 18) -> pl.DataFrame:
-    """P(θ) pooled over the snapshots in [t, t + ANGLE_WINDOW], for all grains and the backbone,
-    with the velocities in each reference (raw, global, layer)."""
+def snapshot_angles(rec: VelocityRecord, backbone: np.ndarray) -> list[tuple[str, str, np.ndarray]]:
+    """(reference, grains, θ in degrees) of the velocities at the snapshots in [t, t +
+    ANGLE_WINDOW], in each reference (raw, global, layer), for all grains and the backbone."""
     k = rec.snapshots[rec.t[rec.snapshots] <= rec.t0 + ANGLE_WINDOW + 1e-9]
-    parts = []
+    out = []
     for ref in REFERENCES:
         v = in_reference(rec.v[k], rec.z0, ref)
         for grains, mask in (("all", np.ones(len(backbone), bool)), ("backbone", backbone)):
-            parts.append(angle_histogram(velocity_angles(v[:, mask]), bins=bins).with_columns(
-                pl.lit(grains).alias("grains"), pl.lit(ref).alias("reference")))
+            out.append((ref, grains, velocity_angles(v[:, mask])))
+    return out
+
+
+def angle_tables(angles: list[tuple[str, str, np.ndarray]], rec: VelocityRecord, *, bins: int = 18) -> pl.DataFrame:
+    """P(θ) of each set of :func:`snapshot_angles` of ``rec``."""
+    parts = [angle_histogram(th, bins=bins).with_columns(pl.lit(grains).alias("grains"), pl.lit(ref).alias("reference"))
+             for ref, grains, th in angles]
     return pl.concat(parts).with_columns(pl.lit(rec.t0).alias("t"), pl.lit(rec.perturbation).alias("perturbation"))
 
 
-def angle_fractions(rec: VelocityRecord, backbone: np.ndarray) -> pl.DataFrame:
-    """Fractions of the velocity angles of :func:`angle_tables` (same snapshots, references and
-    grain sets) in three windows of θ in [0°, 180°]: ``near_90`` |θ − 90°| < 10° (isotropic
-    0.174), ``below_45`` θ < 45° (0.146), ``within_45_of_z`` θ < 45° or θ > 135° (0.293)."""
-    k = rec.snapshots[rec.t[rec.snapshots] <= rec.t0 + ANGLE_WINDOW + 1e-9]
-    rows = []
-    for ref in REFERENCES:
-        v = in_reference(rec.v[k], rec.z0, ref)
-        for grains, mask in (("all", np.ones(len(backbone), bool)), ("backbone", backbone)):
-            th = velocity_angles(v[:, mask])
-            rows.append({"reference": ref, "grains": grains, "n_angles": len(th),
-                         "near_90": float(np.mean(np.abs(th - 90.0) < 10.0)),
-                         "below_45": float(np.mean(th < 45.0)),
-                         "within_45_of_z": float(np.mean((th < 45.0) | (th > 135.0)))})
+def angle_fractions(angles: list[tuple[str, str, np.ndarray]], rec: VelocityRecord) -> pl.DataFrame:
+    """Fractions of each set of :func:`snapshot_angles` of ``rec`` in three windows of θ in
+    [0°, 180°]: ``near_90`` |θ − 90°| < 10° (isotropic 0.174), ``below_45`` θ < 45° (0.146),
+    ``within_45_of_z`` θ < 45° or θ > 135° (0.293)."""
+    rows = [{"reference": ref, "grains": grains, "n_angles": len(th),
+             "near_90": float(np.mean(np.abs(th - 90.0) < 10.0)), "below_45": float(np.mean(th < 45.0)),
+             "within_45_of_z": float(np.mean((th < 45.0) | (th > 135.0)))} for ref, grains, th in angles]
     return pl.DataFrame(rows).with_columns(pl.lit(rec.t0).alias("t"), pl.lit(rec.perturbation).alias("perturbation"))
 
 
@@ -223,12 +222,13 @@ def analyse(rec: VelocityRecord, *, lead: float, omegas: np.ndarray, bins: int =
         spec.append(pl.DataFrame({"omega": om, "C_hat": amp}).with_columns(key))
     old = R.rattlers_by_contacts(rec.contacts.mean(axis=0))
     new = R.rattlers_by_holding(rec.held)
+    angles = snapshot_angles(rec, ~new)
     stamp = [pl.lit(rec.t0).alias("t"), pl.lit(float(lead)).alias("lead")]
     return {
         "correlation": pl.concat(corr).with_columns(stamp),
         "spectrum": pl.concat(spec).with_columns(stamp),
-        "angles": angle_tables(rec, ~new, bins=bins).with_columns(pl.lit(float(lead)).alias("lead")),
-        "angle_fractions": angle_fractions(rec, ~new).with_columns(pl.lit(float(lead)).alias("lead")),
+        "angles": angle_tables(angles, rec, bins=bins).with_columns(pl.lit(float(lead)).alias("lead")),
+        "angle_fractions": angle_fractions(angles, rec).with_columns(pl.lit(float(lead)).alias("lead")),
         "rattlers": pl.DataFrame([{"t": rec.t0, "lead": float(lead), "perturbation": rec.perturbation,
                                    "fraction_contacts": float(old.mean()), "fraction_held": float(new.mean()),
                                    "held_mean": float(rec.held.mean()),
@@ -335,7 +335,7 @@ def endogenous_scan(run_dir, *, slip: int, leads: Sequence[float], after: Sequen
     parts: dict[str, list[pl.DataFrame]] = {name: [] for name in TABLES}
     traj: dict[float, VelocityRecord] = {}
     near = lambda x, xs: any(abs(x - y) < 1e-6 for y in xs)  # noqa: E731
-    unperturbed = (*leads, *(t_s - t_end - x for x in delays))
+    unperturbed = (*leads, *offsets)
     argsets, keys = [], []
     for bp in points:
         lead_key = min(all_leads, key=lambda x: abs(x - (t_s - bp.t)))

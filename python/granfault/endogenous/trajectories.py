@@ -106,9 +106,10 @@ def band_rms(x: np.ndarray, t: np.ndarray, band: tuple[float, float]) -> np.ndar
     return np.sqrt(np.mean(np.fft.irfft(spec, n=len(t), axis=0) ** 2, axis=0))
 
 
-def filtered_displacements(rec) -> tuple[np.ndarray, np.ndarray]:
-    """(t, d): the central sample times of ``rec`` and the (n, N, 3) high-passed displacements
-    of every grain from its position at the branch time over them (module doc)."""
+def filtered_displacements(rec, grains: list[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(keep, d): the mask of the central samples of ``rec`` and the (n_kept, N, 3) high-passed
+    displacements over them of every grain (or of ``grains``) from its position at the branch
+    time (module doc)."""
     if rec.positions is None:
         raise InvalidParameterError(
             "invalid parameter `rec`: the record has no positions; sample it with positions=True")
@@ -117,7 +118,8 @@ def filtered_displacements(rec) -> tuple[np.ndarray, np.ndarray]:
         raise InvalidParameterError(f"invalid parameter `window`: trajectories need a window of at least "
                                     f"{3 * EDGE:g} time units (the filter drops {EDGE:g} at each end), got {span:g}")
     keep = (rec.t >= rec.t[0] + EDGE) & (rec.t <= rec.t[-1] - EDGE)
-    return rec.t[keep], high_pass(rec.positions - rec.positions[0], rec.t)[keep]
+    pos = rec.positions if grains is None else rec.positions[:, grains]
+    return keep, high_pass(pos - pos[0], rec.t)[keep]
 
 
 def orbits(rec, *, lead: float, backbone: np.ndarray) -> pl.DataFrame:
@@ -128,7 +130,8 @@ def orbits(rec, *, lead: float, backbone: np.ndarray) -> pl.DataFrame:
     ``role``."""
     from granfault.endogenous.orbits import orbit_axes
 
-    t, disp = filtered_displacements(rec)
+    keep, disp = filtered_displacements(rec)
+    t = rec.t[keep]
     af = band_rms(disp, t, AF_BAND)
     return orbit_axes(disp, t).with_columns(
         pl.Series("omega_x", dominant_frequency(disp[:, :, 0], t)),
@@ -141,12 +144,11 @@ def orbits(rec, *, lead: float, backbone: np.ndarray) -> pl.DataFrame:
 def trajectories(rec, grains: list[int], *, lead: float, backbone: np.ndarray) -> pl.DataFrame:
     """Positions and high-passed displacements of ``grains`` over the central part of ``rec``
     (see module doc)."""
-    t, disp = filtered_displacements(rec)
-    keep = np.isin(rec.t, t)
-    p = rec.positions[keep]
+    keep, disp = filtered_displacements(rec, grains)
+    t, p = rec.t[keep], rec.positions[keep]
     rows = []
-    for g in grains:
-        rel = disp[:, g]
+    for j, g in enumerate(grains):
+        rel = disp[:, j]
         rows.append(pl.DataFrame({"t_rel": t - rec.t0, "x": p[:, g, 0], "y": p[:, g, 1], "z": p[:, g, 2],
                                   "dx": rel[:, 0], "dy": rel[:, 1], "dz": rel[:, 2]}).with_columns(
             pl.lit(float(lead)).alias("lead"), pl.lit(int(g)).alias("grain"),
