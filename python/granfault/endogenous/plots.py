@@ -233,7 +233,7 @@ def endogenous_figures(tables: dict[str, pl.DataFrame], meta: dict[str, Any], ou
 
 
 # -- pooled over slips (granfault.endogenous.pool) ---------------------------------------------
-def _axis(df: pl.DataFrame) -> pl.Expr:
+def _axis() -> pl.Expr:
     """The pooled time axis: t − t_s (= −offset) before the slip, t − t_e (= offset) after."""
     return pl.when(pl.col("phase") == "before").then(-pl.col("offset")).otherwise(pl.col("offset"))
 
@@ -248,17 +248,17 @@ def plot_pooled_chat(chat: pl.DataFrame, *, spectrum: pl.DataFrame, marks: Seque
     from granfault.endogenous.pool import mean_se
 
     d = chat.filter((pl.col("component") == "xyz") & (pl.col("reference") == "raw")).with_columns(
-        _axis(chat).alias("t_axis"), pl.col("C_hat").log10().alias("log_chat"))
+        _axis().alias("t_axis"))
     pooled = mean_se(d, ["label", "t_axis"], ["C_hat", "selectivity"])
+    omega_of = dict(d.group_by("label").agg(pl.col("omega").first()).iter_rows())
     fig = figure_or_new(fig, size=(11, 7.5))
     (ul, ur), (ll, lr) = fig.subplots(2, 2)
     for label in marks:
         p = pooled.filter(pl.col("label") == label).sort("t_axis")
-        omega = d.filter(pl.col("label") == label)["omega"][0]
         for ax, col in ((ul, "C_hat"), (lr, "C_hat"), (ll, "selectivity")):
             q = p.filter(pl.col("t_axis") >= -20) if ax is ul else p
             ax.errorbar(q["t_axis"], q[f"{col}_mean"], yerr=q[f"{col}_se"].fill_null(0.0), fmt="o-", ms=3,
-                        capsize=2, lw=0.9, label=f"{label} ({omega / PI:.2f}π)")
+                        capsize=2, lw=0.9, label=f"{label} ({omega_of[label] / PI:.2f}π)")
     for ax, ylabel in ((ul, "|Ĉ(t, ω)|, near the slip"), (lr, "|Ĉ(t, ω)|"), (ll, "|Ĉ(t, ω)| / median over ω")):
         ax.axvline(0.0, color="k", lw=0.5)
         ax.set_xlabel("t − t_s (before)  |  t − t_e (after)")
@@ -267,7 +267,7 @@ def plot_pooled_chat(chat: pl.DataFrame, *, spectrum: pl.DataFrame, marks: Seque
         ax.legend(fontsize=6)
     ll.axhline(1.0, color="k", ls=":", lw=0.8)
     spec = spectrum.filter((pl.col("component") == "xyz") & (pl.col("reference") == "raw")).with_columns(
-        _axis(spectrum).alias("t_axis"), pl.col("C_hat").log10().alias("log_chat"))
+        _axis().alias("t_axis"), pl.col("C_hat").log10().alias("log_chat"))
     m = spec.group_by("t_axis", "omega").agg(pl.col("log_chat").mean()).sort("t_axis", "omega")
     grid = m.pivot(on="omega", index="t_axis", values="log_chat").sort("t_axis")
     omegas = np.array([float(c) for c in grid.columns[1:]])
@@ -275,9 +275,8 @@ def plot_pooled_chat(chat: pl.DataFrame, *, spectrum: pl.DataFrame, marks: Seque
                      cmap="viridis")
     fig.colorbar(cs, ax=ur, label="mean over slips of log10 |Ĉ(t, ω)|")
     for label in marks:
-        w = d.filter(pl.col("label") == label)["omega"][0]
         if label.startswith("ω_AF"):
-            ur.axvline(w / PI, color="w", ls="--", lw=0.8)
+            ur.axvline(omega_of[label] / PI, color="w", ls="--", lw=0.8)
     ur.axhline(0.0, color="w", lw=0.5)
     ur.set_xlim(0, 4)
     ur.set_xlabel("ω / π")
