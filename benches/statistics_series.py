@@ -13,6 +13,8 @@ written into the run directories. Writes to OUTDIR:
   the statistics of :func:`granfault.fault.statistics.slip_statistics` twice: with the KS choice
   of s_min (``ks_*``, min_tail 10) and on the fixed range 0.1–0.5 d (``fix_*``), so that the
   exponents of all sets are fitted on the same sizes (left empty with fewer than 10 sizes there);
+- ``series.json``: the run.json (parameters, preparation, status, end time) of every run of
+  every set, the metadata the CSVs cannot carry;
 - ``collapse.csv``: per set, Lx·Ly/k_d and L/k_d and the bump's position with its error, and the
   ratio of the position to the default set's (label ``default``) beside the ratios the two
   hypotheses predict if the bump is proportional to the variable (the review: it is set by k_d
@@ -28,10 +30,11 @@ import argparse
 import json
 from pathlib import Path
 
+import numpy as np
 import polars as pl
 
 from granfault.fault.plots import plot_slip_statistics
-from granfault.fault.statistics import slip_statistics
+from granfault.fault.statistics import slip_statistics, tail_statistics
 from granfault.fault.stats_cli import run_catalogue
 from granfault.figures import figure_or_new, save_figure
 
@@ -57,31 +60,37 @@ def main() -> None:
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    rows = []
+    rows, runs = [], {}
     for item in args.sets:
         label, _, dirs = item.partition("=")
         paths = [Path(x) for x in dirs.split(",")]
         params = [_params(p) for p in paths]
+        runs[label] = {str(p): json.loads((p / "run.json").read_text()) for p in paths}
         cats = [run_catalogue(p)[0] for p in paths]
         st = slip_statistics(cats, min_tail=10, n_bootstrap=args.bootstrap)
         (out / label).mkdir(exist_ok=True)
         save_figure(plot_slip_statistics(st), out / label / "statistics.png", bbox_inches="tight")
         ks = st.row(label)
-        fix = slip_statistics(cats, s_min=FIXED_RANGE[0], min_tail=5, n_bootstrap=args.bootstrap).row(label)
+        # the same microslips on the fixed range: only the size fit again (not the bump or the tails)
+        micro = np.concatenate([c.filter(pl.col("complete") & (pl.col("size") > 0) & (pl.col("size") < st.large_size))
+                                ["size"].to_numpy() for c in cats])
+        fix = tail_statistics(micro, quantity="size", s_min=FIXED_RANGE[0], s_max=st.large_size, min_tail=5,
+                              n_bootstrap=args.bootstrap).row()
         row = {"label": label, "runs": len(paths), **{k: v for k, v in params[0].items() if k != "t_end"},
                "t_covered": sum(p["t_end"] or 0.0 for p in params)}
         row |= {f"ks_{k}": v for k, v in ks.row(0, named=True).items() if k != "label"}
-        row |= {f"fix_{k}": fix[k][0] for k in ("tau", "tau_err", "s_min", "s_max", "n_fit", "p_bootstrap",
+        row |= {f"fix_{k}": fix[k] for k in ("tau", "tau_err", "s_min", "s_max", "n_fit", "p_bootstrap",
                                                 "lr_exp_R", "lr_exp_p", "lr_lognormal_R", "lr_lognormal_p")}
         if (row["fix_n_fit"] or 0) < MIN_FIXED_FIT:  # an exponent of a handful of sizes is no measurement
             row |= {k: None for k in row if k.startswith("fix_") and k not in ("fix_s_min", "fix_s_max", "fix_n_fit")}
         rows.append(row)
         print(f"{label}: {ks['n_events'][0]} slips ({ks['n_micro'][0]} micro) over t = {row['t_covered']:.0f}; "
               f"tau (0.1–0.5 d) = {row['fix_tau'] or float('nan'):.2f} ± {row['fix_tau_err'] or float('nan'):.2f} "
-              f"({fix['n_fit'][0]} slips); "
+              f"({fix['n_fit']} slips); "
               f"bump {ks['bump_position'][0]:.2f} ± {ks['bump_position_err'][0]:.2f} d", flush=True)
     series = pl.DataFrame(rows)
     series.write_csv(out / "series.csv")
+    (out / "series.json").write_text(json.dumps(runs, indent=2, sort_keys=True))
     col = series.select(
         "label", "k_drive", "lx", "ly", "ks_n_large", "ks_bump_position", "ks_bump_position_err",
         (pl.col("lx") * pl.col("ly") / pl.col("k_drive")).alias("area_over_kd"),
