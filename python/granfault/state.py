@@ -33,6 +33,8 @@ class BodyState:
     n_spheres, first_sphere : how many spheres the body has and the index of its first one.
     contact_force, contact_torque_z : what the contacts exert at the last force evaluation.
     external_force : the applied force (laws' constants, springs, pulses) now.
+    contact : the body's own contact class (kn, kt, restitution, gamma_t, mu) or None (the
+        system's grain_body).
     """
 
     pos: Vec3
@@ -46,6 +48,7 @@ class BodyState:
     contact_force: Vec3
     contact_torque_z: float
     external_force: Vec3
+    contact: dict[str, float] | None = None
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> BodyState:
@@ -53,7 +56,8 @@ class BodyState:
         return cls(pos=_vec(d["pos"]), vel=_vec(d["vel"]), angle=float(d["angle"]), omega=float(d["omega"]),
                    mass=float(d["mass"]), inertia_z=float(d["inertia_z"]), n_spheres=int(d["n_spheres"]),
                    first_sphere=int(d["first_sphere"]), contact_force=_vec(d["contact_force"]),
-                   contact_torque_z=float(d["contact_torque_z"]), external_force=_vec(d["external_force"]))
+                   contact_torque_z=float(d["contact_torque_z"]), external_force=_vec(d["external_force"]),
+                   contact=None if d.get("contact") is None else dict(d["contact"]))
 
 
 @dataclass(frozen=True)

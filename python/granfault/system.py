@@ -59,6 +59,9 @@ class Body:
     inertia_z : moment of inertia about z (default None → point masses; only used if the rotation is free).
     x, y, z, rotation : the law of each degree of freedom (default :class:`Fixed`). The rotation is
         about the z axis through the centroid (e.g. a vane).
+    contact : the body's own grain–body contact class (:class:`~granfault.contact.Contact`;
+        default None: the system's ``grain_body``), e.g. a probe with another restitution than
+        the plates. Its k_n enters the time-step checks.
     """
 
     positions: np.ndarray
@@ -69,13 +72,17 @@ class Body:
     y: Law = field(default_factory=Fixed)
     z: Law = field(default_factory=Fixed)
     rotation: Law = field(default_factory=Fixed)
+    contact: Contact | None = None
 
     def to_dict(self, index: int) -> dict[str, Any]:
         pos = np.asarray(self.positions, dtype=float)
         if pos.ndim != 2 or pos.shape[1] != 3 or len(pos) == 0:
             raise InvalidTypeError(f"invalid argument `bodies[{index}].positions`: expected shape (n, 3) with n >= 1")
         centroid = pos.mean(axis=0)
-        d: dict[str, Any] = {"positions": pos, "radii": self.radii, "mass": self.mass, "inertia_z": self.inertia_z}
+        if self.contact is not None and not isinstance(self.contact, Contact):
+            raise InvalidTypeError(f"invalid argument `bodies[{index}].contact`: expected a Contact or None")
+        d: dict[str, Any] = {"positions": pos, "radii": self.radii, "mass": self.mass, "inertia_z": self.inertia_z,
+                             "contact": None if self.contact is None else self.contact.to_dict()}
         for k, ax in enumerate(AXES):
             law = getattr(self, ax)
             if not isinstance(law, (Fixed, Vibration, Free)):
@@ -122,6 +129,8 @@ class System:
     track_energy : keep the energy books every step (work in, dissipation) so that
         :meth:`energy_books` gives the balance residual, the run's error indicator (default False).
     min_contact_steps : refuse dt resolving a contact with fewer steps (default 5).
+    damping : viscous damping rate η of the grains (1/time, default 0): each grain feels −m η v,
+        v its lab-frame velocity (Capozza et al.'s bath, review §3b). Bodies are not damped.
     seed : integer recorded with the system (scene builders draw from it).
     threads : worker threads (default 1; at most the cores are used, the threads spin between the
         sections of a step, so give each run its own cores); results are bitwise identical for
@@ -134,7 +143,7 @@ class System:
                  dt: float | None = None, skin: float = 0.15, rotation: bool = True,
                  z_bounds: tuple[float, float] | None = None, max_overlap: float = 0.2,
                  z_relative_to: tuple[int, int] | None = None, track_energy: bool = False,
-                 min_contact_steps: float = 5.0, seed: int = 0, threads: int = 1):
+                 min_contact_steps: float = 5.0, damping: float = 0.0, seed: int = 0, threads: int = 1):
         pos = _as_float_array(positions, "positions")
         if pos.ndim != 2 or pos.shape[1] != 3:
             raise InvalidTypeError(f"invalid argument `positions`: expected shape (n, 3), got {pos.shape}")
@@ -179,7 +188,7 @@ class System:
             "grain_body": (grain_body or grain_grain).to_dict(),
             "dt": dt, "skin": skin, "rotation": bool(rotation), "z_min": zmin, "z_max": zmax,
             "z_relative_to": z_relative_to, "max_overlap": max_overlap, "track_energy": bool(track_energy),
-            "min_contact_steps": min_contact_steps, "seed": int(seed),
+            "min_contact_steps": min_contact_steps, "damping": float(damping), "seed": int(seed),
         }
         bodies_d = [b.to_dict(k) for k, b in enumerate(bodies)]
         self._sim = _core.Simulation.build(config, pos, radii, masses, velocities=velocities, omegas=omegas,

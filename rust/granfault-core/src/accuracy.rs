@@ -56,6 +56,7 @@ pub fn binary_collision(
             reference: None,
             dofs: [Dof::Fixed, Dof::Fixed, Dof::Fixed],
             rot: Dof::Fixed,
+            contact: None,
         });
     } else {
         b.grain(target, Vec3::ZERO, 0.5, 1.0);

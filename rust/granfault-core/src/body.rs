@@ -5,6 +5,7 @@
 //! rotation follows a [`Dof`] law: fixed, prescribed in time, or free under an external force.
 //! Spheres of one body never interact with each other, nor with other bodies.
 
+use crate::contact::ContactParams;
 use crate::error::{invalid, Result};
 use crate::math::Vec3;
 use std::f64::consts::PI;
@@ -154,6 +155,9 @@ pub struct Body {
     /// Contact force and torque (about z through `pos`) on the body at the last force evaluation.
     pub contact_force: Vec3,
     pub contact_torque_z: f64,
+    /// The law between a grain and this body's spheres when it has its own contact class
+    /// (None: `Config::grain_body`, the default).
+    pub contact: Option<ContactParams>,
 }
 
 impl Body {

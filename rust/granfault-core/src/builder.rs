@@ -25,6 +25,7 @@ impl Config {
             max_overlap: 0.2,
             track_energy: false,
             min_contact_steps: MIN_CONTACT_STEPS,
+            damping: 0.0,
             seed: 0,
         }
     }
@@ -43,6 +44,8 @@ pub struct BodySpec {
     pub reference: Option<Vec3>,
     pub dofs: [Dof; 3],
     pub rot: Dof,
+    /// Its own grain–body contact class (default None: `Config::grain_body`).
+    pub contact: Option<ContactParams>,
 }
 
 /// Mass of a sphere of radius r at the grain density (m = 1 for d = 1).
@@ -193,6 +196,7 @@ impl Builder {
                 rot: spec.rot,
                 contact_force: Vec3::ZERO,
                 contact_torque_z: 0.0,
+                contact: spec.contact,
             });
         }
         if s.config.dt == 0.0 {

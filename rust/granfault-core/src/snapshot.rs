@@ -3,15 +3,20 @@
 //! Layout: magic `GRANFLT1` (8 bytes), format version (u32), payload length (u64), payload,
 //! FNV-1a 64 checksum of the payload (u64). Every f64 is stored by its bits, so a restored state
 //! continues bit for bit like the original.
+//!
+//! Format 2 adds to format 1 the contact law's tag (after the two contact classes), the grains'
+//! damping rate (after `min_contact_steps`) and each body's own contact class (a tag, then its
+//! parameters, after the body's contact torque). Format 1 snapshots are still read: Hooke–Silbert,
+//! no damping, no body classes.
 
 use crate::body::{Body, Dof, ForceLaw, Motion, Pulse, PulseShape, Spring};
-use crate::contact::ContactParams;
+use crate::contact::{ContactParams, LawKind};
 use crate::error::{Error, Result};
 use crate::math::Vec3;
 use crate::state::{Config, ContactRecord, State};
 
 const MAGIC: &[u8; 8] = b"GRANFLT1";
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf29ce484222325;
@@ -215,12 +220,19 @@ pub fn to_bytes(s: &State) -> Vec<u8> {
     w.v3(c.gravity);
     w.contact(&c.grain_grain);
     w.contact(&c.grain_body);
+    w.u8(LawKind::of(&c.grain_grain, &c.grain_body).tag());
     for v in [c.dt, c.skin] {
         w.f64(v);
     }
     w.u8(c.rotation as u8);
     w.u8(c.track_energy as u8);
-    for v in [c.z_min, c.z_max, c.max_overlap, c.min_contact_steps] {
+    for v in [
+        c.z_min,
+        c.z_max,
+        c.max_overlap,
+        c.min_contact_steps,
+        c.damping,
+    ] {
         w.f64(v);
     }
     match c.z_relative_to {
@@ -259,6 +271,13 @@ pub fn to_bytes(s: &State) -> Vec<u8> {
         w.dof(&b.rot);
         w.v3(b.contact_force);
         w.f64(b.contact_torque_z);
+        match &b.contact {
+            None => w.u8(0),
+            Some(p) => {
+                w.u8(1);
+                w.contact(p);
+            }
+        }
     }
     w.u64(s.contacts.len() as u64);
     for c in &s.contacts {
@@ -293,11 +312,12 @@ pub fn from_bytes(bytes: &[u8]) -> Result<State> {
         ));
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
-    if version != FORMAT_VERSION {
+    if !(1..=FORMAT_VERSION).contains(&version) {
         return Err(Error::Snapshot(format!(
-            "format version {version}, this granfault reads version {FORMAT_VERSION}"
+            "format version {version}, this granfault reads versions 1 to {FORMAT_VERSION}"
         )));
     }
+    let v2 = version >= 2;
     let len = u64::from_le_bytes(bytes[12..20].try_into().unwrap()) as usize;
     if bytes.len() != 20 + len + 8 {
         return Err(Error::Snapshot(format!(
@@ -319,6 +339,14 @@ pub fn from_bytes(bytes: &[u8]) -> Result<State> {
     let gravity = r.v3()?;
     let grain_grain = r.contact()?;
     let grain_body = r.contact()?;
+    if v2 {
+        let tag = r.u8()?;
+        if tag != LawKind::HookeSilbert.tag() {
+            return Err(Error::Snapshot(format!(
+                "unknown contact law tag {tag}: this granfault knows Hooke–Silbert (0)"
+            )));
+        }
+    }
     let dt = r.f64()?;
     let skin = r.f64()?;
     let rotation = r.u8()? != 0;
@@ -327,6 +355,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<State> {
     let z_max = r.f64()?;
     let max_overlap = r.f64()?;
     let min_contact_steps = r.f64()?;
+    let damping = if v2 { r.f64()? } else { 0.0 };
     let z_relative_to = match r.u8()? {
         0 => None,
         1 => Some((r.u64()? as usize, r.u64()? as usize)),
@@ -348,6 +377,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<State> {
         z_relative_to,
         max_overlap,
         min_contact_steps,
+        damping,
         seed,
     };
     let n_grains = r.u64()? as usize;
@@ -377,6 +407,11 @@ pub fn from_bytes(bytes: &[u8]) -> Result<State> {
         let rot = r.dof()?;
         let contact_force = r.v3()?;
         let contact_torque_z = r.f64()?;
+        let contact = match if v2 { r.u8()? } else { 0 } {
+            0 => None,
+            1 => Some(r.contact()?),
+            t => return Err(Error::Snapshot(format!("unknown body contact tag {t}"))),
+        };
         bodies.push(Body {
             first,
             offsets,
@@ -390,6 +425,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<State> {
             rot,
             contact_force,
             contact_torque_z,
+            contact,
         });
     }
     let nc = r.len(32)?;

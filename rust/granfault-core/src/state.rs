@@ -51,6 +51,10 @@ pub struct Config {
     pub track_energy: bool,
     /// Fewest time steps per contact accepted (default 5); lower it only deliberately.
     pub min_contact_steps: f64,
+    /// Viscous damping rate η of the grains (1/time, default 0): each grain feels −m η v, v its
+    /// velocity in the lab frame (the half-step velocity, as the dashpots), a background bath as
+    /// in Capozza et al. (review §3b, Eq. 3.9). Bodies are not damped.
+    pub damping: f64,
     /// Seed of the system (used by scene builders; the engine itself draws no random numbers).
     pub seed: u64,
 }

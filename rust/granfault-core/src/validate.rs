@@ -28,7 +28,8 @@ pub struct ContactScale {
     pub gamma_n: f64,
 }
 
-/// Contact scales of the classes present in the state (grain–grain, grain–body).
+/// Contact scales of the classes present in the state: grain–grain, grain–body (the bodies
+/// without a class of their own) and `body` (the stiffest of the bodies with their own).
 pub fn contact_scales(s: &State) -> Vec<ContactScale> {
     let m_min = s.mass[..s.n_grains]
         .iter()
@@ -49,19 +50,26 @@ pub fn contact_scales(s: &State) -> Vec<ContactScale> {
     if s.n_grains >= 2 {
         out.push(scale("grain_grain", &s.config.grain_grain, 0.5 * m_min));
     }
-    if s.n_grains >= 1 && !s.bodies.is_empty() {
-        let meff = s
+    let meff = |b: &crate::body::Body| {
+        if b.movable() {
+            m_min * b.mass / (m_min + b.mass)
+        } else {
+            m_min
+        }
+    };
+    let shared = s.bodies.iter().filter(|b| b.contact.is_none());
+    if s.n_grains >= 1 && shared.clone().next().is_some() {
+        let m = shared.map(meff).fold(f64::INFINITY, f64::min);
+        out.push(scale("grain_body", &s.config.grain_body, m));
+    }
+    if s.n_grains >= 1 {
+        let own = s
             .bodies
             .iter()
-            .map(|b| {
-                if b.movable() {
-                    m_min * b.mass / (m_min + b.mass)
-                } else {
-                    m_min
-                }
-            })
-            .fold(f64::INFINITY, f64::min);
-        out.push(scale("grain_body", &s.config.grain_body, meff));
+            .filter_map(|b| b.contact.map(|p| scale("body", &p, meff(b))));
+        if let Some(stiffest) = own.reduce(|a, b| if b.t_0 < a.t_0 { b } else { a }) {
+            out.push(stiffest);
+        }
     }
     out
 }
@@ -106,6 +114,20 @@ pub fn validate_config(c: &Config, s: &State) -> Result<()> {
     }
     c.grain_grain.validate("grain_grain")?;
     c.grain_body.validate("grain_body")?;
+    for (k, b) in s.bodies.iter().enumerate() {
+        if let Some(p) = &b.contact {
+            p.validate(&format!("bodies[{k}].contact"))?;
+        }
+    }
+    if !(c.damping.is_finite() && c.damping >= 0.0) {
+        return Err(invalid(
+            "damping",
+            format!(
+                "the grains' viscous damping rate η must be finite and >= 0 (0: none), got {}",
+                c.damping
+            ),
+        ));
+    }
     if !(c.dt.is_finite() && c.dt > 0.0) {
         return Err(invalid(
             "dt",

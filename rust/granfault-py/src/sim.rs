@@ -55,6 +55,7 @@ fn config_from(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<Config> {
     }
     c.max_overlap = f64_or(d, "max_overlap", c.max_overlap)?;
     c.min_contact_steps = f64_or(d, "min_contact_steps", c.min_contact_steps)?;
+    c.damping = f64_or(d, "damping", c.damping)?;
     if let Some(s) = d.get_item("seed")? {
         c.seed = s
             .extract()
@@ -97,6 +98,10 @@ fn body_from(py: Python<'_>, d: &Bound<'_, PyDict>, index: usize) -> PyResult<Bo
         reference,
         dofs,
         rot: dof(py, sub_dict(d, "rotation")?, &name("rotation"))?,
+        contact: match sub_dict(d, "contact")? {
+            Some(c) => Some(contact_params(py, Some(c), &name("contact"))?),
+            None => None,
+        },
     })
 }
 
@@ -458,6 +463,10 @@ impl Simulation {
         d.set_item("contact_force", body.contact_force.to_array())?;
         d.set_item("contact_torque_z", body.contact_torque_z)?;
         d.set_item("external_force", body.external_force(s.time).to_array())?;
+        match &body.contact {
+            Some(p) => d.set_item("contact", contact_dict(py, p)?)?,
+            None => d.set_item("contact", py.None())?,
+        }
         Ok(d)
     }
 
@@ -585,6 +594,7 @@ impl Simulation {
         d.set_item("z_relative_to", c.z_relative_to)?;
         d.set_item("max_overlap", c.max_overlap)?;
         d.set_item("min_contact_steps", c.min_contact_steps)?;
+        d.set_item("damping", c.damping)?;
         d.set_item("seed", c.seed)?;
         Ok(d)
     }

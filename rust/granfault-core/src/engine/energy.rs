@@ -131,7 +131,11 @@ impl Engine {
             let delta =
                 self.state.radius[i] + self.state.radius[j] - self.separation(i, j).length();
             if delta > 0.0 {
-                let c = if j < ng { &self.work.gg } else { &self.work.gb };
+                let c = match (&self.work.body_k, j < ng) {
+                    (_, true) => &self.work.gg,
+                    (Some(k), false) => &k[j - ng],
+                    (None, false) => &self.work.gb,
+                };
                 let xi = if self.work.friction {
                     nl.xi[p]
                 } else {

@@ -68,6 +68,9 @@ struct Work {
     law: LawKind,
     gg: ContactConsts,
     gb: ContactConsts,
+    /// Per body sphere (index j − n_grains), when some body has its own contact class: the
+    /// constants of its body's class (`gb` for the others). None when every body shares `gb`.
+    body_k: Option<Vec<ContactConsts>>,
     friction: bool,
     rotation: bool,
     forces: ForceBuffers,
@@ -147,7 +150,18 @@ impl Engine {
     fn from_valid_state(mut state: State, threads: usize) -> Engine {
         let n = state.n_spheres();
         let cfg = &state.config;
-        let friction = cfg.grain_grain.frictional() || cfg.grain_body.frictional();
+        let own = |b: &crate::body::Body| b.contact;
+        let friction = cfg.grain_grain.frictional()
+            || cfg.grain_body.frictional()
+            || state.bodies.iter().filter_map(own).any(|p| p.frictional());
+        let body_k = state.bodies.iter().any(|b| b.contact.is_some()).then(|| {
+            let gb = ContactConsts::from(&cfg.grain_body);
+            let per_body = state.bodies.iter().map(|b| {
+                let k = b.contact.as_ref().map_or(gb, ContactConsts::from);
+                std::iter::repeat_n(k, b.count())
+            });
+            per_body.flatten().collect()
+        });
         let rotation = friction && cfg.rotation;
         let mut inv_mass = vec![0.0; n];
         let mut inv_inertia = vec![0.0; n];
@@ -173,6 +187,7 @@ impl Engine {
             law: LawKind::of(&cfg.grain_grain, &cfg.grain_body),
             gg: ContactConsts::from(&cfg.grain_grain),
             gb: ContactConsts::from(&cfg.grain_body),
+            body_k,
             friction,
             rotation,
             forces: ForceBuffers::default(),

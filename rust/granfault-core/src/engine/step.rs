@@ -241,6 +241,7 @@ impl Engine {
                 n_grains: s.n_grains,
                 gg: w.gg,
                 gb: w.gb,
+                body_k: w.body_k.as_deref(),
                 uniform: w.uniform.as_ref(),
                 inv_m: &w.inv_mass_contact,
                 inv_diam: &w.inv_diam,
@@ -261,6 +262,7 @@ impl Engine {
             }),
             z_bounds,
             gravity: s.config.gravity,
+            damping: s.config.damping,
         };
         let out = force_pass::<L, F, R, E>(&inp, s, &mut w.nl, &mut w.forces, exec);
         w.nl.ref_pos = ref_pos;

@@ -124,6 +124,8 @@ pub(crate) struct PairConsts<'a> {
     pub n_grains: usize,
     pub gg: ContactConsts,
     pub gb: ContactConsts,
+    /// Per body sphere (index j − n_grains) when some body has its own class (else `gb`).
+    pub body_k: Option<&'a [ContactConsts]>,
     /// m_eff of grain–grain pairs and per body sphere, when all grains weigh the same.
     pub uniform: Option<&'a UniformMasses>,
     /// 1/m entering m_eff (grains 1/m, movable bodies 1/M, immobile bodies 0).
@@ -135,6 +137,15 @@ pub(crate) struct PairConsts<'a> {
 }
 
 impl PairConsts<'_> {
+    /// The constants of the grain–body pairs with body sphere `j`.
+    #[inline(always)]
+    pub(crate) fn body_consts(&self, j: usize) -> &ContactConsts {
+        match self.body_k {
+            Some(k) => &k[j - self.n_grains],
+            None => &self.gb,
+        }
+    }
+
     /// m_eff of the pair (i, j) (`BODY`: j is a body sphere): from the tables when all grains
     /// weigh the same, else 1/(1/m_i + 1/m_j) (the tables' expression: the same bits).
     #[inline(always)]
@@ -163,6 +174,8 @@ pub(crate) struct PassInput<'a> {
     pub drift: Option<DriftConsts<'a>>,
     pub z_bounds: (f64, f64),
     pub gravity: Vec3,
+    /// The grains' viscous damping rate η (`Config::damping`).
+    pub damping: f64,
 }
 
 /// Results of the pass.

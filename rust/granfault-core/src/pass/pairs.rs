@@ -244,7 +244,7 @@ impl<L: Law> Shared<'_, L> {
         } else {
             Vec3::ZERO
         };
-        let c = if BODY { &k.gb } else { &k.gg };
+        let c = if BODY { k.body_consts(j) } else { &k.gg };
         let meff = k.meff::<BODY>(i, j);
         let geom = PairGeom {
             n,

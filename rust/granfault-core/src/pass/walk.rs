@@ -358,7 +358,14 @@ fn evaluate_block<L: Law, const F: bool, const R: bool, const E: bool>(
     if bl.n > 0 {
         gather::<L, F, R, true>(sh, bl, (v, o, &*xr), (vel_b, omega_b, sh.ng), a, base);
         acc.contacts_gb += bl.n as u64;
-        law_lanes_isa::<L, F, R, E>(&sh.k.gb, bl, sh.k.dt, cap_body);
+        if sh.k.body_k.is_none() {
+            law_lanes_isa::<L, F, R, E>(&sh.k.gb, bl, sh.k.dt, cap_body);
+        } else {
+            // bodies of several classes: every grain–body lane goes to the scalar law (the
+            // same bits as the lanes), which takes each body sphere's class
+            bl.sliding[..bl.n].fill(1.0);
+            bl.capped = false;
+        }
     }
 }
 
@@ -590,6 +597,15 @@ fn finish_row<L, const R: bool, const E: bool>(
     w: &mut Walk,
 ) {
     fi += sh.inp.gravity * rows.mass[q];
+    let mut di = di;
+    if sh.inp.damping != 0.0 {
+        // the bath −m η v on the half-step velocity (the one the dashpots read), and its loss
+        let drag = rows.mass[q] * sh.inp.damping;
+        fi -= *v * drag;
+        if E {
+            di += drag * v.length_squared() * sh.k.dt;
+        }
+    }
     *f = fi;
     *t = ti;
     if E {

@@ -87,6 +87,7 @@ pub fn slab(l: f64, layers: usize, seed: u64) -> State {
         reference: None,
         dofs: [Dof::Fixed, Dof::Fixed, Dof::Fixed],
         rot: Dof::Fixed,
+        contact: None,
     });
     let nt = top.len();
     b.body(BodySpec {
@@ -114,6 +115,7 @@ pub fn slab(l: f64, layers: usize, seed: u64) -> State {
             }),
         ],
         rot: Dof::Fixed,
+        contact: None,
     });
     let mut s = b.build().unwrap();
     // the drive anchor starts at the plate
