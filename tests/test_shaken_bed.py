@@ -12,13 +12,14 @@ from granfault.vibration.theory import f1_detachment, liftoff_gamma
 
 @pytest.fixture(scope="module")
 def cross_bed():
-    """The default bed (170 grains, cross probe, F = 10), prepared once; clone before running."""
+    """The default bed (170 grains, lid at φ = 0.50, μ = 0.2, cross probe, F = 20), prepared once;
+    clone before running."""
     return ShakenBed(seed=0)
 
 
 @pytest.fixture(scope="module")
 def vane_bed():
-    """The default vane bed: settled, then 20 time units under the default torque τ = 8."""
+    """The default vane bed: settled, then 20 time units under the default torque τ = 15."""
     return ShakenBed(seed=0, probe="vane")
 
 
@@ -47,11 +48,11 @@ def test_single_grain_lifts_off_when_the_plate_acceleration_exceeds_g():
 
 
 def test_probe_stays_jammed_below_a_threshold_force(cross_bed):
-    # Without vibration the bed is a static packing: F = 5 m g (half the default, below the
-    # yield measured between 12 and 18 m g) leaves the probe at rest (|v| < 1e-3 d per unit time,
-    # i.e. < 0.05 d over the window); F = 40 m g (well above) drags it at v ≳ 1.
+    # Without vibration the bed is a static packing: the default F = 20 m g (below the yield,
+    # measured between 45 and 60 m g on seeds 0 and 1) leaves the probe at rest (|v| < 1e-3 d per
+    # unit time, i.e. < 0.05 d over the window); F = 100 m g (well above) drags it at v ≈ 3.
     beds = []
-    for force in (5.0, 40.0):
+    for force in (20.0, 100.0):
         b = cross_bed.clone()
         b.start(amplitude=0.0, force=force)
         beds.append(b)
@@ -60,9 +61,9 @@ def test_probe_stays_jammed_below_a_threshold_force(cross_bed):
     gf.run_many(beds, until=beds[0].time + 50.0, threads=2)
     slow, fast = (b.end_window(s) for b, s in zip(beds, starts))
     assert abs(slow["rate"]) < 1e-3
-    assert fast["rate"] > 0.3
+    assert fast["rate"] > 1.0
     # at rest the grains hold the probe: mean contact force balances F (to 1 %)
-    assert slow["mean_contact_force_x"] == pytest.approx(-5.0, rel=1e-2)
+    assert slow["mean_contact_force_x"] == pytest.approx(-20.0, rel=1e-2)
 
 
 def test_vane_torque_balance(vane_bed):
@@ -76,11 +77,11 @@ def test_vane_torque_balance(vane_bed):
     for _ in range(200):
         b.steps(1)
         torques.append(b.body(1).contact_torque_z)
-    assert np.mean(torques) == pytest.approx(-8.0, rel=2e-3)
+    assert np.mean(torques) == pytest.approx(-15.0, rel=2e-3)
     # dynamic: in the vibrated bed I Δω = ∫ (τ + τ_contact) dt step by step (velocity Verlet:
     # trapezoidal in the torque), to round-off relative to the applied impulse τT
     c = vane_bed.clone()
-    c.start(amplitude=0.05, frequency=3 * f1_detachment(0.05, 1.0), torque=8.0)
+    c.start(amplitude=0.05, frequency=3 * f1_detachment(0.05, 1.0), torque=15.0)
     c.run(until=c.time + 5.0)
     inertia = c.body(1).inertia_z
     assert inertia == pytest.approx(c._inertia())
@@ -90,15 +91,16 @@ def test_vane_torque_balance(vane_bed):
         c.steps(1)
         taus.append(c.body(1).contact_torque_z)
     taus = np.array(taus)
-    impulse = c.dt * np.sum(8.0 + 0.5 * (taus[1:] + taus[:-1]))
+    impulse = c.dt * np.sum(15.0 + 0.5 * (taus[1:] + taus[:-1]))
     assert np.abs(taus).max() > 1.0  # the grains do push on it
-    assert inertia * (c.body(1).omega - w0) == pytest.approx(impulse, abs=1e-9 * 8.0 * 400 * c.dt)
+    assert inertia * (c.body(1).omega - w0) == pytest.approx(impulse, abs=1e-9 * 15.0 * 400 * c.dt)
 
 
 def test_energy_bookkeeping_elastic_bed_dissipates_nothing():
     # e_g = e_b = 1, μ = 0: nothing dissipates, so the plate's input goes into the bed's energy:
     # D = P_in − ΔE/T vanishes up to the sampling of P_in at whole steps (< 1 % of P_in)
-    b = ShakenBed(restitution=1.0, restitution_bottom=1.0, probe=None, n_grains=100, seed=2, settle_time=30.0)
+    b = ShakenBed(restitution=1.0, restitution_bottom=1.0, mu=0.0, probe=None, n_grains=100, seed=2,
+                  settle_time=30.0, packing_fraction=None)
     b.start(amplitude=0.05, frequency=2.0)
     m = b.measure(transient=2.0, window=8.0)
     assert m["energy_input_rate"] > 1.0
@@ -111,8 +113,8 @@ def test_energy_bookkeeping_elastic_bed_dissipates_nothing():
 
 
 def test_plate_starts_smoothly_and_follows_the_law(cross_bed):
-    # the frictionless bed carries no tangential history and no spring drive
-    assert not cross_bed.has_history and cross_bed._sim.history_bytes == 0
+    # the frictional bed carries tangential history, and no spring drive
+    assert cross_bed.has_history and cross_bed._sim.history_bytes > 0
     laws = [cross_bed.law(1, ax) for ax in ("x", "y", "z")]
     assert all(law.spring is None for law in laws if isinstance(law, gf.Free))
     b = cross_bed.clone()
@@ -130,6 +132,9 @@ def test_plate_starts_smoothly_and_follows_the_law(cross_bed):
     (dict(gravity=-1.0), "gravity"),
     (dict(restitution=0.0), "restitution"),
     (dict(restitution_bottom=1.2), "restitution_bottom"),
+    (dict(restitution_probe=0.0), "restitution_probe"),
+    (dict(packing_fraction=0.7), "packing_fraction"),     # beyond random close packing
+    (dict(packing_fraction=0.6), "packing_fraction"),     # the lid would sit inside the settled bed
     (dict(probe="ball"), "probe"),
     (dict(probe_height=0.5), "probe_height"),     # the cross would cut into the plate
     (dict(probe_height=6.0), "probe_height"),     # sticks out of the settled bed
@@ -172,6 +177,32 @@ def test_scan_table_and_dask_backend_match_local():
     assert remote.get_column("energy_input_rate").to_list() == local.get_column("energy_input_rate").to_list()
 
 
+def test_f2_detection_on_a_synthetic_curve():
+    # a smooth jam → fluid → recovery curve with known half-levels: v ∝ r(f/f1) (1 − r(f/f2)),
+    # r(x) = x⁴/(1 + x⁴), sampled on the scans' f/f1 grid with 10 % multiplicative noise
+    from granfault.vibration.cli import _R
+    from granfault.vibration.scan import detect_transitions
+
+    f1, f2 = 0.7, 8.0
+    f = f1 * np.array(_R)
+    r = lambda x: x**4 / (1 + x**4)  # noqa: E731
+    clean = r(f / f1) * (1 - r(f / f2))
+    # the exact half-level crossing of the clean curve, by bisection on its falling side
+    lo, hi = 3.0, 30.0
+    half = 0.5 * clean.max()
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if r(mid / f1) * (1 - r(mid / f2)) > half else (lo, mid)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        v = clean * (1 + 0.1 * rng.standard_normal(len(f)))
+        d = detect_transitions(f, v)
+        # within the grid's step there (f/f1 = 10 → 14) of the true crossing
+        assert abs(d["f2"] - lo) < 0.4 * lo, (d["f2"], lo)
+    d = detect_transitions(f, clean)
+    assert d["f2"] == pytest.approx(lo, rel=0.15)
+
+
 def test_transition_detection_on_a_known_curve():
     from granfault.vibration.scan import detect_transitions
 
@@ -183,16 +214,53 @@ def test_transition_detection_on_a_known_curve():
     assert math.isnan(detect_transitions([1, 2, 3], [0.0, 0.5, 1.0])["f2"])  # no recovery in range
 
 
-def test_optional_lid_confines_the_bed():
-    bed = ShakenBed(seed=1, lid_gap=0.5, settle_time=30.0, preload_time=0.0)
-    assert bed.lid_index == 2 and bed.n_bodies == 3
-    lid_z = bed.preparation["lid_z"]
-    assert lid_z == pytest.approx(bed.preparation["bed_top"] + 1.0)
-    bed.start(amplitude=0.05, frequency=4 * f1_detachment(0.05, 1.0))  # Γ = 16: the bed flies up
-    bed.record(["body2.fz"], every=10)
-    bed.run(until=bed.time + 10.0)
-    assert bed.recorded()["body2.fz"].max() > 0  # grains hit the lid from below
-    assert bed.positions()[:, 2].max() < lid_z - 0.5  # and stay under it
+def test_lid_holds_the_packing_fraction_in_the_experiments_range(cross_bed):
+    # the lid is placed so that the grains fill φ = 0.50 of the volume between the plate's rough
+    # surface and the lid (the experiment's 0.49–0.52); at rest the bed (φ ≈ 0.55 to its top)
+    # does not touch it
+    prep = cross_bed.preparation
+    lid = cross_bed.lid_index
+    assert lid == 2 and cross_bed.n_bodies == 3
+    lid_bottom = prep["lid_z"] - 0.5
+    volume = cross_bed.params.area * (lid_bottom - prep["plate_top"])
+    phi = cross_bed.n_particles * math.pi / 6.0 / volume
+    assert 0.49 <= phi <= 0.52 and phi == pytest.approx(0.50, abs=1e-12)
+    assert prep["bed_top"] < lid_bottom and prep["packing_fraction"] > phi
+    # shaken hard (A = 0.3, f = 1.5: Γ = 27) the bed flies up and hits the lid, which holds it: no
+    # grain centre passes the lid's sphere centres (grains nestle in its pockets at most 0.29 d
+    # above its lowest surface; at A = 0.05 and Γ ≤ 256 the bed stays 0.05–0.15 d below it)
+    b = cross_bed.clone()
+    b.start(amplitude=0.3, frequency=1.5)
+    b.record([f"body{lid}.fz"], every=10)
+    top = 0.0
+    for _ in range(20):
+        b.run(until=b.time + 0.5)
+        top = max(top, float(b.positions()[:, 2].max()))
+    assert b.recorded()[f"body{lid}.fz"].max() > 0  # grains push the lid up
+    assert lid_bottom < top + 0.5 and top < prep["lid_z"] - 0.2
+    assert b.body(lid).pos[2] == pytest.approx(prep["lid_z"], abs=1e-12)  # a fixed lid
+
+
+def test_probe_and_lid_collide_as_grains_and_the_plate_with_e_b():
+    # three contact classes: e_g between grains, e_b with the plate, e_g (or restitution_probe)
+    # with the probe and the lid
+    bed = ShakenBed(restitution=0.9, restitution_bottom=0.5, preload_time=0.0)
+    assert bed.config["grain_grain"]["restitution"] == 0.9 and bed.config["grain_body"]["restitution"] == 0.5
+    assert bed.body(0).contact is None  # the plate: the grain_body class
+    assert bed.body(1).contact["restitution"] == 0.9 and bed.body(2).contact["restitution"] == 0.9
+    other = ShakenBed(restitution=0.9, restitution_bottom=0.5, restitution_probe=0.7,
+                      preload_time=0.0)
+    assert other.body(1).contact["restitution"] == 0.7
+
+
+def test_time_step_follows_a_fast_vibration(cross_bed):
+    from granfault.vibration.bed import STEPS_PER_PERIOD
+
+    b = cross_bed.clone()
+    b.start(amplitude=0.05, frequency=1.0)
+    assert b.dt == cross_bed.dt  # 200 steps per period: unchanged
+    b.start(amplitude=0.05, frequency=40.0)
+    assert b.dt == pytest.approx(1.0 / (40.0 * STEPS_PER_PERIOD))
 
 
 def test_cli_bed_scan_and_figures(tmp_path):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-__all__ = ["INT_MIN", "OPTION_BOUNDS", "float_list", "harden", "preset", "say"]
+__all__ = ["INT_MIN", "OPTION_BOUNDS", "float_list", "harden", "parse_overrides", "preset", "say"]
 
 _GT0: dict[str, float] = {"gt": 0.0}
 _GE0: dict[str, float] = {"ge": 0.0}
@@ -74,3 +74,41 @@ def preset(presets: dict[str, dict[str, Any]], name: str) -> dict[str, Any]:
         raise InvalidParameterError(f"invalid parameter `--preset`: unknown preset {name!r}; "
                                     f"choose one of {sorted(presets)}")
     return dict(presets[name])
+
+
+def parse_overrides(items: list[str], params: type, *, exclude: tuple[str, ...] = (), hint: str = "") -> dict[str, Any]:
+    """The ``--set NAME=VALUE`` items as fields of the dataclass ``params``: NAME a field not in
+    ``exclude``, VALUE of the field's type (an integer for ``int`` fields, a number for ``float``
+    ones, text for ``str`` ones) or ``none`` for the optional fields. A bad item is an
+    InvalidParameterError naming it and the fix; the values' ranges are left to the dataclass's
+    ``validate``."""
+    from dataclasses import fields
+
+    from granfault.errors import InvalidParameterError
+
+    settable = {f.name: str(f.type) for f in fields(params) if f.name not in exclude}
+    out: dict[str, Any] = {}
+    for item in items:
+        name, eq, text = item.partition("=")
+        name, text = name.strip(), text.strip()
+        if not eq or name not in settable:
+            raise InvalidParameterError(f"invalid parameter `--set`: {item!r} is not NAME=VALUE with NAME one of "
+                                        f"{sorted(settable)}" + (f" ({hint})" if hint else ""))
+        if name in out:
+            raise InvalidParameterError(f"invalid parameter `--set`: {name} is set twice; keep one")
+        kind = settable[name]
+        optional = "None" in kind
+        try:
+            if optional and text.lower() == "none":
+                out[name] = None
+            elif kind.startswith("int"):
+                out[name] = int(text)
+            elif kind.startswith("str"):
+                out[name] = text
+            else:
+                out[name] = float(text)
+        except ValueError:
+            what = "an integer" if kind.startswith("int") else "a number"
+            raise InvalidParameterError(f"invalid parameter `--set`: {name}={text!r} is not {what}"
+                                        + (" or none" if optional else "")) from None
+    return out

@@ -98,36 +98,12 @@ def cmd_run_fault(args: argparse.Namespace) -> int:
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:
-    """The ``--set NAME=VALUE`` items as FaultParams fields: NAME a field (not ``seed``, which has
-    ``--seed``, nor ``record``), VALUE a number (an integer for ``record_every``) or ``none`` for
-    ``dt`` and ``plate_mass``. A bad item is an InvalidParameterError naming it and the fix; the
-    values' ranges are checked afterwards by :meth:`FaultParams.validate`."""
-    from dataclasses import fields
-
+    """The ``--set NAME=VALUE`` items as FaultParams fields (not ``seed``, which has ``--seed``,
+    nor ``record``): :func:`granfault.cli.options.parse_overrides`."""
+    from granfault.cli.options import parse_overrides as parse
     from granfault.fault.scene import FaultParams
 
-    settable = {f.name: f for f in fields(FaultParams) if f.name not in ("seed", "record")}
-    out: dict[str, Any] = {}
-    for item in items:
-        name, eq, text = item.partition("=")
-        name, text = name.strip(), text.strip()
-        if not eq or name not in settable:
-            raise InvalidParameterError(f"invalid parameter `--set`: {item!r} is not NAME=VALUE with NAME one of "
-                                        f"{sorted(settable)} (the seed has --seed)")
-        if name in out:
-            raise InvalidParameterError(f"invalid parameter `--set`: {name} is set twice; keep one")
-        optional = "None" in str(settable[name].type)
-        try:
-            if optional and text.lower() == "none":
-                out[name] = None
-            elif name == "record_every":
-                out[name] = int(text)
-            else:
-                out[name] = float(text)
-        except ValueError:
-            kind = "an integer" if name == "record_every" else "a number" + (" or none" if optional else "")
-            raise InvalidParameterError(f"invalid parameter `--set`: {name}={text!r} is not {kind}") from None
-    return out
+    return parse(items, FaultParams, exclude=("seed", "record"), hint="the seed has --seed")
 
 
 def _prepare(params, out: Path, info: dict[str, Any], args: argparse.Namespace, guard: rundir.SignalGuard):

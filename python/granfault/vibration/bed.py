@@ -1,8 +1,9 @@
 """The shaken bed with a probe (review §3c, Fig. 6; docs/model.md §7).
 
 Grains rest under gravity g (along −z) on a rough bottom plate that vibrates as
-Z(t) = A sin(2πf t) once the bed is prepared; the box is periodic in x and y, with an optional
-flat lid. A rigid probe of glued grains sits inside the bed:
+Z(t) = A sin(2πf t) once the bed is prepared; the box is periodic in x and y and closed by a
+flat lid, as the review's simulation "enclosed between two plates" (§3c). A rigid probe of
+glued grains sits inside the bed:
 
 * ``probe="cross"`` (the review's simulation): a cross in the y–z plane (one arm along y, one
   along z) free to translate along x under a constant force F; it is held in y and z and does not
@@ -12,11 +13,17 @@ flat lid. A rigid probe of glued grains sits inside the bed:
   vertical axis through its centre under a constant torque τ; it does not translate.
 * ``probe=None``: the bed alone.
 
-Contact classes: ``e_g`` is the grain–grain restitution; ``e_b`` is the grain–body restitution,
-which the engine applies to every body — the bottom plate, the lid *and the probe* share it
-(the engine has one grain–body class; a per-body class would separate them, see the note).
-Friction defaults to μ = 0 (**choice**: the review's argument for f2 counts only the
-restitution loss (1 − e²); a frictionless bed carries no tangential history and is cheaper).
+The lid (**choice**: held at a fixed gap, so its mass does not enter): a flat square lattice of
+touching spheres placed so that the grains fill a fraction ``packing_fraction`` (default 0.50,
+inside the experiment's 0.49–0.52) of the volume between the top of the plate's rough layer
+and the lid's lowest sphere surface. The bed settles denser (≈ 0.58) under gravity, so at rest
+the lid does not touch it: gravity confines the bed, the lid bounds its expansion when shaken.
+
+Contact classes (three, the engine's per-body classes): ``e_g`` between grains, ``e_b`` between
+a grain and the bottom plate (the review's "grain and bottom plate"), and ``restitution_probe``
+between a grain and the probe or the lid (default None: e_g, the probe being "a rigid
+cross-shaped subset of grains"). Friction μ = 0.2 for all classes (MODEL.md §2a: the review's
+grains are frictional).
 
 Preparation (reproducible from the seed): grains on a loose jittered lattice above the plate,
 leaving room around the probe; they fall and settle with the plate and the probe held fixed for
@@ -51,6 +58,7 @@ from granfault.system import Body, Scene, System
 __all__ = [
     "DEFAULT_BLOCKS",
     "PLATE",
+    "STEPS_PER_PERIOD",
     "PROBE",
     "BedParams",
     "ShakenBed",
@@ -65,6 +73,9 @@ __all__ = [
 PLATE, PROBE = 0, 1
 #: Default number of blocks for the error bar of a window mean (a choice: 10 blocks).
 DEFAULT_BLOCKS = 10
+#: Fewest time steps per vibration period :meth:`ShakenBed.start` allows (a choice: twice the
+#: engine's minimum of 10, so that the plate's motion is sampled finely at any f).
+STEPS_PER_PERIOD = 20
 
 
 @dataclass(frozen=True)
@@ -73,16 +84,17 @@ class BedParams:
 
     lx, ly : periodic box (default 6 × 6 d: small enough for a scan on 2 cores, large enough
         for a probe of span 3 d with two grain layers around it).
-    n_grains : grains (default 170: a settled bed 4.2 d deep at packing fraction 0.59 over the
-        rough plate: the cross (centre 2.5 d up, span 3 d) has 1 d of grains under its
-        lowest sphere and is just covered at the top).
+    n_grains : grains (default 170: a settled bed 4.5 d deep, at packing fraction 0.55 measured
+        to its highest grain, over the rough plate: the cross (centre 2.5 d up, span 3 d) has
+        1 d of grains under its lowest sphere and 0.5 d above its top).
     gravity : g along −z (default 1: the gravitational time sqrt(d/g) is 1, and the weight
         of the bed, ~5 m g per column, loads a contact by δ/d ≈ 5 g/k_n ≈ 2.5e-3).
     kn : normal stiffness (default 2000, the review's §2a value).
     restitution : grain–grain restitution e_g (default 0.8, §2a).
-    restitution_bottom : grain–body restitution e_b, against the plate, the probe and the lid
-        (default 0.8, §2a). The scan tables keep the review's names, columns ``e_g`` and ``e_b``.
-    mu : friction, the same for both classes (default 0: see the module docstring).
+    restitution_bottom : grain–bottom-plate restitution e_b (default 0.8, §2a). The scan tables
+        keep the review's names, columns ``e_g`` and ``e_b``.
+    restitution_probe : grain–probe and grain–lid restitution (default None: e_g).
+    mu : friction coefficient, the same for every class (default 0.2, MODEL.md §2a).
     amplitude, frequency : the plate's vibration A (d) and f (cycles per unit time) used by
         :meth:`ShakenBed.start` (default A = 0.5, f = 0: no vibration).
     probe : "cross", "vane" or None (default "cross").
@@ -91,13 +103,16 @@ class BedParams:
     probe_arm : half-span of the cross arms or of the vane blade, in d (default 1: a cross of
         5 spheres with span 3 d; a vane blade 3 d wide).
     vane_rows : rows of spheres of the vane blade along z (default 2, i.e. 2 d tall).
-    force : constant force F on the cross along +x (default 10 m g: below the static yield of
-        the unvibrated default bed, measured between 12 and 18 m g over seeds 0 and 1, so the
-        probe is jammed at rest and below f1).
-    torque : constant torque τ on the vane about +z (default 8 m g d — same reasoning: below
-        the vane's static yield, measured between 10 and 14 (seed 1) and above 14 (seed 0)).
-    lid_gap : None (default, no lid: gravity confines the bed as in the review) or the distance
-        from the top of the settled bed to the lid's lowest sphere surface, in d.
+    force : constant force F on the cross along +x (default 20 m g, a choice measured on seeds 0
+        and 1 at A = 0.05: at rest the cross does not move even under 45 m g; under 20 m g it
+        creeps at 0.003–0.01 d per unit time at 0.7 f1 and runs at 0.1–0.13 at 1.4 f1, a jump of
+        more than a decade across f1, while 30 m g already runs at 0.03 at 0.7 f1).
+    torque : constant torque τ on the vane about +z (default 15 m g d, chosen the same way: at
+        rest no motion under 40; 0.007 rad per unit time at 0.7 f1, 0.07–0.09 at 1.4 f1).
+    packing_fraction : the fraction of the volume between the plate's rough surface (its highest
+        sphere top) and the lid's lowest sphere surface that the grains fill; it places the fixed
+        lid (default 0.50; None: no lid, gravity alone confines the bed). The grains nestling in
+        the rough layer's valleys make the true fraction a little lower (a choice of reference).
     settle_time : preparation length with the plate fixed (default 60: grains dropped from up
         to ~10 d fall in ~4.5 and come to rest well within it).
     quench_interval : velocities zeroed every this time during the first half of the settling
@@ -116,16 +131,17 @@ class BedParams:
     kn: float = 2000.0
     restitution: float = 0.8
     restitution_bottom: float = 0.8
-    mu: float = 0.0
+    restitution_probe: float | None = None
+    mu: float = 0.2
     amplitude: float = 0.5
     frequency: float = 0.0
     probe: str | None = "cross"
     probe_height: float = 2.5
     probe_arm: float = 1.0
     vane_rows: int = 2
-    force: float = 10.0
-    torque: float = 8.0
-    lid_gap: float | None = None
+    force: float = 20.0
+    torque: float = 15.0
+    packing_fraction: float | None = 0.50
     settle_time: float = 60.0
     quench_interval: float = 5.0
     preload_time: float = 20.0
@@ -160,8 +176,12 @@ class BedParams:
         need(self.settle_time > 0, "settle_time", "must be > 0")
         need(self.quench_interval > 0, "quench_interval", "must be > 0")
         need(self.preload_time >= 0, "preload_time", "must be >= 0")
-        need(self.lid_gap is None or (math.isfinite(self.lid_gap) and self.lid_gap > 0), "lid_gap",
-             "must be None (no lid) or > 0")
+        need(self.restitution_probe is None or (isinstance(self.restitution_probe, (int, float))
+                                                and 0 < self.restitution_probe <= 1),
+             "restitution_probe", "the grain-probe restitution must be None (e_g) or lie in (0, 1]")
+        need(self.packing_fraction is None or (isinstance(self.packing_fraction, (int, float))
+                                               and 0 < self.packing_fraction < 0.64),
+             "packing_fraction", "must be None (no lid) or lie in (0, 0.64) (random close packing)")
         need(self.dt is None or (math.isfinite(self.dt) and self.dt > 0), "dt", "must be None or > 0")
         need(isinstance(self.seed, int) and self.seed >= 0, "seed", "must be an integer >= 0")
         if self.probe == "cross":
@@ -174,6 +194,17 @@ class BedParams:
     @property
     def area(self) -> float:
         return self.lx * self.ly
+
+    @property
+    def e_probe(self) -> float:
+        """The grain–probe (and grain–lid) restitution in use."""
+        return self.restitution if self.restitution_probe is None else self.restitution_probe
+
+    def contacts(self) -> tuple[Contact, Contact, Contact]:
+        """The three contact classes: grain–grain, grain–plate, grain–probe/lid."""
+        return (Contact(kn=self.kn, restitution=self.restitution, mu=self.mu),
+                Contact(kn=self.kn, restitution=self.restitution_bottom, mu=self.mu),
+                Contact(kn=self.kn, restitution=self.e_probe, mu=self.mu))
 
 
 def cross_offsets(arm: float) -> np.ndarray:
@@ -290,12 +321,11 @@ class ShakenBed(Scene):
         grains = _fill(p, rng, plate_top + 0.6, probe)
         lid = None
         self._plate_top = plate_top
+        contact_gg, contact_gb, contact_probe = p.contacts()
         bodies = [Body(plate, mass=float(len(plate)))]
         if len(probe):
-            bodies.append(Body(probe, mass=float(len(probe)),
+            bodies.append(Body(probe, mass=float(len(probe)), contact=contact_probe,
                                inertia_z=vane_inertia(probe - probe.mean(axis=0)) if p.probe == "vane" else None))
-        contact_gg = Contact(kn=p.kn, restitution=p.restitution, mu=p.mu)
-        contact_gb = Contact(kn=p.kn, restitution=p.restitution_bottom, mu=p.mu)
         sim = System(grains, lx=p.lx, ly=p.ly, bodies=bodies, grain_grain=contact_gg, grain_body=contact_gb,
                      gravity=p.gravity, dt=p.dt, seed=p.seed, threads=threads)
         t_quench = 0.5 * p.settle_time
@@ -312,9 +342,15 @@ class ShakenBed(Scene):
                 f"invalid parameter `probe_height`: the probe's top (z = {probe[:, 2].max() + 0.5:.3f}) sticks out "
                 f"of the settled bed (top z = {bed_top:.3f}) by more than half a grain; lower probe_height or add "
                 "grains (n_grains)")
-        if p.lid_gap is not None:
-            lid = flat_lattice(p.lx, p.ly, bed_top + p.lid_gap + 0.5)
-            bodies.append(Body(lid, mass=float(len(lid))))
+        if p.packing_fraction is not None:
+            lid_bottom = plate_top + p.n_grains * math.pi / 6.0 / (p.area * p.packing_fraction)
+            if lid_bottom < bed_top:
+                raise InvalidParameterError(
+                    f"invalid parameter `packing_fraction`: {p.packing_fraction} puts the lid (z = {lid_bottom:.3f}) "
+                    f"inside the settled bed (top z = {bed_top:.3f}); lower it below "
+                    f"{p.n_grains * math.pi / 6.0 / (p.area * (bed_top - plate_top)):.3f} or use None (no lid)")
+            lid = flat_lattice(p.lx, p.ly, lid_bottom + 0.5)
+            bodies.append(Body(lid, mass=float(len(lid)), contact=contact_probe))
         # rebuild at t = 0 from the settled packing (the lid, if any, is placed now)
         zlo = float(plate[:, 2].min()) - 1.0
         zhi = float(lid[:, 2].max()) + 0.5 if lid is not None else math.inf
@@ -327,6 +363,7 @@ class ShakenBed(Scene):
             "plate_top": plate_top, "bed_top": bed_top, "bed_depth": bed_top - plate_top,
             "settle_kinetic_energy": sim.kinetic_energy(), "lid_z": None if lid is None else float(lid[0, 2]),
             "packing_fraction": self.n_particles * math.pi / 6.0 / (p.area * (bed_top - plate_top)),
+            "box_packing_fraction": p.packing_fraction,
         }
         self._started: float | None = None
         if self.has_probe and p.preload_time > 0:
@@ -343,7 +380,7 @@ class ShakenBed(Scene):
     @property
     def lid_index(self) -> int | None:
         """Body index of the lid (None without a lid)."""
-        if self.params.lid_gap is None:
+        if self.params.packing_fraction is None:
             return None
         return 2 if self.has_probe else 1
 
@@ -351,7 +388,9 @@ class ShakenBed(Scene):
               force: float | None = None, torque: float | None = None) -> ShakenBed:
         """Start the drive now: the plate vibrates as Z = base + A sin(2πf (t − t_now)) and the
         probe feels its force (cross) or torque (vane). Values default to the parameters'.
-        Returns self (the parameters are updated to the values used).
+        Returns self (the parameters are updated to the values used). When the vibration period
+        holds fewer than :data:`STEPS_PER_PERIOD` steps, the time step is lowered to a
+        ``STEPS_PER_PERIOD``-th of the period (a choice: the contacts are then resolved finer).
         """
         p = self.params
         q = replace(p, amplitude=p.amplitude if amplitude is None else amplitude,
@@ -363,6 +402,8 @@ class ShakenBed(Scene):
                 f"invalid parameter `frequency`: a vibration with A = {q.amplitude} needs f > 0 "
                 f"(cycles per unit time), got {q.frequency}")
         self.params = q
+        if q.amplitude > 0 and self.dt * q.frequency * STEPS_PER_PERIOD > 1.0:
+            self.dt = 1.0 / (q.frequency * STEPS_PER_PERIOD)
         t0 = self.time
         base = self.body(PLATE).pos[2]
         law: Law

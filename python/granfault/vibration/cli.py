@@ -1,6 +1,6 @@
 """Command line of the vibrated scenes (review §3b–c).
 
-    granfault bed scan --preset collapse --out DIR      frequency scan of the shaken bed
+    granfault bed scan --preset review --out DIR        frequency scan of the shaken bed
     granfault bed figure DIR [DIR ...] --out DIR        Fig. 6 (+ inset), energy rates, vane ω(f)
     granfault vibrated-fault scan --out DIR             μ(f) of the vibrated fault
     granfault vibrated-fault figure DIR                 μ(f) with f1, f2 marked
@@ -17,7 +17,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from granfault.cli.options import float_list, preset, say
+from granfault.cli.options import float_list, parse_overrides, preset, say
 from granfault.errors import InvalidParameterError
 
 __all__ = [
@@ -30,28 +30,29 @@ __all__ = [
     "register_cli",
 ]
 
-_R = (0.5, 0.7, 0.85, 1.0, 1.2, 1.5, 2.0, 3.0, 4.0, 5.5, 7.0, 9.0, 11.0, 14.0)
+#: The f/f1 grid of the bed scans (a choice: ≈ √2 steps from 2 f1 on, up to 80 f1, where the
+#: stiffest contacts still recover).
+_R = (0.5, 0.7, 0.85, 1.0, 1.2, 1.5, 2.0, 3.0, 4.0, 5.5, 7.5, 10.0, 14.0, 20.0, 28.0, 40.0, 56.0, 80.0)
+_SAME_E = ((0.5, 0.5), (0.7, 0.7), (0.8, 0.8), (0.9, 0.9))
 
-#: Bed scan presets: (bed parameters, ScanSpec keywords). Each is a choice sized for 2 cores.
+#: Bed scan presets: (bed parameters, ScanSpec keywords). Each is a choice sized for 2 cores;
+#: every one runs the default bed (lid at φ = 0.50, μ = 0.2, probe contacts at e_g).
 BED_PRESETS: dict[str, dict[str, Any]] = {
     # seconds: smoke test of the whole chain
     "quick": {"bed": {}, "spec": {"ratios": (0.7, 1.5, 4.0), "amplitudes": (0.05,), "pairs": ((0.8, 0.8),),
                                   "seeds": (0,), "transient": 10.0, "window": 30.0}},
-    # f1 collapse: two amplitudes, e_g = e_b = 0.8
-    "collapse": {"bed": {}, "spec": {"ratios": _R, "amplitudes": (0.03, 0.06), "pairs": ((0.8, 0.8),),
-                                     "seeds": (0, 1)}},
-    # f2 against dissipation: three e_g = e_b and two mixed pairs at A = 0.05
-    "dissipation": {"bed": {}, "spec": {"ratios": _R + (17.0, 20.0, 24.0), "amplitudes": (0.05,),
-                                        "pairs": ((0.5, 0.5), (0.7, 0.7), (0.9, 0.9), (0.9, 0.6), (0.6, 0.9)),
-                                        "seeds": (0, 1)}},
-    # f2 against dissipation with 4x stiffer contacts (k_n = 8000): is f2 set by the contact time?
-    "stiff": {"bed": {"kn": 8000.0}, "spec": {"ratios": (0.7, 1.0, 1.5, 2.0, 3.0, 4.0, 5.5, 7.0, 9.0, 11.0, 14.0, 17.0,
-                                                          20.0, 24.0, 28.0, 34.0, 40.0),
-                                               "amplitudes": (0.05,), "pairs": ((0.5, 0.5), (0.7, 0.7), (0.9, 0.9)),
-                                               "seeds": (0,)}},
+    # Fig. 6 and its inset: two amplitudes, e_g = e_b in {0.5, 0.7, 0.8, 0.9}, three beds each
+    "review": {"bed": {}, "spec": {"ratios": _R, "amplitudes": (0.025, 0.05), "pairs": _SAME_E,
+                                   "seeds": (0, 1, 2)}},
+    # Fig. 6's mixed pairs: (e_g, e_b) swapped about each other, A = 0.05
+    "mixed": {"bed": {}, "spec": {"ratios": _R, "amplitudes": (0.05,),
+                                  "pairs": ((0.9, 0.5), (0.5, 0.9), (0.9, 0.7), (0.7, 0.9)), "seeds": (0, 1, 2)}},
+    # stiffness against dissipation: run with --kn 2e4 and --kn 2e5 (the automatic dt follows)
+    "stiffness": {"bed": {}, "spec": {"ratios": _R + (113.0, 160.0), "amplitudes": (0.05,),
+                                      "pairs": ((0.5, 0.5), (0.8, 0.8), (0.9, 0.9)), "seeds": (0, 1)}},
     # the experiment's vane under a constant torque
-    "vane": {"bed": {"probe": "vane"}, "spec": {"ratios": _R, "amplitudes": (0.05,), "pairs": ((0.8, 0.8),),
-                                                "seeds": (0,)}},
+    "vane": {"bed": {"probe": "vane"}, "spec": {"ratios": _R[:15], "amplitudes": (0.05,), "pairs": ((0.8, 0.8),),
+                                                "seeds": (0, 1)}},
 }
 
 #: Vibrated-fault presets: fault keywords, amplitude, frequencies (choices).
@@ -78,6 +79,8 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--transient", type=float, default=None, help="discarded transient (time units)")
     s.add_argument("--probe", choices=("cross", "vane"), default=None)
     s.add_argument("--kn", type=float, default=None, help="contact stiffness k_n (default: the preset's)")
+    s.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="overrides",
+                   help="override a BedParams field (repeatable), e.g. --set mu=0 --set packing_fraction=none")
     s.add_argument("--backend", choices=("local", "dask"), default="local")
     s.add_argument("--scheduler", default=None, help="dask scheduler address (default: a local cluster)")
     s.add_argument("--threads", type=int, default=2, help="worker threads (default 2)")
@@ -123,7 +126,10 @@ def cmd_bed_scan(args: argparse.Namespace) -> int:
         bed_kw["probe"] = args.probe
     if args.kn is not None:
         bed_kw["kn"] = args.kn
+    bed_kw.update(parse_overrides(args.overrides, BedParams, exclude=("seed", "probe", "kn"),
+                                  hint="the seed is --seeds, the probe --probe, k_n --kn"))
     base = BedParams(**bed_kw)
+    base.validate()
     spec_kw = dict(pre["spec"])
     if args.ratios:
         spec_kw["ratios"] = float_list(args.ratios, "--ratios", gt=0, nonempty=True)
