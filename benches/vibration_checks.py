@@ -6,7 +6,8 @@
    Γ_c of granfault.vibration.theory.liftoff_gamma (k_n = 2000, e = 0.8).
 2. Jamming threshold of the cross (no vibration): the force F at which the probe starts to
    move (|v| > 1e-3 over a 100-time-unit window after a 20-unit transient), bracketed on a grid
-   of F for seeds 0–2 of the default bed; the same for the vane's torque.
+   of F for seeds 0–2 of the default bed (lid at φ = 0.50, μ = 0.2); the same for the vane's
+   torque. The defaults F = 20 and τ = 15 must lie below every seed's threshold.
 """
 
 import math
@@ -73,8 +74,8 @@ if __name__ == "__main__":
     write_parquet(lo, OUT / "liftoff_threshold.parquet", kind="liftoff_threshold",
                   metadata={"kn": 2000.0, "restitution": 0.8, "gravity": 1.0, "wall_seconds": time.perf_counter() - t0})
     t1 = time.perf_counter()
-    jam = pl.concat([yield_grid("cross", [6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 22.0]),
-                     yield_grid("vane", [4.0, 6.0, 8.0, 10.0, 12.0, 14.0, 18.0])])
+    jam = pl.concat([yield_grid("cross", [20.0, 30.0, 40.0, 45.0, 50.0, 55.0, 60.0, 80.0]),
+                     yield_grid("vane", [15.0, 20.0, 30.0, 40.0, 50.0, 60.0, 80.0])])
     summary = (jam.group_by("probe", "seed").agg(
         pl.col("drive").filter(~pl.col("moving")).max().alias("largest_jammed"),
         pl.col("drive").filter(pl.col("moving")).min().alias("smallest_moving")).sort("probe", "seed"))

@@ -279,3 +279,23 @@ def test_cli_bed_scan_and_figures(tmp_path):
     # bad input: a clear error and exit code 2, no traceback
     assert main(["bed", "scan", "--preset", "nope", "--out", str(tmp_path / "x")]) == 2
     assert main(["bed", "scan", "--amplitudes", "-0.1", "--out", str(tmp_path / "y"), "--quiet"]) == 2
+
+
+def test_stiffness_and_damping_figures_draw_their_tables(tmp_path):
+    # the two figures of the issue-27 study on small synthetic tables (what they read, not the data)
+    import polars as pl
+
+    from granfault.figures import save_figure
+    from granfault.vibration.plots import plot_f2_stiffness, plot_mu_damping
+
+    tr = pl.DataFrame({"kn": [2e3, 2e4, 2e3, 2e4], "e_g": [0.5, 0.5, 0.9, 0.9], "e_b": [0.5, 0.5, 0.9, 0.9],
+                       "f2_measured": [5.0, 9.0, 9.0, 20.0], "f2_seed_sem": [0.5, float("nan"), 1.0, 2.0]})
+    fig = plot_f2_stiffness(tr)
+    assert len(fig.axes[0].lines) >= 4
+    assert save_figure(fig, tmp_path / "f2.png").stat().st_size > 1000
+    mu = pl.DataFrame({"eta": [0.0] * 4 + [1.0] * 4, "seed": [3, 3, 4, 4] * 2, "f": [0.0, 1.0] * 4,
+                       "mu": [0.3, 0.1, 0.32, 0.12, 0.35, 0.2, 0.36, 0.22], "mu_err": [0.01] * 8,
+                       "f1_theory": [0.24] * 4 + [0.3] * 4, "f2_theory": [0.6] * 8, "status": ["ok"] * 8})
+    fig = plot_mu_damping(mu)
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert any("η = 1 (2 seeds)" in s for s in labels)

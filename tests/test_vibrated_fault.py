@@ -101,3 +101,27 @@ def test_cli_vibrated_fault_scan_and_figure(tmp_path):
     assert meta["scene"] == "vibrated_fault" and "detected" in meta
     assert main(["vibrated-fault", "figure", str(out)]) == 0
     assert (out / "mu_f.png").stat().st_size > 1000
+
+
+def test_capozza_bath_damps_the_layer_from_the_drive_on():
+    # FaultParams.damping = η puts the bath −m η v on the grains of the driven fault (not on the
+    # preparation, which stays the review's): the same seed prepares the same packing, and the
+    # damped layer's kinetic energy after a vibrated stretch is lower; the scan's theory uses η
+    from dataclasses import replace
+
+    from granfault.vibration.vibrated_fault import scan_fault
+
+    p = gf.FaultParams(**SMALL_FAULT, seed=3)
+    plain, damped = gf.Fault.from_params(p), gf.Fault.from_params(replace(p, damping=2.0))
+    assert plain.config["damping"] == 0.0 and damped.config["damping"] == 2.0
+    assert np.array_equal(plain.positions(), damped.positions())
+    for f in (plain, damped):
+        vibrate_bottom(f, amplitude=0.1, frequency=1.0)
+    gf.run_many([plain, damped], until=plain.time + 10.0, threads=2)
+    assert damped.kinetic_energy() < 0.7 * plain.kinetic_energy()
+    books = damped.energy_books()
+    assert abs(books.residual) < 1e-2 * books.scale  # the bath's loss is booked
+    df = scan_fault(replace(p, damping=2.0, compress_time=2.0, thermalize_time=0.0, relax_time=0.0),
+                    [1.0], amplitude=0.1, transient=0.5, window=1.0, include_static=False)
+    row = df.row(0, named=True)
+    assert row["eta"] == 2.0 and row["f1_theory"] > row["f1_theory_undamped"]

@@ -17,7 +17,7 @@ OPTION_BOUNDS: dict[str, dict[str, float]] = {
     "--t-transient": _GE0, "--t-avg": _GT0, "--dt-max": _GT0, "--steps-per-period": _GT0, "--amp": _GE0,
     "--freq": _GT0, "--dt": _GT0, "--t-end": _GT0, "--omega-p": _GT0, "--alpha-p": _GE0, "--window": _GT0,
     "--t-obs": _GE0, "--duration": _GT0, "--v-rest": _GT0, "--max-time": _GT0, "--fraction": {"gt": 0.0, "lt": 1.0},
-    "--rho": _GT0, "--transient": _GE0, "--kn": _GT0, "--amplitude": _GE0, "--wall-limit": _GT0,
+    "--rho": _GT0, "--transient": _GE0, "--kn": _GT0, "--amplitude": _GE0, "--wall-limit": _GT0, "--damping": _GE0,
 }
 #: Smallest value of the integer options (other integer options: >= 0; ``--threads`` whose
 #: default is 0, "all cores", also accepts 0).

@@ -79,6 +79,9 @@ class FaultParams:
         contacts of the compressed gouge exceeds it; at 5 force-chain ends get glued by the dozen
         and the rough plates lock the gouge).
     record_every : time-series interval in steps (default 20 = 0.1 time units).
+    damping : the grains' viscous bath η (1/time, default 0: the review's fault has none): each
+        grain feels −m η v in the lab frame from the start of the drive on (the preparation is
+        undamped), as in Capozza et al.'s vibrated layer (§3b, Eq. 3.9).
     record : recorder groups (default all of ``plate``, ``energy``, ``contacts``, ``guard``).
     seed : random seed of the preparation.
     """
@@ -103,6 +106,7 @@ class FaultParams:
     kick_interval: float = 5.0
     glue_force: float = 10.0
     record_every: int = 20
+    damping: float = 0.0
     record: tuple[str, ...] = ("plate", "energy", "contacts", "guard")
     seed: int = 0
 
@@ -146,6 +150,7 @@ class FaultParams:
         need(self.n_grains() >= 1, "width", f"a gouge of W = {self.width:g} d in a {self.lx:g} × {self.ly:g} box "
              f"holds no grain; W must be at least {math.pi / 6 / (0.6 * self.area) * 0.5:.2g} d")
         checks.integer("record_every", self.record_every, ge=1)
+        num("damping", self.damping, ge=0, fix="the grains' viscous damping rate η, 0 for none")
         checks.integer("seed", self.seed, ge=0)
         need(isinstance(self.record, (tuple, list)) and all(isinstance(g, str) for g in self.record), "record",
              f"a tuple of group names from {sorted(RECORD_GROUPS)}")
@@ -238,7 +243,7 @@ class Fault(Scene):
         return Contact(kn=p.kn, restitution=p.restitution, mu=p.mu)
 
     def _build(self, grains: np.ndarray, vel: np.ndarray, plates: list[np.ndarray], top_law_x, top_law_z,
-               threads: int, track_energy: bool = False) -> System:
+               threads: int, track_energy: bool = False, damping: float = 0.0) -> System:
         p = self.params
         top_mass = p.plate_mass if p.plate_mass is not None else p.area
         bottom = Body(plates[BOTTOM], mass=p.area)
@@ -249,7 +254,7 @@ class Fault(Scene):
         zhi = float(plates[TOP][:, 2].max() - plates[TOP][:, 2].mean()) + 0.5
         return System(grains, lx=p.lx, ly=p.ly, velocities=vel, bodies=[bottom, top], grain_grain=self._contact(),
                       dt=p.dt, z_bounds=(zlo, zhi), z_relative_to=(BOTTOM, TOP), seed=p.seed, threads=threads,
-                      track_energy=track_energy)
+                      track_energy=track_energy, damping=damping)
 
     def _prepare(self, params: FaultParams, threads: int) -> None:
         params.validate()
@@ -296,7 +301,7 @@ class Fault(Scene):
         stretch = p.prestretch * p.friction_guess * p.pressure * p.area / p.k_drive if p.k_drive > 0 else 0.0
         law_x = Free(spring=Spring(k=p.k_drive, velocity=p.v_drive, anchor=x_top + stretch))
         final = self._build(sim.positions(), sim.velocities(), plates, law_x, Free(force=force), threads,
-                            track_energy=True)
+                            track_energy=True, damping=p.damping)
         self._sim = final._sim
         self.preparation = {
             "n_grains_filled": n, "n_grains": self.n_particles, "glued_bottom": glued[0], "glued_top": glued[1],

@@ -58,8 +58,8 @@ from granfault.system import Body, Scene, System
 __all__ = [
     "DEFAULT_BLOCKS",
     "PLATE",
-    "STEPS_PER_PERIOD",
     "PROBE",
+    "STEPS_PER_PERIOD",
     "BedParams",
     "ShakenBed",
     "cross_offsets",

@@ -100,6 +100,8 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--amplitude", type=float, default=None)
     s.add_argument("--frequencies", default=None, help="f values, comma-separated")
     s.add_argument("--seed", type=int, default=3)
+    s.add_argument("--damping", type=float, default=0.0,
+                   help="Capozza's viscous bath η on the grains (1/time, default 0: none)")
     s.add_argument("--threads", type=int, default=2)
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_fault_scan)
@@ -213,7 +215,7 @@ def cmd_fault_scan(args: argparse.Namespace) -> int:
     amp = pre["amplitude"] if args.amplitude is None else args.amplitude
     freqs = (pre["frequencies"] if args.frequencies is None
              else float_list(args.frequencies, "--frequencies", gt=0, nonempty=True))
-    params = FaultParams(**SMALL_FAULT, seed=args.seed)
+    params = FaultParams(**SMALL_FAULT, seed=args.seed, damping=args.damping)
     out = rundir.create(args.out)
     say(args, f"granfault: vibrated-fault scan {args.preset} (A = {amp}, {len(freqs)} frequencies) -> {out}")
     t0 = time.perf_counter()

@@ -7,7 +7,10 @@ outside pyplot, see :mod:`granfault.figures`) and returns the figure.
 * :func:`plot_energy_rates` — energy input and dissipation rates against f/f1.
 * :func:`plot_vane` — the vane's ω(f) with f1 (Eq. 3.11) marked (the review's Fig. 5, top).
 * :func:`plot_mu_f` — ⟨μ⟩(f) of the vibrated fault with f1, f2 (theory, Eqs. 3.9–3.10, and
-  detected) marked.
+  detected) marked; :func:`plot_mu_damping` — ⟨μ⟩(f) for several baths η (seed means), each
+  with its Eq. 3.9 f1.
+* :func:`plot_f2_stiffness` — f2·t_c against k_n per restitution: the contact time's share in
+  the recovery.
 """
 
 from __future__ import annotations
@@ -27,7 +30,8 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["bed_figures", "plot_energy_rates", "plot_f2_dissipation", "plot_fig6", "plot_mu_f", "plot_vane"]
+__all__ = ["bed_figures", "plot_energy_rates", "plot_f2_dissipation", "plot_f2_stiffness", "plot_fig6",
+           "plot_mu_damping", "plot_mu_f", "plot_vane"]
 
 
 def plot_fig6(df: pl.DataFrame, ax: Axes | None = None, *, probe: str = "cross", logy: bool = False,
@@ -156,6 +160,64 @@ def plot_mu_f(df: pl.DataFrame, detected: dict | None = None, ax: Axes | None = 
     ax.set_xlabel("f (cycles per unit time)")
     ax.set_ylabel("$\\langle\\mu\\rangle = F_L/F_N$")
     ax.legend(fontsize=7)
+    return figure_of(ax)
+
+
+def plot_mu_damping(df: pl.DataFrame, ax: Axes | None = None) -> Figure:
+    """⟨μ⟩(f) of vibrated-fault scans with several baths η (column ``eta``): the mean over the
+    seeds (column ``seed``) with the standard error (the larger of the seed spread and the
+    block errors), the f = 0 reference at the left, and each η's Eq. 3.9 f1 dashed."""
+    ax = axes_or_new(ax)
+    ok = df.filter(pl.col("status") == "ok")
+    for k, (eta, g) in enumerate(ok.sort("eta").group_by("eta", maintain_order=True)):
+        agg = (g.group_by("f").agg(pl.col("mu").mean().alias("m"), pl.col("mu").std(ddof=1).alias("s"),
+                                   pl.col("mu").count().alias("n"), pl.col("mu_err").max().alias("blk"),
+                                   pl.col("f1_theory").first())
+               .sort("f"))
+        err = np.fmax(np.nan_to_num(agg.get_column("s").to_numpy() / np.sqrt(agg.get_column("n").to_numpy())),
+                      agg.get_column("blk").to_numpy() / np.sqrt(agg.get_column("n").to_numpy()))
+        vib = agg.get_column("f").to_numpy() > 0
+        c = f"C{k}"
+        label = f"η = {eta[0]:g} ({g.get_column('seed').n_unique()} seeds)"
+        ax.errorbar(agg.get_column("f").to_numpy()[vib], agg.get_column("m").to_numpy()[vib], yerr=err[vib],
+                    marker="o", ms=4, capsize=2, color=c, label=label)
+        if (~vib).any():
+            ax.axhline(float(agg.get_column("m").to_numpy()[~vib][0]), color=c, lw=0.8, ls=":")
+        ax.axvline(float(agg.get_column("f1_theory")[0]), color=c, ls="--", lw=1)
+    f2 = float(ok.get_column("f2_theory")[0])
+    ax.axvline(f2, color="0.4", ls="-.", lw=1, label=f"$f_2$ Eq. 3.10 (as 2πf₂) = {f2:.3g}")
+    ax.axvline(2 * math.pi * f2, color="0.4", ls=(0, (1, 3)), lw=1,
+               label=f"$f_2$ Eq. 3.10 literal = {2 * math.pi * f2:.3g}")
+    ax.set_xscale("log")
+    ax.set_xlabel("f (cycles per unit time);  dashed: Eq. 3.9 $f_1$ of each η;  dotted: no vibration")
+    ax.set_ylabel("$\\langle\\mu\\rangle = F_L/F_N$")
+    ax.legend(fontsize=7)
+    return figure_of(ax)
+
+
+def plot_f2_stiffness(tr: pl.DataFrame, ax: Axes | None = None) -> Figure:
+    """f2·t_c against k_n for each e_g = e_b (a transitions table with ``kn``, ``e_g``, ``e_b``,
+    ``f2_measured`` and optionally ``f2_seed_sem``); t_c the grain–grain contact time
+    (m_eff = 1/2). A recovery set by the contact time keeps f2·t_c constant; one set by
+    dissipation alone keeps f2 constant, so f2·t_c falls as k_n^(−1/2) (the grey guide)."""
+    from granfault.contact import contact_time
+
+    ax = axes_or_new(ax)
+    same = tr.filter((pl.col("e_g") == pl.col("e_b")) & pl.col("f2_measured").is_finite()).sort("kn")
+    for k, (e, g) in enumerate(same.group_by("e_g", maintain_order=True)):
+        kn = g.get_column("kn").to_numpy()
+        tc = np.array([contact_time(x, 0.5, float(e[0])) for x in kn])
+        y = g.get_column("f2_measured").to_numpy() * tc
+        yerr = (g.get_column("f2_seed_sem").fill_nan(None).fill_null(0.0).to_numpy() * tc
+                if "f2_seed_sem" in g.columns else None)
+        ax.errorbar(kn, y, yerr=yerr, marker="o", capsize=2, color=f"C{k}", label=f"$e_g=e_b$ = {e[0]:g}")
+        ax.plot(kn, y[0] * np.sqrt(kn[0] / kn), color=f"C{k}", ls=":", lw=0.8)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("$k_n$ (m g / d)")
+    ax.set_ylabel("$f_2 t_c$  (dotted: $f_2$ fixed, $\\propto k_n^{-1/2}$)")
+    if same.height:
+        ax.legend(fontsize=7)
     return figure_of(ax)
 
 

@@ -247,18 +247,43 @@ def detect_transitions(f, v, *, level: float = DETECT_LEVEL, onset: float = ONSE
     return {"f1": float(f1), "f2": float(f2), "f_peak": float(f[k]), "f_half_rise": float(fh)}
 
 
+def _seed_spread(df: pl.DataFrame, key: tuple[Any, ...], level: float) -> dict[str, float]:
+    """f1 and f2 detected on each seed's own curve of the curve ``key``: their mean, standard
+    error over the seeds where the curve crosses, and that count (NaN with one seed)."""
+    per = df.filter(pl.col("seed") >= 0)
+    for k, v in zip(CURVE_KEYS, key):
+        per = per.filter(pl.col(k) == v)
+    seeds = per.get_column("seed").unique().sort().to_list()
+    out: dict[str, float] = {}
+    for name in ("f1", "f2"):
+        vals = []
+        for s in seeds:
+            g = per.filter(pl.col("seed") == s)
+            vals.append(detect_transitions(g.get_column("f").to_numpy(), g.get_column("v").to_numpy(),
+                                           level=level)[name])
+        x = np.array([v for v in vals if math.isfinite(v)])
+        out[f"{name}_seed_mean"] = float(x.mean()) if len(seeds) > 1 and len(x) else math.nan
+        spread = len(seeds) > 1 and len(x) > 1
+        out[f"{name}_seed_sem"] = float(x.std(ddof=1) / math.sqrt(len(x))) if spread else math.nan
+        out[f"{name}_seed_n"] = float(len(x))
+    return out
+
+
 def transitions_table(df: pl.DataFrame, *, level: float = DETECT_LEVEL) -> pl.DataFrame:
-    """Per curve (A, e_g, e_b): measured f1, f2, the theory f1 (Eq. 3.11) and the ratios."""
+    """Per curve (A, e_g, e_b, k_n): f1, f2 measured on the (seed-averaged) curve, the theory f1
+    (Eq. 3.11) and the ratios; with several seeds also f1, f2 on each seed's curve (mean, s.e.
+    and how many seeds cross: ``*_seed_mean``, ``*_seed_sem``, ``*_seed_n``)."""
     rows = []
     src = averaged(df)
-    for (a, eg, eb, kn), g in src.group_by(CURVE_KEYS, maintain_order=True):
+    for key, g in src.group_by(CURVE_KEYS, maintain_order=True):
+        a, eg, eb, kn = key
         d = detect_transitions(g.get_column("f").to_numpy(), g.get_column("v").to_numpy(), level=level)
         f1t = float(g.get_column("f1")[0])
         rows.append({"A": a, "e_g": eg, "e_b": eb, "kn": kn, "f1_theory": f1t, "f1_measured": d["f1"],
                      "f2_measured": d["f2"], "f_peak": d["f_peak"], "f_half_rise": d["f_half_rise"],
                      "v_max": float(np.max(g.get_column("v").to_numpy())),
                      "f1_measured_over_theory": d["f1"] / f1t, "f2_over_f1": d["f2"] / f1t,
-                     "f2_over_f1_measured": d["f2"] / d["f1"]})
+                     "f2_over_f1_measured": d["f2"] / d["f1"], **_seed_spread(df, key, level)})
     return pl.DataFrame(rows).sort(CURVE_KEYS)
 
 

@@ -8,9 +8,10 @@ current height with zero phase at the switch time, Z = z_0 + A sin(2πf (t − t
 ``spring_force`` and ``pressure`` columns; ``friction`` = shear stress/pressure).
 
 Theory (review Eqs. 3.9–3.10, :mod:`granfault.vibration.theory`): F_N = P0 Lx Ly, M = M_p + M_top with
-M_p the gouge mass, A the amplitude; η (viscous damping) is a free parameter of the theory —
-:func:`theory_frequencies` uses η = 0 unless given (a **choice**: the fault has no viscous bath;
-its dissipation is in the contacts).
+M_p the gouge mass, A the amplitude and η Capozza's viscous damping. The fault's grains feel the
+bath −m η v when ``FaultParams.damping`` = η > 0 (lab-frame velocity: a layer moving with the
+plate at Ż feels M_p η Ż, the damping force of Eq. 3.9); the theory then uses the same η. With
+η = 0 (the review's fault) all dissipation is in the contacts.
 """
 
 from __future__ import annotations
@@ -137,16 +138,17 @@ def scan_fault(params: FaultParams, frequencies: Sequence[float], *, amplitude: 
     f one task of :func:`granfault.sweep.sweep` (``workers`` local processes or a Dask ``client``;
     the table is the same bit for bit). ``include_static`` adds the unvibrated reference (f = 0 row).
 
-    Columns: f, A, mu, mu_err, plate_velocity, f1_theory, f2_theory (Eqs. 3.9–3.10, η = 0),
-    f_over_f1, gamma_eff = A(2πf)² M/F_N (the plate acceleration over the load per unit mass),
-    status, gap_end.
+    Columns: f, A, eta, mu, mu_err, plate_velocity, f1_theory, f2_theory (Eqs. 3.9–3.10 with the
+    fault's η = ``params.damping``), f1_theory_undamped (Eq. 3.9 at η = 0), f_over_f1,
+    gamma_eff = A(2πf)² M/F_N (the plate acceleration over the load per unit mass), status, gap_end.
     """
     from granfault.sweep import sweep
 
     if not (math.isfinite(amplitude) and amplitude > 0):
         raise InvalidParameterError(f"invalid parameter `amplitude`: A must be > 0, got {amplitude}")
     base = prepare_vibrated(params)
-    th = theory_frequencies(base, amplitude)
+    th = theory_frequencies(base, amplitude, damping=params.damping)
+    th_undamped = theory_frequencies(base, amplitude)
     m = masses(base)
     mt = m["mass_layer"] + m["mass_top"]
     fs = ([0.0] if include_static else []) + [float(f) for f in frequencies]
@@ -155,8 +157,10 @@ def scan_fault(params: FaultParams, frequencies: Sequence[float], *, amplitude: 
                     workers=workers, client=client, progress=progress)
     rows = []
     for f, st in zip(fs, results):
-        rows.append({"f": f, "A": amplitude if f > 0 else 0.0, "mu": st["mu"], "mu_err": st["mu_err"],
+        rows.append({"f": f, "A": amplitude if f > 0 else 0.0, "eta": params.damping, "seed": params.seed,
+                     "mu": st["mu"], "mu_err": st["mu_err"],
                      "plate_velocity": st.get("plate_velocity"), "f1_theory": th["f1"],
+                     "f1_theory_undamped": th_undamped["f1"],
                      "f2_theory": th["f2"], "f_over_f1": f / th["f1"],
                      "gamma_eff": amplitude * (2 * math.pi * f) ** 2 * mt / m["normal_force"],
                      "status": st["status"], "gap_end": st["gap_end"]})
