@@ -136,6 +136,13 @@ def plot_vane(df: pl.DataFrame, ax: Axes | None = None) -> Figure:
     return figure_of(ax)
 
 
+def _mark_f2(ax: Axes, f2: float, color: str) -> None:
+    """Eq. 3.10's f2 in its two readings: as 2πf2 (dashed) and literally (dash-dotted)."""
+    ax.axvline(f2, color=color, ls="--", lw=1, label=f"$f_2$ Eq. 3.10 (read as 2πf₂) = {f2:.3g}")
+    ax.axvline(2 * math.pi * f2, color=color, ls="-.", lw=1,
+               label=f"$f_2$ Eq. 3.10 (read literally) = {2 * math.pi * f2:.3g}")
+
+
 def plot_mu_f(df: pl.DataFrame, detected: dict | None = None, ax: Axes | None = None) -> Figure:
     """⟨μ⟩ against f (log axis; the f = 0 reference as a horizontal band)."""
     ax = axes_or_new(ax)
@@ -148,9 +155,7 @@ def plot_mu_f(df: pl.DataFrame, detected: dict | None = None, ax: Axes | None = 
         ax.axhspan(m - e, m + e, color="0.85", label="no vibration")
     f1, f2 = vib.get_column("f1_theory")[0], vib.get_column("f2_theory")[0]
     ax.axvline(f1, color="tab:blue", ls="--", lw=1, label=f"$f_1$ Eq. 3.9 (η=0) = {f1:.3g}")
-    ax.axvline(f2, color="tab:red", ls="--", lw=1, label=f"$f_2$ Eq. 3.10 (read as 2πf₂) = {f2:.3g}")
-    ax.axvline(2 * math.pi * f2, color="tab:red", ls="-.", lw=1,
-               label=f"$f_2$ Eq. 3.10 (read literally) = {2 * math.pi * f2:.3g}")
+    _mark_f2(ax, f2, "tab:red")
     if detected:
         for key, c in (("f1", "tab:blue"), ("f2", "tab:red")):
             v = detected.get(key)
@@ -184,10 +189,7 @@ def plot_mu_damping(df: pl.DataFrame, ax: Axes | None = None) -> Figure:
         if (~vib).any():
             ax.axhline(float(agg.get_column("m").to_numpy()[~vib][0]), color=c, lw=0.8, ls=":")
         ax.axvline(float(agg.get_column("f1_theory")[0]), color=c, ls="--", lw=1)
-    f2 = float(ok.get_column("f2_theory")[0])
-    ax.axvline(f2, color="0.4", ls="-.", lw=1, label=f"$f_2$ Eq. 3.10 (as 2πf₂) = {f2:.3g}")
-    ax.axvline(2 * math.pi * f2, color="0.4", ls=(0, (1, 3)), lw=1,
-               label=f"$f_2$ Eq. 3.10 literal = {2 * math.pi * f2:.3g}")
+    _mark_f2(ax, float(ok.get_column("f2_theory")[0]), "0.4")
     ax.set_xscale("log")
     ax.set_xlabel("f (cycles per unit time);  dashed: Eq. 3.9 $f_1$ of each η;  dotted: no vibration")
     ax.set_ylabel("$\\langle\\mu\\rangle = F_L/F_N$")

@@ -59,11 +59,13 @@ __all__ = [
 #: maximum, i.e. the highest f beyond which v stays below v_max/2 (a choice: the midpoint of
 #: the recovery; taking the last crossing ignores dips of a noisy plateau).
 DETECT_LEVEL = 0.5
-#: Level of v/v_max that defines the measured f1: the first rise through 3 % of the maximum
-#: from the low-f side (a choice: the jammed probe creeps at v/v_max ≲ 1e-3, while above f1
-#: v grows by a further factor 10–50 up to the peak, so a half-maximum rule would measure
-#: the growth of the fluid regime, not the unjamming).
-ONSET_LEVEL = 0.03
+#: Level of v/v_max that defines the measured f1: the first rise through 20 % of the maximum
+#: from the low-f side (a choice made for the frictional, lidded bed: below f1 its probe creeps
+#: at 0.01–0.09 v_max, set by F and the soft contacts, and across f1 v/v_max jumps from
+#: 0.05–0.15 at 0.85 f1 to 0.2–0.8 at f1 in all 8 curves of the review scan, so 0.2 marks the
+#: jump, not the creep; the frictionless bed's 3 %, above a floor at 1e-3, would now measure the
+#: creep).
+ONSET_LEVEL = 0.2
 #: Default transient before a window, in units of time (a choice: > 10 periods at f ≥ f1 and
 #: several relaxation times of the bed).
 DEFAULT_TRANSIENT = 30.0
@@ -171,11 +173,12 @@ def scan_bed(base: BedParams, spec: ScanSpec, *, workers: int = 1, client: Any =
         key = (pt["e_g"], pt["e_b"], pt["seed"])
         if key not in beds:
             beds[key] = ShakenBed.from_params(replace(base, restitution=key[0], restitution_bottom=key[1], seed=key[2]))
-    argsets = []
+    argsets, steps = [], []
     for pt in pts:
         bed = beds[(pt["e_g"], pt["e_b"], pt["seed"])].clone().start(amplitude=pt["A"], frequency=pt["f"])
         argsets.append((bed.to_bytes(), asdict(bed.params), bed.preparation, spec.transient, spec.window))
-    results = sweep(_measure_point, argsets, workers=workers, client=client, progress=progress)
+        steps.append(1.0 / bed.dt)  # a point's cost: its steps (a fast vibration lowers dt)
+    results = sweep(_measure_point, argsets, workers=workers, client=client, progress=progress, weights=steps)
     rows = [_row(pt, m, base) if m["status"] == "ok" else _failed_row(pt, base, m["status"])
             for pt, m in zip(pts, results)]
     return finish_table(pl.DataFrame(rows))

@@ -1,6 +1,5 @@
 //! Reference cases with analytic answers, shared by the tests and the accuracy reports.
 
-use crate::body::Dof;
 use crate::builder::{BodySpec, Builder};
 use crate::contact::ContactParams;
 use crate::engine::Engine;
@@ -48,16 +47,7 @@ pub fn binary_collision(
     let vel = Vec3::new(0.0, 0.0, v0);
     b.grain(start, vel, 0.5, 1.0);
     if wall {
-        b.body(BodySpec {
-            positions: vec![target],
-            radii: vec![0.5],
-            mass: Some(1.0),
-            inertia_z: None,
-            reference: None,
-            dofs: [Dof::Fixed, Dof::Fixed, Dof::Fixed],
-            rot: Dof::Fixed,
-            contact: None,
-        });
+        b.body(BodySpec::fixed_sphere(target, 1.0));
     } else {
         b.grain(target, Vec3::ZERO, 0.5, 1.0);
     }

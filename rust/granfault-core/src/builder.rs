@@ -48,6 +48,22 @@ pub struct BodySpec {
     pub contact: Option<ContactParams>,
 }
 
+impl BodySpec {
+    /// One fixed sphere of diameter 1 at `at` with mass `mass` and the shared contact class.
+    pub fn fixed_sphere(at: Vec3, mass: f64) -> BodySpec {
+        BodySpec {
+            positions: vec![at],
+            radii: vec![0.5],
+            mass: Some(mass),
+            inertia_z: None,
+            reference: None,
+            dofs: [Dof::Fixed, Dof::Fixed, Dof::Fixed],
+            rot: Dof::Fixed,
+            contact: None,
+        }
+    }
+}
+
 /// Mass of a sphere of radius r at the grain density (m = 1 for d = 1).
 pub fn sphere_mass(r: f64) -> f64 {
     8.0 * r * r * r

@@ -2,33 +2,16 @@
 
 mod common;
 
-use common::{engine, same_bits, slab};
-use granfault_core::body::Dof;
+use common::{engine, frictionless, same_bits, slab};
 use granfault_core::builder::{BodySpec, Builder};
 use granfault_core::contact::ContactParams;
 use granfault_core::math::Vec3;
 use granfault_core::{snapshot, Config, Engine};
 
-fn frictionless(e: f64) -> ContactParams {
-    ContactParams {
-        kn: 2000.0,
-        kt: 0.0,
-        restitution: e,
-        gamma_t: 0.0,
-        mu: 0.0,
-    }
-}
-
 fn sphere_body(at: Vec3, contact: Option<ContactParams>) -> BodySpec {
     BodySpec {
-        positions: vec![at],
-        radii: vec![0.5],
-        mass: Some(1.0),
-        inertia_z: None,
-        reference: None,
-        dofs: [Dof::Fixed, Dof::Fixed, Dof::Fixed],
-        rot: Dof::Fixed,
         contact,
+        ..BodySpec::fixed_sphere(at, 1.0)
     }
 }
 

@@ -1,17 +1,10 @@
 //! Binary collisions against the analytic restitution and contact time (docs/model.md §1).
 
-use granfault_core::accuracy::binary_collision;
-use granfault_core::contact::{contact_time, ContactParams};
+mod common;
 
-fn frictionless(e: f64) -> ContactParams {
-    ContactParams {
-        kn: 2000.0,
-        kt: 0.0,
-        restitution: e,
-        gamma_t: 0.0,
-        mu: 0.0,
-    }
-}
+use common::frictionless;
+use granfault_core::accuracy::binary_collision;
+use granfault_core::contact::contact_time;
 
 /// Mean and worst relative error over 8 onset phases.
 fn errors(wall: bool, steps_per_contact: f64) -> (f64, f64, f64, f64) {

@@ -147,3 +147,14 @@ pub fn same_bits(a: &State, b: &State) -> bool {
         && a.image == b.image
         && a.bodies == b.bodies
 }
+
+/// The frictionless contact of the collision tests: k_n = 2000, restitution `e`.
+pub fn frictionless(e: f64) -> ContactParams {
+    ContactParams {
+        kn: 2000.0,
+        kt: 0.0,
+        restitution: e,
+        gamma_t: 0.0,
+        mu: 0.0,
+    }
+}
