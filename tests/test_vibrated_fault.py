@@ -125,3 +125,15 @@ def test_capozza_bath_damps_the_layer_from_the_drive_on():
                     [1.0], amplitude=0.1, transient=0.5, window=1.0, include_static=False)
     row = df.row(0, named=True)
     assert row["eta"] == 2.0 and row["f1_theory"] > row["f1_theory_undamped"]
+
+
+def test_fast_vibration_lowers_the_time_step(tiny_fault):
+    from granfault.vibration.bed import STEPS_PER_PERIOD
+
+    f = tiny_fault.clone()
+    dt0 = f.dt
+    vibrate_bottom(f, amplitude=0.05, frequency=2.0)  # 100 steps per period: unchanged
+    assert f.dt == dt0
+    vibrate_bottom(f, amplitude=0.05, frequency=32.0)
+    assert f.dt == pytest.approx(1.0 / (32.0 * STEPS_PER_PERIOD))
+    f.run(until=f.time + 0.5)

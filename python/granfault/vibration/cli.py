@@ -59,7 +59,8 @@ BED_PRESETS: dict[str, dict[str, Any]] = {
 FAULT_PRESETS: dict[str, dict[str, Any]] = {
     "quick": {"amplitude": 0.1, "frequencies": (0.2, 0.6), "transient": 10.0, "window": 40.0},
     "demo": {"amplitude": 0.1,
-             "frequencies": (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.0),
+             "frequencies": (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.0,
+                             16.0, 22.0, 32.0),
              "transient": 50.0, "window": 300.0},
 }
 
