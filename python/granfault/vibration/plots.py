@@ -69,8 +69,9 @@ def plot_fig6(df: pl.DataFrame, ax: Axes | None = None, *, probe: str = "cross",
 
 
 def plot_f2_dissipation(df: pl.DataFrame, ax: Axes | None = None, *, probe: str = "cross") -> Figure:
-    """The inset of Fig. 6: f2/f1 against 1/(1 − e²) for the e_g = e_b curves, one fit
-    f2/f1 = a + b/(1 − e²) per (A, k_n); mixed pairs shown against 1/(1 − e_g e_b) as open marks."""
+    """The inset of Fig. 6: f2/f1 against 1/(1 − e²) for the e_g = e_b curves (error bars: the
+    standard error of f2 over the seeds), one fit f2/f1 = a + b/(1 − e²) per (A, k_n); mixed
+    pairs shown against 1/(1 − e_g e_b) as open marks."""
     ax = axes_or_new(ax)
     tr = transitions_table(averaged(df.filter(pl.col("probe") == probe))).filter(pl.col("f2_over_f1").is_finite())
     for k, ((a, kn), g) in enumerate(tr.group_by(["A", "kn"], maintain_order=True)):
@@ -79,7 +80,9 @@ def plot_f2_dissipation(df: pl.DataFrame, ax: Axes | None = None, *, probe: str 
         if same.height:
             x = dissipation_factor(same.get_column("e_g").to_numpy())
             y = same.get_column("f2_over_f1").to_numpy()
-            ax.plot(x, y, "o", color=color, label=f"$e_g=e_b$, A={a:g}, $k_n$={kn:g}")
+            # the error bars: the seeds' spread of f2 (standard error), when there are seeds
+            yerr = np.nan_to_num(same.get_column("f2_seed_sem").to_numpy() / same.get_column("f1_theory").to_numpy())
+            ax.errorbar(x, y, yerr=yerr, fmt="o", capsize=2, color=color, label=f"$e_g=e_b$, A={a:g}, $k_n$={kn:g}")
             if same.height >= 2:
                 fit = fit_f2_dissipation(same.get_column("e_g").to_numpy(), y)
                 xx = np.linspace(0, x.max() * 1.1, 20)
