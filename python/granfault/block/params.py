@@ -94,6 +94,17 @@ class BlockParams:
         model B gravity along the slope alone traps the block between bumps; slope ≈ 17°).
     k_x : float
         Corrugation wave number. Default 2π (choice: wavelength 1).
+    plate_tangential : bool
+        Alternative reading of Eqs. 3.4–3.7 (default False: the printed equations). The rigid
+        plate moves vertically at Ż = 2πf A cos(2πft); the printed equations keep its normal
+        part Ż cos α and drop its part along the tilted surface, Ż sin α. With True the
+        contact's tangential elements see the velocity relative to the surface,
+        u = ẋ' − Ż sin α: Ḟ = u and the dashpot is −γ_t u (as γ_n acts on ż' − Ż_p'). This is the
+        same as adding the pseudo-force −m Z̈ sin α in the frame translating with the plate. No
+        effect where sin α = 0 (model A, A_x = 0) or A = 0. Derivation in
+        ``granfault-core/src/block/model.rs``.
+
+    Use :meth:`with_stiffness` to change k_n at fixed restitution (γ_n ∝ sqrt(m k_n)).
     """
 
     model: str = "A"
@@ -111,6 +122,7 @@ class BlockParams:
     freq: float = 1.0
     amp_x: float | None = field(default=None)
     k_x: float = 2.0 * math.pi
+    plate_tangential: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.model, str) or self.model.upper() not in MODELS:
@@ -123,6 +135,9 @@ class BlockParams:
             _check(name, getattr(self, name), positive=True)
         for name in ("gamma_n", "gamma_t", "mu_s", "g", "p_l", "amp", "amp_x"):
             _check(name, getattr(self, name), positive=False)
+        if not isinstance(self.plate_tangential, bool):
+            raise InvalidParameterError(
+                f"invalid parameter `plate_tangential` = {self.plate_tangential!r}: use True or False")
         if self.v_d < 1e-12:
             # φ is normalised by V_d²: below ~1e-154 that underflows to 0 and φ becomes NaN
             raise InvalidParameterError(
@@ -143,6 +158,28 @@ class BlockParams:
     def replace(self, **changes) -> BlockParams:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
+
+    def with_stiffness(self, k_n: float) -> BlockParams:
+        """A copy with the normal stiffness ``k_n`` and γ_n scaled by sqrt(k_n/self.k_n), which
+        keeps the damping ratio γ_n/(2 sqrt(m k_n)) and so the restitution
+        (:attr:`restitution`) unchanged. At the defaults (k_n = 1000, γ_n = 10, e ≈ 0.605):
+        k_n = 1e4 → γ_n = 31.6, k_n = 1e5 → γ_n = 100."""
+        _check("k_n", k_n, positive=True)
+        return self.replace(k_n=float(k_n), gamma_n=self.gamma_n * math.sqrt(k_n / self.k_n))
+
+    @property
+    def restitution(self) -> float:
+        """Normal restitution e of the block on a fixed plate (gravity neglected during the
+        contact): e = exp(−π ζ/sqrt(1 − ζ²)), ζ = γ_n/(2 sqrt(m k_n)); 0 if ζ ≥ 1."""
+        from granfault.block.theory import restitution
+
+        return restitution(k_n=self.k_n, gamma_n=self.gamma_n, mass=self.mass)
+
+    @property
+    def contact_frequency(self) -> float:
+        """f0 = sqrt(k_n/m)/(2π), the undamped frequency of the block on its contact spring
+        (cycles per unit time; 5.03 at the defaults)."""
+        return math.sqrt(self.k_n / self.mass) / (2.0 * math.pi)
 
     def to_dict(self) -> dict:
         """All fields as a plain dict (what the native module takes, and the table metadata)."""

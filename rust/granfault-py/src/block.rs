@@ -35,6 +35,15 @@ fn get_f64(d: &Bound<'_, PyDict>, key: &str) -> PyResult<f64> {
     }
 }
 
+fn get_bool(d: &Bound<'_, PyDict>, key: &str) -> PyResult<bool> {
+    match d.get_item(key)? {
+        Some(v) => v.extract::<bool>(),
+        None => Err(pyo3::exceptions::PyKeyError::new_err(format!(
+            "block parameters: missing key {key:?}"
+        ))),
+    }
+}
+
 fn params_from_dict(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<BlockParams> {
     let model_s: String = match d.get_item("model")? {
         Some(v) => v.extract()?,
@@ -61,6 +70,7 @@ fn params_from_dict(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<BlockPara
         freq: get_f64(d, "freq")?,
         amp_x: get_f64(d, "amp_x")?,
         k_x: get_f64(d, "k_x")?,
+        plate_tangential: get_bool(d, "plate_tangential")?,
     };
     p.validate().map_err(|e| to_py(py, e))?;
     Ok(p)
@@ -87,6 +97,7 @@ fn params_to_dict<'py>(py: Python<'py>, p: &BlockParams) -> PyResult<Bound<'py, 
     ] {
         d.set_item(k, v)?;
     }
+    d.set_item("plate_tangential", p.plate_tangential)?;
     Ok(d)
 }
 

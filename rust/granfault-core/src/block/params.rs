@@ -85,6 +85,12 @@ pub struct BlockParams {
     pub amp_x: f64,
     /// Corrugation wave number k_x. Default 2π (choice: wavelength 1).
     pub k_x: f64,
+    /// Alternative reading of Eqs. 3.4–3.7 (default `false`, the printed equations): the plate's
+    /// vertical vibration also has a part along the tilted surface, Ż sin α with Ż = 2πf A
+    /// cos(2πft), and the contact's tangential elements see the block's velocity relative to the
+    /// surface, ẋ' − Ż sin α: Ḟ = ẋ' − Ż sin α and the dashpot −γ_t (ẋ' − Ż sin α). See
+    /// [`super::model`] for the derivation. No effect where sin α = 0 (model A, A_x = 0) or A = 0.
+    pub plate_tangential: bool,
 }
 
 impl BlockParams {
@@ -106,6 +112,7 @@ impl BlockParams {
             freq: 1.0,
             amp_x: if model == Model::A { 0.0 } else { 0.05 },
             k_x: 2.0 * std::f64::consts::PI,
+            plate_tangential: false,
         }
     }
 
