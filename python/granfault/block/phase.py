@@ -47,8 +47,10 @@ __all__ = [
     "REENTRY_MARGIN",
     "PhaseDiagram",
     "PhaseProtocol",
+    "default_dt_max",
     "log_grid",
     "phase_diagram",
+    "reentrance_frequency",
     "reentrant_amplitudes",
     "sliding_onset",
 ]
@@ -125,6 +127,12 @@ def _grid(values, name: str) -> np.ndarray:
     return arr
 
 
+def default_dt_max(params: BlockParams) -> float:
+    """Largest time step for the contact of ``params``: 2e-3 · sqrt(1000 m/k_n), i.e. ≈ 100 steps
+    per contact period 2π sqrt(m/k_n) (2e-3 at the default k_n = 1000, 2e-4 at k_n = 1e5)."""
+    return 2e-3 * math.sqrt(1000.0 * params.mass / params.k_n)
+
+
 def log_grid(lo: float, hi: float, n: int, name: str) -> np.ndarray:
     """``n`` log-spaced values from ``lo`` to ``hi`` (both > 0)."""
     if not (lo > 0 and hi > lo and int(n) >= 1):
@@ -192,6 +200,13 @@ def sliding_onset(table: pl.DataFrame) -> pl.DataFrame:
 #: the detachment line (choice: excludes points that merely sit on the boundary, where φ
 #: fluctuates between neighbouring grid cells).
 REENTRY_MARGIN = 2.0
+
+
+def reentrance_frequency(table: pl.DataFrame, *, margin: float = REENTRY_MARGIN) -> float | None:
+    """The lowest grid frequency with a stick-slip point at A ≥ ``margin`` · g_eff/(2πf)², where
+    detachment alone predicts sliding (None if there is none)."""
+    above = table.filter((pl.col("phase") == "stick-slip") & (pl.col("amp") >= margin * pl.col("a_detach")))
+    return None if above.height == 0 else float(above["freq"].to_numpy().min())
 
 
 def reentrant_amplitudes(table: pl.DataFrame, *, margin: float = REENTRY_MARGIN) -> list[float]:

@@ -15,7 +15,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["plot_phase_diagram", "plot_trajectory", "plot_work_precision"]
+__all__ = ["plot_phase_diagram", "plot_stiffness_scan", "plot_trajectory", "plot_velocity_scan", "plot_work_precision"]
 
 
 def plot_phase_diagram(table: pl.DataFrame, *, title: str | None = None, ax: Axes | None = None) -> Figure:
@@ -83,5 +83,52 @@ def plot_trajectory(traj: pl.DataFrame, *, v_d: float, title: str = "", fig: Fig
     axes[1].set_ylabel(r"overlap $\delta$")
     axes[1].set_xlabel("t")
     axes[0].set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def _vibration_label(freq: float, amp: float, accel: float) -> str:
+    return "no vibration" if amp == 0 else f"f={freq:g}, A={amp:g} ({accel:.3g} g)"
+
+
+def plot_velocity_scan(table: pl.DataFrame, *, v_star: float | None = None, title: str = "",
+                       ax: Axes | None = None) -> Figure:
+    """φ against V_d (log-log), one line per vibration (f, A), the threshold φ = PHI_STICK_SLIP
+    dotted and, if given, v* = μ_s m g/sqrt(m k_t) as a vertical line."""
+    ax = axes_or_new(ax, size=(5.6, 4.2))
+    fig = figure_of(ax)
+    for (freq, amp), grp in table.group_by(["freq", "amp"], maintain_order=True):
+        grp = grp.sort("v_d")
+        label = _vibration_label(float(freq), float(amp), float(grp["accel"][0]))
+        ax.loglog(grp["v_d"], np.maximum(grp["phi"].to_numpy(), 1e-8), "o-", ms=3, lw=1, label=label)
+    ax.axhline(PHI_STICK_SLIP, color="k", ls=":", lw=1)
+    if v_star is not None:
+        ax.axvline(v_star, color="grey", ls="--", lw=1, label=f"v* = {v_star:.3g}")
+    ax.set_xlabel(r"$V_d$")
+    ax.set_ylabel(r"$\phi$")
+    ax.set_title(title or f"model {table['model'][0]}: φ against the drive velocity")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def plot_stiffness_scan(table: pl.DataFrame, *, fig: Figure | None = None) -> Figure:
+    """φ against f/f0, one panel per scaled amplitude A k_n/(m g), one line per k_n; the dotted
+    vertical line is where that amplitude crosses the detachment line, f/f0 = (A k_n/(m g))^(-1/2)."""
+    scales = sorted(table["amp_scaled"].unique().to_list())
+    fig = figure_or_new(fig, size=(4.6 * len(scales), 3.8))
+    axes = fig.subplots(1, len(scales), squeeze=False, sharey=True)
+    for ax, c in zip(axes[0], scales):
+        sub = table.filter(pl.col("amp_scaled") == c)
+        for (k_n,), grp in sub.group_by(["k_n"], maintain_order=True):
+            grp = grp.sort("f_over_f0")
+            ax.loglog(grp["f_over_f0"], np.maximum(grp["phi"].to_numpy(), 1e-8), "o-", ms=3, lw=1,
+                      label=f"$k_n$={k_n:g}")
+        ax.axhline(PHI_STICK_SLIP, color="k", ls=":", lw=1)
+        ax.axvline(c ** -0.5, color="r", ls=":", lw=1)
+        ax.set_xlabel(r"$f/f_0$")
+        ax.set_title(f"A = {c:g} m g/k_n")
+        ax.legend(fontsize=7)
+    axes[0][0].set_ylabel(r"$\phi$")
     fig.tight_layout()
     return fig
