@@ -214,3 +214,117 @@ def test_high_frequency_recovery_sits_above_the_contact_resonance():
                           protocol=PhaseProtocol(t_transient=50.0, t_avg=200.0, dt_max=1e-3)).table.sort("freq")
     assert soft["phase"].to_list() == ["stick-slip", "stick-slip"]
     assert stiff["phase"].to_list() == ["sliding", "stick-slip"]
+
+
+# --- issue 27: stiffness, restitution, the alternative reading of C, B against V_d ---------------
+
+
+def _contact_restitution(k_n, gamma_n, mass=1.0, v0=1.0, steps=20000):
+    """e measured by integrating m δ̈ = −k_n δ − γ_n δ̇ (RK4, no gravity) from δ = 0, δ̇ = v0 until
+    δ returns to 0 — independent of the closed form."""
+    t_c = math.pi / math.sqrt(k_n / mass)
+    h = 2.0 * t_c / steps
+    y = np.array([0.0, v0])
+
+    def rhs(u):
+        return np.array([u[1], (-k_n * u[0] - gamma_n * u[1]) / mass])
+
+    for _ in range(steps):
+        k1 = rhs(y)
+        k2 = rhs(y + 0.5 * h * k1)
+        k3 = rhs(y + 0.5 * h * k2)
+        k4 = rhs(y + h * k3)
+        nxt = y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if nxt[0] < 0.0:
+            return -nxt[1] / v0
+        y = nxt
+    raise AssertionError("the contact did not end")
+
+
+def test_gamma_n_rescaling_keeps_the_restitution():
+    base = BlockParams(model="A")
+    for k_n in (1e4, 1e5):
+        stiff = base.with_stiffness(k_n)
+        assert stiff.gamma_n == pytest.approx(base.gamma_n * math.sqrt(k_n / base.k_n))
+        assert stiff.restitution == pytest.approx(base.restitution, rel=1e-12)
+        measured = _contact_restitution(stiff.k_n, stiff.gamma_n)
+        assert measured == pytest.approx(base.restitution, abs=2e-3)
+    assert _contact_restitution(base.k_n, base.gamma_n) == pytest.approx(0.6047, abs=2e-3)
+    # Keeping γ_n instead would make the stiff contact nearly elastic.
+    assert _contact_restitution(1e5, base.gamma_n) > 0.9
+
+
+def test_model_a_at_kn_1e5_slides_above_the_line_between_f_2_and_20():
+    # f0 = sqrt(k_n/m)/2pi = 50 at k_n = 1e5: f = 2..20 is below the contact resonance, the plate
+    # unloads the block wherever A (2 pi f)^2 > g, and A slides above the line. At k_n = 1e3
+    # (f0 = 5) the same (f, A) at f = 20 lies above the resonance and stick-slips (re-entrance).
+    stiff = BlockParams(model="A").with_stiffness(1e5)
+    proto = PhaseProtocol(t_transient=50.0, t_avg=200.0, dt_max=2e-4)
+    for f in (2.0, 5.0, 10.0, 20.0):
+        ac = float(detachment_amplitude(f))
+        phis = phase_diagram(stiff, [f], [1.5 * ac, 5.0 * ac, 30.0 * ac], protocol=proto).table["phi"]
+        assert (phis < 1.0).all(), (f, phis.to_list())
+    soft = phi_at("A", 20.0, 1.5 * float(detachment_amplitude(20.0)))
+    assert soft >= 1.0
+
+
+def test_plate_tangential_reduces_to_the_printed_equations_without_slope_or_vibration():
+    cases = [BlockParams(model="A", amp=0.01, freq=3.0),            # sin α = 0
+             BlockParams(model="C", amp_x=0.0, amp=0.01, freq=3.0),  # flat plate
+             BlockParams(model="C", amp=0.0)]                        # no vibration
+    for p in cases:
+        printed = simulate(p, t_end=60.0, t_transient=10.0, record_every=500)
+        alt = simulate(p.replace(plate_tangential=True), t_end=60.0, t_transient=10.0, record_every=500)
+        assert alt.summary == printed.summary
+        assert alt.trajectory.equals(printed.trajectory)
+    # With a slope and a vibration the option changes the run.
+    p = BlockParams(model="C", amp=1e-3, freq=20.0)
+    assert simulate(p, t_end=60.0, t_transient=10.0).phi != simulate(
+        p.replace(plate_tangential=True), t_end=60.0, t_transient=10.0).phi
+
+
+def test_plate_tangential_slips_f_with_the_surface_velocity():
+    # While the block is stuck (ẋ' = 0) on a vibrating slope, F follows −Z sin α: the surface
+    # slides under it. In the printed reading F stays constant while ẋ' = 0.
+    p = BlockParams(model="C", amp=2e-4, freq=5.0, plate_tangential=True, v_d=0.002)
+    run = simulate(p, dt=1e-3, t_end=3.0, t_transient=0.0, record_every=1)
+    tr = run.trajectory
+    slope = p.amp_x * p.k_x * np.cos(p.k_x * tr["x"].to_numpy())
+    sin_a = slope / np.sqrt(1 + slope**2)
+    z = p.amp * np.sin(2 * math.pi * p.freq * tr["t"].to_numpy())
+    expected = tr["x"].to_numpy() - z * sin_a
+    assert run.summary["n_resets"] == 0 and (tr["mode"] == 1).all()
+    assert np.max(np.abs(tr["f_shear"].to_numpy() - expected)) < 1e-3 * p.amp
+    assert np.ptp(tr["f_shear"].to_numpy()) > 0.5 * p.amp * sin_a.max()
+
+
+def test_model_b_phase_changes_with_the_drive_velocity_not_with_the_vibration():
+    # B stick-slips at V_d = 0.01 and slides at V_d = 1, with or without a vibration that
+    # detaches the block (f = 2, A = 0.05: 7.9 g).
+    from granfault.block.scan import velocity_scan
+
+    scan = velocity_scan(BlockParams(model="B"), [0.01, 1.0], [(1.0, 0.0), (2.0, 0.05)],
+                         protocol=PhaseProtocol(t_transient=20.0, t_avg=100.0), travel=3.0)
+    t = scan.table.sort(["amp", "v_d"])
+    assert t["phase"].to_list() == ["stick-slip", "sliding", "stick-slip", "sliding"]
+    phi = t["phi"].to_numpy()
+    assert phi[0] > 10 * phi[1] and phi[2] > 10 * phi[3]
+    assert t.filter(pl.col("amp") > 0)["flight_fraction"].min() > 0.5
+
+
+def test_cli_kn_rescales_gamma_n_and_the_time_step(tmp_path, capsys):
+    rc = _cli(["block", "phase-diagram", "--model", "A", "--kn", "1e5", "--out", str(tmp_path), "--nf", "2",
+               "--na", "2", "--f-min", "2", "--f-max", "20", "--a-min", "1e-5", "--a-max", "1e-2",
+               "--t-transient", "5", "--t-avg", "10", "--tag", "stiff"])
+    assert rc == 0
+    df, meta = read_parquet(tmp_path / "phase_A_stiff.parquet")
+    assert meta["params"]["k_n"] == 1e5 and meta["params"]["gamma_n"] == pytest.approx(100.0)
+    assert meta["protocol"]["dt_max"] == pytest.approx(2e-4)
+    assert "e=0.6047" in capsys.readouterr().out
+    rc = _cli(["block", "velocity-scan", "--model", "B", "--out", str(tmp_path), "--nv", "2", "--vd-min", "0.1",
+               "--vd-max", "1", "--vib", "2:0.05", "--travel", "1", "--t-transient", "2", "--t-avg", "5"])
+    assert rc == 0
+    df, meta = read_parquet(tmp_path / "vscan_B.parquet")
+    assert df.height == 4 and meta["kind"] == "block_velocity_scan"
+    with pytest.raises(InvalidParameterError, match="--vib"):
+        _cli(["block", "velocity-scan", "--out", str(tmp_path), "--vib", "2"])

@@ -9,6 +9,8 @@
 * ``granfault block stiffness-scan --model A --stiffness 1e3 --stiffness 1e5 --amp-scaled 0.1
   --out DIR`` — φ against f/f0 at A = C m g/k_n for each k_n (γ_n rescaled, same restitution);
   writes ``DIR/stiffness_<model>[_<tag>].parquet`` and ``.png``.
+* ``granfault block compare FIRST.parquet SECOND.parquet`` — the points where two phase diagrams
+  differ (and how many stick-slip points lie above the detachment line in each).
 * ``granfault block run --model A --amp 0.03 --freq 1 --out DIR`` — one run; writes
   ``DIR/run_<model>[_<tag>].parquet`` (trajectory) and ``.png``, prints φ.
 
@@ -26,6 +28,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from pathlib import Path
+
+import polars as pl
 
 from granfault.errors import InvalidParameterError
 
@@ -201,6 +205,35 @@ def _cmd_stiffness(args) -> int:
     return 0
 
 
+def _cmd_compare(args) -> int:
+    from granfault.block.phase import REENTRY_MARGIN, compare_phases
+    from granfault.tables import read_parquet
+
+    first, _ = read_parquet(args.first)
+    second, _ = read_parquet(args.second)
+    cmp = compare_phases(first, second)
+    diff = cmp.filter(pl.col("differs"))
+    above = pl.col("amp") >= REENTRY_MARGIN * pl.col("a_detach")
+    print(f"{cmp.height} common points, {diff.height} with different phases; "
+          f"max |log10 phi_1 - log10 phi_2| = {_max_log_ratio(cmp):.3g}")
+    for label, phase in (("first", "phase_1"), ("second", "phase_2")):
+        n = cmp.filter(above & (pl.col(phase) == "stick-slip")).height
+        print(f"  stick-slip at A >= {REENTRY_MARGIN:g} g/(2 pi f)^2 in the {label}: {n} points")
+    for row in diff.iter_rows(named=True):
+        print(f"  f={row['freq']:<8.4g} A={row['amp']:<9.3g} A/A_c={row['amp'] / row['a_detach']:<8.3g} "
+              f"{row['phase_1']} (phi={row['phi_1']:.3g}) vs {row['phase_2']} (phi={row['phi_2']:.3g})")
+    return 0
+
+
+def _max_log_ratio(cmp) -> float:
+    import numpy as np
+
+    lo = 1e-6
+    a = np.log10(np.maximum(cmp["phi_1"].to_numpy(), lo))
+    b = np.log10(np.maximum(cmp["phi_2"].to_numpy(), lo))
+    return float(np.max(np.abs(a - b)))
+
+
 def _model_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", choices=["A", "B", "C"], default="A", help="block model (default A)")
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
@@ -267,6 +300,11 @@ def register_cli(subparsers) -> None:
     st.add_argument("--t-avg", type=float, default=400.0)
     st.add_argument("--threads", type=int, default=0, help="0 = all cores")
     st.set_defaults(func=_cmd_stiffness)
+
+    cp = sub.add_parser("compare", help="compare two phase-diagram tables point by point")
+    cp.add_argument("first", help="a phase_*.parquet")
+    cp.add_argument("second", help="another phase_*.parquet on a grid sharing points with the first")
+    cp.set_defaults(func=_cmd_compare)
 
     rn = sub.add_parser("run", help="one run: trajectory Parquet + PNG, prints phi")
     _model_args(rn)

@@ -47,6 +47,7 @@ __all__ = [
     "REENTRY_MARGIN",
     "PhaseDiagram",
     "PhaseProtocol",
+    "compare_phases",
     "default_dt_max",
     "log_grid",
     "phase_diagram",
@@ -224,3 +225,19 @@ def reentrant_amplitudes(table: pl.DataFrame, *, margin: float = REENTRY_MARGIN)
         if later.height > 0:
             out.append(float(amp))
     return sorted(out)
+
+
+def compare_phases(first: pl.DataFrame, second: pl.DataFrame) -> pl.DataFrame:
+    """Join two phase-diagram tables on (freq, amp) (grid values matched to 1e-9 relative) and
+    return per point: freq, amp, a_detach, phi_1, phi_2, phase_1, phase_2, and ``differs``
+    (the two phases differ)."""
+    def keyed(t: pl.DataFrame, i: int) -> pl.DataFrame:
+        return t.select(
+            pl.col("freq").log10().round(9).alias("lf"), pl.col("amp").log10().round(9).alias("la"),
+            pl.col("freq"), pl.col("amp"), pl.col("a_detach"),
+            pl.col("phi").alias(f"phi_{i}"), pl.col("phase").alias(f"phase_{i}"))
+    joined = keyed(first, 1).join(keyed(second, 2).drop(["freq", "amp", "a_detach"]), on=["lf", "la"], how="inner")
+    if joined.height == 0:
+        raise InvalidParameterError("the two phase diagrams share no (f, A) grid point")
+    return joined.drop(["lf", "la"]).with_columns(
+        (pl.col("phase_1") != pl.col("phase_2")).alias("differs")).sort(["freq", "amp"])

@@ -216,6 +216,31 @@ fn models_b_and_c_reduce_to_a_on_a_flat_plate() {
 }
 
 #[test]
+fn plate_tangential_is_the_printed_reading_without_slope_or_vibration() {
+    let alt = |p: &BlockParams| BlockParams {
+        plate_tangential: true,
+        ..p.clone()
+    };
+    let rc = cfg(2e-3, 40.0, 5.0);
+    let flat = BlockParams {
+        amp_x: 0.0,
+        ..BlockParams::defaults(Model::C).with_vibration(3.0, 0.01)
+    };
+    let still = BlockParams::defaults(Model::C);
+    for p in [flat, still] {
+        let (a, b) = (run(&p, &rc).unwrap(), run(&alt(&p), &rc).unwrap());
+        assert_eq!(a.final_state, b.final_state);
+        assert_eq!(a.summary, b.summary);
+    }
+    // With a slope and a vibration the surface's tangential motion changes the run.
+    let p = BlockParams::defaults(Model::C).with_vibration(20.0, 1e-3);
+    assert_ne!(
+        run(&p, &rc).unwrap().final_state,
+        run(&alt(&p), &rc).unwrap().final_state
+    );
+}
+
+#[test]
 fn phase_diagram_is_identical_for_one_and_two_threads() {
     let p = BlockParams::defaults(Model::C);
     let freqs = [0.5, 3.0, 20.0];
