@@ -268,25 +268,27 @@ def test_model_a_at_kn_1e5_slides_above_the_line_between_f_2_and_20():
     assert soft >= 1.0
 
 
-def test_plate_tangential_reduces_to_the_printed_equations_without_slope_or_vibration():
+@pytest.mark.parametrize("reading", ["friction", "friction+drag"])
+def test_plate_tangential_reduces_to_the_printed_equations_without_slope_or_vibration(reading):
     cases = [BlockParams(model="A", amp=0.01, freq=3.0),            # sin α = 0
              BlockParams(model="C", amp_x=0.0, amp=0.01, freq=3.0),  # flat plate
              BlockParams(model="C", amp=0.0)]                        # no vibration
     for p in cases:
         printed = simulate(p, t_end=60.0, t_transient=10.0, record_every=500)
-        alt = simulate(p.replace(plate_tangential=True), t_end=60.0, t_transient=10.0, record_every=500)
+        alt = simulate(p.replace(plate_tangential=reading), t_end=60.0, t_transient=10.0, record_every=500)
         assert alt.summary == printed.summary
         assert alt.trajectory.equals(printed.trajectory)
-    # With a slope and a vibration the option changes the run.
+    # With a slope and a vibration the reading changes the run.
     p = BlockParams(model="C", amp=1e-3, freq=20.0)
     assert simulate(p, t_end=60.0, t_transient=10.0).phi != simulate(
-        p.replace(plate_tangential=True), t_end=60.0, t_transient=10.0).phi
+        p.replace(plate_tangential=reading), t_end=60.0, t_transient=10.0).phi
 
 
-def test_plate_tangential_slips_f_with_the_surface_velocity():
-    # While the block is stuck (ẋ' = 0) on a vibrating slope, F follows −Z sin α: the surface
-    # slides under it. In the printed reading F stays constant while ẋ' = 0.
-    p = BlockParams(model="C", amp=2e-4, freq=5.0, plate_tangential=True, v_d=0.002)
+@pytest.mark.parametrize("reading", ["friction", "friction+drag"])
+def test_plate_tangential_slips_f_with_the_surface_velocity(reading):
+    # While the block is stuck on a vibrating slope, F = x' − Z sin α: the surface slides under
+    # it. In the printed reading F = x' (F integrates ẋ').
+    p = BlockParams(model="C", amp=2e-4, freq=5.0, plate_tangential=reading, v_d=0.002)
     run = simulate(p, dt=1e-3, t_end=3.0, t_transient=0.0, record_every=1)
     tr = run.trajectory
     slope = p.amp_x * p.k_x * np.cos(p.k_x * tr["x"].to_numpy())
@@ -296,6 +298,8 @@ def test_plate_tangential_slips_f_with_the_surface_velocity():
     assert run.summary["n_resets"] == 0 and (tr["mode"] == 1).all()
     assert np.max(np.abs(tr["f_shear"].to_numpy() - expected)) < 1e-3 * p.amp
     assert np.ptp(tr["f_shear"].to_numpy()) > 0.5 * p.amp * sin_a.max()
+    printed = simulate(p.replace(plate_tangential="off"), dt=1e-3, t_end=3.0, t_transient=0.0, record_every=1)
+    assert np.max(np.abs(printed.trajectory["f_shear"].to_numpy() - printed.trajectory["x"].to_numpy())) < 1e-12
 
 
 def test_model_b_phase_changes_with_the_drive_velocity_not_with_the_vibration():

@@ -18,8 +18,9 @@ Parameters other than f and A are changed with ``--set NAME=VALUE`` (repeatable)
 ``--set v_d=0.05 --set k_n=2000``. ``--set k_n=...`` changes the stiffness alone (and so the
 restitution); ``--kn K`` instead sets k_n = K and scales γ_n by sqrt(K/k_n) so that the
 restitution stays that of the base parameters (e ≈ 0.605 at the defaults; γ_n = 100 at
-K = 1e5). ``--plate-tangential`` switches on the alternative reading of Eqs. 3.4–3.7 (the
-surface's tangential velocity Ż sin α in F and γ_t; see :class:`BlockParams`). Without
+K = 1e5). ``--plate-tangential friction|friction+drag`` switches on an alternative reading of
+Eqs. 3.4–3.7 (the surface's tangential velocity Ż sin α in F, or in F and γ_t; see
+:class:`BlockParams`). Without
 ``--dt-max`` the largest step is 2e-3 · sqrt(1000 m/k_n) (≈ 100 steps per contact period).
 """
 
@@ -52,7 +53,7 @@ def _params(args, **extra):
         except ValueError:
             raise InvalidParameterError(f"invalid --set {item!r}: VALUE must be a number") from None
     changes.update(extra)
-    params = BlockParams(model=args.model, plate_tangential=bool(args.plate_tangential), **changes)
+    params = BlockParams(model=args.model, plate_tangential=args.plate_tangential, **changes)
     return params if args.kn is None else params.with_stiffness(args.kn)
 
 
@@ -64,7 +65,7 @@ def _dt_max(args, params) -> float:
 
 
 def _title(params) -> str:
-    alt = ", plate tangential motion on" if params.plate_tangential else ""
+    alt = "" if params.plate_tangential == "off" else f", plate tangential: {params.plate_tangential}"
     return f"model {params.model}, $k_n$={params.k_n:g}, $\\gamma_n$={params.gamma_n:.3g}{alt}: log10 φ"
 
 
@@ -187,7 +188,7 @@ def _cmd_velocity(args) -> int:
 def _cmd_stiffness(args) -> int:
     from granfault.block.phase import PhaseProtocol, log_grid
     from granfault.block.plots import plot_stiffness_scan
-    from granfault.block.scan import stiffness_scan
+    from granfault.block.scan import stick_slip_above_line, stiffness_scan
     from granfault.figures import save_figure
 
     params = _params(args)
@@ -202,6 +203,12 @@ def _cmd_stiffness(args) -> int:
     for row in scan.table.iter_rows(named=True):
         print(f"  k_n={row['k_n']:<8g} A={row['amp_scaled']:g} mg/k_n  f/f0={row['f_over_f0']:<7.3g}"
               f" f={row['freq']:<8.4g} phi={row['phi']:.4g}  {'above' if row['above_line'] else 'below'} the line")
+    print("stick-slip above the detachment line A = g/(2 pi f)^2:")
+    for row in stick_slip_above_line(scan.table).iter_rows(named=True):
+        span = ("none" if row["r_min"] is None else
+                f"f/f0 = {row['r_min']:.3g} .. {row['r_max']:.3g} (f = {row['f_min']:.4g} .. {row['f_max']:.4g})")
+        print(f"  A = {row['amp_scaled']:g} mg/k_n, k_n = {row['k_n']:g}: {row['n_stick_slip']}/{row['n_above']}"
+              f" points, {span}")
     return 0
 
 
@@ -240,8 +247,9 @@ def _model_args(p: argparse.ArgumentParser) -> None:
                    help="override a BlockParams default (repeatable)")
     p.add_argument("--kn", type=float, default=None, metavar="K",
                    help="set k_n = K and scale gamma_n by sqrt(K/k_n) to keep the restitution")
-    p.add_argument("--plate-tangential", action="store_true",
-                   help="alternative reading: the surface's tangential velocity Z' sin(alpha) enters F and gamma_t")
+    p.add_argument("--plate-tangential", choices=["off", "friction", "friction+drag"], default="off",
+                   help="alternative readings: the surface's tangential velocity Z' sin(alpha) enters F "
+                        "(friction) or F and gamma_t (friction+drag); default off (the printed equations)")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--tag", default="", help="suffix of the output file names")
 

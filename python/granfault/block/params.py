@@ -14,9 +14,13 @@ from dataclasses import asdict, dataclass, field, replace
 
 from granfault.errors import InvalidParameterError
 
-__all__ = ["MODELS", "BlockParams"]
+__all__ = ["MODELS", "PLATE_TANGENTIAL", "BlockParams"]
 
 MODELS = ("A", "B", "C")
+
+#: Readings of the plate's tangential motion (``BlockParams.plate_tangential``): the printed
+#: equations, the friction history only, the friction history and γ_t.
+PLATE_TANGENTIAL = ("off", "friction", "friction+drag")
 
 
 #: Largest magnitude of a block parameter (units m = k_d = 1): beyond it products such as V_d² overflow.
@@ -94,15 +98,16 @@ class BlockParams:
         model B gravity along the slope alone traps the block between bumps; slope ≈ 17°).
     k_x : float
         Corrugation wave number. Default 2π (choice: wavelength 1).
-    plate_tangential : bool
-        Alternative reading of Eqs. 3.4–3.7 (default False: the printed equations). The rigid
+    plate_tangential : {"off", "friction", "friction+drag"}
+        Alternative readings of Eqs. 3.4–3.7 (default "off": the printed equations). The rigid
         plate moves vertically at Ż = 2πf A cos(2πft); the printed equations keep its normal
-        part Ż cos α and drop its part along the tilted surface, Ż sin α. With True the
-        contact's tangential elements see the velocity relative to the surface,
-        u = ẋ' − Ż sin α: Ḟ = u and the dashpot is −γ_t u (as γ_n acts on ż' − Ż_p'). This is the
-        same as adding the pseudo-force −m Z̈ sin α in the frame translating with the plate. No
-        effect where sin α = 0 (model A, A_x = 0) or A = 0. Derivation in
-        ``granfault-core/src/block/model.rs``.
+        part Ż cos α and drop its part along the tilted surface, Ż sin α. With "friction" the
+        shear spring sees the velocity relative to the surface, Ḟ = u = ẋ' − Ż sin α, and the
+        dashpot stays −γ_t ẋ' (as printed it acts in flight too: a drag against the lab). With
+        "friction+drag" the dashpot is −γ_t u as well, γ_t read as a contact element like γ_n —
+        the same as writing x' in the frame translating with the plate, where the block feels
+        the pseudo-force −m Z̈ sin α. No effect where sin α = 0 (model A, A_x = 0) or A = 0.
+        Derivation in ``granfault-core/src/block/model.rs``.
 
     Use :meth:`with_stiffness` to change k_n at fixed restitution (γ_n ∝ sqrt(m k_n)).
     """
@@ -122,7 +127,7 @@ class BlockParams:
     freq: float = 1.0
     amp_x: float | None = field(default=None)
     k_x: float = 2.0 * math.pi
-    plate_tangential: bool = False
+    plate_tangential: str = "off"
 
     def __post_init__(self) -> None:
         if not isinstance(self.model, str) or self.model.upper() not in MODELS:
@@ -135,9 +140,9 @@ class BlockParams:
             _check(name, getattr(self, name), positive=True)
         for name in ("gamma_n", "gamma_t", "mu_s", "g", "p_l", "amp", "amp_x"):
             _check(name, getattr(self, name), positive=False)
-        if not isinstance(self.plate_tangential, bool):
+        if self.plate_tangential not in PLATE_TANGENTIAL:
             raise InvalidParameterError(
-                f"invalid parameter `plate_tangential` = {self.plate_tangential!r}: use True or False")
+                f"invalid parameter `plate_tangential` = {self.plate_tangential!r}: use one of {PLATE_TANGENTIAL}")
         if self.v_d < 1e-12:
             # φ is normalised by V_d²: below ~1e-154 that underflows to 0 and φ becomes NaN
             raise InvalidParameterError(

@@ -40,7 +40,7 @@ from granfault.block.phase import PhaseProtocol, default_dt_max, phase_diagram
 from granfault.errors import InvalidParameterError
 from granfault.tables import write_parquet
 
-__all__ = ["DEFAULT_TRAVEL", "Scan", "stiffness_scan", "velocity_protocol", "velocity_scan"]
+__all__ = ["DEFAULT_TRAVEL", "Scan", "stick_slip_above_line", "stiffness_scan", "velocity_protocol", "velocity_scan"]
 
 #: Drive travel V_d t_a over the averaging window of a velocity scan, in length units. Default 10
 #: (choice: 10 corrugation wavelengths 2π/k_x = 1 and 20 stick-slip advances 2 μ_s m g/k_d = 1
@@ -135,3 +135,18 @@ def stiffness_scan(params: BlockParams, k_ns, amps_scaled, ratios, *, protocol: 
     meta = {"params": params.to_dict(), "protocol": base.__dict__, "k_ns": [float(k) for k in k_ns],
             "amps_scaled": amps_scaled.tolist(), "ratios": ratios.tolist(), "wall_seconds": wall}
     return Scan(table=table, metadata=meta, kind="block_stiffness_scan", wall_seconds=wall)
+
+
+def stick_slip_above_line(table: pl.DataFrame) -> pl.DataFrame:
+    """Per (k_n, amp_scaled) of a :func:`stiffness_scan` table: how many of its points lie above
+    the detachment line, how many of those stick-slip, and the f/f0 and f range of the latter
+    (null if none) — the re-entrance the review's line does not predict."""
+    above = table.filter(pl.col("above_line"))
+    ss = pl.col("phase") == "stick-slip"
+    return (above.group_by(["k_n", "amp_scaled"], maintain_order=True)
+            .agg(pl.len().alias("n_above"), ss.sum().alias("n_stick_slip"),
+                 pl.col("f_over_f0").filter(ss).min().alias("r_min"),
+                 pl.col("f_over_f0").filter(ss).max().alias("r_max"),
+                 pl.col("freq").filter(ss).min().alias("f_min"),
+                 pl.col("freq").filter(ss).max().alias("f_max"))
+            .sort(["amp_scaled", "k_n"]))

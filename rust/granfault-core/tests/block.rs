@@ -2,7 +2,7 @@
 //! bad input).
 use granfault_core::block::{
     integrate::EventKind, phase_diagram, run, stick_slip_reference, BlockError, BlockParams, Model,
-    PhaseConfig, RunConfig, Scheme,
+    PhaseConfig, PlateTangential, RunConfig, Scheme,
 };
 
 fn cfg(dt: f64, t_end: f64, t_tr: f64) -> RunConfig {
@@ -217,10 +217,11 @@ fn models_b_and_c_reduce_to_a_on_a_flat_plate() {
 
 #[test]
 fn plate_tangential_is_the_printed_reading_without_slope_or_vibration() {
-    let alt = |p: &BlockParams| BlockParams {
-        plate_tangential: true,
+    let alt = |p: &BlockParams, t: PlateTangential| BlockParams {
+        plate_tangential: t,
         ..p.clone()
     };
+    let readings = [PlateTangential::Friction, PlateTangential::FrictionAndDrag];
     let rc = cfg(2e-3, 40.0, 5.0);
     let flat = BlockParams {
         amp_x: 0.0,
@@ -228,16 +229,20 @@ fn plate_tangential_is_the_printed_reading_without_slope_or_vibration() {
     };
     let still = BlockParams::defaults(Model::C);
     for p in [flat, still] {
-        let (a, b) = (run(&p, &rc).unwrap(), run(&alt(&p), &rc).unwrap());
-        assert_eq!(a.final_state, b.final_state);
-        assert_eq!(a.summary, b.summary);
+        for t in readings {
+            let (a, b) = (run(&p, &rc).unwrap(), run(&alt(&p, t), &rc).unwrap());
+            assert_eq!(a.final_state, b.final_state);
+            assert_eq!(a.summary, b.summary);
+        }
     }
-    // With a slope and a vibration the surface's tangential motion changes the run.
+    // With a slope and a vibration each reading changes the run, and differently.
     let p = BlockParams::defaults(Model::C).with_vibration(20.0, 1e-3);
-    assert_ne!(
-        run(&p, &rc).unwrap().final_state,
-        run(&alt(&p), &rc).unwrap().final_state
-    );
+    let finals: Vec<_> = [PlateTangential::Off, readings[0], readings[1]]
+        .iter()
+        .map(|&t| run(&alt(&p, t), &rc).unwrap().final_state)
+        .collect();
+    assert_ne!(finals[0], finals[1]);
+    assert_ne!(finals[1], finals[2]);
 }
 
 #[test]

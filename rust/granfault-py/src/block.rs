@@ -4,7 +4,8 @@
 //! `granfault.block.BlockParams` builds it); results come back as dicts of numpy arrays.
 use granfault_core::block::{
     bouncing_reference, integrate::EventRecord, phase_diagram, run, stick_slip_reference,
-    validate_grid, BlockError, BlockParams, Model, PhaseConfig, PhasePoint, RunConfig, Scheme,
+    validate_grid, BlockError, BlockParams, Model, PhaseConfig, PhasePoint, PlateTangential, RunConfig,
+    Scheme,
     Summary,
 };
 use numpy::{IntoPyArray, PyReadonlyArray1};
@@ -35,9 +36,9 @@ fn get_f64(d: &Bound<'_, PyDict>, key: &str) -> PyResult<f64> {
     }
 }
 
-fn get_bool(d: &Bound<'_, PyDict>, key: &str) -> PyResult<bool> {
+fn get_str(d: &Bound<'_, PyDict>, key: &str) -> PyResult<String> {
     match d.get_item(key)? {
-        Some(v) => v.extract::<bool>(),
+        Some(v) => v.extract::<String>(),
         None => Err(pyo3::exceptions::PyKeyError::new_err(format!(
             "block parameters: missing key {key:?}"
         ))),
@@ -70,7 +71,8 @@ fn params_from_dict(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<BlockPara
         freq: get_f64(d, "freq")?,
         amp_x: get_f64(d, "amp_x")?,
         k_x: get_f64(d, "k_x")?,
-        plate_tangential: get_bool(d, "plate_tangential")?,
+        plate_tangential: PlateTangential::parse(&get_str(d, "plate_tangential")?)
+            .map_err(|e| to_py(py, e))?,
     };
     p.validate().map_err(|e| to_py(py, e))?;
     Ok(p)
@@ -97,7 +99,7 @@ fn params_to_dict<'py>(py: Python<'py>, p: &BlockParams) -> PyResult<Bound<'py, 
     ] {
         d.set_item(k, v)?;
     }
-    d.set_item("plate_tangential", p.plate_tangential)?;
+    d.set_item("plate_tangential", p.plate_tangential.name())?;
     Ok(d)
 }
 

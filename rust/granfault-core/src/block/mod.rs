@@ -26,6 +26,6 @@ pub mod reference;
 pub use error::{BlockError, Result};
 pub use integrate::{run, RunConfig, RunOutput, Scheme, Summary, Trajectory};
 pub use model::{Mode, State};
-pub use params::{BlockParams, Model};
+pub use params::{BlockParams, Model, PlateTangential};
 pub use phase::{phase_diagram, validate_grid, PhaseConfig, PhasePoint};
 pub use reference::{bouncing_reference, stick_slip_reference};

@@ -12,8 +12,8 @@
 //! * the corrugation is absorbed by the frame (the surface is z' = 0 in it); the plate's vertical
 //!   vibration has normal part Z_p' = A sin(2πft) cos α and Ż_p' = ∂_t Z_p' = 2πf A cos(2πft) cos α.
 //!   Its tangential part and the frame's rotation (centripetal terms) are left out, as in the
-//!   review; F integrates ẋ' (Eqs. 3.5, 3.7). The tangential part can be switched on as an
-//!   alternative reading (`plate_tangential`, below);
+//!   review; F integrates ẋ' (Eqs. 3.5, 3.7). The tangential part can be switched on as
+//!   alternative readings (`plate_tangential`, below);
 //! * x' is used both in the drive spring (x' − V_d t) and as the abscissa of α, as the review does
 //!   (exact for the flat plate, first order in the slope A_x k_x otherwise).
 //!
@@ -32,7 +32,7 @@
 //! (the dashpot pulls) the rule holds for every F ≠ 0, so F stays pinned at 0: we integrate that
 //! limit exactly as the mode [`Mode::Unloaded`] instead of resetting at every step.
 //!
-//! # The alternative reading: the plate's tangential motion (`plate_tangential`, default off)
+//! # Alternative readings: the plate's tangential motion (`plate_tangential`, default `Off`)
 //!
 //! The plate is rigid and moves vertically, so every material point of its surface has the lab
 //! velocity (0, Ż), Ż = 2πf A cos(2πft). Resolved on the local tangent t = (cos α, sin α) and
@@ -40,19 +40,22 @@
 //! and Ż sin α along t, which they drop. The printed normal equation measures z' in a frame that
 //! does not follow the plate (the surface moves, Z_p' = Z cos α, and the dashpot sees the
 //! relative velocity ż' − Ż_p'). Treating the tangent the same way, the surface slides under the
-//! block at Ż sin α, and the contact's tangential elements see the relative velocity
+//! block at Ż sin α, and a contact element sees the relative velocity u = ẋ' − Ż sin α:
 //!
-//!   u = ẋ' − Ż sin α:   Ḟ = u (Cundall's shear displacement is the relative slip),
-//!                       m ẍ' = −k_d (x' − V_d t) cos α − γ_t u − k_t F Θ − L_t,
+//! * [`PlateTangential::Friction`]: Ḟ = u (Cundall's shear displacement is the relative slip);
+//!   −γ_t ẋ' unchanged (as printed it has no Θ: a drag against the lab, active in flight too);
+//! * [`PlateTangential::FrictionAndDrag`]: also −γ_t u, γ_t read as a contact element like γ_n
+//!   (the review calls both "viscoelastic constants"); since it acts in flight too, the plate
+//!   then drags even a flying block.
 //!
-//! γ_t acting on u as γ_n acts on ż' − Ż_p' (the review calls both the contact's viscoelastic
-//! constants). The drive spring k_d (x' − V_d t) and φ keep ẋ', which are tied to the lab.
-//! Equivalently, in the frame translating with the plate (x'' = x' − Z sin α at fixed α) the
-//! block feels the pseudo-force −m Z̈ along the vertical, i.e. −m Z̈ sin α along t and
-//! −m Z̈ cos α along n; Ḟ = ẋ'' and γ_t ẋ'' are then the same terms. Both forms drop the frame's
-//! rotation and Z (d sin α/dt), which are of order A · A_x k_x² ẋ'. With sin α = 0 (model A,
-//! A_x = 0) or A = 0, u = ẋ' and the printed equations are recovered bit for bit.
-use super::params::{BlockParams, Model};
+//! The drive spring k_d (x' − V_d t) and φ keep ẋ', which are tied to the lab. `FrictionAndDrag`
+//! is the same as reading x' in the frame translating with the plate (x'' = x' − Z sin α at fixed
+//! α): there the block feels the pseudo-force −m Z̈ along the vertical, −m Z̈ sin α along t and
+//! −m Z̈ cos α along n, and Ḟ = ẋ'', γ_t ẋ'' are the printed terms; only the drive's argument
+//! (by k_d Z sin α) and the velocity φ is taken of differ. Both forms drop the frame's rotation
+//! and Z d(sin α)/dt, of order A · A_x k_x² ẋ'. With sin α = 0 (model A, A_x = 0) or A = 0,
+//! u = ẋ' and the printed equations are recovered bit for bit.
+use super::params::{BlockParams, Model, PlateTangential};
 
 /// The state of the block.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -105,7 +108,7 @@ pub struct Plate {
     pub zp: f64,
     /// Ż_p'.
     pub zp_dot: f64,
-    /// Tangential velocity of the surface, Ż sin α (0 unless `plate_tangential`).
+    /// Tangential velocity of the surface, Ż sin α (0 when `plate_tangential` is `Off`).
     pub zt_dot: f64,
 }
 
@@ -147,10 +150,9 @@ impl Rhs {
             sin_a,
             zp: p.amp * s * cos_a,
             zp_dot: z_dot * cos_a,
-            zt_dot: if p.plate_tangential {
-                z_dot * sin_a
-            } else {
-                0.0
+            zt_dot: match p.plate_tangential {
+                PlateTangential::Off => 0.0,
+                _ => z_dot * sin_a,
             },
         }
     }
@@ -199,7 +201,11 @@ impl Rhs {
         }
         // Tangential velocity relative to the surface (= ẋ' in the printed reading).
         let slip = s.v - pl.zt_dot;
-        let mut fx = -p.k_d * stretch * pl.cos_a - p.gamma_t * slip - load_t;
+        let v_drag = match p.plate_tangential {
+            PlateTangential::FrictionAndDrag => slip,
+            _ => s.v,
+        };
+        let mut fx = -p.k_d * stretch * pl.cos_a - p.gamma_t * v_drag - load_t;
         if friction {
             fx -= p.k_t * s.f_shear;
         }

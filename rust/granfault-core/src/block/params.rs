@@ -42,6 +42,45 @@ impl Model {
     }
 }
 
+/// Which terms see the velocity of the block relative to the surface, u = ẋ' − Ż sin α, where
+/// Ż sin α is the tangential part of the plate's vertical velocity that the printed equations drop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum PlateTangential {
+    /// The printed equations: no term (default).
+    Off,
+    /// The friction history only: Ḟ = u (the contact's shear spring follows the surface). The
+    /// dashpot −γ_t ẋ', which the printed equations apply in flight too, stays a drag against the lab.
+    Friction,
+    /// The friction history and the tangential dashpot: Ḟ = u and −γ_t u (γ_t read as a contact
+    /// element like γ_n; as printed it acts in flight too, so the plate then drags a flying block).
+    FrictionAndDrag,
+}
+
+impl PlateTangential {
+    /// Parse "off", "friction" or "friction+drag".
+    pub fn parse(s: &str) -> Result<PlateTangential> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "off" => Ok(PlateTangential::Off),
+            "friction" => Ok(PlateTangential::Friction),
+            "friction+drag" => Ok(PlateTangential::FrictionAndDrag),
+            _ => Err(invalid(
+                "plate_tangential",
+                format!("{s:?}"),
+                "use one of \"off\", \"friction\", \"friction+drag\"",
+            )),
+        }
+    }
+
+    /// The name [`PlateTangential::parse`] reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlateTangential::Off => "off",
+            PlateTangential::Friction => "friction",
+            PlateTangential::FrictionAndDrag => "friction+drag",
+        }
+    }
+}
+
 /// All physical parameters of one block run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BlockParams {
@@ -85,12 +124,10 @@ pub struct BlockParams {
     pub amp_x: f64,
     /// Corrugation wave number k_x. Default 2π (choice: wavelength 1).
     pub k_x: f64,
-    /// Alternative reading of Eqs. 3.4–3.7 (default `false`, the printed equations): the plate's
-    /// vertical vibration also has a part along the tilted surface, Ż sin α with Ż = 2πf A
-    /// cos(2πft), and the contact's tangential elements see the block's velocity relative to the
-    /// surface, ẋ' − Ż sin α: Ḟ = ẋ' − Ż sin α and the dashpot −γ_t (ẋ' − Ż sin α). See
+    /// Alternative readings of Eqs. 3.4–3.7 that keep the plate's tangential motion Ż sin α
+    /// (Ż = 2πf A cos(2πft)): [`PlateTangential`]. Default `Off`, the printed equations. See
     /// [`super::model`] for the derivation. No effect where sin α = 0 (model A, A_x = 0) or A = 0.
-    pub plate_tangential: bool,
+    pub plate_tangential: PlateTangential,
 }
 
 impl BlockParams {
@@ -112,7 +149,7 @@ impl BlockParams {
             freq: 1.0,
             amp_x: if model == Model::A { 0.0 } else { 0.05 },
             k_x: 2.0 * std::f64::consts::PI,
-            plate_tangential: false,
+            plate_tangential: PlateTangential::Off,
         }
     }
 
