@@ -9,8 +9,9 @@
 * ``granfault block stiffness-scan --model A --stiffness 1e3 --stiffness 1e5 --amp-scaled 0.1
   --out DIR`` — φ against f/f0 at A = C m g/k_n for each k_n (γ_n rescaled, same restitution);
   writes ``DIR/stiffness_<model>[_<tag>].parquet`` and ``.png``.
-* ``granfault block compare FIRST.parquet SECOND.parquet`` — the points where two phase diagrams
-  differ (and how many stick-slip points lie above the detachment line in each).
+* ``granfault block compare FIRST.parquet SECOND.parquet [--scaled]`` — the points where two phase
+  diagrams differ (and how many stick-slip points lie above the detachment line in each);
+  ``--scaled`` matches them in f/f0 and A k_n/(m g), for diagrams at different k_n.
 * ``granfault block run --model A --amp 0.03 --freq 1 --out DIR`` — one run; writes
   ``DIR/run_<model>[_<tag>].parquet`` (trajectory) and ``.png``, prints φ.
 
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 from pathlib import Path
 
 import polars as pl
@@ -177,7 +179,8 @@ def _cmd_velocity(args) -> int:
     out = Path(args.out)
     stem = _stem("vscan", params, args.tag)
     path = scan.write(out / f"{stem}.parquet")
-    fig = save_figure(plot_velocity_scan(scan.table, v_star=params.v_star), out / f"{stem}.png")
+    v_bump = math.sqrt(params.k_d / params.mass) / params.k_x if params.amp_x > 0 else None
+    fig = save_figure(plot_velocity_scan(scan.table, v_star=params.v_star, v_bump=v_bump), out / f"{stem}.png")
     print(f"model {params.model}: {scan.table.height} runs in {scan.wall_seconds:.1f} s -> {path}, {fig}")
     for row in scan.table.iter_rows(named=True):
         print(f"  V_d={row['v_d']:<9.4g} f={row['freq']:<6g} A={row['amp']:<8g} phi={row['phi']:.4g}"
@@ -216,8 +219,10 @@ def _cmd_compare(args) -> int:
     from granfault.block.phase import REENTRY_MARGIN, compare_phases
     from granfault.tables import read_parquet
 
-    first, _ = read_parquet(args.first)
-    second, _ = read_parquet(args.second)
+    tables = [read_parquet(path) for path in (args.first, args.second)]
+    first, second = (_scaled(df, meta) if args.scaled else df for df, meta in tables)
+    if args.scaled:
+        print("scaled units: f -> f/f0, A -> A k_n/(m g_eff)")
     cmp = compare_phases(first, second)
     diff = cmp.filter(pl.col("differs"))
     above = pl.col("amp") >= REENTRY_MARGIN * pl.col("a_detach")
@@ -230,6 +235,17 @@ def _cmd_compare(args) -> int:
         print(f"  f={row['freq']:<8.4g} A={row['amp']:<9.3g} A/A_c={row['amp'] / row['a_detach']:<8.3g} "
               f"{row['phase_1']} (phi={row['phi_1']:.3g}) vs {row['phase_2']} (phi={row['phi_2']:.3g})")
     return 0
+
+
+def _scaled(table, meta):
+    """``table`` with f in units of f0 = sqrt(k_n/m)/2π and A, a_detach in units of m g_eff/k_n
+    (the parameters are read from the table's metadata)."""
+    from granfault.block.params import BlockParams
+
+    params = BlockParams(**meta["params"])
+    load = params.mass * params.g_eff / params.k_n
+    return table.with_columns(pl.col("freq") / params.contact_frequency, pl.col("amp") / load,
+                              pl.col("a_detach") / load)
 
 
 def _max_log_ratio(cmp) -> float:
@@ -312,6 +328,8 @@ def register_cli(subparsers) -> None:
     cp = sub.add_parser("compare", help="compare two phase-diagram tables point by point")
     cp.add_argument("first", help="a phase_*.parquet")
     cp.add_argument("second", help="another phase_*.parquet on a grid sharing points with the first")
+    cp.add_argument("--scaled", action="store_true",
+                    help="match points in f/f0 and A k_n/(m g) (diagrams at different k_n on scaled grids)")
     cp.set_defaults(func=_cmd_compare)
 
     rn = sub.add_parser("run", help="one run: trajectory Parquet + PNG, prints phi")

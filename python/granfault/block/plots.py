@@ -91,10 +91,11 @@ def _vibration_label(freq: float, amp: float, accel: float) -> str:
     return "no vibration" if amp == 0 else f"f={freq:g}, A={amp:g} ({accel:.3g} g)"
 
 
-def plot_velocity_scan(table: pl.DataFrame, *, v_star: float | None = None, title: str = "",
-                       ax: Axes | None = None) -> Figure:
+def plot_velocity_scan(table: pl.DataFrame, *, v_star: float | None = None, v_bump: float | None = None,
+                       title: str = "", ax: Axes | None = None) -> Figure:
     """φ against V_d (log-log), one line per vibration (f, A), the threshold φ = PHI_STICK_SLIP
-    dotted and, if given, v* = μ_s m g/sqrt(m k_t) as a vertical line."""
+    dotted and, if given, v* = μ_s m g/sqrt(m k_t) (dashed) and the speed v_bump = sqrt(k_d/m)/k_x
+    at which the bumps are passed at the drive's own frequency (dash-dotted) as vertical lines."""
     ax = axes_or_new(ax, size=(5.6, 4.2))
     fig = figure_of(ax)
     for (freq, amp), grp in table.group_by(["freq", "amp"], maintain_order=True):
@@ -104,6 +105,8 @@ def plot_velocity_scan(table: pl.DataFrame, *, v_star: float | None = None, titl
     ax.axhline(PHI_STICK_SLIP, color="k", ls=":", lw=1)
     if v_star is not None:
         ax.axvline(v_star, color="grey", ls="--", lw=1, label=f"v* = {v_star:.3g}")
+    if v_bump is not None:
+        ax.axvline(v_bump, color="grey", ls="-.", lw=1, label=f"sqrt(k_d/m)/k_x = {v_bump:.3g}")
     ax.set_xlabel(r"$V_d$")
     ax.set_ylabel(r"$\phi$")
     ax.set_title(title or f"model {table['model'][0]}: φ against the drive velocity")
