@@ -325,6 +325,9 @@ def test_cli_kn_rescales_gamma_n_and_the_time_step(tmp_path, capsys):
     assert meta["params"]["k_n"] == 1e5 and meta["params"]["gamma_n"] == pytest.approx(100.0)
     assert meta["protocol"]["dt_max"] == pytest.approx(2e-4)
     assert "e=0.6047" in capsys.readouterr().out
+    path = str(tmp_path / "phase_A_stiff.parquet")
+    assert _cli(["block", "compare", path, path]) == 0
+    assert "4 common points, 0 with different phases" in capsys.readouterr().out
     rc = _cli(["block", "velocity-scan", "--model", "B", "--out", str(tmp_path), "--nv", "2", "--vd-min", "0.1",
                "--vd-max", "1", "--vib", "2:0.05", "--travel", "1", "--t-transient", "2", "--t-avg", "5"])
     assert rc == 0

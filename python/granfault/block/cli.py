@@ -216,7 +216,7 @@ def _cmd_stiffness(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from granfault.block.phase import REENTRY_MARGIN, compare_phases
+    from granfault.block.phase import REENTRY_MARGIN, STUCK_MIN, compare_phases
     from granfault.tables import read_parquet
 
     tables = [read_parquet(path) for path in (args.first, args.second)]
@@ -228,9 +228,13 @@ def _cmd_compare(args) -> int:
     above = pl.col("amp") >= REENTRY_MARGIN * pl.col("a_detach")
     print(f"{cmp.height} common points, {diff.height} with different phases; "
           f"max |log10 phi_1 - log10 phi_2| = {_max_log_ratio(cmp):.3g}")
-    for label, phase in (("first", "phase_1"), ("second", "phase_2")):
-        n = cmp.filter(above & (pl.col(phase) == "stick-slip")).height
-        print(f"  stick-slip at A >= {REENTRY_MARGIN:g} g/(2 pi f)^2 in the {label}: {n} points")
+    for i, label in ((1, "first"), (2, "second")):
+        ss = cmp.filter(above & (pl.col(f"phase_{i}") == "stick-slip"))
+        stuck = ss.filter(pl.col(f"stuck_{i}") >= STUCK_MIN)
+        fs = stuck["freq"].to_numpy()
+        span = "" if fs.size == 0 else f" (f = {fs.min():.4g} .. {fs.max():.4g})"
+        print(f"  stick-slip at A >= {REENTRY_MARGIN:g} g/(2 pi f)^2 in the {label}: {ss.height} points, "
+              f"{stuck.height} of them stuck >= {STUCK_MIN:g} of the time{span}")
     for row in diff.iter_rows(named=True):
         print(f"  f={row['freq']:<8.4g} A={row['amp']:<9.3g} A/A_c={row['amp'] / row['a_detach']:<8.3g} "
               f"{row['phase_1']} (phi={row['phi_1']:.3g}) vs {row['phase_2']} (phi={row['phi_2']:.3g})")

@@ -45,6 +45,7 @@ __all__ = [
     "DEFAULT_FREQS",
     "PHI_STICK_SLIP",
     "REENTRY_MARGIN",
+    "STUCK_MIN",
     "PhaseDiagram",
     "PhaseProtocol",
     "compare_phases",
@@ -60,6 +61,11 @@ __all__ = [
 #: of the time already gives φ ≥ s, and the unvibrated stick-slip at the defaults has φ ≈ 6.5,
 #: while sliding gives φ ≲ 0.1).
 PHI_STICK_SLIP = 1.0
+
+#: Fraction of t_a with |ẋ'| < 0.1 V_d from which a stick-slip point (φ ≥ PHI_STICK_SLIP) is said to
+#: have stick phases (choice: the re-entrant stick-slip of A is stuck 16–36 % of the time, while a
+#: block that the plate's tangential motion kicks at every touch-down has φ ≫ 1 but is stuck < 3 %).
+STUCK_MIN = 0.1
 
 #: Default grid: 25 × 25 log-spaced points spanning the detachment line over 6 decades.
 DEFAULT_FREQS = (0.05, 50.0, 25)
@@ -229,13 +235,14 @@ def reentrant_amplitudes(table: pl.DataFrame, *, margin: float = REENTRY_MARGIN)
 
 def compare_phases(first: pl.DataFrame, second: pl.DataFrame) -> pl.DataFrame:
     """Join two phase-diagram tables on (freq, amp) (grid values matched to 1e-9 relative) and
-    return per point: freq, amp, a_detach, phi_1, phi_2, phase_1, phase_2, and ``differs``
-    (the two phases differ)."""
+    return per point: freq, amp, a_detach, phi_1, phi_2, phase_1, phase_2, stuck_1, stuck_2
+    (stuck fractions), and ``differs`` (the two phases differ)."""
     def keyed(t: pl.DataFrame, i: int) -> pl.DataFrame:
         return t.select(
             pl.col("freq").log10().round(9).alias("lf"), pl.col("amp").log10().round(9).alias("la"),
             pl.col("freq"), pl.col("amp"), pl.col("a_detach"),
-            pl.col("phi").alias(f"phi_{i}"), pl.col("phase").alias(f"phase_{i}"))
+            pl.col("phi").alias(f"phi_{i}"), pl.col("phase").alias(f"phase_{i}"),
+            pl.col("stuck_fraction").alias(f"stuck_{i}"))
     joined = keyed(first, 1).join(keyed(second, 2).drop(["freq", "amp", "a_detach"]), on=["lf", "la"], how="inner")
     if joined.height == 0:
         raise InvalidParameterError("the two phase diagrams share no (f, A) grid point")
