@@ -127,7 +127,9 @@ def stiffness_scan(params: BlockParams, k_ns, amps_scaled, ratios, *, protocol: 
         parts.append(pd.table.with_columns(
             pl.lit(p.k_n).alias("k_n"), pl.lit(p.gamma_n).alias("gamma_n"),
             pl.lit(p.restitution).alias("restitution"), pl.lit(f0).alias("f0"),
-            (pl.col("freq") / f0).alias("f_over_f0"), (pl.col("amp") / load).alias("amp_scaled"),
+            # the grid is frequency-major: the exact ratios and scales, not freq/f0 with its round-off
+            pl.Series("f_over_f0", np.repeat(ratios, amps_scaled.size)),
+            pl.Series("amp_scaled", np.tile(amps_scaled, ratios.size)),
             (pl.col("amp") >= pl.col("a_detach")).alias("above_line")))
     wall = time.perf_counter() - start
     table = pl.concat(parts).select(["model", "k_n", "gamma_n", "restitution", "f0", "freq", "f_over_f0", "amp",
