@@ -14,6 +14,7 @@ from granfault.block import (
     BlockParams,
     PhaseProtocol,
     detachment_amplitude,
+    gamma_n_for_restitution,
     phase_diagram,
     recovery_frequency,
     reentrant_amplitudes,
@@ -147,7 +148,7 @@ def test_work_precision_event_scheme_beats_fixed_steps():
     "kwargs, name",
     [({"amp": -1.0}, "amp"), ({"freq": 0.0}, "freq"), ({"freq": -2.0}, "freq"), ({"g": -1.0}, "g"),
      ({"mu_s": -0.1}, "mu_s"), ({"k_n": float("nan")}, "k_n"), ({"v_d": 0.0}, "v_d"),
-     ({"amp_x": 0.1}, "amp_x"), ({"model": "D"}, "model")],
+     ({"amp_x": 0.1}, "amp_x"), ({"model": "D"}, "model"), ({"plate_tangential": "on"}, "plate_tangential")],
 )
 def test_bad_parameters_are_refused_naming_the_parameter(kwargs, name):
     with pytest.raises(InvalidParameterError, match=f"`{name}`"):
@@ -250,6 +251,7 @@ def test_gamma_n_rescaling_keeps_the_restitution():
         measured = _contact_restitution(stiff.k_n, stiff.gamma_n)
         assert measured == pytest.approx(base.restitution, abs=2e-3)
     assert _contact_restitution(base.k_n, base.gamma_n) == pytest.approx(0.6047, abs=2e-3)
+    assert gamma_n_for_restitution(base.restitution, k_n=1e5) == pytest.approx(100.0, rel=1e-12)
     # Keeping γ_n instead would make the stiff contact nearly elastic.
     assert _contact_restitution(1e5, base.gamma_n) > 0.9
 

@@ -4,9 +4,8 @@
 //! `granfault.block.BlockParams` builds it); results come back as dicts of numpy arrays.
 use granfault_core::block::{
     bouncing_reference, integrate::EventRecord, phase_diagram, run, stick_slip_reference,
-    validate_grid, BlockError, BlockParams, Model, PhaseConfig, PhasePoint, PlateTangential, RunConfig,
-    Scheme,
-    Summary,
+    validate_grid, BlockError, BlockParams, Model, PhaseConfig, PhasePoint, PlateTangential,
+    RunConfig, Scheme, Summary,
 };
 use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
