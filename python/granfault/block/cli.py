@@ -67,8 +67,8 @@ def _dt_max(args, params) -> float:
 
 
 def _title(params) -> str:
-    alt = "" if params.plate_tangential == "off" else f", plate tangential: {params.plate_tangential}"
-    return f"model {params.model}, $k_n$={params.k_n:g}, $\\gamma_n$={params.gamma_n:.3g}{alt}: log10 φ"
+    alt = "" if params.plate_tangential == "off" else f"\nplate tangential motion: {params.plate_tangential}"
+    return f"model {params.model}, $k_n$={params.k_n:g}, $\\gamma_n$={params.gamma_n:.3g}: log10 φ{alt}"
 
 
 def _stem(kind: str, params, tag: str) -> str:
