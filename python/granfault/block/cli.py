@@ -21,8 +21,8 @@ restitution); ``--kn K`` instead sets k_n = K and scales γ_n by sqrt(K/k_n) so 
 restitution stays that of the base parameters (e ≈ 0.605 at the defaults; γ_n = 100 at
 K = 1e5). ``--plate-tangential friction|friction+drag`` switches on an alternative reading of
 Eqs. 3.4–3.7 (the surface's tangential velocity Ż sin α in F, or in F and γ_t; see
-:class:`BlockParams`). Without
-``--dt-max`` the largest step is 2e-3 · sqrt(1000 m/k_n) (≈ 100 steps per contact period).
+:class:`BlockParams`). Without ``--dt-max`` the largest step is 2e-3 · sqrt(1000 m/k_n)
+(≈ 100 steps per contact period).
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ __all__ = ["register_cli"]
 def _params(args, **extra):
     from granfault.block.params import BlockParams
 
-    names = {f.name for f in dataclasses.fields(BlockParams)} - {"model"}
+    names = {f.name for f in dataclasses.fields(BlockParams)} - {"model", "plate_tangential"}
     changes = {}
     for item in args.set or []:
         key, sep, value = item.partition("=")
