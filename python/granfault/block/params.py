@@ -14,9 +14,13 @@ from dataclasses import asdict, dataclass, field, replace
 
 from granfault.errors import InvalidParameterError
 
-__all__ = ["MODELS", "BlockParams"]
+__all__ = ["MODELS", "PLATE_TANGENTIAL", "BlockParams"]
 
 MODELS = ("A", "B", "C")
+
+#: Readings of the plate's tangential motion (``BlockParams.plate_tangential``): the printed
+#: equations, the friction history only, the friction history and γ_t.
+PLATE_TANGENTIAL = ("off", "friction", "friction+drag")
 
 
 #: Largest magnitude of a block parameter (units m = k_d = 1): beyond it products such as V_d² overflow.
@@ -94,6 +98,18 @@ class BlockParams:
         model B gravity along the slope alone traps the block between bumps; slope ≈ 17°).
     k_x : float
         Corrugation wave number. Default 2π (choice: wavelength 1).
+    plate_tangential : {"off", "friction", "friction+drag"}
+        Alternative readings of Eqs. 3.4–3.7 (default "off": the printed equations). The rigid
+        plate moves vertically at Ż = 2πf A cos(2πft); the printed equations keep its normal
+        part Ż cos α and drop its part along the tilted surface, Ż sin α. With "friction" the
+        shear spring sees the velocity relative to the surface, Ḟ = u = ẋ' − Ż sin α, and the
+        dashpot stays −γ_t ẋ' (as printed it acts in flight too: a drag against the lab). With
+        "friction+drag" the dashpot is −γ_t u as well, γ_t read as a contact element like γ_n —
+        the same as writing x' in the frame translating with the plate, where the block feels
+        the pseudo-force −m Z̈ sin α. No effect where sin α = 0 (model A, A_x = 0) or A = 0.
+        Derivation in ``granfault-core/src/block/model.rs``.
+
+    Use :meth:`with_stiffness` to change k_n at fixed restitution (γ_n ∝ sqrt(m k_n)).
     """
 
     model: str = "A"
@@ -111,6 +127,7 @@ class BlockParams:
     freq: float = 1.0
     amp_x: float | None = field(default=None)
     k_x: float = 2.0 * math.pi
+    plate_tangential: str = "off"
 
     def __post_init__(self) -> None:
         if not isinstance(self.model, str) or self.model.upper() not in MODELS:
@@ -123,6 +140,9 @@ class BlockParams:
             _check(name, getattr(self, name), positive=True)
         for name in ("gamma_n", "gamma_t", "mu_s", "g", "p_l", "amp", "amp_x"):
             _check(name, getattr(self, name), positive=False)
+        if self.plate_tangential not in PLATE_TANGENTIAL:
+            raise InvalidParameterError(
+                f"invalid parameter `plate_tangential` = {self.plate_tangential!r}: use one of {PLATE_TANGENTIAL}")
         if self.v_d < 1e-12:
             # φ is normalised by V_d²: below ~1e-154 that underflows to 0 and φ becomes NaN
             raise InvalidParameterError(
@@ -143,6 +163,28 @@ class BlockParams:
     def replace(self, **changes) -> BlockParams:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
+
+    def with_stiffness(self, k_n: float) -> BlockParams:
+        """A copy with the normal stiffness ``k_n`` and γ_n scaled by sqrt(k_n/self.k_n), which
+        keeps the damping ratio γ_n/(2 sqrt(m k_n)) and so the restitution
+        (:attr:`restitution`) unchanged. At the defaults (k_n = 1000, γ_n = 10, e ≈ 0.605):
+        k_n = 1e4 → γ_n = 31.6, k_n = 1e5 → γ_n = 100."""
+        _check("k_n", k_n, positive=True)
+        return self.replace(k_n=float(k_n), gamma_n=self.gamma_n * math.sqrt(k_n / self.k_n))
+
+    @property
+    def restitution(self) -> float:
+        """Normal restitution e of the block on a fixed plate (gravity neglected during the
+        contact): e = exp(−π ζ/sqrt(1 − ζ²)), ζ = γ_n/(2 sqrt(m k_n)); 0 if ζ ≥ 1."""
+        from granfault.block.theory import restitution
+
+        return restitution(k_n=self.k_n, gamma_n=self.gamma_n, mass=self.mass)
+
+    @property
+    def contact_frequency(self) -> float:
+        """f0 = sqrt(k_n/m)/(2π), the undamped frequency of the block on its contact spring
+        (cycles per unit time; 5.03 at the defaults)."""
+        return math.sqrt(self.k_n / self.mass) / (2.0 * math.pi)
 
     def to_dict(self) -> dict:
         """All fields as a plain dict (what the native module takes, and the table metadata)."""

@@ -45,10 +45,14 @@ __all__ = [
     "DEFAULT_FREQS",
     "PHI_STICK_SLIP",
     "REENTRY_MARGIN",
+    "STUCK_MIN",
     "PhaseDiagram",
     "PhaseProtocol",
+    "compare_phases",
+    "default_dt_max",
     "log_grid",
     "phase_diagram",
+    "reentrance_frequency",
     "reentrant_amplitudes",
     "sliding_onset",
 ]
@@ -57,6 +61,11 @@ __all__ = [
 #: of the time already gives φ ≥ s, and the unvibrated stick-slip at the defaults has φ ≈ 6.5,
 #: while sliding gives φ ≲ 0.1).
 PHI_STICK_SLIP = 1.0
+
+#: Fraction of t_a with |ẋ'| < 0.1 V_d from which a stick-slip point (φ ≥ PHI_STICK_SLIP) is said to
+#: have stick phases (choice: the re-entrant stick-slip of A is stuck 16–36 % of the time, while a
+#: block that the plate's tangential motion kicks at every touch-down has φ ≫ 1 but is stuck < 3 %).
+STUCK_MIN = 0.1
 
 #: Default grid: 25 × 25 log-spaced points spanning the detachment line over 6 decades.
 DEFAULT_FREQS = (0.05, 50.0, 25)
@@ -123,6 +132,12 @@ def _grid(values, name: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise InvalidParameterError(f"invalid parameter `{name}`: all values must be finite")
     return arr
+
+
+def default_dt_max(params: BlockParams) -> float:
+    """Largest time step for the contact of ``params``: 2e-3 · sqrt(1000 m/k_n), i.e. ≈ 100 steps
+    per contact period 2π sqrt(m/k_n) (2e-3 at the default k_n = 1000, 2e-4 at k_n = 1e5)."""
+    return 2e-3 * math.sqrt(1000.0 * params.mass / params.k_n)
 
 
 def log_grid(lo: float, hi: float, n: int, name: str) -> np.ndarray:
@@ -194,6 +209,13 @@ def sliding_onset(table: pl.DataFrame) -> pl.DataFrame:
 REENTRY_MARGIN = 2.0
 
 
+def reentrance_frequency(table: pl.DataFrame, *, margin: float = REENTRY_MARGIN) -> float | None:
+    """The lowest grid frequency with a stick-slip point at A ≥ ``margin`` · g_eff/(2πf)², where
+    detachment alone predicts sliding (None if there is none)."""
+    above = table.filter((pl.col("phase") == "stick-slip") & (pl.col("amp") >= margin * pl.col("a_detach")))
+    return None if above.height == 0 else float(above["freq"].to_numpy().min())
+
+
 def reentrant_amplitudes(table: pl.DataFrame, *, margin: float = REENTRY_MARGIN) -> list[float]:
     """Amplitudes A at which the phase, with f increasing, goes stick-slip → sliding →
     stick-slip, the last stick-slip point lying at A ≥ ``margin`` · g_eff/(2πf)² (where
@@ -209,3 +231,20 @@ def reentrant_amplitudes(table: pl.DataFrame, *, margin: float = REENTRY_MARGIN)
         if later.height > 0:
             out.append(float(amp))
     return sorted(out)
+
+
+def compare_phases(first: pl.DataFrame, second: pl.DataFrame) -> pl.DataFrame:
+    """Join two phase-diagram tables on (freq, amp) (grid values matched to 1e-9 relative) and
+    return per point: freq, amp, a_detach, phi_1, phi_2, phase_1, phase_2, stuck_1, stuck_2
+    (stuck fractions), and ``differs`` (the two phases differ)."""
+    def keyed(t: pl.DataFrame, i: int) -> pl.DataFrame:
+        return t.select(
+            pl.col("freq").log10().round(9).alias("lf"), pl.col("amp").log10().round(9).alias("la"),
+            pl.col("freq"), pl.col("amp"), pl.col("a_detach"),
+            pl.col("phi").alias(f"phi_{i}"), pl.col("phase").alias(f"phase_{i}"),
+            pl.col("stuck_fraction").alias(f"stuck_{i}"))
+    joined = keyed(first, 1).join(keyed(second, 2).drop(["freq", "amp", "a_detach"]), on=["lf", "la"], how="inner")
+    if joined.height == 0:
+        raise InvalidParameterError("the two phase diagrams share no (f, A) grid point")
+    return joined.drop(["lf", "la"]).with_columns(
+        (pl.col("phase_1") != pl.col("phase_2")).alias("differs")).sort(["freq", "amp"])

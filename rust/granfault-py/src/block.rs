@@ -4,8 +4,8 @@
 //! `granfault.block.BlockParams` builds it); results come back as dicts of numpy arrays.
 use granfault_core::block::{
     bouncing_reference, integrate::EventRecord, phase_diagram, run, stick_slip_reference,
-    validate_grid, BlockError, BlockParams, Model, PhaseConfig, PhasePoint, RunConfig, Scheme,
-    Summary,
+    validate_grid, BlockError, BlockParams, Model, PhaseConfig, PhasePoint, PlateTangential,
+    RunConfig, Scheme, Summary,
 };
 use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
@@ -29,6 +29,15 @@ fn to_py(py: Python<'_>, e: BlockError) -> PyErr {
 fn get_f64(d: &Bound<'_, PyDict>, key: &str) -> PyResult<f64> {
     match d.get_item(key)? {
         Some(v) => v.extract::<f64>(),
+        None => Err(pyo3::exceptions::PyKeyError::new_err(format!(
+            "block parameters: missing key {key:?}"
+        ))),
+    }
+}
+
+fn get_str(d: &Bound<'_, PyDict>, key: &str) -> PyResult<String> {
+    match d.get_item(key)? {
+        Some(v) => v.extract::<String>(),
         None => Err(pyo3::exceptions::PyKeyError::new_err(format!(
             "block parameters: missing key {key:?}"
         ))),
@@ -61,6 +70,8 @@ fn params_from_dict(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<BlockPara
         freq: get_f64(d, "freq")?,
         amp_x: get_f64(d, "amp_x")?,
         k_x: get_f64(d, "k_x")?,
+        plate_tangential: PlateTangential::parse(&get_str(d, "plate_tangential")?)
+            .map_err(|e| to_py(py, e))?,
     };
     p.validate().map_err(|e| to_py(py, e))?;
     Ok(p)
@@ -87,6 +98,7 @@ fn params_to_dict<'py>(py: Python<'py>, p: &BlockParams) -> PyResult<Bound<'py, 
     ] {
         d.set_item(k, v)?;
     }
+    d.set_item("plate_tangential", p.plate_tangential.name())?;
     Ok(d)
 }
 
