@@ -125,6 +125,12 @@ def test_phase_diagram_table_is_deterministic_and_carries_metadata(tmp_path):
     d1 = phase_diagram(p, [0.5, 5.0], [1e-3, 0.1], protocol=proto1)
     d2 = phase_diagram(p, [0.5, 5.0], [1e-3, 0.1], protocol=proto2)
     assert d1.table.equals(d2.table)
+    # on the sweep executor's worker processes (one column each) and on Dask: the same table
+    d3 = phase_diagram(p, [0.5, 5.0], [1e-3, 0.1], protocol=proto1, workers=2)
+    assert d3.table.equals(d1.table)
+    distributed = pytest.importorskip("distributed")
+    with distributed.Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as client:
+        assert phase_diagram(p, [0.5, 5.0], [1e-3, 0.1], protocol=proto1, client=client).table.equals(d1.table)
     path = d1.write(tmp_path / "pd.parquet")
     df, meta = read_parquet(path)
     assert df.equals(d1.table)

@@ -93,7 +93,14 @@ def _cmd_phase(args) -> int:
                              steps_per_period=args.steps_per_period, threads=args.threads)
     freqs = log_grid(args.f_min, args.f_max, args.nf, "f")
     amps = log_grid(args.a_min, args.a_max, args.na, "A")
-    pd = phase_diagram(params, freqs, amps, protocol=protocol)
+    from granfault.sweep import close_client, dask_client
+
+    client = dask_client(args.scheduler, n_workers=args.workers) if args.backend == "dask" else None
+    try:
+        pd = phase_diagram(params, freqs, amps, protocol=protocol, workers=1 if client else args.workers,
+                           client=client, progress=not args.quiet)
+    finally:
+        close_client(client)
     out = Path(args.out)
     stem = _stem("phase", params, args.tag)
     table_path = pd.write(out / f"{stem}.parquet")
@@ -291,7 +298,12 @@ def register_cli(subparsers) -> None:
     ph.add_argument("--t-avg", type=float, default=400.0, help="averaging time t_a of phi")
     ph.add_argument("--dt-max", type=float, default=None, help="default 2e-3 sqrt(1000 m/k_n)")
     ph.add_argument("--steps-per-period", type=float, default=40.0)
-    ph.add_argument("--threads", type=int, default=0, help="0 = all cores")
+    ph.add_argument("--threads", type=int, default=0, help="engine threads with one worker (0 = all cores)")
+    ph.add_argument("--workers", type=int, default=1,
+                    help="worker processes, one frequency column each, one engine thread each (default 1)")
+    ph.add_argument("--backend", choices=("local", "dask"), default="local")
+    ph.add_argument("--scheduler", default=None, help="dask scheduler address (default: a local cluster)")
+    ph.add_argument("--quiet", action="store_true", help="no progress line")
     ph.set_defaults(func=_cmd_phase)
 
     ac = sub.add_parser("accuracy", help="error vs run time, fixed-step vs event-located RK4")

@@ -148,13 +148,27 @@ def log_grid(lo: float, hi: float, n: int, name: str) -> np.ndarray:
     return np.geomspace(lo, hi, int(n))
 
 
-def phase_diagram(params: BlockParams, freqs=None, amps=None, *,
-                  protocol: PhaseProtocol | None = None) -> PhaseDiagram:
+def _phase_column(params: dict, freq: float, amps: np.ndarray, protocol: dict, threads: int) -> dict:
+    """Sweep task: one frequency's column of a phase diagram (the engine's columns as arrays)."""
+    return _core.block_phase_diagram(
+        params, np.array([freq]), amps, t_transient=protocol["t_transient"], t_avg=protocol["t_avg"],
+        dt_max=protocol["dt_max"], steps_per_period=protocol["steps_per_period"], threads=threads)
+
+
+def phase_diagram(params: BlockParams, freqs=None, amps=None, *, protocol: PhaseProtocol | None = None,
+                  workers: int = 1, client=None, progress: bool = False) -> PhaseDiagram:
     """φ over the grid ``freqs × amps`` for the model and parameters of ``params``.
 
     ``params.freq`` and ``params.amp`` are ignored (each grid point sets them). ``freqs`` must be
     > 0 and ``amps`` ≥ 0; defaults: 25 log-spaced f in [0.05, 50] and A in [1e-5, 10].
+
+    Each frequency's column is one task of :func:`granfault.sweep.sweep` (default: in this
+    process, on ``protocol.threads`` engine threads; ``workers`` local processes or a Dask
+    ``client``, one engine thread each); ``progress`` shows a line per column. Every point is
+    independent, so every backend gives the same table bit for bit.
     """
+    from granfault.sweep import sweep
+
     if not isinstance(params, BlockParams):
         raise InvalidParameterError("invalid parameter `params`: pass a BlockParams")
     protocol = protocol or PhaseProtocol()
@@ -165,12 +179,11 @@ def phase_diagram(params: BlockParams, freqs=None, amps=None, *,
     if np.any(amps < 0):
         raise InvalidParameterError(f"invalid parameter `amps`: every A must be >= 0 (min {amps.min()})")
     start = time.perf_counter()
-    cols = _core.block_phase_diagram(
-        params.to_dict(), freqs, amps, t_transient=protocol.t_transient, t_avg=protocol.t_avg,
-        dt_max=protocol.dt_max, steps_per_period=protocol.steps_per_period,
-        threads=int(protocol.threads))
+    threads = int(protocol.threads) if workers == 1 and client is None else 1
+    args = [(params.to_dict(), float(f), amps, protocol.__dict__, threads) for f in freqs]
+    columns = sweep(_phase_column, args, workers=workers, client=client, progress=progress, label="frequencies")
     wall = time.perf_counter() - start
-    df = pl.DataFrame({k: np.asarray(v) for k, v in cols.items()})
+    df = pl.DataFrame({k: np.concatenate([np.asarray(c[k]) for c in columns]) for k in columns[0]})
     a_det = detachment_amplitude(df["freq"].to_numpy(), params.g_eff)
     a_unl = unloading_amplitude(df["freq"].to_numpy(), g_eff=params.g_eff, mass=params.mass,
                                 k_n=params.k_n, gamma_n=params.gamma_n)
