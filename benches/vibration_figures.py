@@ -2,7 +2,7 @@
 
 Run after the scans listed on that page:  python benches/vibration_figures.py [SCANS_DIR]
 SCANS_DIR (default docs/results/vibration) holds the bed scans review/, mixed/, vane/,
-stiff-2e4/, stiff-2e5/ and the vibrated-fault scans vibrated_fault/eta<η>-s<seed>/. Writes:
+stiff-2e4/, stiff-2e5/, stiff-2e6/ and the vibrated-fault scans vibrated_fault/eta<η>-s<seed>/. Writes:
 
 * per bed scan: ``granfault bed figure`` output beside its table;
 * combined/: Fig. 6, its inset and the transitions of every cross scan together;
@@ -27,7 +27,7 @@ from granfault.vibration.scan import transitions_table
 from granfault.vibration.theory import dissipation_factor, fit_f2_dissipation
 
 R = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parent.parent / "docs/results/vibration"
-CROSS = ("review", "mixed", "stiff-2e4", "stiff-2e5")
+CROSS = ("review", "mixed", "stiff-2e4", "stiff-2e5", "stiff-2e6")
 
 
 def load(name: str) -> pl.DataFrame:
