@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 __all__ = ["COMMAND_MODULES", "build_parser", "main"]
@@ -50,4 +51,12 @@ def main(argv: list[str] | None = None) -> int:
     except GranfaultError as exc:
         print(f"granfault: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # the reader of stdout went away (e.g. `granfault ... | head`): stop quietly, as a Unix
+        # filter does, with stdout pointed at /dev/null so the exit's flush cannot fail again
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return 141
 
