@@ -51,8 +51,8 @@ BED_PRESETS: dict[str, dict[str, Any]] = {
     "stiffness": {"bed": {}, "spec": {"ratios": _R + (113.0, 160.0), "amplitudes": (0.05,),
                                       "pairs": ((0.5, 0.5), (0.8, 0.8), (0.9, 0.9)), "seeds": (0, 1)}},
     # the experiment's vane under a constant torque
-    "vane": {"bed": {"probe": "vane"}, "spec": {"ratios": _R[:15], "amplitudes": (0.05,), "pairs": ((0.8, 0.8),),
-                                                "seeds": (0, 1)}},
+    "vane": {"bed": {"probe": "vane"}, "spec": {"ratios": _R[:15], "amplitudes": (0.025, 0.05), "pairs": ((0.8, 0.8),),
+                                                "seeds": (0, 1, 2)}},
 }
 
 #: Vibrated-fault presets: fault keywords, amplitude, frequencies (choices).
