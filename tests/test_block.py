@@ -343,3 +343,24 @@ def test_cli_kn_rescales_gamma_n_and_the_time_step(tmp_path, capsys):
     assert df.height == 4 and meta["kind"] == "block_velocity_scan"
     with pytest.raises(InvalidParameterError, match="--vib"):
         _cli(["block", "velocity-scan", "--out", str(tmp_path), "--vib", "2"])
+
+
+def test_cli_output_into_a_closed_pipe_stops_quietly(tmp_path, monkeypatch):
+    # `granfault block compare ... | head`: once the reader has gone, the command exits with 141
+    # (128 + SIGPIPE) instead of a BrokenPipeError traceback
+    import os
+    import sys
+
+    from granfault.cli import main
+
+    proto = PhaseProtocol(t_transient=1.0, t_avg=2.0, threads=1)
+    table = phase_diagram(BlockParams(model="A"), [0.5, 5.0], [1e-3, 0.1], protocol=proto).write(tmp_path / "a.parquet")
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    closed = os.fdopen(write_end, "w", buffering=1)
+    monkeypatch.setattr(sys, "stdout", closed)
+    try:
+        assert main(["block", "compare", str(table), str(table)]) == 141
+    finally:
+        monkeypatch.undo()
+        closed.close()
