@@ -49,7 +49,7 @@ def test_single_grain_lifts_off_when_the_plate_acceleration_exceeds_g():
 
 def test_probe_stays_jammed_below_a_threshold_force(cross_bed):
     # Without vibration the bed is a static packing: the default F = 20 m g (below the yield,
-    # measured between 45 and 60 m g on seeds 0 and 1) leaves the probe at rest (|v| < 1e-3 d per
+    # measured between 50 and 60 m g on seeds 0–2) leaves the probe at rest (|v| < 1e-3 d per
     # unit time, i.e. < 0.05 d over the window); F = 100 m g (well above) drags it at v ≈ 3.
     beds = []
     for force in (20.0, 100.0):

@@ -103,12 +103,13 @@ class BedParams:
     probe_arm : half-span of the cross arms or of the vane blade, in d (default 1: a cross of
         5 spheres with span 3 d; a vane blade 3 d wide).
     vane_rows : rows of spheres of the vane blade along z (default 2, i.e. 2 d tall).
-    force : constant force F on the cross along +x (default 20 m g, a choice measured on seeds 0
-        and 1 at A = 0.05: at rest the cross does not move even under 45 m g; under 20 m g it
-        creeps at 0.003–0.01 d per unit time at 0.7 f1 and runs at 0.1–0.13 at 1.4 f1, a jump of
-        more than a decade across f1, while 30 m g already runs at 0.03 at 0.7 f1).
+    force : constant force F on the cross along +x (default 20 m g, a choice: at rest the cross
+        yields between 50 and 60 m g (seeds 0–2); at A = 0.05 (seeds 0, 1) it creeps under 20 m g
+        at 0.003–0.01 d per unit time at 0.7 f1 and runs at 0.1–0.13 at 1.4 f1, a jump of more
+        than a decade across f1, while 30 m g already runs at 0.03 at 0.7 f1).
     torque : constant torque τ on the vane about +z (default 15 m g d, chosen the same way: at
-        rest no motion under 40; 0.007 rad per unit time at 0.7 f1, 0.07–0.09 at 1.4 f1).
+        rest it yields between 50 and 80 m g d; 0.007 rad per unit time at 0.7 f1, 0.07–0.09 at
+        1.4 f1).
     packing_fraction : the fraction of the volume between the plate's rough surface (its highest
         sphere top) and the lid's lowest sphere surface that the grains fill; it places the fixed
         lid (default 0.50; None: no lid, gravity alone confines the bed). The grains nestling in
