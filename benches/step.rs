@@ -165,8 +165,9 @@ fn pair_pass<const F: bool, const R: bool>(
     xi: &mut [Vec3],
     out: &mut [PairOut],
 ) -> u64 {
-    let gg = ContactConsts::from(&s.config.grain_grain);
-    let gb = ContactConsts::from(&s.config.grain_body);
+    // Hooke–Silbert constants (the reference pair matters only to a Hertzian law)
+    let gg = ContactConsts::new(&s.config.grain_grain, 0.5, 0.25);
+    let gb = ContactConsts::new(&s.config.grain_body, 1.0, 0.25);
     let (lx, ly, dt, ng) = (s.config.lx, s.config.ly, s.config.dt, s.n_grains);
     let pair = |p: usize, o: &mut PairOut, x: &mut Vec3| -> u64 {
         let (i, j) = (nl.first[p] as usize, nl.nbr[p] as usize);
@@ -203,6 +204,8 @@ fn pair_pass<const F: bool, const R: bool>(
             vr: s.vel[i] - s.vel[j],
             spin,
             meff,
+            ri,
+            rj,
         };
         let (res, _) = hooke_silbert::<F, false>(c, &geom, x, dt);
         *o = res;

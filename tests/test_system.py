@@ -222,3 +222,27 @@ def test_the_boundary_is_typed():
     sim.steps(50)
     twin.steps(50)
     assert same(sim, twin) and sim.body(0) == twin.body(0)
+
+
+def test_hertzian_contacts_from_python():
+    # Contact(law="hertz"): a head-on collision at v_ref has the class's restitution (to the
+    # scheme's first-order error at the automatic dt, ~13 steps per contact), slower impacts
+    # rebound more (the Hertzian e rises as the speed falls); a bad law is named
+    def rebound(v: float, v_ref: float = 1.0) -> float:
+        c = gf.Contact(law="hertz", mu=0.0, v_ref=v_ref)
+        s = gf.System(np.array([[5.0, 5.0, 5.0], [5.0, 5.0, 6.001]]), lx=10, ly=10,
+                      velocities=np.array([[0.0, 0.0, v / 2], [0.0, 0.0, -v / 2]]), grain_grain=c)
+        s.run(until=0.05 / v + 1.0)
+        vel = s.velocities()
+        return float((vel[1, 2] - vel[0, 2]) / v)
+
+    assert rebound(1.0) == pytest.approx(0.8, abs=0.01)
+    assert rebound(0.1) > rebound(1.0) + 0.03
+    assert rebound(0.1, v_ref=0.1) == pytest.approx(0.8, abs=0.01)
+    s = gf.System(np.zeros((1, 3)) + 5.0, lx=10, ly=10, grain_grain=gf.Contact(law="hertz"), dt=1e-3)
+    assert s.config["grain_grain"]["law"] == "hertz"
+    with pytest.raises(gf.InvalidParameterError, match=r"grain_grain\.law"):
+        gf.System(np.zeros((1, 3)) + 5.0, lx=10, ly=10, grain_grain=gf.Contact(law="hertzian"), dt=1e-3)
+    with pytest.raises(gf.InvalidParameterError, match=r"grain_body\.law"):
+        gf.System(np.zeros((1, 3)) + 5.0, lx=10, ly=10, grain_grain=gf.Contact(law="hertz"),
+                  grain_body=gf.Contact(), dt=1e-3)

@@ -24,6 +24,13 @@ class Contact:
         contact so a binary collision has exactly this e (a choice; see docs/model.md §1).
     gamma_t : tangential damping γ_t (default 0, review §2a).
     mu : Coulomb friction coefficient μ (default 0.2). μ = 0 removes the tangential history.
+    law : "hooke" (default: Hooke–Silbert, LAMMPS ``gran/hooke/history``) or "hertz"
+        (Hertz–Mindlin, LAMMPS ``gran/hertz/history``: every term scaled by sqrt(δ R*),
+        R* = R_i R_j/(R_i + R_j), and γ_n one per class). A system has one law: give every
+        class the same.
+    v_ref : Hertz only: the impact speed (d per unit time, default 1) at which a binary
+        collision has restitution e and the contact time the time-step checks use; a Hertzian
+        e falls slowly with the speed (∝ v^(1/5) in its damping) and t_c goes as v^(−1/5).
     """
 
     kn: float = 2000.0
@@ -31,8 +38,10 @@ class Contact:
     restitution: float = 0.8
     gamma_t: float = 0.0
     mu: float = 0.2
+    law: str = "hooke"
+    v_ref: float = 1.0
 
-    def to_dict(self) -> dict[str, float]:
+    def to_dict(self) -> dict[str, float | str]:
         d = asdict(self)
         if d["kt"] is None:
             d["kt"] = 2.0 / 7.0 * self.kn

@@ -4,10 +4,11 @@
 //! FNV-1a 64 checksum of the payload (u64). Every f64 is stored by its bits, so a restored state
 //! continues bit for bit like the original.
 //!
-//! Format 2 adds to format 1 the contact law's tag (after the two contact classes), the grains'
-//! damping rate (after `min_contact_steps`) and each body's own contact class (a tag, then its
-//! parameters, after the body's contact torque). Format 1 snapshots are still read: Hooke–Silbert,
-//! no damping, no body classes.
+//! Format 2 adds to format 1 the contact law's tag (after the two contact classes), each class's
+//! impact speed `v_ref` (after its five numbers), the grains' damping rate (after
+//! `min_contact_steps`) and each body's own contact class (a tag, then its parameters, after the
+//! body's contact torque). Format 1 snapshots are still read: Hooke–Silbert, no damping, no body
+//! classes.
 
 use crate::body::{Body, Dof, ForceLaw, Motion, Pulse, PulseShape, Spring};
 use crate::contact::{ContactParams, LawKind};
@@ -57,7 +58,7 @@ impl W {
         v.iter().for_each(|x| self.f64(*x));
     }
     fn contact(&mut self, c: &ContactParams) {
-        for v in [c.kn, c.kt, c.restitution, c.gamma_t, c.mu] {
+        for v in [c.kn, c.kt, c.restitution, c.gamma_t, c.mu, c.v_ref] {
             self.f64(v);
         }
     }
@@ -148,13 +149,16 @@ impl<'a> R<'a> {
         let n = self.len(8)?;
         (0..n).map(|_| self.f64()).collect()
     }
-    fn contact(&mut self) -> Result<ContactParams> {
+    /// A contact class; format 1 has no `v_ref` (default) and the law is set by the caller.
+    fn contact(&mut self, v2: bool) -> Result<ContactParams> {
         Ok(ContactParams {
             kn: self.f64()?,
             kt: self.f64()?,
             restitution: self.f64()?,
             gamma_t: self.f64()?,
             mu: self.f64()?,
+            v_ref: if v2 { self.f64()? } else { 1.0 },
+            law: LawKind::HookeSilbert,
         })
     }
     fn dof(&mut self) -> Result<Dof> {
@@ -337,16 +341,20 @@ pub fn from_bytes(bytes: &[u8]) -> Result<State> {
     let lx = r.f64()?;
     let ly = r.f64()?;
     let gravity = r.v3()?;
-    let grain_grain = r.contact()?;
-    let grain_body = r.contact()?;
-    if v2 {
+    let mut grain_grain = r.contact(v2)?;
+    let mut grain_body = r.contact(v2)?;
+    let law = if v2 {
         let tag = r.u8()?;
-        if tag != LawKind::HookeSilbert.tag() {
-            return Err(Error::Snapshot(format!(
-                "unknown contact law tag {tag}: this granfault knows Hooke–Silbert (0)"
-            )));
-        }
-    }
+        LawKind::from_tag(tag).ok_or_else(|| {
+            Error::Snapshot(format!(
+                "unknown contact law tag {tag}: this granfault knows Hooke–Silbert (0) and \
+                 Hertz–Mindlin (1); read it with the granfault that wrote it"
+            ))
+        })?
+    } else {
+        LawKind::HookeSilbert
+    };
+    (grain_grain.law, grain_body.law) = (law, law);
     let dt = r.f64()?;
     let skin = r.f64()?;
     let rotation = r.u8()? != 0;
@@ -409,7 +417,10 @@ pub fn from_bytes(bytes: &[u8]) -> Result<State> {
         let contact_torque_z = r.f64()?;
         let contact = match if v2 { r.u8()? } else { 0 } {
             0 => None,
-            1 => Some(r.contact()?),
+            1 => Some(ContactParams {
+                law,
+                ..r.contact(v2)?
+            }),
             t => return Err(Error::Snapshot(format!("unknown body contact tag {t}"))),
         };
         bodies.push(Body {

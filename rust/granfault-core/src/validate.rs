@@ -28,48 +28,91 @@ pub struct ContactScale {
     pub gamma_n: f64,
 }
 
-/// Contact scales of the classes present in the state: grain–grain, grain–body (the bodies
-/// without a class of their own) and `body` (the stiffest of the bodies with their own).
-pub fn contact_scales(s: &State) -> Vec<ContactScale> {
-    let m_min = s.mass[..s.n_grains]
+/// The reference pair of a contact class: its effective mass and effective radius
+/// R_i R_j/(R_i + R_j) (the stiffest pair for the time-step checks; a Hertzian class derives
+/// its γ_n for it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClassRef {
+    pub meff: f64,
+    pub reff: f64,
+}
+
+/// The reference pairs of a state: grain–grain (the lightest and smallest grains), grain–body
+/// over the bodies sharing `Config::grain_body`, and one per body (its own class or not), from
+/// the lightest, smallest grain and the body's mass and smallest sphere. None where the class
+/// has no pair (fewer than two grains; no such body).
+pub fn class_refs(s: &State) -> (Option<ClassRef>, Option<ClassRef>, Vec<ClassRef>) {
+    let ng = s.n_grains;
+    let m_min = s.mass[..ng].iter().cloned().fold(f64::INFINITY, f64::min);
+    let r_min = s.radius[..ng].iter().cloned().fold(f64::INFINITY, f64::min);
+    let per_body: Vec<ClassRef> = s
+        .bodies
         .iter()
-        .cloned()
-        .fold(f64::INFINITY, f64::min);
-    let mut out = Vec::new();
+        .map(|b| {
+            let rb = s.radius[b.first..b.first + b.count()]
+                .iter()
+                .cloned()
+                .fold(f64::INFINITY, f64::min);
+            ClassRef {
+                meff: if b.movable() {
+                    m_min * b.mass / (m_min + b.mass)
+                } else {
+                    m_min
+                },
+                reff: r_min * rb / (r_min + rb),
+            }
+        })
+        .collect();
+    let gg = (ng >= 2).then_some(ClassRef {
+        meff: 0.5 * m_min,
+        reff: 0.5 * r_min,
+    });
+    let shared = s
+        .bodies
+        .iter()
+        .zip(&per_body)
+        .filter(|(b, _)| b.contact.is_none());
+    let gb = (ng >= 1)
+        .then(|| {
+            shared.map(|(_, r)| *r).reduce(|a, b| ClassRef {
+                meff: a.meff.min(b.meff),
+                reff: a.reff.min(b.reff),
+            })
+        })
+        .flatten();
+    (gg, gb, if ng >= 1 { per_body } else { Vec::new() })
+}
+
+/// Contact scales of the classes present in the state: grain–grain, grain–body (the bodies
+/// without a class of their own) and `body` (the stiffest of the bodies with their own), each
+/// at its reference pair ([`class_refs`]).
+pub fn contact_scales(s: &State) -> Vec<ContactScale> {
     let law = LawKind::of(&s.config.grain_grain, &s.config.grain_body);
-    let scale = |class, p: &ContactParams, meff: f64| {
-        let sc = law.scales(p, meff);
+    let scale = |class, p: &ContactParams, r: ClassRef| {
+        let sc = law.scales(p, r.meff, r.reff);
         ContactScale {
             class,
-            meff,
+            meff: r.meff,
             t_c: sc.t_c,
             t_0: sc.t_0,
             gamma_n: sc.gamma_n,
         }
     };
-    if s.n_grains >= 2 {
-        out.push(scale("grain_grain", &s.config.grain_grain, 0.5 * m_min));
+    let (gg, gb, per_body) = class_refs(s);
+    let mut out = Vec::new();
+    if let Some(r) = gg {
+        out.push(scale("grain_grain", &s.config.grain_grain, r));
     }
-    let meff = |b: &crate::body::Body| {
-        if b.movable() {
-            m_min * b.mass / (m_min + b.mass)
-        } else {
-            m_min
-        }
-    };
-    let shared = s.bodies.iter().filter(|b| b.contact.is_none());
-    if s.n_grains >= 1 && shared.clone().next().is_some() {
-        let m = shared.map(meff).fold(f64::INFINITY, f64::min);
-        out.push(scale("grain_body", &s.config.grain_body, m));
+    if let Some(r) = gb {
+        out.push(scale("grain_body", &s.config.grain_body, r));
     }
-    if s.n_grains >= 1 {
-        let own = s
-            .bodies
-            .iter()
-            .filter_map(|b| b.contact.map(|p| scale("body", &p, meff(b))));
-        if let Some(stiffest) = own.reduce(|a, b| if b.t_0 < a.t_0 { b } else { a }) {
-            out.push(stiffest);
-        }
+    let own = s
+        .bodies
+        .iter()
+        .zip(&per_body)
+        .filter_map(|(b, r)| b.contact.map(|p| scale("body", &p, *r)));
+    if let Some(stiffest) = own.reduce(|a, b| if b.t_0 < a.t_0 { b } else { a }) {
+        out.push(stiffest);
     }
     out
 }
@@ -117,6 +160,25 @@ pub fn validate_config(c: &Config, s: &State) -> Result<()> {
     for (k, b) in s.bodies.iter().enumerate() {
         if let Some(p) = &b.contact {
             p.validate(&format!("bodies[{k}].contact"))?;
+        }
+    }
+    let law = c.grain_grain.law;
+    let classes = std::iter::once(("grain_body".to_string(), c.grain_body.law)).chain(
+        s.bodies
+            .iter()
+            .enumerate()
+            .filter_map(|(k, b)| b.contact.map(|p| (format!("bodies[{k}].contact"), p.law))),
+    );
+    for (name, other) in classes {
+        if other != law {
+            return Err(invalid(
+                &format!("{name}.law"),
+                format!(
+                    "is {} while grain_grain.law is {}: a system has one contact law; give every class the same",
+                    other.name(),
+                    law.name()
+                ),
+            ));
         }
     }
     if !(c.damping.is_finite() && c.damping >= 0.0) {

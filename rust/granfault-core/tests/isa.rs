@@ -25,9 +25,17 @@ fn variants() -> Vec<(&'static str, State)> {
     frictionless.config.grain_grain.mu = 0.0;
     frictionless.config.grain_body.mu = 0.0;
     frictionless.omega.iter_mut().for_each(|w| *w = Vec3::ZERO);
+    // Hertz–Mindlin, polydisperse (R* per pair) with a dt for its shorter contacts at the
+    // slab's speeds (v_ref = 1)
+    let mut hertz = poly.clone();
+    for c in [&mut hertz.config.grain_grain, &mut hertz.config.grain_body] {
+        c.law = granfault_core::contact::LawKind::HertzMindlin;
+    }
+    hertz.config.dt = granfault_core::validate::auto_dt(&hertz).unwrap();
     vec![
         ("monodisperse", s),
         ("polydisperse", poly),
+        ("hertz", hertz),
         ("no rotation", norot),
         ("frictionless", frictionless),
         ("big grain", big_grain()),

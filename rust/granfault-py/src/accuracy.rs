@@ -32,6 +32,7 @@ pub fn collision<'py>(
         restitution,
         gamma_t,
         mu,
+        ..Default::default()
     };
     p.validate("contact").map_err(|e| to_py(py, e))?;
     if !(v0.is_finite() && v0 > 0.0) {

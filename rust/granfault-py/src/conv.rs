@@ -2,7 +2,7 @@
 
 use crate::errors::{bad_type, bad_value};
 use granfault_core::body::{Dof, ForceLaw, Motion, Pulse, PulseShape, Spring};
-use granfault_core::contact::ContactParams;
+use granfault_core::contact::{ContactParams, LawKind};
 use granfault_core::Vec3;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -128,12 +128,37 @@ pub fn contact_params(
     let def = ContactParams::default();
     let Some(d) = d else { return Ok(def) };
     let kn = f64_or(&d, "kn", def.kn)?;
+    let law = match d.get_item("law")? {
+        Some(v) if !v.is_none() => {
+            let name: String = v.extract().map_err(|_| {
+                bad_type(
+                    py,
+                    &format!("{class}.law"),
+                    "expected \"hooke\" or \"hertz\"",
+                )
+            })?;
+            match name.as_str() {
+                "hooke" => LawKind::HookeSilbert,
+                "hertz" => LawKind::HertzMindlin,
+                _ => {
+                    return Err(bad_value(
+                        py,
+                        &format!("{class}.law"),
+                        &format!("{name:?} is not a contact law: use \"hooke\" or \"hertz\""),
+                    ))
+                }
+            }
+        }
+        _ => def.law,
+    };
     let p = ContactParams {
         kn,
         kt: f64_or(&d, "kt", kn * 2.0 / 7.0)?,
         restitution: f64_or(&d, "restitution", def.restitution)?,
         gamma_t: f64_or(&d, "gamma_t", def.gamma_t)?,
         mu: f64_or(&d, "mu", def.mu)?,
+        law,
+        v_ref: f64_or(&d, "v_ref", def.v_ref)?,
     };
     p.validate(class).map_err(|e| crate::errors::to_py(py, e))?;
     Ok(p)
@@ -146,6 +171,8 @@ pub fn contact_dict<'py>(py: Python<'py>, p: &ContactParams) -> PyResult<Bound<'
     d.set_item("restitution", p.restitution)?;
     d.set_item("gamma_t", p.gamma_t)?;
     d.set_item("mu", p.mu)?;
+    d.set_item("law", p.law.name())?;
+    d.set_item("v_ref", p.v_ref)?;
     Ok(d)
 }
 

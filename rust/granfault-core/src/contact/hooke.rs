@@ -17,6 +17,12 @@
 //! Two forms with the same bits: [`hooke_silbert`] on one pair, [`law_lanes`] on lanes (every
 //! lane performs exactly the IEEE operations of the scalar form and of the pair geometry
 //! before it, in the same order; the unit test below compares them).
+//!
+//! Both forms are the kernel of the Hertz–Mindlin law too (`HERTZ = true`, [`super::hertz`]):
+//! LAMMPS's `gran/hertz/history` multiplies every term of this force by sqrt(δ R*) and keeps
+//! γ_n per unit mass. With `HERTZ = false` that factor is exactly 1 and the dashpot is
+//! c(e)·sqrt(k_n m_eff), so the Hooke–Silbert bits are those of the kernel before the Hertzian
+//! law existed (x·1 = x in IEEE arithmetic).
 
 use super::lanes::Lanes;
 use super::{
@@ -35,7 +41,7 @@ impl Law for HookeSilbert {
         xi: &mut Vec3,
         dt: f64,
     ) -> (PairOut, bool) {
-        hooke_silbert::<FRICTION, ENERGY>(c, g, xi, dt)
+        spring_dashpot::<FRICTION, ENERGY, false>(c, g, xi, dt)
     }
 
     #[inline(always)]
@@ -45,7 +51,7 @@ impl Law for HookeSilbert {
         dt: f64,
         width: usize,
     ) {
-        law_lanes::<F, R, E, CAP_HERE>(c, l, dt, width)
+        law_lanes::<F, R, E, CAP_HERE, false>(c, l, dt, width)
     }
 
     /// ½ k_n δ² + ½ k_t |ξ|².
@@ -53,6 +59,7 @@ impl Law for HookeSilbert {
         mut acc: f64,
         c: &ContactConsts,
         delta: f64,
+        _reff: f64,
         xi: Vec3,
         friction: bool,
     ) -> f64 {
@@ -63,7 +70,7 @@ impl Law for HookeSilbert {
         acc
     }
 
-    fn scales(p: &ContactParams, meff: f64) -> LawScales {
+    fn scales(p: &ContactParams, meff: f64, _reff: f64) -> LawScales {
         LawScales {
             t_c: contact_time(p.kn, meff, p.restitution),
             t_0: std::f64::consts::PI * (meff / p.kn).sqrt(),
@@ -79,9 +86,9 @@ pub fn dashpot(c: &ContactConsts, meff: f64) -> f64 {
     c.damp * (c.kn * meff).sqrt()
 }
 
-/// Evaluate the contact law for a touching pair. `xi` is the tangential spring, updated in place
-/// (it must be zero at the first step of a contact). `FRICTION` false: normal force only.
-/// `ENERGY` true also books the energy dissipated. Returns the pair output and whether the
+/// Evaluate the Hooke–Silbert law for a touching pair. `xi` is the tangential spring, updated
+/// in place (it must be zero at the first step of a contact). `FRICTION` false: normal force
+/// only. `ENERGY` true also books the energy dissipated. Returns the pair output and whether the
 /// contact slides (Coulomb cap active).
 #[inline(always)]
 pub fn hooke_silbert<const FRICTION: bool, const ENERGY: bool>(
@@ -90,12 +97,40 @@ pub fn hooke_silbert<const FRICTION: bool, const ENERGY: bool>(
     xi: &mut Vec3,
     dt: f64,
 ) -> (PairOut, bool) {
+    spring_dashpot::<FRICTION, ENERGY, false>(c, g, xi, dt)
+}
+
+/// The Hertzian factor sqrt(δ R*) with R* = R_i R_j/(R_i + R_j) (1 for the linear law), and the
+/// normal dashpot m_eff γ_n of the law (both forms compute them with these expressions).
+#[inline(always)]
+pub(crate) fn factor_and_dashpot<const HERTZ: bool>(
+    c: &ContactConsts,
+    delta: f64,
+    (ri, rj): (f64, f64),
+    meff: f64,
+) -> (f64, f64) {
+    if HERTZ {
+        ((delta * (ri * rj / (ri + rj))).sqrt(), meff * c.damp)
+    } else {
+        (1.0, dashpot(c, meff))
+    }
+}
+
+/// The kernel of both laws on one pair (see the module docstring): [`hooke_silbert`] with
+/// `HERTZ = false`, [`super::hertz::hertz_mindlin`] with `HERTZ = true`.
+#[inline(always)]
+pub(crate) fn spring_dashpot<const FRICTION: bool, const ENERGY: bool, const HERTZ: bool>(
+    c: &ContactConsts,
+    g: &PairGeom,
+    xi: &mut Vec3,
+    dt: f64,
+) -> (PairOut, bool) {
     let vn_s = g.vr.dot(g.n);
-    let dashpot = dashpot(c, g.meff);
-    let fn_mag = c.kn * g.delta - dashpot * vn_s;
+    let (poly, dashpot) = factor_and_dashpot::<HERTZ>(c, g.delta, (g.ri, g.rj), g.meff);
+    let fn_mag = (c.kn * g.delta - dashpot * vn_s) * poly;
     let f_normal = g.n * fn_mag;
     let diss_n = if ENERGY {
-        dashpot * vn_s * vn_s * dt
+        dashpot * vn_s * vn_s * dt * poly
     } else {
         0.0
     };
@@ -116,7 +151,7 @@ pub fn hooke_silbert<const FRICTION: bool, const ENERGY: bool>(
     let mut s = *xi + vt * dt;
     s -= g.n * s.dot(g.n);
     let damp_t = g.meff * c.gamma_t;
-    let mut ft = -(s * c.kt + vt * damp_t);
+    let mut ft = -(s * c.kt + vt * damp_t) * poly;
     let cap = c.mu * fn_mag.abs();
     // |F_t| > μ|F_n|, compared squared (no square root for the sticking majority)
     let sliding = ft.length_squared() > cap * cap;
@@ -138,9 +173,11 @@ pub fn hooke_silbert<const FRICTION: bool, const ENERGY: bool>(
     let dissipated = if ENERGY {
         // work of the tangential force on the slip over the step by the trapezoid rule (the
         // previous force is −k_t ξ_old), minus the change of the spring's energy: zero for a
-        // sticking spring, the Coulomb loss when sliding, the dashpot's loss with γ_t
-        let work = -0.5 * (ft - *xi * c.kt).dot(vt) * dt;
-        diss_n + work - 0.5 * c.kt * (s.length_squared() - xi.length_squared())
+        // sticking spring, the Coulomb loss when sliding, the dashpot's loss with γ_t (a
+        // Hertzian spring k_t sqrt(δR*) is taken at this step's δ on both ends)
+        let ktp = c.kt * poly;
+        let work = -0.5 * (ft - *xi * ktp).dot(vt) * dt;
+        diss_n + work - 0.5 * ktp * (s.length_squared() - xi.length_squared())
     } else {
         0.0
     };
@@ -156,13 +193,19 @@ pub fn hooke_silbert<const FRICTION: bool, const ENERGY: bool>(
     )
 }
 
-/// The law on the lanes (one contact class, constants `c`): the outputs, the new spring and
+/// The kernel on the lanes (one contact class, constants `c`): the outputs, the new spring and
 /// the `sliding` flag of every lane. Term by term as the pass's pair geometry and
-/// [`hooke_silbert`] (the same expressions, so the same rounding).
+/// [`spring_dashpot`] (the same expressions, so the same rounding); `HERTZ` as there.
 // One function on purpose (~140 lines): the lane form is one branch-free loop that the
 // compiler vectorises; split, its parts would store and reload every lane's intermediates.
 #[inline(always)]
-pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_HERE: bool>(
+pub(crate) fn law_lanes<
+    const F: bool,
+    const R: bool,
+    const E: bool,
+    const CAP_HERE: bool,
+    const HERTZ: bool,
+>(
     c: &ContactConsts,
     l: &mut Lanes,
     dt: f64,
@@ -203,13 +246,17 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
         } else {
             (0.0, 0.0, 0.0)
         };
-        // hooke_silbert
+        // spring_dashpot
         let (wx, wy, wz) = (vx[k], vy[k], vz[k]);
         let vn_s = wx * nx + wy * ny + wz * nz;
-        let dashpot = dashpot(c, meff[k]);
-        let fn_mag = kn * delta - dashpot * vn_s;
+        let (poly, dashpot) = factor_and_dashpot::<HERTZ>(c, delta, (ri, rj), meff[k]);
+        let fn_mag = (kn * delta - dashpot * vn_s) * poly;
         let (fnx, fny, fnz) = (nx * fn_mag, ny * fn_mag, nz * fn_mag);
-        let diss_n = if E { dashpot * vn_s * vn_s * dt } else { 0.0 };
+        let diss_n = if E {
+            dashpot * vn_s * vn_s * dt * poly
+        } else {
+            0.0
+        };
         // 0.5/min(R_i, R_j) is max(0.5/R_i, 0.5/R_j) (rounding is monotonic): the scalar statistic
         ov[k] = delta * (0.5 / ri.min(rj));
         if !F {
@@ -239,9 +286,9 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
         qz -= nz * sn;
         let damp_t = meff[k] * gamma_t;
         let (mut tx, mut ty, mut tz) = (
-            -(qx * kt + vtx * damp_t),
-            -(qy * kt + vty * damp_t),
-            -(qz * kt + vtz * damp_t),
+            -(qx * kt + vtx * damp_t) * poly,
+            -(qy * kt + vty * damp_t) * poly,
+            -(qz * kt + vtz * damp_t) * poly,
         );
         let cap = mu * fn_mag.abs();
         let ft2 = tx * tx + ty * ty + tz * tz;
@@ -278,10 +325,11 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
             };
         }
         diss[k] = if E {
-            let (ux, uy, uz) = (tx - x0 * kt, ty - y0 * kt, tz - z0 * kt);
+            let ktp = kt * poly;
+            let (ux, uy, uz) = (tx - x0 * ktp, ty - y0 * ktp, tz - z0 * ktp);
             let work = -0.5 * (ux * vtx + uy * vty + uz * vtz) * dt;
             diss_n + work
-                - 0.5 * kt * ((qx * qx + qy * qy + qz * qz) - (x0 * x0 + y0 * y0 + z0 * z0))
+                - 0.5 * ktp * ((qx * qx + qy * qy + qz * qz) - (x0 * x0 + y0 * y0 + z0 * z0))
         } else {
             0.0
         };
@@ -305,7 +353,7 @@ pub(crate) fn law_lanes<const F: bool, const R: bool, const E: bool, const CAP_H
 mod tests {
     use super::*;
     use crate::contact::lanes::CAP;
-    use crate::contact::ContactParams;
+    use crate::contact::{ContactParams, LawKind};
 
     /// A small deterministic generator (no dependency).
     fn uniform(state: &mut u64) -> f64 {
@@ -336,13 +384,22 @@ mod tests {
         l
     }
 
-    /// Lanes against the scalar geometry + law, bit for bit, for one variant; returns how many
-    /// lanes slide.
-    fn compare<const F: bool, const R: bool, const E: bool, const C: bool>(seed: u64) -> usize {
-        let c = ContactConsts::from(&ContactParams {
+    /// Lanes against the scalar geometry + kernel, bit for bit, for one variant (`H`: the
+    /// Hertzian law); returns how many lanes slide.
+    fn compare<const F: bool, const R: bool, const E: bool, const C: bool, const H: bool>(
+        seed: u64,
+    ) -> usize {
+        let law = if H {
+            LawKind::HertzMindlin
+        } else {
+            LawKind::HookeSilbert
+        };
+        let p = ContactParams {
             gamma_t: 0.7,
+            law,
             ..Default::default()
-        });
+        };
+        let c = ContactConsts::new(&p, 0.5, 0.25);
         let dt = 1e-3;
         let mut l = random_lanes(seed);
         let inputs: Vec<_> = (0..CAP)
@@ -364,17 +421,19 @@ mod tests {
                         Vec3::ZERO
                     },
                     meff: l.meff[k],
+                    ri: l.ri[k],
+                    rj: l.rj[k],
                 };
                 (g, Vec3::new(l.sx[k], l.sy[k], l.sz[k]))
             })
             .collect();
-        law_lanes::<F, R, E, C>(&c, &mut l, dt, 4);
+        law_lanes::<F, R, E, C, H>(&c, &mut l, dt, 4);
         let same =
             |a: Vec3, b: Vec3| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits);
         let mut sliding = 0;
         for (k, (g, xi0)) in inputs.into_iter().enumerate() {
             let mut xi = xi0;
-            let (o, slides) = hooke_silbert::<F, E>(&c, &g, &mut xi, dt);
+            let (o, slides) = spring_dashpot::<F, E, H>(&c, &g, &mut xi, dt);
             assert_eq!(slides, l.sliding[k] > 0.5, "lane {k}");
             // the overlap statistic (what the force pass reports, of every lane: δ · max(0.5/R_i, 0.5/R_j))
             let (ri, rj) = (l.ri[k], l.rj[k]);
@@ -422,24 +481,33 @@ mod tests {
         sliding
     }
 
-    #[test]
-    fn lanes_give_the_bits_of_the_scalar_law() {
+    fn compare_all<const H: bool>() {
         for seed in [5, 6, 7] {
-            let sliding = compare::<true, true, true, true>(seed);
+            let sliding = compare::<true, true, true, true, H>(seed);
             assert!(
                 sliding > 0 && sliding < CAP,
                 "both kinds of lanes should be tested ({sliding} slide)"
             );
-            compare::<true, true, true, false>(seed);
-            compare::<true, true, false, true>(seed);
-            compare::<true, false, true, true>(seed);
-            compare::<true, false, false, false>(seed);
+            compare::<true, true, true, false, H>(seed);
+            compare::<true, true, false, true, H>(seed);
+            compare::<true, false, true, true, H>(seed);
+            compare::<true, false, false, false, H>(seed);
             assert_eq!(
-                compare::<false, false, true, true>(seed),
+                compare::<false, false, true, true, H>(seed),
                 0,
                 "no friction, no sliding"
             );
-            compare::<false, false, false, false>(seed);
+            compare::<false, false, false, false, H>(seed);
         }
+    }
+
+    #[test]
+    fn lanes_give_the_bits_of_the_scalar_law() {
+        compare_all::<false>();
+    }
+
+    #[test]
+    fn hertzian_lanes_give_the_bits_of_the_scalar_law() {
+        compare_all::<true>();
     }
 }

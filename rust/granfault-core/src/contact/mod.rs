@@ -5,12 +5,15 @@
 //!   [`ContactConsts`], the restitution → damping relations, the [`Law`] trait every law
 //!   implements and the [`LawKind`] that names one ([`with_law!`] maps it to its type);
 //! - [`hooke`]: Hooke–Silbert (LAMMPS `pair gran/hooke/history`), scalar and lane forms;
+//! - [`hertz`]: Hertz–Mindlin (LAMMPS `pair gran/hertz/history`), scalar and lane forms, and
+//!   the closed forms of its binary collision;
 //! - [`lanes`]: the structure-of-arrays lanes a lane form reads (geometry and m_eff, filled by
 //!   the force pass's screens and gathers) and writes (forces, springs, statistics).
 //!
 //! The normal damping is given by the restitution coefficient e of a binary collision instead
 //! of γ_n (see [`damping_factor`]); every contact keeps its e (γ_n follows its m_eff).
 
+pub mod hertz;
 pub mod hooke;
 pub(crate) mod lanes;
 
@@ -33,6 +36,13 @@ pub struct ContactParams {
     pub gamma_t: f64,
     /// Coulomb friction coefficient μ ≥ 0. Default 0.2 (review §2a).
     pub mu: f64,
+    /// The contact law (one per system: every class of a system has the same). Default
+    /// Hooke–Silbert.
+    pub law: LawKind,
+    /// Hertz only: the impact speed at which a binary collision of the class has restitution
+    /// e (the Hertzian e and contact time depend on the speed; [`hertz`]). Default 1; unused by
+    /// Hooke–Silbert.
+    pub v_ref: f64,
 }
 
 impl Default for ContactParams {
@@ -43,6 +53,8 @@ impl Default for ContactParams {
             restitution: 0.8,
             gamma_t: 0.0,
             mu: 0.2,
+            law: LawKind::HookeSilbert,
+            v_ref: 1.0,
         }
     }
 }
@@ -106,6 +118,15 @@ impl ContactParams {
                 format!("must be a finite number >= 0, got {}", self.mu),
             ));
         }
+        if !(self.v_ref.is_finite() && self.v_ref > 0.0) {
+            return Err(invalid(
+                &name("v_ref"),
+                format!(
+                    "the impact speed scale must be a finite number > 0, got {}",
+                    self.v_ref
+                ),
+            ));
+        }
         if self.mu > 0.0 && self.kt == 0.0 {
             return Err(invalid(
                 &name("kt"),
@@ -126,18 +147,26 @@ impl ContactParams {
 pub struct ContactConsts {
     pub kn: f64,
     pub kt: f64,
-    /// c(e) of [`damping_factor`].
+    /// Hooke–Silbert: c(e) of [`damping_factor`] (the dashpot follows each pair's m_eff).
+    /// Hertz–Mindlin: γ_n per unit mass, one per class as LAMMPS's `gamma_n`
+    /// ([`hertz::gamma_n`] at the class's reference pair).
     pub damp: f64,
     pub gamma_t: f64,
     pub mu: f64,
 }
 
-impl From<&ContactParams> for ContactConsts {
-    fn from(p: &ContactParams) -> Self {
+impl ContactConsts {
+    /// The constants of class `p` whose reference pair (what a Hertzian γ_n is derived for)
+    /// has effective mass `meff` and effective radius `reff` = R_i R_j/(R_i + R_j).
+    pub fn new(p: &ContactParams, meff: f64, reff: f64) -> ContactConsts {
+        let damp = match p.law {
+            LawKind::HookeSilbert => damping_factor(p.restitution),
+            LawKind::HertzMindlin => hertz::gamma_n(p, meff, reff),
+        };
         ContactConsts {
             kn: p.kn,
             kt: p.kt,
-            damp: damping_factor(p.restitution),
+            damp,
             gamma_t: p.gamma_t,
             mu: p.mu,
         }
@@ -172,6 +201,9 @@ pub struct PairGeom {
     pub spin: Vec3,
     /// Effective mass 1/(1/m_i + 1/m_j) (for an immovable body 1/m_j = 0).
     pub meff: f64,
+    /// The radii R_i, R_j (a Hertzian law scales with R_i R_j/(R_i + R_j)).
+    pub ri: f64,
+    pub rj: f64,
 }
 
 /// A contact law, in its two forms: the scalar form evaluates one touching pair, the lane form
@@ -205,16 +237,23 @@ pub(crate) trait Law {
         width: usize,
     );
 
-    /// `acc` plus the elastic energy stored in a touching pair with overlap `delta` and
-    /// tangential spring `xi` (`friction`: the spring exists), its terms added to `acc` one by
-    /// one (the energy books sum them in pair order).
-    fn add_elastic_energy(acc: f64, c: &ContactConsts, delta: f64, xi: Vec3, friction: bool)
-        -> f64;
+    /// `acc` plus the elastic energy stored in a touching pair with overlap `delta`, effective
+    /// radius `reff` and tangential spring `xi` (`friction`: the spring exists), its terms
+    /// added to `acc` one by one (the energy books sum them in pair order).
+    fn add_elastic_energy(
+        acc: f64,
+        c: &ContactConsts,
+        delta: f64,
+        reff: f64,
+        xi: Vec3,
+        friction: bool,
+    ) -> f64;
 
-    /// Contact duration t_c of a binary collision with effective mass `meff`, the half-period
-    /// of its undamped spring (the stability scale of the time step) and its γ_n (per unit
-    /// mass), for the time-step checks.
-    fn scales(p: &ContactParams, meff: f64) -> LawScales;
+    /// Contact duration t_c of a binary collision with effective mass `meff` and effective
+    /// radius `reff` (at the class's impact speed `v_ref` for a Hertzian law), the half-period
+    /// of its spring linearised at the largest overlap (the stability scale of the time step)
+    /// and its γ_n (per unit mass), for the time-step checks.
+    fn scales(p: &ContactParams, meff: f64, reff: f64) -> LawScales;
 }
 
 /// The time scales of a law at one effective mass (see [`Law::scales`]).
@@ -230,26 +269,46 @@ pub struct LawScales {
 pub enum LawKind {
     /// Linear spring and dashpot with Coulomb friction ([`hooke::HookeSilbert`]).
     HookeSilbert,
+    /// Hertzian spring and dashpot, Mindlin tangential spring ([`hertz::HertzMindlin`]).
+    HertzMindlin,
 }
 
 impl LawKind {
-    /// The law of a system with these contact classes. Today there is one law; a law chosen per
-    /// system would be a field of [`ContactParams`] read here.
-    pub fn of(_grain_grain: &ContactParams, _grain_body: &ContactParams) -> LawKind {
-        LawKind::HookeSilbert
+    /// The law of a system with these contact classes (the grain–grain class's; the engine
+    /// refuses classes with different laws).
+    pub fn of(grain_grain: &ContactParams, _grain_body: &ContactParams) -> LawKind {
+        grain_grain.law
     }
 
     /// The law's tag in snapshots (format 1 holds Hooke–Silbert systems only: the tag is
-    /// implied; a format that stores other laws writes it).
+    /// implied; format 2 writes it).
     pub fn tag(self) -> u8 {
         match self {
             LawKind::HookeSilbert => 0,
+            LawKind::HertzMindlin => 1,
+        }
+    }
+
+    /// The law of a snapshot tag (None: a tag this granfault does not know).
+    pub fn from_tag(tag: u8) -> Option<LawKind> {
+        match tag {
+            0 => Some(LawKind::HookeSilbert),
+            1 => Some(LawKind::HertzMindlin),
+            _ => None,
+        }
+    }
+
+    /// Its name in the bindings and messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            LawKind::HookeSilbert => "hooke",
+            LawKind::HertzMindlin => "hertz",
         }
     }
 
     /// [`Law::scales`] of this law.
-    pub fn scales(self, p: &ContactParams, meff: f64) -> LawScales {
-        with_law!(self, L => L::scales(p, meff))
+    pub fn scales(self, p: &ContactParams, meff: f64, reff: f64) -> LawScales {
+        with_law!(self, L => L::scales(p, meff, reff))
     }
 
     /// [`Law::add_elastic_energy`] of this law.
@@ -258,10 +317,11 @@ impl LawKind {
         acc: f64,
         c: &ContactConsts,
         delta: f64,
+        reff: f64,
         xi: Vec3,
         friction: bool,
     ) -> f64 {
-        with_law!(self, L => L::add_elastic_energy(acc, c, delta, xi, friction))
+        with_law!(self, L => L::add_elastic_energy(acc, c, delta, reff, xi, friction))
     }
 }
 
@@ -272,6 +332,10 @@ macro_rules! with_law {
         match $kind {
             $crate::contact::LawKind::HookeSilbert => {
                 type $law = $crate::contact::hooke::HookeSilbert;
+                $body
+            }
+            $crate::contact::LawKind::HertzMindlin => {
+                type $law = $crate::contact::hertz::HertzMindlin;
                 $body
             }
         }

@@ -141,10 +141,15 @@ impl Engine {
                 } else {
                     Vec3::ZERO
                 };
-                e = self
-                    .work
-                    .law
-                    .add_elastic_energy(e, c, delta, xi, self.work.friction);
+                let (ri, rj) = (self.state.radius[i], self.state.radius[j]);
+                e = self.work.law.add_elastic_energy(
+                    e,
+                    c,
+                    delta,
+                    ri * rj / (ri + rj),
+                    xi,
+                    self.work.friction,
+                );
             }
         }
         e

@@ -34,7 +34,7 @@ mod recovery;
 mod sample;
 mod step;
 
-use crate::contact::{ContactConsts, LawKind};
+use crate::contact::{ContactConsts, ContactParams, LawKind};
 use crate::error::Result;
 use crate::kick_drift::{Bad, NO_BAD};
 use crate::math::{min_image, Vec3};
@@ -44,7 +44,7 @@ pub use crate::pass::StepStats;
 use crate::pass::{ForceBuffers, UniformMasses};
 use crate::record::Recorder;
 use crate::state::{ContactRecord, State};
-use crate::validate::validate_state;
+use crate::validate::{validate_state, ClassRef};
 use energy::BodyBooks;
 use fallback::BACKOFF_MIN;
 
@@ -154,10 +154,20 @@ impl Engine {
         let friction = cfg.grain_grain.frictional()
             || cfg.grain_body.frictional()
             || state.bodies.iter().filter_map(own).any(|p| p.frictional());
+        // each class's constants for its reference pair (what a Hertzian γ_n is derived for)
+        let (gg_ref, gb_ref, body_refs) = crate::validate::class_refs(&state);
+        let consts = |p: &ContactParams, r: Option<ClassRef>| {
+            let r = r.unwrap_or(ClassRef {
+                meff: 0.5,
+                reff: 0.25,
+            });
+            ContactConsts::new(p, r.meff, r.reff)
+        };
+        let gg = consts(&cfg.grain_grain, gg_ref);
+        let gb = consts(&cfg.grain_body, gb_ref);
         let body_k = state.bodies.iter().any(|b| b.contact.is_some()).then(|| {
-            let gb = ContactConsts::from(&cfg.grain_body);
-            let per_body = state.bodies.iter().map(|b| {
-                let k = b.contact.as_ref().map_or(gb, ContactConsts::from);
+            let per_body = state.bodies.iter().zip(&body_refs).map(|(b, r)| {
+                let k = b.contact.as_ref().map_or(gb, |p| consts(p, Some(*r)));
                 std::iter::repeat_n(k, b.count())
             });
             per_body.flatten().collect()
@@ -185,8 +195,8 @@ impl Engine {
             last_build_step: state.step,
             steps_since_plan: 0,
             law: LawKind::of(&cfg.grain_grain, &cfg.grain_body),
-            gg: ContactConsts::from(&cfg.grain_grain),
-            gb: ContactConsts::from(&cfg.grain_body),
+            gg,
+            gb,
             body_k,
             friction,
             rotation,

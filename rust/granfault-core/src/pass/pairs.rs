@@ -252,6 +252,8 @@ impl<L: Law> Shared<'_, L> {
             vr: vi - vj,
             spin,
             meff,
+            ri,
+            rj,
         };
         let (o, sliding) = L::pair::<F, E>(c, &geom, xi, k.dt);
         acc.sliding += sliding as u64;

@@ -156,5 +156,6 @@ pub fn frictionless(e: f64) -> ContactParams {
         restitution: e,
         gamma_t: 0.0,
         mu: 0.0,
+        ..Default::default()
     }
 }
