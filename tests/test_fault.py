@@ -155,3 +155,26 @@ def test_error_indicators_are_recorded_and_small(tiny_fault):
     ts = f.timeseries()
     assert {"energy_residual", "work_in", "dissipated"} <= set(ts.columns)
     assert f.metadata()["error_indicators"]["energy_residual"] == err.energy_residual
+
+
+def test_a_hertzian_fault_and_bed_build_and_record_their_law():
+    # FaultParams(law="hertz"): the fault's contacts are Hertz–Mindlin at the confined speed of
+    # k_n and P0 (granfault.contact.hertz_confined_speed), recorded in the parameters; the bed
+    # takes the law too, at the fall speed sqrt(2 g d)
+    from dataclasses import asdict
+
+    from granfault.contact import hertz_confined_speed
+    from granfault.vibration.bed import ShakenBed
+
+    kw = dict(lx=5.0, ly=5.0, width=3.0, compress_time=5.0, thermalize_time=0.0, relax_time=2.0, seed=1)
+    f = gf.Fault(**kw, law="hertz")
+    cfg = f.config["grain_grain"]
+    assert cfg["law"] == "hertz" and cfg["v_ref"] == pytest.approx(hertz_confined_speed(2000.0, 1.0))
+    assert asdict(f.params)["law"] == "hertz"
+    f.run(until=f.time + 2.0)
+    assert f.gap() > 1.0
+    with pytest.raises(gf.InvalidParameterError, match="law"):
+        gf.FaultParams(law="linear").validate()
+    b = ShakenBed(law="hertz", settle_time=10.0, preload_time=0.0, packing_fraction=None)
+    assert b.config["grain_grain"]["law"] == "hertz"
+    assert b.config["grain_grain"]["v_ref"] == pytest.approx(math.sqrt(2.0))

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-__all__ = ["Contact", "contact_time", "gamma_n", "restitution_for"]
+__all__ = ["Contact", "contact_time", "gamma_n", "hertz_confined_speed", "restitution_for"]
 
 
 @dataclass(frozen=True)
@@ -77,3 +77,19 @@ def restitution_for(kn: float, meff: float, gamma: float) -> float:
     effective mass m_eff."""
     wd = math.sqrt(kn / meff - 0.25 * gamma * gamma)
     return math.exp(-gamma * math.pi / wd / 2.0)
+
+
+def hertz_confined_speed(kn: float, pressure: float, *, reff: float = 0.25, meff: float = 0.5) -> float:
+    """The impact speed scale of a Hertzian contact confined by a pressure P0 (the ``v_ref`` a
+    confined scene uses): the speed whose head-on collision reaches the static overlap
+    δ0 = (P0 d²/(k_n sqrt(R*)))^(2/3) of a contact carrying P0 d², i.e.
+    v = sqrt(4 k_n sqrt(R*) δ0^(5/2)/(5 m_eff)) from ½ m_eff v² = (2/5) k_n sqrt(R*) δ0^(5/2).
+    Defaults: two grains of diameter 1 and mass 1 (R* = 1/4, m_eff = 1/2).
+
+    Example::
+
+        >>> round(hertz_confined_speed(2000.0, 1.0), 4)
+        0.1265
+    """
+    delta0 = (pressure / (kn * math.sqrt(reff))) ** (2.0 / 3.0)
+    return math.sqrt(4.0 * kn * math.sqrt(reff) * delta0**2.5 / (5.0 * meff))

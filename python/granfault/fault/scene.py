@@ -66,6 +66,12 @@ class FaultParams:
     width : gouge width W in d (default 10); the grain count is set so the compressed gouge
         is about W thick (packing fraction 0.6 assumed — a choice).
     kn, restitution, mu : contact law (2000, 0.8, 0.2); kt = 2/7 kn (choice, LAMMPS default).
+    law : "hooke" (default, the review's) or "hertz" (Hertz–Mindlin, LAMMPS gran/hertz/history;
+        its k_n is per sqrt(length): docs/model.md §1).
+    v_ref : Hertz only: the impact speed at which e holds and the contact time is checked
+        (default None: :func:`granfault.contact.hertz_confined_speed` of k_n and P0, the speed
+        whose collision reaches the overlap of a contact carrying P0 d²: 0.13 at the review's
+        k_n = 2000, P0 = 1).
     pressure : P0 (default 1). k_drive : k_d (default 1). v_drive : V (default 0.01).
     dt : time step (default 5e-3, ~10 steps per contact; None: a tenth of the shortest contact).
     plate_mass : top plate mass (default None → lx·ly, its rough layer — a choice).
@@ -92,6 +98,8 @@ class FaultParams:
     kn: float = 2000.0
     restitution: float = 0.8
     mu: float = 0.2
+    law: str = "hooke"
+    v_ref: float | None = None
     pressure: float = 1.0
     k_drive: float = 1.0
     v_drive: float = 0.01
@@ -127,6 +135,9 @@ class FaultParams:
         num("k_drive", self.k_drive, ge=0, fix="the drive stiffness")
         num("restitution", self.restitution, gt=0, le=1)
         num("mu", self.mu, ge=0)
+        need(self.law in ("hooke", "hertz"), "law", 'the contact law: "hooke" or "hertz"')
+        if self.v_ref is not None:
+            num("v_ref", self.v_ref, gt=0, fix="the Hertzian impact speed scale, or None (from k_n and P0)")
         num("prestretch", self.prestretch, ge=0, le=2,
             fix="a fraction of the friction force friction_guess·P0·Lx·Ly; 1 is at the threshold")
         num("friction_guess", self.friction_guess, gt=0)
@@ -160,6 +171,15 @@ class FaultParams:
     @property
     def area(self) -> float:
         return self.lx * self.ly
+
+    def speed_scale(self) -> float:
+        """The contact's ``v_ref``: as given, else (Hertz) the confined speed of k_n and P0
+        (:func:`granfault.contact.hertz_confined_speed`); 1 for Hooke, which does not use it."""
+        from granfault.contact import hertz_confined_speed
+
+        if self.v_ref is not None:
+            return self.v_ref
+        return hertz_confined_speed(self.kn, self.pressure) if self.law == "hertz" else 1.0
 
     def n_grains(self) -> int:
         """Grains for a compressed gouge of width W at packing fraction 0.6."""
@@ -240,7 +260,7 @@ class Fault(Scene):
     # -- preparation --------------------------------------------------------------------
     def _contact(self) -> Contact:
         p = self.params
-        return Contact(kn=p.kn, restitution=p.restitution, mu=p.mu)
+        return Contact(kn=p.kn, restitution=p.restitution, mu=p.mu, law=p.law, v_ref=p.speed_scale())
 
     def _build(self, grains: np.ndarray, vel: np.ndarray, plates: list[np.ndarray], top_law_x, top_law_z,
                threads: int, track_energy: bool = False, damping: float = 0.0) -> System:

@@ -95,6 +95,11 @@ class BedParams:
         keep the review's names, columns ``e_g`` and ``e_b``.
     restitution_probe : grain–probe and grain–lid restitution (default None: e_g).
     mu : friction coefficient, the same for every class (default 0.2, MODEL.md §2a).
+    law : "hooke" (default) or "hertz" (Hertz–Mindlin, docs/model.md §1).
+    v_ref : Hertz only: the impact speed at which the restitutions hold and the contact time
+        is checked (default None: sqrt(2 g d), a grain dropped by one diameter, 1 without
+        gravity; a fast
+        vibration lowers dt anyway, see :meth:`ShakenBed.start`).
     amplitude, frequency : the plate's vibration A (d) and f (cycles per unit time) used by
         :meth:`ShakenBed.start` (default A = 0.5, f = 0: no vibration).
     probe : "cross", "vane" or None (default "cross").
@@ -134,6 +139,8 @@ class BedParams:
     restitution_bottom: float = 0.8
     restitution_probe: float | None = None
     mu: float = 0.2
+    law: str = "hooke"
+    v_ref: float | None = None
     amplitude: float = 0.5
     frequency: float = 0.0
     probe: str | None = "cross"
@@ -177,6 +184,9 @@ class BedParams:
         need(self.settle_time > 0, "settle_time", "must be > 0")
         need(self.quench_interval > 0, "quench_interval", "must be > 0")
         need(self.preload_time >= 0, "preload_time", "must be >= 0")
+        need(self.law in ("hooke", "hertz"), "law", 'the contact law: "hooke" or "hertz"')
+        need(self.v_ref is None or (isinstance(self.v_ref, (int, float)) and math.isfinite(self.v_ref)
+                                    and self.v_ref > 0), "v_ref", "must be None or a speed > 0")
         need(self.restitution_probe is None or (isinstance(self.restitution_probe, (int, float))
                                                 and 0 < self.restitution_probe <= 1),
              "restitution_probe", "the grain-probe restitution must be None (e_g) or lie in (0, 1]")
@@ -203,9 +213,13 @@ class BedParams:
 
     def contacts(self) -> tuple[Contact, Contact, Contact]:
         """The three contact classes: grain–grain, grain–plate, grain–probe/lid."""
-        return (Contact(kn=self.kn, restitution=self.restitution, mu=self.mu),
-                Contact(kn=self.kn, restitution=self.restitution_bottom, mu=self.mu),
-                Contact(kn=self.kn, restitution=self.e_probe, mu=self.mu))
+        fall = math.sqrt(2.0 * self.gravity) if self.gravity > 0 else 1.0
+        v_ref = self.v_ref if self.v_ref is not None else fall
+
+        def cls(e: float) -> Contact:
+            return Contact(kn=self.kn, restitution=e, mu=self.mu, law=self.law, v_ref=v_ref)
+
+        return cls(self.restitution), cls(self.restitution_bottom), cls(self.e_probe)
 
 
 def cross_offsets(arm: float) -> np.ndarray:

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{engine, gas, same_bits};
+use common::{engine, gas, same_bits, slab};
 use granfault_core::accuracy::binary_collision;
 use granfault_core::contact::hertz::{collision, gamma_n, t_star};
 use granfault_core::contact::{ContactParams, LawKind};
@@ -98,16 +98,19 @@ fn oblique_hertzian_impacts_respect_cap_and_never_gain_energy() {
     }
 }
 
-/// A dense frictional Hertzian gas: the same bits on 1 and 2 threads and after a snapshot; a
-/// frictionless one carries no tangential history.
+/// A dense frictional Hertzian packing (the sheared slab, 10⁴ steps): the same bits on 1 and 2
+/// threads and after a snapshot; a frictionless Hertzian gas carries no tangential history.
 #[test]
 fn hertzian_systems_are_deterministic_and_frictionless_ones_keep_no_history() {
-    let mut s = gas(6, hertz(0.2), 5);
+    let mut s = slab(10.0, 4, 5);
+    for c in [&mut s.config.grain_grain, &mut s.config.grain_body] {
+        c.law = LawKind::HertzMindlin;
+    }
     s.config.dt = granfault_core::validate::auto_dt(&s).unwrap();
     let mut one = engine(s.clone(), 1);
     let mut two = engine(s.clone(), 2);
-    one.steps(3000).unwrap();
-    two.steps(3000).unwrap();
+    one.steps(10_000).unwrap();
+    two.steps(10_000).unwrap();
     assert!(same_bits(&one.export_state(), &two.export_state()));
     let bytes = granfault_core::snapshot::to_bytes(&one.export_state());
     let back = granfault_core::snapshot::from_bytes(&bytes).unwrap();
