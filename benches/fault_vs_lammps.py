@@ -1,6 +1,6 @@
 """The fault at the paper defaults in granfault and in LAMMPS, side by side in one run.
 
-    python benches/fault_vs_lammps.py [--sizes 10 20] [--steps 20000] [--out benches/results]
+    python benches/fault_vs_lammps.py [--sizes 10 20] [--steps 20000] [--law hooke|hertz] [--out benches/results]
 
 For each box size L (L × L × W=10 fault) it prepares the fault with granfault, exports it as a
 LAMMPS data file (``granfault.interop.lammps.export_system``), runs LAMMPS (`pair gran/hooke/history`,
@@ -12,7 +12,10 @@ like LAMMPS, without energy books ("bare").
 
 Like for like: LAMMPS has one γ_n (per unit mass) for every contact; granfault keeps e per
 contact class. Here granfault's grain–plate restitution is set to the value LAMMPS's γ_n gives
-at m_eff = 1 so that both integrate the same equations.
+at the class's reference pair (m_eff = 1 for Hooke; the lightest grain–plate m_eff for Hertz,
+whose γ_n is one per class) so that both integrate the same equations. ``--law hertz`` runs
+the fault with Hertz–Mindlin contacts (`pair gran/hertz/history`), k_n and the impact speed of
+the fault's defaults (granfault.contact.hertz_confined_speed).
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ import numpy as np
 from lammps_runner import run_lammps
 
 import granfault as gf
-from granfault.contact import gamma_n, restitution_for
+from granfault.contact import gamma_n, hertz_gamma_n, hertz_restitution, restitution_for
 from granfault.fault.scene import TOP, FaultParams
 from granfault.interop import lammps
 
@@ -37,8 +40,16 @@ def lammps_equivalent(fault: gf.Fault, track_energy: bool | None = None) -> tupl
     """A copy of ``fault`` whose grain–plate e matches LAMMPS's single γ_n; returns (copy, γ_n).
     ``track_energy``: energy books on or off in the copy (default: as in ``fault``)."""
     p = fault.params
-    gamma = gamma_n(p.kn, 0.5, p.restitution)
-    e_wall = restitution_for(p.kn, 1.0, gamma)
+    if p.law == "hertz":
+        # one γ_n per class: the grain–plate class's reference pair is the lightest grain–plate
+        # pair (the movable top plate's), R* = 1/4 for unit grains and plate spheres
+        m_top = fault.body(TOP).mass
+        v = p.speed_scale()
+        gamma = hertz_gamma_n(p.kn, 0.5, 0.25, p.restitution, v)
+        e_wall = hertz_restitution(p.kn, m_top / (1.0 + m_top), 0.25, gamma, v)
+    else:
+        gamma = gamma_n(p.kn, 0.5, p.restitution)
+        e_wall = restitution_for(p.kn, 1.0, gamma)
     sim = fault.clone()
     cfg = sim.config
     cfg["grain_body"]["restitution"] = e_wall
@@ -97,7 +108,7 @@ def compare(fault: gf.Fault, bare: gf.Fault, gamma: float, steps: int, work: Pat
     script = lammps.fault_input_script(
         str((work / "fault.data").resolve()), steps=steps, dt=p.dt, kn=p.kn, kt=2 / 7 * p.kn,
         gamma_n=gamma, gamma_t=0.0, mu=p.mu, pressure=p.pressure, lx=p.lx, ly=p.ly, k_drive=p.k_drive,
-        v_drive=p.v_drive, thermo_every=every, skin=fault.config["skin"], top_moves_in_y=False)
+        v_drive=p.v_drive, thermo_every=every, skin=fault.config["skin"], top_moves_in_y=False, law=p.law)
     out = {"N_spheres": fault.n_spheres, "N_grains": fault.n_particles}
     for ranks in (1, 2):
         t0 = _ticks()
@@ -129,18 +140,20 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", type=float, nargs="+", default=[10.0, 20.0], help="box sizes L (default 10 20)")
     ap.add_argument("--width", type=float, default=10.0)
     ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--law", choices=("hooke", "hertz"), default="hooke", help="contact law (default hooke)")
     ap.add_argument("--out", default="benches/results")
     args = ap.parse_args(argv)
     rows = []
     for L in args.sizes:
-        params = FaultParams(lx=L, ly=L, width=args.width)
+        params = FaultParams(lx=L, ly=L, width=args.width, law=args.law)
         print(f"preparing L = {L} ...", file=sys.stderr, flush=True)
         prepared = gf.Fault.from_params(params, threads=2)
         fault, gamma = lammps_equivalent(prepared)
         bare, _ = lammps_equivalent(prepared, track_energy=False)
         with tempfile.TemporaryDirectory() as tmp:
             rows.append({"L": L, **compare(fault, bare, gamma, args.steps, Path(tmp), every=100)})
-    lines = [f"# fault at the paper defaults, {args.steps} steps, {platform.processor() or platform.machine()}, "
+    lines = [f"# fault at the paper defaults, {args.law} contacts, {args.steps} steps, "
+             f"{platform.processor() or platform.machine()}, "
              f"{time.strftime('%Y-%m-%d %H:%M')}",
              "# particle-steps/s (all spheres); gf: energy books on, bare: off (like LAMMPS); ratios to LAMMPS "
              "with as many ranks as threads; steal%: share of the machine's CPU time the hypervisor took during "
@@ -162,7 +175,8 @@ def main(argv=None) -> int:
     print(text)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "fault_vs_lammps.txt").write_text(text + "\n")
+    name = "fault_vs_lammps.txt" if args.law == "hooke" else f"fault_vs_lammps_{args.law}.txt"
+    (out / name).write_text(text + "\n")
     return 0
 
 

@@ -16,6 +16,8 @@ __all__ = [
     "block_run",
     "block_stick_slip_reference",
     "collision",
+    "hertz_collision",
+    "hertz_zeta",
     "run_many",
 ]
 
@@ -160,6 +162,8 @@ def collision(
     dt: float,
     phase: float = 0.0,
 ) -> dict[str, float]: ...
+def hertz_collision(zeta: float) -> dict[str, float]: ...
+def hertz_zeta(e: float) -> float: ...
 def block_default_params(model: _BlockModel) -> dict[str, float]: ...
 def block_run(
     params: dict[str, Any],

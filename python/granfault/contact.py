@@ -11,7 +11,8 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-__all__ = ["Contact", "contact_time", "gamma_n", "hertz_confined_speed", "restitution_for"]
+__all__ = ["Contact", "contact_time", "gamma_n", "hertz_confined_speed", "hertz_contact_time", "hertz_gamma_n",
+           "hertz_restitution", "restitution_for"]
 
 
 @dataclass(frozen=True)
@@ -93,3 +94,34 @@ def hertz_confined_speed(kn: float, pressure: float, *, reff: float = 0.25, meff
     """
     delta0 = (pressure / (kn * math.sqrt(reff))) ** (2.0 / 3.0)
     return math.sqrt(4.0 * kn * math.sqrt(reff) * delta0**2.5 / (5.0 * meff))
+
+
+def _t_star(kn: float, meff: float, reff: float, v: float) -> float:
+    return (meff / (kn * math.sqrt(reff * v))) ** 0.4
+
+
+def hertz_gamma_n(kn: float, meff: float, reff: float, restitution: float, v_ref: float) -> float:
+    """γ_n (per unit mass, LAMMPS's ``gamman`` of ``gran/hertz/history``) giving a pair of
+    effective mass ``meff`` and effective radius ``reff`` = R_i R_j/(R_i + R_j) the restitution
+    e at the impact speed ``v_ref``: ζ(e)/(t* sqrt(R* v t*)), t* = (m/(k_n sqrt(R* v)))^(2/5)
+    (docs/model.md §1; the engine's ``contact::hertz::gamma_n``, same numbers)."""
+    from granfault import _core
+
+    ts = _t_star(kn, meff, reff, v_ref)
+    return _core.hertz_zeta(restitution) / (ts * math.sqrt(reff * v_ref * ts))
+
+
+def hertz_restitution(kn: float, meff: float, reff: float, gamma: float, v: float) -> float:
+    """The restitution of a Hertzian pair with a fixed γ_n (``gamma``, per unit mass) hitting at
+    speed ``v``: e(ζ) with ζ = γ_n t* sqrt(R* v t*) (it falls slowly as v grows)."""
+    from granfault import _core
+
+    ts = _t_star(kn, meff, reff, v)
+    return float(_core.hertz_collision(gamma * ts * math.sqrt(reff * v * ts))["restitution"])
+
+
+def hertz_contact_time(kn: float, meff: float, reff: float, restitution: float, v_ref: float) -> float:
+    """The contact time of that pair's collision at ``v_ref`` (t* times the dimensionless duration)."""
+    from granfault import _core
+
+    return float(_core.hertz_collision(_core.hertz_zeta(restitution))["duration"]) * _t_star(kn, meff, reff, v_ref)

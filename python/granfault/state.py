@@ -99,7 +99,9 @@ class EnergyBooks:
 class ContactScale:
     """Time scales of one contact class (``class``: grain_grain, grain_body ...): effective mass
     ``meff``, contact duration ``t_c``, undamped ``t_0`` = π sqrt(m_eff/k_n), damping ``gamma_n``
-    (per unit mass) and ``steps_per_contact`` = t_0/dt."""
+    (per unit mass) and ``steps_per_contact`` = t_0/dt. For a Hertzian class all are at its
+    impact speed ``v_ref``: t_0 from the spring linearised at the largest overlap δ_max, and
+    ``gamma_n`` the dashpot's rate there, γ_n sqrt(R* δ_max)."""
 
     contact_class: str
     meff: float

@@ -394,7 +394,7 @@ def _num(value):
 def fault_input_script(data_file, *, steps, dt, kn, kt, gamma_n, gamma_t, mu, pressure, lx, ly,
                        k_drive, v_drive, top_body=1, bottom_body=0, thermo_every=100, skin=0.3,
                        top_moves_in_y=True, dump_every=0, dump_file="dump.fault",
-                       final_data_file=None):
+                       final_data_file=None, law="hooke"):
     """A LAMMPS input script that shears the gouge of ``data_file`` between two plates.
 
     Parameters
@@ -412,6 +412,9 @@ def fault_input_script(data_file, *, steps, dt, kn, kt, gamma_n, gamma_t, mu, pr
         ``m_eff gamma_n v_n`` (see :func:`gamma_n_from_restitution`); ``dampflag`` is 1.
     mu : float >= 0
         Friction coefficient (granfault: 0.2).
+    law : "hooke" (default: ``gran/hooke/history``) or "hertz" (``gran/hertz/history``, the same
+        six numbers; every term scaled by sqrt(δ R_i R_j/(R_i + R_j)), as granfault's
+        Hertz–Mindlin law).
     pressure : float >= 0
         Normal stress on the top plate [m/(d time^2)]: a force ``-pressure lx ly`` along z.
     lx, ly : float > 0
@@ -455,6 +458,8 @@ def fault_input_script(data_file, *, steps, dt, kn, kt, gamma_n, gamma_t, mu, pr
     >>> [line for line in text.splitlines() if line.startswith(("pair_style", "run"))]
     ['pair_style      gran/hooke/history 2000.0 571.4285714285714 8.96 0.0 0.2 1', 'run             1000']
     """
+    if law not in ("hooke", "hertz"):
+        raise InvalidParameterError(f'invalid parameter `law`: {law!r}; LAMMPS runs "hooke" or "hertz"')
     integers = {"steps": (steps, 1), "thermo_every": (thermo_every, 1), "dump_every": (dump_every, 0),
                 "top_body": (top_body, 0), "bottom_body": (bottom_body, 0)}
     for name, (value, low) in integers.items():
@@ -488,7 +493,7 @@ def fault_input_script(data_file, *, steps, dt, kn, kt, gamma_n, gamma_t, mu, pr
         f"group           bottom type {bottom_type}",
         f"group           top type {top_type}",
         "",
-        f"pair_style      gran/hooke/history {_num(kn)} {_num(kt)} {_num(gamma_n)} {_num(gamma_t)} {_num(mu)} 1",
+        f"pair_style      gran/{law}/history {_num(kn)} {_num(kt)} {_num(gamma_n)} {_num(gamma_t)} {_num(mu)} 1",
         "pair_coeff      * *",
         f"neighbor        {_num(skin)} bin",
         f"neigh_modify    delay 0 every 1 check yes exclude type {top_type} {top_type} "

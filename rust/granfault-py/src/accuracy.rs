@@ -59,3 +59,36 @@ pub fn collision<'py>(
     d.set_item("cap_ratio", c.cap_ratio)?;
     Ok(d)
 }
+
+/// The dimensionless Hertzian collision x'' = −sqrt(x)(x + ζ x') from x = 0, x' = 1
+/// (`granfault_core::contact::hertz::collision`): restitution, duration, x_max.
+#[pyfunction]
+pub fn hertz_collision<'py>(py: Python<'py>, zeta: f64) -> PyResult<Bound<'py, PyDict>> {
+    if !(zeta.is_finite() && zeta >= 0.0) {
+        return Err(crate::errors::bad_value(
+            py,
+            "zeta",
+            "must be a finite number >= 0",
+        ));
+    }
+    let c = granfault_core::contact::hertz::collision(zeta);
+    let d = PyDict::new(py);
+    d.set_item("restitution", c.restitution)?;
+    d.set_item("duration", c.duration)?;
+    d.set_item("x_max", c.x_max)?;
+    Ok(d)
+}
+
+/// The ζ whose dimensionless Hertzian collision has restitution `e` in (0, 1]
+/// (`granfault_core::contact::hertz::zeta_for`).
+#[pyfunction]
+pub fn hertz_zeta(py: Python<'_>, e: f64) -> PyResult<f64> {
+    if !(e > 0.0 && e <= 1.0) {
+        return Err(crate::errors::bad_value(
+            py,
+            "restitution",
+            "must lie in (0, 1]",
+        ));
+    }
+    Ok(granfault_core::contact::hertz::zeta_for(e))
+}

@@ -2,6 +2,8 @@
 //!
 //! F_ij = sqrt(δ R*) [k_n δ n_ij − m_eff γ_n v_n − (k_t ξ + m_eff γ_t v_t)],  R* = R_i R_j/(R_i + R_j)
 //!
+//! with the normal part clamped at zero (no pull at the end of a damped contact, as LAMMPS's
+//! `if (ccel < 0.0) ccel = 0.0`; the Coulomb cap uses the clamped force),
 //! with the tangential spring ξ, its projection, the Coulomb cap by rescaling and the lever arm
 //! R − δ/2 of the Hooke–Silbert law ([`super::hooke`], whose kernel this is with `HERTZ = true`:
 //! one code for both, so the two forms and the rules are shared). The normal force
@@ -11,7 +13,8 @@
 //! per contact class, as LAMMPS's, derived so that a binary collision of the class's reference
 //! pair (effective mass m, effective radius R*) at the impact speed `v_ref` has restitution e.
 //! With t* = (m/(k_n sqrt(R* v)))^(2/5) and δ* = v t*, the collision
-//! m δ̈ = −sqrt(R* δ)(k_n δ + m γ_n δ̇) becomes x'' = −sqrt(x)(x + ζ x'), x(0) = 0, x'(0) = 1,
+//! m δ̈ = −max(0, sqrt(R* δ)(k_n δ + m γ_n δ̇)) becomes x'' = −sqrt(x) max(0, x + ζ x'),
+//! x(0) = 0, x'(0) = 1,
 //! with ζ = γ_n t* sqrt(R* v t*) (the damping scaled as LAMMPS's, by sqrt(δ)). Its restitution
 //! e(ζ) = −x'(end) is a universal function, computed here by RK4 ([`collision`]) and inverted
 //! by bisection ([`zeta_for`]). Because ζ ∝ v^(1/5) at fixed γ_n, e falls slowly with the
@@ -72,10 +75,13 @@ impl Law for HertzMindlin {
         let delta_max = col.x_max * p.v_ref * ts;
         // the spring linearised at the largest overlap: dF/dδ = (3/2) k_n sqrt(R* δ_max)
         let k_lin = 1.5 * p.kn * (reff * delta_max).sqrt();
+        // the dashpot's rate at the largest overlap, γ_n sqrt(R* δ_max): what the explicit
+        // damping's stability (γ dt < 2) sees
+        let gamma = gamma_from_zeta(zeta, ts, reff, p.v_ref);
         LawScales {
             t_c: col.duration * ts,
             t_0: std::f64::consts::PI * (meff / k_lin).sqrt(),
-            gamma_n: gamma_from_zeta(zeta, ts, reff, p.v_ref),
+            gamma_n: gamma * (reff * delta_max).sqrt(),
         }
     }
 }
@@ -107,12 +113,12 @@ pub struct Collision {
 /// restitution and duration are then exact to ~1e-7, checked against the undamped closed form).
 const STEPS_PER_UNIT: f64 = 4000.0;
 
-/// The collision x'' = −sqrt(x)(x + ζ x') from x = 0, x' = 1 until x returns to 0 (the end
-/// located by linear interpolation within the last step). A collision that has not ended by
-/// s = 100 (overdamped) is returned with e = 0.
+/// The collision x'' = −sqrt(x) max(0, x + ζ x') from x = 0, x' = 1 until x returns to 0 (the
+/// end located by linear interpolation within the last step). A collision that has not ended
+/// by s = 100 (overdamped) is returned with e = 0.
 pub fn collision(zeta: f64) -> Collision {
     let h = 1.0 / STEPS_PER_UNIT;
-    let acc = |x: f64, v: f64| -x.max(0.0).sqrt() * (x + zeta * v);
+    let acc = |x: f64, v: f64| -x.max(0.0).sqrt() * (x + zeta * v).max(0.0);
     let (mut x, mut v, mut s, mut x_max) = (0.0f64, 1.0f64, 0.0f64, 0.0f64);
     while s < 100.0 {
         let (k1x, k1v) = (v, acc(x, v));

@@ -116,6 +116,36 @@ pub(crate) fn factor_and_dashpot<const HERTZ: bool>(
     }
 }
 
+/// The normal force: the linear law's as it is (it may pull at the end of a damped contact, as
+/// LAMMPS's `gran/hooke/history`); the Hertzian one clamped at zero, no pull (as
+/// `gran/hertz/history`: `if (ccel < 0.0) ccel = 0.0`).
+#[inline(always)]
+pub(crate) fn normal_force<const HERTZ: bool>(f: f64) -> f64 {
+    if HERTZ && f < 0.0 {
+        0.0
+    } else {
+        f
+    }
+}
+
+/// Energy the normal force dissipated this step: the linear law's dashpot m_eff γ_n v_n² dt;
+/// for the Hertzian law (F_elastic − F_n) v_n dt with F_elastic = sqrt(δR*) k_n δ, which is its
+/// dashpot's loss while the force pushes and the released elastic energy while it is clamped.
+#[inline(always)]
+pub(crate) fn normal_loss<const HERTZ: bool>(
+    c: &ContactConsts,
+    delta: f64,
+    poly: f64,
+    (dashpot, vn_s, fn_mag): (f64, f64, f64),
+    dt: f64,
+) -> f64 {
+    if HERTZ {
+        (c.kn * delta * poly - fn_mag) * vn_s * dt
+    } else {
+        dashpot * vn_s * vn_s * dt
+    }
+}
+
 /// The kernel of both laws on one pair (see the module docstring): [`hooke_silbert`] with
 /// `HERTZ = false`, [`super::hertz::hertz_mindlin`] with `HERTZ = true`.
 #[inline(always)]
@@ -127,10 +157,10 @@ pub(crate) fn spring_dashpot<const FRICTION: bool, const ENERGY: bool, const HER
 ) -> (PairOut, bool) {
     let vn_s = g.vr.dot(g.n);
     let (poly, dashpot) = factor_and_dashpot::<HERTZ>(c, g.delta, (g.ri, g.rj), g.meff);
-    let fn_mag = (c.kn * g.delta - dashpot * vn_s) * poly;
+    let fn_mag = normal_force::<HERTZ>((c.kn * g.delta - dashpot * vn_s) * poly);
     let f_normal = g.n * fn_mag;
     let diss_n = if ENERGY {
-        dashpot * vn_s * vn_s * dt * poly
+        normal_loss::<HERTZ>(c, g.delta, poly, (dashpot, vn_s, fn_mag), dt)
     } else {
         0.0
     };
@@ -250,10 +280,10 @@ pub(crate) fn law_lanes<
         let (wx, wy, wz) = (vx[k], vy[k], vz[k]);
         let vn_s = wx * nx + wy * ny + wz * nz;
         let (poly, dashpot) = factor_and_dashpot::<HERTZ>(c, delta, (ri, rj), meff[k]);
-        let fn_mag = (kn * delta - dashpot * vn_s) * poly;
+        let fn_mag = normal_force::<HERTZ>((kn * delta - dashpot * vn_s) * poly);
         let (fnx, fny, fnz) = (nx * fn_mag, ny * fn_mag, nz * fn_mag);
         let diss_n = if E {
-            dashpot * vn_s * vn_s * dt * poly
+            normal_loss::<HERTZ>(c, delta, poly, (dashpot, vn_s, fn_mag), dt)
         } else {
             0.0
         };

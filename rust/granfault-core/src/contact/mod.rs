@@ -252,7 +252,8 @@ pub(crate) trait Law {
     /// Contact duration t_c of a binary collision with effective mass `meff` and effective
     /// radius `reff` (at the class's impact speed `v_ref` for a Hertzian law), the half-period
     /// of its spring linearised at the largest overlap (the stability scale of the time step)
-    /// and its γ_n (per unit mass), for the time-step checks.
+    /// and its dashpot rate per unit mass (γ_n; a Hertzian γ_n sqrt(R* δ_max)), for the
+    /// time-step checks.
     fn scales(p: &ContactParams, meff: f64, reff: f64) -> LawScales;
 }
 
