@@ -3,32 +3,38 @@
 mod common;
 use common::*;
 use granfault_core::accuracy::binary_collision;
-use granfault_core::contact::ContactParams;
+use granfault_core::contact::{ContactParams, LawKind};
 
+/// Oblique impacts (0–89°) of both contact laws: the Coulomb cap holds and kinetic energy never
+/// grows.
 #[test]
 fn oblique_impacts_respect_cap_and_never_gain_energy() {
-    for wall in [false, true] {
-        // dissipative contacts only: with e = 1 velocity Verlet itself moves the energy of a
-        // head-on collision by ~1e-3 either way at this dt (onset phase), which is not a gain of
-        // the tangential law
-        for e in [0.5, 0.8, 0.95] {
-            let p = ContactParams {
-                restitution: e,
-                ..Default::default()
-            };
-            for deg in (0..90).step_by(3).chain([89]) {
-                for phase in [0.0, 0.37, 0.71] {
-                    let c = binary_collision(p, wall, 1.0, deg as f64, 2e-3, phase).unwrap();
-                    assert!(
-                        c.cap_ratio <= 1.0 + 1e-12,
-                        "cap exceeded {} at {deg}°",
-                        c.cap_ratio
-                    );
-                    assert!(
-                        c.energy_ratio <= 1.0 + 1e-12,
-                        "energy gain {:.3e} at {deg}° (e = {e}, wall = {wall}, phase {phase})",
-                        c.energy_ratio - 1.0
-                    );
+    // (law, dt): the Hertzian contact at v = v_ref = 1 is ~3× shorter
+    for (law, dt) in [(LawKind::HookeSilbert, 2e-3), (LawKind::HertzMindlin, 1e-3)] {
+        for wall in [false, true] {
+            // dissipative contacts only: with e = 1 velocity Verlet itself moves the energy of a
+            // head-on collision by ~1e-3 either way at this dt (onset phase), which is not a gain
+            // of the tangential law
+            for e in [0.5, 0.8, 0.95] {
+                let p = ContactParams {
+                    restitution: e,
+                    law,
+                    ..Default::default()
+                };
+                for deg in (0..90).step_by(3).chain([89]) {
+                    for phase in [0.0, 0.37, 0.71] {
+                        let c = binary_collision(p, wall, 1.0, deg as f64, dt, phase).unwrap();
+                        assert!(
+                            c.cap_ratio <= 1.0 + 1e-12,
+                            "cap exceeded {} at {deg}° ({law:?})",
+                            c.cap_ratio
+                        );
+                        assert!(
+                            c.energy_ratio <= 1.0 + 1e-12,
+                            "energy gain {:.3e} at {deg}° (e = {e}, wall = {wall}, phase {phase}, {law:?})",
+                            c.energy_ratio - 1.0
+                        );
+                    }
                 }
             }
         }

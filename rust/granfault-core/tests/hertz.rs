@@ -74,30 +74,6 @@ fn binary_collision_follows_the_hertzian_closed_form() {
     }
 }
 
-/// Oblique frictional impacts: the Coulomb cap holds and kinetic energy never grows (0–89°).
-#[test]
-fn oblique_hertzian_impacts_respect_cap_and_never_gain_energy() {
-    for wall in [false, true] {
-        for e in [0.5, 0.8, 0.95] {
-            let p = ContactParams {
-                restitution: e,
-                ..hertz(0.2)
-            };
-            for deg in (0..90).step_by(3).chain([89]) {
-                for phase in [0.0, 0.37, 0.71] {
-                    let c = binary_collision(p, wall, 1.0, deg as f64, 1e-3, phase).unwrap();
-                    assert!(c.cap_ratio <= 1.0 + 1e-12, "cap {} at {deg}°", c.cap_ratio);
-                    assert!(
-                        c.energy_ratio <= 1.0 + 1e-12,
-                        "energy gain {:.3e} at {deg}° (e = {e}, wall = {wall})",
-                        c.energy_ratio - 1.0
-                    );
-                }
-            }
-        }
-    }
-}
-
 /// A dense frictional Hertzian packing (the sheared slab, 10⁴ steps): the same bits on 1 and 2
 /// threads and after a snapshot; a frictionless Hertzian gas carries no tangential history.
 #[test]
