@@ -28,7 +28,6 @@ Eqs. 3.4–3.7 (the surface's tangential velocity Ż sin α in F, or in F and γ
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 from pathlib import Path
 
@@ -41,19 +40,10 @@ __all__ = ["register_cli"]
 
 def _params(args, **extra):
     from granfault.block.params import BlockParams
+    from granfault.cli.options import parse_overrides
 
-    names = {f.name for f in dataclasses.fields(BlockParams)} - {"model", "plate_tangential"}
-    changes = {}
-    for item in args.set or []:
-        key, sep, value = item.partition("=")
-        key = key.strip()
-        if not sep or key not in names:
-            raise InvalidParameterError(
-                f"invalid --set {item!r}: use NAME=VALUE with NAME one of {sorted(names)}")
-        try:
-            changes[key] = float(value)
-        except ValueError:
-            raise InvalidParameterError(f"invalid --set {item!r}: VALUE must be a number") from None
+    changes = parse_overrides(args.set or [], BlockParams, exclude=("model", "plate_tangential"),
+                              hint="the model is --model, the reading --plate-tangential")
     changes.update(extra)
     params = BlockParams(model=args.model, plate_tangential=args.plate_tangential, **changes)
     return params if args.kn is None else params.with_stiffness(args.kn)
