@@ -64,6 +64,7 @@ __all__ = [
     "ShakenBed",
     "cross_offsets",
     "flat_lattice",
+    "resolve_vibration",
     "rough_plate",
     "single_grain_on_plate",
     "vane_inertia",
@@ -76,6 +77,13 @@ DEFAULT_BLOCKS = 10
 #: Fewest time steps per vibration period :meth:`ShakenBed.start` allows (a choice: twice the
 #: engine's minimum of 10, so that the plate's motion is sampled finely at any f).
 STEPS_PER_PERIOD = 20
+
+
+def resolve_vibration(sim: System, frequency: float) -> None:
+    """Lower ``sim``'s time step to a :data:`STEPS_PER_PERIOD`-th of the period of a vibration
+    at ``frequency`` (cycles per unit time) when the period holds fewer steps; else leave it."""
+    if sim.dt * frequency * STEPS_PER_PERIOD > 1.0:
+        sim.dt = 1.0 / (frequency * STEPS_PER_PERIOD)
 
 
 @dataclass(frozen=True)
@@ -417,8 +425,8 @@ class ShakenBed(Scene):
                 f"invalid parameter `frequency`: a vibration with A = {q.amplitude} needs f > 0 "
                 f"(cycles per unit time), got {q.frequency}")
         self.params = q
-        if q.amplitude > 0 and self.dt * q.frequency * STEPS_PER_PERIOD > 1.0:
-            self.dt = 1.0 / (q.frequency * STEPS_PER_PERIOD)
+        if q.amplitude > 0:
+            resolve_vibration(self, q.frequency)
         t0 = self.time
         base = self.body(PLATE).pos[2]
         law: Law

@@ -66,15 +66,14 @@ def vibrate_bottom(fault: Fault, *, amplitude: float, frequency: float) -> Fault
     """Make the fault's bottom plate vibrate from now on (in place; returns the fault). When the
     period holds fewer than :data:`~granfault.vibration.bed.STEPS_PER_PERIOD` steps, the time
     step is lowered to that fraction of the period (as the shaken bed does)."""
-    from granfault.vibration.bed import STEPS_PER_PERIOD
+    from granfault.vibration.bed import resolve_vibration
 
     if not (math.isfinite(amplitude) and amplitude >= 0):
         raise InvalidParameterError(f"invalid parameter `amplitude`: A must be >= 0, got {amplitude}")
     if not (math.isfinite(frequency) and frequency > 0):
         raise InvalidParameterError(
             f"invalid parameter `frequency`: f must be > 0 (cycles per unit time), got {frequency}")
-    if fault.dt * frequency * STEPS_PER_PERIOD > 1.0:
-        fault.dt = 1.0 / (frequency * STEPS_PER_PERIOD)
+    resolve_vibration(fault, frequency)
     z0 = fault.body(BOTTOM).pos[2]
     fault.set_law(BOTTOM, "z", Vibration(amplitude=amplitude, frequency=frequency, base=z0,
                                          phase=-2 * math.pi * frequency * fault.time))
