@@ -57,11 +57,10 @@ def stiffness(tr: pl.DataFrame) -> tuple[pl.DataFrame, pl.DataFrame]:
             continue
         e = g.get_column("e_g").to_numpy()
         y = g.get_column("f2_over_f1").to_numpy()
-        sem = g.get_column("f2_seed_sem").fill_nan(None).to_numpy()
-        f1 = g.get_column("f1_theory").to_numpy()
-        sig = np.where(np.isfinite(sem.astype(float)), sem.astype(float) / f1, np.nan)
-        sig = np.where(np.isfinite(sig) & (sig > 0), sig, np.nanmax(sig) if np.isfinite(sig).any() else 1.0)
-        w = 1 / sig**2
+        sig = g.get_column("f2_seed_sem").to_numpy() / g.get_column("f1_theory").to_numpy()
+        # a point without a seed error (one seed) gets the largest of its k_n (1 if none has one)
+        ok = np.isfinite(sig) & (sig > 0)
+        w = 1 / np.where(ok, sig, sig[ok].max() if ok.any() else 1.0) ** 2
         fits.append({"kn": kn, "n": g.height, **fit_f2_dissipation(e, y, weights=w),
                      **zero_intercept_fit(dissipation_factor(e), y, w)})
     return tab, pl.DataFrame(fits)
