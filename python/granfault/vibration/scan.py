@@ -256,17 +256,14 @@ def _seed_spread(df: pl.DataFrame, key: tuple[Any, ...], level: float) -> dict[s
     per = df.filter(pl.col("seed") >= 0)
     for k, v in zip(CURVE_KEYS, key):
         per = per.filter(pl.col(k) == v)
-    seeds = per.get_column("seed").unique().sort().to_list()
+    # one detection per seed's curve, both transitions from it
+    found = [detect_transitions(g.get_column("f").to_numpy(), g.get_column("v").to_numpy(), level=level)
+             for g in per.sort("seed").partition_by("seed", maintain_order=True)]
     out: dict[str, float] = {}
     for name in ("f1", "f2"):
-        vals = []
-        for s in seeds:
-            g = per.filter(pl.col("seed") == s)
-            vals.append(detect_transitions(g.get_column("f").to_numpy(), g.get_column("v").to_numpy(),
-                                           level=level)[name])
-        x = np.array([v for v in vals if math.isfinite(v)])
-        out[f"{name}_seed_mean"] = float(x.mean()) if len(seeds) > 1 and len(x) else math.nan
-        spread = len(seeds) > 1 and len(x) > 1
+        x = np.array([d[name] for d in found if math.isfinite(d[name])])
+        out[f"{name}_seed_mean"] = float(x.mean()) if len(found) > 1 and len(x) else math.nan
+        spread = len(found) > 1 and len(x) > 1
         out[f"{name}_seed_sem"] = float(x.std(ddof=1) / math.sqrt(len(x))) if spread else math.nan
         out[f"{name}_seed_n"] = float(len(x))
     return out
