@@ -356,13 +356,14 @@ fn evaluate_block<L: Law, const F: bool, const R: bool, const E: bool>(
     law_lanes_isa::<L, F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
     block_stats(lanes, acc);
     if bl.n > 0 {
-        gather::<L, F, R, true>(sh, bl, (v, o, &*xr), (vel_b, omega_b, sh.ng), a, base);
         acc.contacts_gb += bl.n as u64;
         if sh.k.body_k.is_none() {
+            gather::<L, F, R, true>(sh, bl, (v, o, &*xr), (vel_b, omega_b, sh.ng), a, base);
             law_lanes_isa::<L, F, R, E>(&sh.k.gb, bl, sh.k.dt, cap_body);
         } else {
             // bodies of several classes: every grain–body lane goes to the scalar law (the
-            // same bits as the lanes), which takes each body sphere's class
+            // same bits as the lanes), which takes each body sphere's class and reads the
+            // velocities and springs itself, so nothing is gathered
             bl.sliding[..bl.n].fill(1.0);
             bl.capped = false;
         }
