@@ -31,7 +31,7 @@ import numpy as np
 from lammps_runner import run_lammps
 
 import granfault as gf
-from granfault.contact import gamma_n, hertz_gamma_n, hertz_restitution, restitution_for
+from granfault.contact import LAWS, gamma_n, hertz_gamma_n, hertz_restitution, restitution_for
 from granfault.fault.scene import TOP, FaultParams
 from granfault.interop import lammps
 
@@ -140,7 +140,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", type=float, nargs="+", default=[10.0, 20.0], help="box sizes L (default 10 20)")
     ap.add_argument("--width", type=float, default=10.0)
     ap.add_argument("--steps", type=int, default=20000)
-    ap.add_argument("--law", choices=("hooke", "hertz"), default="hooke", help="contact law (default hooke)")
+    ap.add_argument("--law", choices=LAWS, default="hooke", help="contact law (default hooke)")
     ap.add_argument("--out", default="benches/results")
     args = ap.parse_args(argv)
     rows = []

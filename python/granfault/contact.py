@@ -11,8 +11,12 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-__all__ = ["Contact", "contact_time", "gamma_n", "hertz_confined_speed", "hertz_contact_time", "hertz_gamma_n",
+__all__ = ["LAWS", "Contact", "contact_time", "gamma_n", "hertz_confined_speed", "hertz_contact_time", "hertz_gamma_n",
            "hertz_restitution", "restitution_for"]
+
+
+#: The contact laws (``Contact.law``): Hooke–Silbert and Hertz–Mindlin.
+LAWS = ("hooke", "hertz")
 
 
 @dataclass(frozen=True)

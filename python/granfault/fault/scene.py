@@ -38,7 +38,7 @@ import numpy as np
 import polars as pl
 
 from granfault import checks
-from granfault.contact import Contact
+from granfault.contact import LAWS, Contact
 from granfault.errors import InvalidParameterError
 from granfault.laws import Fixed, Free, Spring
 from granfault.system import Body, Scene, System
@@ -135,7 +135,7 @@ class FaultParams:
         num("k_drive", self.k_drive, ge=0, fix="the drive stiffness")
         num("restitution", self.restitution, gt=0, le=1)
         num("mu", self.mu, ge=0)
-        need(self.law in ("hooke", "hertz"), "law", 'the contact law: "hooke" or "hertz"')
+        need(self.law in LAWS, "law", f"the contact law: one of {LAWS}")
         if self.v_ref is not None:
             num("v_ref", self.v_ref, gt=0, fix="the Hertzian impact speed scale, or None (from k_n and P0)")
         num("prestretch", self.prestretch, ge=0, le=2,

@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from granfault.contact import gamma_n
+from granfault.contact import LAWS, gamma_n
 from granfault.errors import InvalidParameterError, InvalidTypeError
 
 __all__ = [
@@ -458,7 +458,7 @@ def fault_input_script(data_file, *, steps, dt, kn, kt, gamma_n, gamma_t, mu, pr
     >>> [line for line in text.splitlines() if line.startswith(("pair_style", "run"))]
     ['pair_style      gran/hooke/history 2000.0 571.4285714285714 8.96 0.0 0.2 1', 'run             1000']
     """
-    if law not in ("hooke", "hertz"):
+    if law not in LAWS:
         raise InvalidParameterError(f'invalid parameter `law`: {law!r}; LAMMPS runs "hooke" or "hertz"')
     integers = {"steps": (steps, 1), "thermo_every": (thermo_every, 1), "dump_every": (dump_every, 0),
                 "top_body": (top_body, 0), "bottom_body": (bottom_body, 0)}

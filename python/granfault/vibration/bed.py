@@ -16,7 +16,7 @@ glued grains sits inside the bed:
 The lid (**choice**: held at a fixed gap, so its mass does not enter): a flat square lattice of
 touching spheres placed so that the grains fill a fraction ``packing_fraction`` (default 0.50,
 inside the experiment's 0.49–0.52) of the volume between the top of the plate's rough layer
-and the lid's lowest sphere surface. The bed settles denser (≈ 0.58) under gravity, so at rest
+and the lid's lowest sphere surface. The bed settles denser (0.55 to its highest grain) under gravity, so at rest
 the lid does not touch it: gravity confines the bed, the lid bounds its expansion when shaken.
 
 Contact classes (three, the engine's per-body classes): ``e_g`` between grains, ``e_b`` between
@@ -50,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from granfault.contact import Contact
+from granfault.contact import LAWS, Contact
 from granfault.errors import InvalidParameterError
 from granfault.laws import Fixed, Free, Law, Vibration
 from granfault.system import Body, Scene, System
@@ -106,8 +106,7 @@ class BedParams:
     law : "hooke" (default) or "hertz" (Hertz–Mindlin, docs/model.md §1).
     v_ref : Hertz only: the impact speed at which the restitutions hold and the contact time
         is checked (default None: sqrt(2 g d), a grain dropped by one diameter, 1 without
-        gravity; a fast
-        vibration lowers dt anyway, see :meth:`ShakenBed.start`).
+        gravity; a fast vibration lowers dt anyway, see :meth:`ShakenBed.start`).
     amplitude, frequency : the plate's vibration A (d) and f (cycles per unit time) used by
         :meth:`ShakenBed.start` (default A = 0.5, f = 0: no vibration).
     probe : "cross", "vane" or None (default "cross").
@@ -192,7 +191,7 @@ class BedParams:
         need(self.settle_time > 0, "settle_time", "must be > 0")
         need(self.quench_interval > 0, "quench_interval", "must be > 0")
         need(self.preload_time >= 0, "preload_time", "must be >= 0")
-        need(self.law in ("hooke", "hertz"), "law", 'the contact law: "hooke" or "hertz"')
+        need(self.law in LAWS, "law", f"the contact law: one of {LAWS}")
         need(self.v_ref is None or (isinstance(self.v_ref, (int, float)) and math.isfinite(self.v_ref)
                                     and self.v_ref > 0), "v_ref", "must be None or a speed > 0")
         need(self.restitution_probe is None or (isinstance(self.restitution_probe, (int, float))
