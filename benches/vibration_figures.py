@@ -8,10 +8,12 @@ stiff-2e4/, stiff-2e5/, stiff-2e6/ and the vibrated-fault scans vibrated_fault/e
 * combined/: Fig. 6, its inset and the transitions of every cross scan together;
 * stiffness/: per k_n and e = e_g = e_b, f2 with its seed error, t_c, f2·t_c, and the fits
   f2/f1 = a + b/(1 − e²) and f2/f1 = b/(1 − e²) (no intercept) per k_n (stiffness.csv,
-  fits.csv, f2_tc.png);
-* vibrated_fault/: μ(f) for every η (mu_damping.png, mu_damping.csv: seed means).
+  fits.csv, f2_tc.png; sources.json: the run.json of every scan they come from);
+* vibrated_fault/: μ(f) for every η (mu_damping.png, mu_damping.csv: seed means;
+  mu_damping.json: the scans' run.json).
 """
 
+import json
 import sys
 from pathlib import Path
 
@@ -32,6 +34,12 @@ CROSS = ("review", "mixed", "stiff-2e4", "stiff-2e5", "stiff-2e6")
 
 def load(name: str) -> pl.DataFrame:
     return read_parquet(R / name / "scan.parquet")[0]
+
+
+def write_sources(path: Path, dirs: list[Path]) -> None:
+    """The run metadata of the scans a CSV was made from (their run.json), beside it."""
+    runs = {str(d.relative_to(R)): json.loads((d / "run.json").read_text()) for d in dirs}
+    path.write_text(json.dumps({"made_by": "benches/vibration_figures.py", "sources": runs}, indent=1) + "\n")
 
 
 def zero_intercept_fit(x: np.ndarray, y: np.ndarray, w: np.ndarray) -> dict[str, float]:
@@ -81,6 +89,7 @@ def vibrated_fault() -> None:
                   pl.col("f2_theory").first())
              .sort("eta", "f"))
     means.write_csv(d / "mu_damping.csv")
+    write_sources(d / "mu_damping.json", sorted(p.parent for p in d.glob("eta*-s*/mu_scan.parquet")))
     with pl.Config(tbl_rows=80, tbl_width_chars=200):
         print(means)
 
@@ -102,6 +111,7 @@ if __name__ == "__main__":
     (R / "stiffness").mkdir(exist_ok=True)
     tab.write_csv(R / "stiffness" / "stiffness.csv")
     fits.write_csv(R / "stiffness" / "fits.csv")
+    write_sources(R / "stiffness" / "sources.json", [R / n for n in present if n != "vane"])
     with pl.Config(tbl_cols=20, tbl_width_chars=250):
         print(tab)
         print(fits)
