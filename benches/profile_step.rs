@@ -7,7 +7,8 @@
 //! LAMMPS on the same system and the same (loaded) machine. GRANFAULT_PROFILE_STATE=file starts
 //! from a saved state instead (a fault run's `state/<generation>.gfs`; GRANFAULT_PROFILE_SAVE=file saves the
 //! prepared one and stops, so that runs to compare skip the preparation); GRANFAULT_PROFILE_SKIN sets the skin.
-//! GRANFAULT_ISA=base|avx2|avx512 picks the version of the force pass.
+//! GRANFAULT_ISA=base|avx2|avx512 forces the version of the force pass (default: the engine's
+//! measurement, done within the warm-up steps, which then cover the trial too).
 //! GRANFAULT_PROFILE_SORT=b renumbers the grains by columns of b × b diameters (b = 0: keeps
 //! them), dropping the springs, to time what a spatial sort would be worth. Prints a fingerprint of the final state (the same bits give the same fingerprint).
 
@@ -76,19 +77,21 @@ fn main() {
     if let Ok(skin) = std::env::var("GRANFAULT_PROFILE_SKIN") {
         s.config.skin = skin.parse().unwrap();
     }
-    if let Ok(name) = std::env::var("GRANFAULT_ISA") {
-        let want = match name.as_str() {
-            "base" => granfault_core::Isa::Base,
-            "avx2" => granfault_core::Isa::Avx2,
-            "avx512" => granfault_core::Isa::Avx512,
-            other => panic!("GRANFAULT_ISA={other}: give base, avx2 or avx512"),
-        };
-        granfault_core::set_isa(want);
-    }
-    eprintln!("instruction set {:?}", granfault_core::isa());
     let ns = s.n_spheres();
     let mut e = Engine::new(s, threads).unwrap();
-    e.steps(300).unwrap();
+    // the warm-up: 300 steps, and the instruction-set trial
+    let trial = granfault_core::engine::TRIAL_ROUNDS as u64
+        * granfault_core::engine::TRIAL_BLOCK
+        * granfault_core::available_isas().len() as u64;
+    let warm = 300 + trial;
+    e.steps(warm).unwrap();
+    let isa = e.isa_choice();
+    eprintln!(
+        "instruction set {} ({}; trial ns per step {:?})",
+        isa.current().name(),
+        isa.how().name(),
+        isa.timings()
+    );
     let st = e.state();
     let zmin = st.pos[..st.n_grains]
         .iter()
@@ -96,7 +99,7 @@ fn main() {
         .fold(f64::INFINITY, f64::min);
     let st2 = e.stats();
     eprintln!(
-        "prepared in {settle} steps, 300 more as {}: Z {:.2} zmin {:.2} escaped {} top z {:.2} ke/grain {:.2e}",
+        "prepared in {settle} steps, {warm} more as {}: Z {:.2} zmin {:.2} escaped {} top z {:.2} ke/grain {:.2e}",
         v.name(),
         (2 * st2.contacts_gg + st2.contacts_gb) as f64 / st.n_grains as f64,
         zmin,

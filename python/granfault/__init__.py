@@ -31,7 +31,7 @@ from granfault.errors import (
 )
 from granfault.fault.scene import Fault, FaultParams
 from granfault.laws import Fixed, Free, Pulse, Spring, Vibration
-from granfault.system import Body, System, run_many
+from granfault.system import Body, System, instruction_sets, run_many
 from granfault.vibration.bed import BedParams, ShakenBed
 
 __all__ = [
@@ -55,5 +55,6 @@ __all__ = [
     "System",
     "Vibration",
     "__version__",
+    "instruction_sets",
     "run_many",
 ]

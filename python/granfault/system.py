@@ -285,6 +285,21 @@ class System:
         self._sim.threads = n
 
     @property
+    def instruction_set(self) -> dict[str, Any]:
+        """The force pass's instruction set: ``isa`` (``base``, ``avx2``, ``avx512``), ``how``
+        it was chosen (``measured``: the fastest on this system over the first 600 steps, timed
+        in alternating blocks; ``measuring``: that trial is still running; ``forced``: by
+        :meth:`use_instruction_set` or the environment variable ``GRANFAULT_ISA``; ``only``:
+        the CPU runs one) and ``trial_ns_per_particle_step`` (each candidate's fastest trial
+        block). Results never depend on it: every version gives the same bits."""
+        return self._sim.instruction_set()
+
+    def use_instruction_set(self, name: str) -> None:
+        """Run the force pass with ``name`` (one of :func:`granfault.instruction_sets`) from now
+        on, or with ``"auto"`` measure again on the next steps. Changes no result."""
+        self._sim.set_instruction_set(name)
+
+    @property
     def has_history(self) -> bool:
         """Whether tangential springs exist (False for a frictionless system: none allocated)."""
         return self._sim.has_history
@@ -561,6 +576,13 @@ def _split_envelope(data: bytes) -> tuple[dict[str, Any] | None, bytes, bytes]:
     except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:
         raise SnapshotError(f"corrupted scene snapshot: its header is damaged ({exc})") from None
     return header, core, series
+
+
+def instruction_sets() -> list[str]:
+    """The instruction sets this CPU runs the force pass with, narrowest first (``base``,
+    ``avx2``, ``avx512``). Each system measures which is fastest for it on its first steps
+    (:attr:`System.instruction_set`); every one gives the same bits."""
+    return _core.instruction_sets()
 
 
 def run_many(systems: Sequence[System], *, until: float, threads: int = 1, chunk: float = 10.0) -> None:

@@ -24,14 +24,24 @@ COMMAND_MODULES = (
 )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from granfault import __version__
+def version_text() -> str:
+    """``granfault --version``: the package version and what the engine can run with here."""
+    import os
 
+    from granfault import __version__, instruction_sets
+
+    forced = os.environ.get("GRANFAULT_ISA", "")
+    how = (f"GRANFAULT_ISA={forced} forces one" if forced not in ("", "auto")
+           else "each run times them on its first steps and keeps the fastest; GRANFAULT_ISA forces one")
+    return f"granfault {__version__}\ninstruction sets on this CPU: {', '.join(instruction_sets())} ({how})"
+
+
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="granfault",
         description="Discrete-element simulations of granular faults and vibrated granular media.",
     )
-    parser.add_argument("--version", action="version", version=f"granfault {__version__}")
+    parser.add_argument("--version", action="version", version=version_text())
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMAND_MODULES:
         importlib.import_module(name).register_cli(sub)

@@ -261,6 +261,7 @@ def _drive(fault, out: Path, info: dict[str, Any], args: argparse.Namespace, gua
     slips, figures = _finish(fault, out, info, figures=True)
     info["wall_seconds_last_leg"] = wall
     info["error_indicators"] = asdict(fault.error_indicators())
+    info["instruction_set"] = fault.instruction_set
     rundir.write_json(out / rundir.RUN_JSON, info)
     n_large = int((slips["kind"] == "large").sum()) if len(slips) else 0
     bar.close(f"granfault: t = {fault.time:.1f} in {wall:.1f} s; {len(slips)} slips ({n_large} large); "

@@ -487,7 +487,7 @@ class Fault(Scene):
         """Run metadata for tables: parameters, seed, preparation facts, state, error indicators."""
         return {"scene": "fault", "params": asdict(self.params), "seed": self.params.seed,
                 "preparation": self.preparation, "time": self.time, "step": self.step,
-                "error_indicators": asdict(self.error_indicators())}
+                "error_indicators": asdict(self.error_indicators()), "instruction_set": self.instruction_set}
 
     def _extra_state(self) -> dict[str, Any]:
         self._drain()

@@ -10,7 +10,8 @@
 //!   contact physics); [`body`]: rigid bodies and their motion laws;
 //! - `kick_drift` (private): the grains' kick and drift; `body_place` (private): body spheres
 //!   placed from their bodies; `pass` (private): the force pass in a fixed summation order;
-//! - `simd` (private): everything that depends on the instruction set ([`isa`], [`set_isa`]) and
+//! - `simd` (private): everything that depends on the instruction set ([`Isa`]; each engine holds
+//!   its own, [`engine::IsaChoice`]) and
 //!   the unchecked code of the hot loops; `parallel` (private): the spinning thread team;
 //! - [`neighbor`]: cell + Verlet lists (workspace); [`snapshot`]: exact bytes of a state;
 //! - [`builder`]: assembling a system; [`record`]: sampled observables;
@@ -45,5 +46,5 @@ pub mod validate;
 pub use engine::Engine;
 pub use error::{Error, Result};
 pub use math::Vec3;
-pub use simd::{isa, set_isa, Isa};
+pub use simd::{available_isas, best_isa, Isa};
 pub use state::{Config, State};

@@ -1,10 +1,11 @@
 //! Every compiled version of the force pass (baseline, AVX2, AVX-512 with its gather and
-//! compress loops) computes the same bits, for every variant of the pass. Alone in its binary:
-//! the version is a process-wide setting.
+//! compress loops) computes the same bits, for every variant of the pass; the engine's own
+//! choice by measurement gives them too, and a forced version is the one that runs.
 
 mod common;
 use common::*;
-use granfault_core::{set_isa, Isa, State, Vec3};
+use granfault_core::engine::IsaHow;
+use granfault_core::{Isa, State, Vec3};
 
 /// The slab, and variants that take the other code paths of the pass: grains of several sizes
 /// and masses (effective masses per pair instead of one), rotations off, no friction.
@@ -87,15 +88,32 @@ fn stats_bits(e: &granfault_core::Engine) -> (u64, u64, u64, u64, u32) {
 fn every_instruction_set_gives_the_same_bits() {
     for (name, s) in variants() {
         let mut runs = Vec::new();
-        for want in [Isa::Base, Isa::Avx2, Isa::Avx512] {
-            let got = set_isa(want);
-            if got != want {
+        // each version forced, then the engine's measured choice (None)
+        for want in [Some(Isa::Base), Some(Isa::Avx2), Some(Isa::Avx512), None] {
+            if want.is_some_and(|w| !w.available()) {
                 eprintln!("this CPU lacks {want:?}: not compared");
                 continue;
             }
             for threads in [1, 2] {
                 let mut e = engine(s.clone(), threads);
-                e.steps(2000).unwrap();
+                match want {
+                    Some(w) => e.force_isa(w).unwrap(),
+                    None => e.measure_isa(),
+                }
+                // in uneven chunks: trial blocks span calls
+                for n in [7, 993, 1000] {
+                    e.steps(n).unwrap();
+                }
+                let choice = e.isa_choice();
+                match want {
+                    Some(w) => assert!(choice.current() == w && choice.how() == IsaHow::Forced),
+                    None => assert!(
+                        matches!(choice.how(), IsaHow::Measured | IsaHow::Only),
+                        "{name}: the trial ends within 2000 steps ({:?})",
+                        choice.how()
+                    ),
+                }
+                let want = want.unwrap_or(choice.current());
                 runs.push((
                     want,
                     threads,

@@ -19,6 +19,16 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "SNAPSHOT_FORMAT_VERSION",
         granfault_core::snapshot::FORMAT_VERSION,
     )?;
+    m.add_function(wrap_pyfunction!(instruction_sets, m)?)?;
     block::register(m)?;
     Ok(())
+}
+
+/// The instruction sets this CPU runs the force pass with, narrowest first (base, avx2, avx512).
+#[pyfunction]
+fn instruction_sets() -> Vec<&'static str> {
+    granfault_core::available_isas()
+        .into_iter()
+        .map(|i| i.name())
+        .collect()
 }

@@ -620,6 +620,40 @@ impl Simulation {
         dt_warnings(self.engine.state())
     }
 
+    /// The force pass's instruction set: isa (base, avx2, avx512), how (measured, measuring,
+    /// forced, only) and trial_ns_per_particle_step {isa: ns} (the fastest trial block of each
+    /// candidate; empty unless measured).
+    fn instruction_set<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.engine.isa_choice();
+        let d = PyDict::new(py);
+        d.set_item("isa", c.current().name())?;
+        d.set_item("how", c.how().name())?;
+        let per = PyDict::new(py);
+        let n = self.engine.state().n_spheres().max(1) as f64;
+        for (isa, ns) in c.timings() {
+            per.set_item(isa.name(), ns / n)?;
+        }
+        d.set_item("trial_ns_per_particle_step", per)?;
+        Ok(d)
+    }
+
+    /// Force the instruction set `name` (base, avx2, avx512), or with `auto` measure it again
+    /// on the next steps. The bits do not change.
+    fn set_instruction_set(&mut self, py: Python<'_>, name: &str) -> PyResult<()> {
+        if name == "auto" {
+            self.engine.measure_isa();
+            return Ok(());
+        }
+        let isa = granfault_core::Isa::from_name(name).ok_or_else(|| {
+            bad_value(
+                py,
+                "isa",
+                &format!("{name:?} is no instruction set; give auto, base, avx2 or avx512"),
+            )
+        })?;
+        self.engine.force_isa(isa).map_err(|e| to_py(py, e))
+    }
+
     /// An exact, independent copy (continues bit for bit like the original).
     fn clone(&self) -> Simulation {
         Simulation {

@@ -194,6 +194,7 @@ impl Engine {
         let (lx, ly) = (self.state.config.lx, self.state.config.ly);
         let s = &mut self.state;
         let refp = &self.work.nl.ref_pos;
+        let isa = self.work.isa.current();
         let fresh = refp.len() == s.pos.len();
         let bodies = &s.bodies;
         // with a team, each moving body's spheres in as many pieces as it has threads: a
@@ -230,12 +231,15 @@ impl Engine {
         exec.fold(
             jobs,
             |job| {
-                crate::simd::dispatch(Placement {
-                    job,
-                    lx,
-                    ly,
-                    ref_pos,
-                })
+                crate::simd::dispatch(
+                    isa,
+                    Placement {
+                        job,
+                        lx,
+                        ly,
+                        ref_pos,
+                    },
+                )
             },
             0.0,
             f64::max,

@@ -29,6 +29,7 @@
 mod bodies;
 mod energy;
 mod fallback;
+mod isa_choice;
 mod list;
 mod recovery;
 mod sample;
@@ -47,6 +48,7 @@ use crate::state::{ContactRecord, State};
 use crate::validate::{validate_state, ClassRef};
 use energy::BodyBooks;
 use fallback::BACKOFF_MIN;
+pub use isa_choice::{IsaChoice, IsaHow, TRIAL_BLOCK, TRIAL_ROUNDS};
 
 /// Scratch and derived data: rebuilt from the state, never saved.
 #[derive(Clone)]
@@ -100,6 +102,8 @@ struct Work {
     /// The current probe window: team steps, the sections' wall time and the part of it lost
     /// waiting for threads that were not running (ns).
     probe: (u64, u64, u64),
+    /// The instruction set of the passes, and how it was chosen (the choice changes no bit).
+    isa: IsaChoice,
 }
 
 pub struct Engine {
@@ -141,13 +145,19 @@ impl Clone for Engine {
 
 impl Engine {
     /// Build an engine from a state (validated). Forces are evaluated if the state has none.
+    /// The instruction set is the one `GRANFAULT_ISA` names, else measured on the first steps
+    /// ([`IsaChoice`]).
     pub fn new(state: State, threads: usize) -> Result<Engine> {
         validate_state(&state)?;
         let threads = check_threads(threads)?;
-        Ok(Engine::from_valid_state(state, threads))
+        Ok(Engine::from_valid_state(
+            state,
+            threads,
+            IsaChoice::from_env()?,
+        ))
     }
 
-    fn from_valid_state(mut state: State, threads: usize) -> Engine {
+    fn from_valid_state(mut state: State, threads: usize, isa: IsaChoice) -> Engine {
         let n = state.n_spheres();
         let cfg = &state.config;
         let own = |b: &crate::body::Body| b.contact;
@@ -218,6 +228,7 @@ impl Engine {
             fallbacks: 0,
             late_windows: 0,
             probe: (0, 0, 0),
+            isa,
         };
         let mut e = Engine {
             state,

@@ -24,7 +24,8 @@ impl Engine {
     /// sampling: their samples are in the recorder already).
     pub(super) fn recover(&mut self, checkpoint: State, good: u64, err: Error) -> Error {
         let rec = self.recorder.take();
-        let fresh = Engine::from_valid_state(checkpoint, self.work.threads);
+        let isa = self.work.isa.clone();
+        let fresh = Engine::from_valid_state(checkpoint, self.work.threads, isa);
         self.state = fresh.state;
         self.work = fresh.work;
         for _ in 0..good {

@@ -27,7 +27,14 @@ impl Engine {
     /// continue on the calling thread alone, for
     /// [`BACKOFF_MIN`] steps at first and twice as long after each new fallback (at most
     /// [`BACKOFF_MAX`]), then the team is tried again. The results do not depend on it.
+    ///
+    /// While the instruction set is being measured ([`super::IsaChoice`]), the first steps run
+    /// in timed blocks, one candidate each.
     pub fn steps(&mut self, n: u64) -> Result<()> {
+        self.with_isa_trial(n, Engine::steps_on_team)
+    }
+
+    fn steps_on_team(&mut self, n: u64) -> Result<()> {
         if self.work.threads == 1 {
             return self.run_steps(n, Exec::Serial);
         }
@@ -49,7 +56,7 @@ impl Engine {
     /// Like [`Engine::steps`] but on the calling thread alone, whatever `threads` says (used
     /// to run many replicas side by side; results do not depend on it).
     pub fn steps_serial(&mut self, n: u64) -> Result<()> {
-        self.run_steps(n, Exec::Serial)
+        self.with_isa_trial(n, |e, n| e.run_steps(n, Exec::Serial))
     }
 
     fn run_steps(&mut self, n: u64, mut exec: Exec) -> Result<()> {
@@ -164,6 +171,7 @@ impl Engine {
         let ng = self.state.n_grains;
         let s = &mut self.state;
         let w = &self.work;
+        let isa = w.isa.current();
         let k = DriftConsts::new(
             &s.config,
             &w.inv_mass,
@@ -195,7 +203,7 @@ impl Engine {
         });
         exec.fold(
             jobs,
-            |job| crate::simd::drift::<R>(&k, job).0,
+            |job| crate::simd::drift::<R>(isa, &k, job).0,
             0.0,
             f64::max,
         )
@@ -263,6 +271,7 @@ impl Engine {
             z_bounds,
             gravity: s.config.gravity,
             damping: s.config.damping,
+            isa: w.isa.current(),
         };
         let out = force_pass::<L, F, R, E>(&inp, s, &mut w.nl, &mut w.forces, exec);
         w.nl.ref_pos = ref_pos;

@@ -116,7 +116,7 @@ impl ForeignJob<'_> {
             }
             acc.contacts_gg += lanes.n as u64;
             gather_lanes::<L, F, R>(sh, lanes, (vel, omega, &*xi), 0, base);
-            law_lanes_isa::<L, F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
+            law_lanes_isa::<L, F, R, E>(sh.inp.isa, &sh.k.gg, lanes, sh.k.dt, cap_here);
             for k in 0..lanes.n {
                 let (p, i, j) = (
                     lanes.p[k] as usize,

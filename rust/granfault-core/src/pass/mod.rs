@@ -176,6 +176,8 @@ pub(crate) struct PassInput<'a> {
     pub gravity: Vec3,
     /// The grains' viscous damping rate η (`Config::damping`).
     pub damping: f64,
+    /// The instruction set the pass is compiled for (the engine's; the CPU has it).
+    pub isa: Isa,
 }
 
 /// Results of the pass.
@@ -264,7 +266,7 @@ pub(crate) fn force_pass<L: Law, const F: bool, const R: bool, const E: bool>(
         cuts: &buf.cuts,
         foreign_at: &buf.foreign_at,
         fill: if simd::fits(pos.len(), npairs) {
-            simd::isa()
+            inp.isa
         } else {
             Isa::Base
         },
@@ -332,12 +334,15 @@ pub(crate) fn force_pass<L: Law, const F: bool, const R: bool, const E: bool>(
     let (stats, bad, _, drift_disp2) = exec.fold(
         jobs,
         |job| {
-            simd::dispatch(RangeRun::<L, F, R, E> {
-                job,
-                sh: &sh,
-                foreign,
-                bodies,
-            })
+            simd::dispatch(
+                sh.inp.isa,
+                RangeRun::<L, F, R, E> {
+                    job,
+                    sh: &sh,
+                    foreign,
+                    bodies,
+                },
+            )
         },
         (stats, NO_BAD, 0, 0.0f64),
         |(stats, bad, k, d2), (st, b, secs, d2_range)| {
@@ -402,12 +407,15 @@ fn foreign_section<L: Law, const F: bool, const R: bool, const E: bool>(
         lanes: ls.next().expect("range"),
     });
     let run = |job| {
-        simd::dispatch(ForeignRun::<L, F, R, E> {
-            job,
-            sh,
-            vel,
-            omega,
-        })
+        simd::dispatch(
+            sh.inp.isa,
+            ForeignRun::<L, F, R, E> {
+                job,
+                sh,
+                vel,
+                omega,
+            },
+        )
     };
     exec.fold(jobs, run, StepStats::empty(), StepStats::merge)
 }

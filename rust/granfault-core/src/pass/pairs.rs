@@ -472,6 +472,7 @@ pub(super) fn gather_lanes<L: Law, const F: bool, const R: bool>(
 /// the scalar law.
 #[inline(never)]
 pub(super) fn law_lanes_isa<L: Law, const F: bool, const R: bool, const E: bool>(
+    isa: Isa,
     c: &ContactConsts,
     l: &mut Lanes,
     dt: f64,
@@ -479,24 +480,33 @@ pub(super) fn law_lanes_isa<L: Law, const F: bool, const R: bool, const E: bool>
 ) {
     l.capped = cap_here;
     if cap_here {
-        simd::dispatch(LawJob::<L, F, R, E, true> {
-            c,
-            l,
-            dt,
-            law: PhantomData,
-        })
+        simd::dispatch(
+            isa,
+            LawJob::<L, F, R, E, true> {
+                isa,
+                c,
+                l,
+                dt,
+                law: PhantomData,
+            },
+        )
     } else {
-        simd::dispatch(LawJob::<L, F, R, E, false> {
-            c,
-            l,
-            dt,
-            law: PhantomData,
-        })
+        simd::dispatch(
+            isa,
+            LawJob::<L, F, R, E, false> {
+                isa,
+                c,
+                l,
+                dt,
+                law: PhantomData,
+            },
+        )
     }
 }
 
 /// One evaluation of the lanes by the law's lane form, for [`simd::dispatch`].
 struct LawJob<'a, L, const F: bool, const R: bool, const E: bool, const C: bool> {
+    isa: Isa,
     c: &'a ContactConsts,
     l: &'a mut Lanes,
     dt: f64,
@@ -510,7 +520,7 @@ impl<L: Law, const F: bool, const R: bool, const E: bool, const C: bool> Kernel
 
     #[inline(always)]
     fn run(self) {
-        let width = if simd::isa() == Isa::Avx512 { 8 } else { 4 };
+        let width = if self.isa == Isa::Avx512 { 8 } else { 4 };
         L::lanes::<F, R, E, C>(self.c, self.l, self.dt, width)
     }
 }

@@ -187,6 +187,7 @@ impl RangeJob<'_> {
         let disp2 = match &sh.inp.drift {
             Some(dk) => {
                 let (d2, b) = simd::drift::<R>(
+                    sh.inp.isa,
                     dk,
                     DriftJob {
                         base: a,
@@ -353,13 +354,13 @@ fn evaluate_block<L: Law, const F: bool, const R: bool, const E: bool>(
     screen_span::<L, F>(sh, lanes, Some(&mut *bl), (r0, next), (p0, p1), b, xr, base);
     gather_lanes::<L, F, R>(sh, lanes, (v, o, &*xr), a, base);
     acc.contacts_gg += lanes.n as u64;
-    law_lanes_isa::<L, F, R, E>(&sh.k.gg, lanes, sh.k.dt, cap_here);
+    law_lanes_isa::<L, F, R, E>(sh.inp.isa, &sh.k.gg, lanes, sh.k.dt, cap_here);
     block_stats(lanes, acc);
     if bl.n > 0 {
         acc.contacts_gb += bl.n as u64;
         if sh.k.body_k.is_none() {
             gather::<L, F, R, true>(sh, bl, (v, o, &*xr), (vel_b, omega_b, sh.ng), a, base);
-            law_lanes_isa::<L, F, R, E>(&sh.k.gb, bl, sh.k.dt, cap_body);
+            law_lanes_isa::<L, F, R, E>(sh.inp.isa, &sh.k.gb, bl, sh.k.dt, cap_body);
         } else {
             // bodies of several classes: every grain–body lane goes to the scalar law (the
             // same bits as the lanes), which takes each body sphere's class and reads the

@@ -1,5 +1,5 @@
 //! Everything that depends on the instruction set, and every `unsafe` of the hot loops: which
-//! instruction set they run with ([`Isa`], chosen at run time: wheels stay portable), the
+//! instruction set they run with ([`Isa`], chosen at run time per engine: wheels stay portable), the
 //! dispatch that compiles a loop for AVX-512 and AVX2 besides baseline x86-64 ([`Kernel`],
 //! [`dispatch`]), the hand-written AVX-512 and AVX2 loops that fill the contact lanes and drift
 //! the grains ([`avx512`], [`avx2`]), and the few unchecked accesses of the force pass.
@@ -18,20 +18,16 @@ use crate::contact::lanes::{Lanes, CAP};
 use crate::kick_drift::{Bad, DriftConsts, DriftJob};
 use crate::math::Vec3;
 
-/// The instruction set the passes run with, chosen once from what the CPU has (or by
-/// [`set_isa`]). The code writes no fused multiply-add and Rust never lets LLVM contract a
-/// product and a sum, so every version computes the same bits (`tests/isa.rs`).
+/// An instruction set the passes can run with. The code writes no fused multiply-add and Rust
+/// never lets LLVM contract a product and a sum, so every version computes the same bits
+/// (`tests/isa.rs`). Each engine holds its own (`Engine::isa`): by default the fastest on its
+/// system, measured on its first steps (`crate::engine::IsaChoice`).
 ///
-/// The default is the widest available. With AVX-512 the lanes are also filled by the gather
-/// and compress loops of [`avx512`], with AVX2 by the load, transpose and table-permute loops of
-/// [`avx2`] (the same bits again); the grains are drifted by [`avx2`] with either (its
-/// AVX-512 drift was left behind when the drift took over the final kick and the guard's
-/// screen: untestable on the AVX2 machine, and a few per cent of a step). Measured on a Xeon
-/// (2 cores; `profile_step`, best of 3–5, alternating, before the AVX2 loops): AVX-512 against
-/// AVX2 1.33× on a 1 546-sphere fault with 1 thread, 1.05× with 2, 1.50× on a 6 184-sphere
-/// fault with 1 thread. On an AMD EPYC (Zen 3, no AVX-512), the AVX2 loops and the grain–body
-/// lanes take a step of that fault from 1.59 to 1.20 million instructions (cachegrind).
-#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+/// With AVX-512 the lanes are filled by the gather and compress loops of [`avx512`] and the law
+/// runs 8 lanes wide; with AVX2 by the load, transpose and table-permute loops of [`avx2`], 4
+/// wide (the same bits again). The grains are drifted by [`avx2`] with either (a few per cent
+/// of a step). Which one is faster depends on the CPU and the system: docs/performance.md.
+#[derive(Clone, Copy, PartialEq, Eq, Debug, PartialOrd, Ord)]
 #[repr(u8)]
 pub enum Isa {
     /// Baseline x86-64 (SSE2), or any other architecture.
@@ -42,9 +38,51 @@ pub enum Isa {
     Avx512 = 3,
 }
 
-static ISA: AtomicU8 = AtomicU8::new(0);
+impl Isa {
+    /// Every version, narrowest first.
+    pub const ALL: [Isa; 3] = [Isa::Base, Isa::Avx2, Isa::Avx512];
 
-/// The best version this CPU runs.
+    /// The name `GRANFAULT_ISA` and the bindings use: `base`, `avx2`, `avx512`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Base => "base",
+            Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
+        }
+    }
+
+    /// The version called `name` ([`Isa::name`]), if any.
+    pub fn from_name(name: &str) -> Option<Isa> {
+        Isa::ALL.into_iter().find(|i| i.name() == name)
+    }
+
+    /// Whether this CPU runs it.
+    pub fn available(self) -> bool {
+        self <= best_isa()
+    }
+}
+
+static BEST: AtomicU8 = AtomicU8::new(0);
+
+/// The widest version this CPU runs (each version needs the ones before it).
+pub fn best_isa() -> Isa {
+    match BEST.load(Ordering::Relaxed) {
+        1 => Isa::Base,
+        2 => Isa::Avx2,
+        3 => Isa::Avx512,
+        _ => {
+            let best = detect();
+            BEST.store(best as u8, Ordering::Relaxed);
+            best
+        }
+    }
+}
+
+/// The versions this CPU runs, narrowest first.
+pub fn available_isas() -> Vec<Isa> {
+    Isa::ALL.into_iter().filter(|i| i.available()).collect()
+}
+
 fn detect() -> Isa {
     #[cfg(target_arch = "x86_64")]
     {
@@ -62,33 +100,6 @@ fn detect() -> Isa {
     Isa::Base
 }
 
-/// The version in use.
-pub fn isa() -> Isa {
-    match ISA.load(Ordering::Relaxed) {
-        1 => Isa::Base,
-        2 => Isa::Avx2,
-        3 => Isa::Avx512,
-        _ => {
-            let best = detect();
-            ISA.store(best as u8, Ordering::Relaxed);
-            best
-        }
-    }
-}
-
-/// Run the passes with `want` from now on, in every engine of the process (for tests and
-/// benchmarks: the choice changes no bit). Refused, returning the version kept, when the CPU
-/// lacks it.
-pub fn set_isa(want: Isa) -> Isa {
-    let got = if want as u8 <= detect() as u8 {
-        want
-    } else {
-        detect()
-    };
-    ISA.store(got as u8, Ordering::Relaxed);
-    got
-}
-
 /// A loop to compile for each instruction set: `run` must be `#[inline(always)]`, so that each
 /// of [`dispatch`]'s versions holds its own copy, compiled with that version's features.
 pub(crate) trait Kernel {
@@ -96,10 +107,12 @@ pub(crate) trait Kernel {
     fn run(self) -> Self::Out;
 }
 
-/// Run `k` compiled for the instruction set in use ([`isa`]).
-pub(crate) fn dispatch<K: Kernel>(k: K) -> K::Out {
-    match isa() {
-        // SAFETY: the CPU has the features (checked at run time by `isa`)
+/// Run `k` compiled for `isa`, which the CPU must have ([`Isa::available`]; the engine only
+/// holds such a one).
+pub(crate) fn dispatch<K: Kernel>(isa: Isa, k: K) -> K::Out {
+    debug_assert!(isa.available());
+    match isa {
+        // SAFETY: the CPU has the features (the engine holds no other version)
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 => unsafe { run_avx512(k) },
         #[cfg(target_arch = "x86_64")]
@@ -159,7 +172,7 @@ pub(crate) fn screen_span<const F: bool>(
     base: usize,
     out: &mut Lanes,
 ) -> bool {
-    debug_assert!(fill != Isa::Base && fill as u8 <= isa() as u8);
+    debug_assert!(fill != Isa::Base && fill.available());
     debug_assert!(out.n + (p1 - p0).next_multiple_of(4) <= CAP && (!F || p1 - base <= xi.len()));
     #[cfg(target_arch = "x86_64")]
     // SAFETY: the CPU has `fill` and the indices are in bounds (see above)
@@ -191,7 +204,7 @@ pub(crate) fn gather<const F: bool, const R: bool>(
     uniform: Option<f64>,
     inv_m: &[f64],
 ) {
-    debug_assert!(fill != Isa::Base && fill as u8 <= isa() as u8);
+    debug_assert!(fill != Isa::Base && fill.available());
     #[cfg(target_arch = "x86_64")]
     // SAFETY: the CPU has `fill`; the indices are in bounds (see above)
     unsafe {
@@ -205,12 +218,13 @@ pub(crate) fn gather<const F: bool, const R: bool>(
     let _ = (fill, l, vox, a, base, uniform, inv_m);
 }
 
-/// The grains' kick and drift of `share` ([`DriftJob`]), four at a time with AVX2 (AVX-512
-/// takes that loop too: the drift is a few per cent of a step), else one by one.
-pub(crate) fn drift<const R: bool>(k: &DriftConsts, share: DriftJob) -> (f64, Bad) {
+/// The grains' kick and drift of `share` ([`DriftJob`]), four at a time with `isa` AVX2 or
+/// AVX-512 (which takes the AVX2 loop: the drift is a few per cent of a step), else one by one.
+pub(crate) fn drift<const R: bool>(isa: Isa, k: &DriftConsts, share: DriftJob) -> (f64, Bad) {
     #[cfg(target_arch = "x86_64")]
-    if isa() != Isa::Base {
-        // SAFETY: the CPU has AVX2 (`isa` checked it); `k` holds every grain of the share
+    if isa != Isa::Base {
+        debug_assert!(isa.available());
+        // SAFETY: the CPU has AVX2 (the engine holds no version it lacks); `k` holds every grain of the share
         return unsafe { avx2::drift::<R>(k, share) };
     }
     share.each::<R>(k, 0)
