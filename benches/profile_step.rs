@@ -8,7 +8,8 @@
 //! from a saved state instead (a fault run's `state/<generation>.gfs`; GRANFAULT_PROFILE_SAVE=file saves the
 //! prepared one and stops, so that runs to compare skip the preparation); GRANFAULT_PROFILE_SKIN sets the skin.
 //! GRANFAULT_ISA=base|avx2|avx512 forces the version of the force pass (default: the engine's
-//! measurement, done within the warm-up steps, which then cover the trial too).
+//! measurement, done within the warm-up steps, which then cover the trial too);
+//! GRANFAULT_PROFILE_WARM=n warm-up steps before the timed ones (300).
 //! GRANFAULT_PROFILE_SORT=b renumbers the grains by columns of b × b diameters (b = 0: keeps
 //! them), dropping the springs, to time what a spatial sort would be worth. Prints a fingerprint of the final state (the same bits give the same fingerprint).
 
@@ -79,11 +80,16 @@ fn main() {
     }
     let ns = s.n_spheres();
     let mut e = Engine::new(s, threads).unwrap();
-    // the warm-up: 300 steps, and the instruction-set trial
-    let trial = granfault_core::engine::TRIAL_ROUNDS as u64
-        * granfault_core::engine::TRIAL_BLOCK
-        * granfault_core::available_isas().len() as u64;
-    let warm = 300 + trial;
+    // the warm-up: GRANFAULT_PROFILE_WARM steps (300), and the instruction-set trial if one runs
+    let trial = match e.isa_choice().how() {
+        granfault_core::engine::IsaHow::Measuring => {
+            granfault_core::engine::TRIAL_ROUNDS as u64
+                * granfault_core::engine::TRIAL_BLOCK
+                * granfault_core::available_isas().len() as u64
+        }
+        _ => 0,
+    };
+    let warm = std::env::var("GRANFAULT_PROFILE_WARM").map_or(300, |s| s.parse().unwrap()) + trial;
     e.steps(warm).unwrap();
     let isa = e.isa_choice();
     eprintln!(
@@ -149,12 +155,31 @@ fn main() {
         return;
     }
     let b0 = e.neighbor_builds();
+    use granfault_core::parallel::cpu_clock;
+    cpu_clock::set_share_profile(true);
+    let caller0 = cpu_clock::thread_cpu_ns();
     let c0 = cpu_seconds();
     let k0 = cpu_ticks();
     let t = Instant::now();
     e.steps(steps).unwrap();
     let dt = t.elapsed().as_secs_f64();
     let cpu = cpu_seconds() - c0;
+    let caller = cpu_clock::thread_cpu_ns() - caller0;
+    let p = cpu_clock::take_share_profile();
+    cpu_clock::set_share_profile(false);
+    // the step in CPU time of each thread (stolen time does not count): serial part, shares,
+    // and the critical path (serial + the longest share of each section)
+    let per = |ns: u64| ns as f64 / steps as f64;
+    let serial = caller.saturating_sub(p.caller_in_sections);
+    println!(
+        "cpu-clock profile per step (us): caller {:.2}, serial {:.2}, shares {:.2} (all threads), critical path {:.2}, sections {:.1}; {} fallbacks",
+        1e-3 * per(caller),
+        1e-3 * per(serial),
+        1e-3 * per(p.shares),
+        1e-3 * per(serial + p.longest_shares),
+        p.sections as f64 / steps as f64,
+        e.team_fallbacks()
+    );
     eprintln!(
         "steal {:.1} % of the machine's CPU time",
         steal_percent(k0, cpu_ticks())

@@ -12,7 +12,8 @@
 //!   placed from their bodies; `pass` (private): the force pass in a fixed summation order;
 //! - `simd` (private): everything that depends on the instruction set ([`Isa`]; each engine holds
 //!   its own, [`engine::IsaChoice`]) and
-//!   the unchecked code of the hot loops; `parallel` (private): the spinning thread team;
+//!   the unchecked code of the hot loops; [`parallel`]: the spinning thread team (private)
+//!   and its CPU-time profile for benchmarks ([`parallel::cpu_clock`]);
 //! - [`neighbor`]: cell + Verlet lists (workspace); [`snapshot`]: exact bytes of a state;
 //! - [`builder`]: assembling a system; [`record`]: sampled observables;
 //! - [`validate`]: input checks and time-step limits; [`block`]: the single-block models.
@@ -34,7 +35,7 @@ mod kick_drift;
 pub mod math;
 pub mod neighbor;
 #[allow(unsafe_code)]
-mod parallel;
+pub mod parallel;
 mod pass;
 pub mod record;
 #[allow(unsafe_code)]

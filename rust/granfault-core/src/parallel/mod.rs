@@ -3,6 +3,7 @@
 //! state each share works on ([`split_at_offsets`]). Results are folded in job order, so no
 //! result depends on the thread count or on which thread ran what.
 
+pub mod cpu_clock;
 pub(crate) mod team;
 
 use team::Team;

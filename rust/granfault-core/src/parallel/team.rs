@@ -14,6 +14,8 @@ use std::sync::Mutex;
 use std::thread::Thread;
 use std::time::{Duration, Instant};
 
+use super::cpu_clock;
+
 /// A waiting thread spins this often (~150 µs: longer than a section of a step usually makes
 /// a thread wait), then yields [`YIELDS`] times, then parks. (Measured on the quick fault: 256
 /// spins parked too often and halved the 2-thread speed; with two 2-thread runs sharing 2
@@ -33,6 +35,9 @@ struct Shared {
     panicked: AtomicBool,
     /// The longest wall time of a worker's share in the current section, in ns.
     worker_nanos: AtomicU64,
+    /// With the share profile on ([`cpu_clock`]): each thread's CPU ns in its share of the
+    /// current section (index tid; the caller's is kept by `run`).
+    worker_cpu: Vec<AtomicU64>,
     /// The current section's job, lifetime erased (valid while `run` waits for it).
     job: Mutex<Option<Job<'static>>>,
     /// Who is parked: the caller, and each worker (index tid); their handles to wake them.
@@ -98,6 +103,7 @@ pub(crate) fn with_team<R>(threads: usize, body: impl FnOnce(&Team) -> R) -> R {
         stop: AtomicBool::new(false),
         panicked: AtomicBool::new(false),
         worker_nanos: AtomicU64::new(0),
+        worker_cpu: (0..threads).map(|_| AtomicU64::new(0)).collect(),
         job: Mutex::new(None),
         main_parked: AtomicBool::new(false),
         worker_parked: (0..threads).map(|_| AtomicBool::new(false)).collect(),
@@ -122,6 +128,12 @@ pub(crate) fn with_team<R>(threads: usize, body: impl FnOnce(&Team) -> R) -> R {
                     }
                     seen = sh.epoch.load(Ordering::Acquire);
                     let job = sh.job.lock().expect("team job").expect("a job is posted");
+                    let profiled = cpu_clock::profiling();
+                    let cpu0 = if profiled {
+                        cpu_clock::thread_cpu_ns()
+                    } else {
+                        0
+                    };
                     let start = Instant::now();
                     if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(tid))).is_err()
                     {
@@ -129,6 +141,10 @@ pub(crate) fn with_team<R>(threads: usize, body: impl FnOnce(&Team) -> R) -> R {
                     }
                     sh.worker_nanos
                         .fetch_max(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+                    if profiled {
+                        let cpu = cpu_clock::thread_cpu_ns().saturating_sub(cpu0);
+                        sh.worker_cpu[tid].store(cpu, Ordering::Relaxed);
+                    }
                     if sh.done.fetch_add(1, Ordering::SeqCst) + 1 == threads - 1
                         && sh.main_parked.load(Ordering::SeqCst)
                     {
@@ -199,13 +215,32 @@ impl Team<'_> {
             }
         }
         // the workers must be done with `job` before this returns, even if it panics here
+        let profiled = cpu_clock::profiling();
+        let cpu0 = if profiled {
+            cpu_clock::thread_cpu_ns()
+        } else {
+            0
+        };
         let start = Instant::now();
         let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(0)));
         let worked = start.elapsed();
+        let cpu_share = if profiled {
+            cpu_clock::thread_cpu_ns()
+        } else {
+            0
+        };
         wait_until(
             || sh.done.load(Ordering::SeqCst) == self.threads - 1,
             &sh.main_parked,
         );
+        if profiled {
+            let cpu_end = cpu_clock::thread_cpu_ns();
+            let workers = sh.worker_cpu[1..].iter().map(|c| c.load(Ordering::Relaxed));
+            cpu_clock::book_section(
+                cpu_end.saturating_sub(cpu0),
+                std::iter::once(cpu_share.saturating_sub(cpu0)).chain(workers),
+            );
+        }
         // the wait beyond what the slowest worker's own share took (its job's wall time: a
         // larger share is imbalance, not lateness)
         let section = start.elapsed();
