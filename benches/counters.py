@@ -16,7 +16,8 @@ profile_step``; built first) started from such a state:
 - **cachegrind** (``--cachegrind``): instructions and simulated cache misses per particle-step,
   1 thread, AVX2 and baseline (valgrind runs no AVX-512), from the difference of two runs of
   ``n1`` and ``n2`` steps (so loading and warm-up cancel). LL misses × 64 B are the bytes the
-  step streams from memory. The caches are simulated as this host's (48 KiB L1d, 32 MiB LL).
+  step streams from memory. The caches are simulated as this host's (48 KiB L1d, 32 MiB LL;
+  ``--ll-bytes 1048576`` simulates its 1 MiB L2 as the last level instead).
 - **CPU clock** (``--cpu-clock``): 1 and 2 threads, each thread's CPU time (the
   ``parallel::cpu_clock`` profile): per step the serial part, the shares and the critical path
   (serial + the longest share of each section). 1-thread CPU over the 2-thread critical path is
@@ -109,14 +110,15 @@ def isa_table(exe: Path, states: list[Path], rounds: int, steps: int) -> list[st
     return lines
 
 
-def cachegrind(exe: Path, states: list[Path], n1: int, n2: int) -> list[str]:
-    lines = [f"## cachegrind, 1 thread: per particle-step, from runs of {n1} and {n2} steps",
+def cachegrind(exe: Path, states: list[Path], n1: int, n2: int, ll_bytes: int, isas: list[str]) -> list[str]:
+    lines = [f"## cachegrind, 1 thread: per particle-step, from runs of {n1} and {n2} steps; "
+             f"last level simulated as {ll_bytes / 2**20:g} MiB, 16-way",
              "", "| state | spheres | version | instructions | D1 misses | LL misses "
                  "| bytes from memory (LL misses × 64) |",
              "|---|---|---|---|---|---|---|"]
-    caches = ["--I1=32768,8,64", "--D1=49152,12,64", "--LL=33554432,16,64"]
+    caches = ["--I1=32768,8,64", "--D1=49152,12,64", f"--LL={ll_bytes},16,64"]
     for st in states:
-        for v in ("avx2", "base"):
+        for v in isas:
             counts = []
             n = 0
             for steps in (n1, n2):
@@ -169,6 +171,9 @@ def main() -> None:
     ap.add_argument("--isa-steps", type=int, default=10000)
     ap.add_argument("--no-isa", action="store_true", help="skip the ISA table")
     ap.add_argument("--cachegrind", action="store_true")
+    ap.add_argument("--ll-bytes", type=int, default=32 * 2**20,
+                    help="simulated last-level cache, bytes (default this host's L3, 32 MiB; 1 MiB: its L2)")
+    ap.add_argument("--cg-isas", nargs="+", default=["avx2", "base"])
     ap.add_argument("--cpu-clock", action="store_true")
     ap.add_argument("--clock-rounds", type=int, default=3)
     ap.add_argument("--out", type=Path, default=ROOT / "benches" / "results" / "counters.txt")
@@ -181,7 +186,7 @@ def main() -> None:
     if not a.no_isa:
         lines += isa_table(exe, states, a.isa_rounds, a.isa_steps) + [""]
     if a.cachegrind:
-        lines += cachegrind(exe, states, 40, 140) + [""]
+        lines += cachegrind(exe, states, 40, 140, a.ll_bytes, a.cg_isas) + [""]
     if a.cpu_clock:
         # about 3·10⁷ particle-steps per run
         lines += cpu_clock(exe, states, lambda st: max(200, int(3e7 / (st.stat().st_size / 200))), a.clock_rounds)

@@ -72,6 +72,16 @@ def _bodies(sim: gf.System) -> list[gf.Body]:
     return bodies
 
 
+def _cpu() -> str:
+    """The CPU's model name and whether it has AVX-512 (from /proc/cpuinfo where there is one)."""
+    try:
+        info = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return platform.processor() or platform.machine()
+    name = next((ln.split(":", 1)[1].strip() for ln in info.splitlines() if ln.startswith("model name")), "?")
+    return f"{name} ({'with' if 'avx512f' in info else 'without'} AVX-512; instruction sets {gf.instruction_sets()})"
+
+
 def _ticks() -> tuple[float, float]:
     """The machine's CPU ticks so far: (stolen by the hypervisor, all), from /proc/stat."""
     try:
@@ -88,18 +98,23 @@ def _steal(t0: tuple[float, float]) -> float:
     return 100.0 * (t1[0] - t0[0]) / (t1[1] - t0[1]) if t1[1] > t0[1] else float("nan")
 
 
-def run_granfault(fault: gf.Fault, steps: int, threads: int, every: int) -> tuple[float, np.ndarray]:
+def run_granfault(fault: gf.Fault, steps: int, threads: int, every: int) -> tuple[float, np.ndarray, str]:
+    """``steps`` steps of a clone of ``fault`` on ``threads``, after a warm-up that includes the
+    engine's choice of instruction set: particle-steps/s, the plate's x, z and the contact count
+    every ``every`` steps, and the instruction set chosen."""
     sim = fault.clone()
     sim.threads = threads
     sim.record(["step", "body1.x", "body1.z", "contacts_gg", "contacts_gb"], every=every)
     sim.steps(200)  # warm-up (page faults, pool start)
+    while sim.instruction_set["how"] == "measuring":  # and the engine's choice of instruction set
+        sim.steps(50)
     sim.recorded(clear=True)
     t0 = time.perf_counter()
     sim.steps(steps)
     wall = time.perf_counter() - t0
     r = sim.recorded()
     trajectory = np.column_stack([r["body1.x"], r["body1.z"], r["contacts_gg"] + r["contacts_gb"]])
-    return sim.n_spheres * steps / wall, trajectory
+    return sim.n_spheres * steps / wall, trajectory, sim.instruction_set["isa"]
 
 
 def compare(fault: gf.Fault, bare: gf.Fault, gamma: float, steps: int, work: Path, every: int) -> dict:
@@ -120,11 +135,11 @@ def compare(fault: gf.Fault, bare: gf.Fault, gamma: float, steps: int, work: Pat
             lmp_traj = np.column_stack([th["v_xtop"].to_numpy(), th["v_ztop"].to_numpy(), th["v_ncontact"].to_numpy()])
     for threads in (1, 2):
         t0 = _ticks()
-        out[f"granfault_{threads}"], _ = run_granfault(fault, steps, threads, every)
+        out[f"granfault_{threads}"], _, out[f"isa_{threads}"] = run_granfault(fault, steps, threads, every)
         out[f"steal_granfault_{threads}"] = _steal(t0)
-        out[f"bare_{threads}"], _ = run_granfault(bare, steps, threads, every)
+        out[f"bare_{threads}"], _, _ = run_granfault(bare, steps, threads, every)
     # physics check over the first 2000 steps: the same state in, the same motion out
-    _, ours = run_granfault(fault, 2000, 1, every)
+    _, ours, _ = run_granfault(fault, 2000, 1, every)
     k = min(len(ours), len(lmp_traj) - 1)
     lmp = lmp_traj[1:k + 1]
     x0_l, x0_g = lmp_traj[0, 0], fault.body(TOP).pos[0]
@@ -153,14 +168,15 @@ def main(argv=None) -> int:
         with tempfile.TemporaryDirectory() as tmp:
             rows.append({"L": L, **compare(fault, bare, gamma, args.steps, Path(tmp), every=100)})
     lines = [f"# fault at the paper defaults, {args.law} contacts, {args.steps} steps, "
-             f"{platform.processor() or platform.machine()}, "
+             f"{_cpu()}, "
              f"{time.strftime('%Y-%m-%d %H:%M')}",
              "# particle-steps/s (all spheres); gf: energy books on, bare: off (like LAMMPS); ratios to LAMMPS "
              "with as many ranks as threads; steal%: share of the machine's CPU time the hypervisor took during "
              "the run (a 2-thread run with much stolen does not measure two cores)",
              f"{'L':>4} {'grains':>7} {'spheres':>8} {'LAMMPS 1':>10} {'LAMMPS 2':>10} {'gf 1':>10} {'gf 2':>10} "
              f"{'bare 1':>10} {'bare 2':>10} {'gf1/L1':>7} {'gf2/L2':>7} {'bare1/L1':>8} {'bare2/L2':>8} "
-             f"{'gf2/gf1':>7} {'|dz|max':>8} {'|dx|max':>8} {'contacts gf/lmp':>16}  steal% L1/L2/gf1/gf2"]
+             f"{'gf2/gf1':>7} {'|dz|max':>8} {'|dx|max':>8} {'contacts gf/lmp':>16}  steal% L1/L2/gf1/gf2  "
+             f"isa gf1/gf2"]
     for r in rows:
         lines.append(f"{r['L']:4.0f} {r['N_grains']:7d} {r['N_spheres']:8d} "
                      f"{r['lammps_1']:10.3e} {r['lammps_2']:10.3e} "
@@ -170,7 +186,8 @@ def main(argv=None) -> int:
                      f"{r['granfault_2'] / r['granfault_1']:7.2f} {r['max_dz_plate']:8.1e} {r['max_dx_plate']:8.1e} "
                      f"{r['contacts_granfault']:7.0f}/{r['contacts_lammps']:<7.0f}  "
                      + "/".join(f"{r[k]:.0f}" for k in ("steal_lammps_1", "steal_lammps_2",
-                                                          "steal_granfault_1", "steal_granfault_2")))
+                                                          "steal_granfault_1", "steal_granfault_2"))
+                     + f"  {r['isa_1']}/{r['isa_2']}")
     text = "\n".join(lines)
     print(text)
     out = Path(args.out)
