@@ -1,7 +1,7 @@
 """Speed that wall time on a shared VM cannot show: the instruction sets side by side, and the
 cost per particle-step and the 2-thread speed-up in counts that stolen time does not move.
 
-    python benches/counters.py --states DIR [--isa-rounds 5] [--isa-steps 10000]
+    python benches/counters.py --states DIR [--isa-rounds 5] [--work 2e7]
                                [--cachegrind] [--cpu-clock] [--out benches/results/counters.txt]
 
 ``DIR`` holds saved fault states ``*.gfs`` (a fault run's ``state/<generation>.gfs``, or
@@ -10,8 +10,8 @@ profile_step``). Every measurement is one ``profile_step`` process (``cargo benc
 profile_step``; built first) started from such a state:
 
 - **ISA table** (default): each instruction set the CPU runs, forced by ``GRANFAULT_ISA``, on
-  every state, ``--isa-steps`` steps on 1 thread, the versions alternated over ``--isa-rounds``
-  rounds. Wall and CPU particle-steps/s, median and range; the state fingerprints must agree
+  every state, about ``--work`` particle-steps on 1 thread, the versions alternated over
+  ``--isa-rounds`` rounds. Wall and CPU particle-steps/s, median and range; the state fingerprints must agree
   (the same bits). Also the engine's own choice (``GRANFAULT_ISA`` unset) and what it picked.
 - **cachegrind** (``--cachegrind``): instructions and simulated cache misses per particle-step,
   1 thread, AVX2 and baseline (valgrind runs no AVX-512), from the difference of two runs of
@@ -75,10 +75,15 @@ def host() -> str:
     return f"{cpu}, {os.cpu_count()} cores, AVX-512 {'yes' if 'avx512f' in flags else 'no'}"
 
 
-def isa_table(exe: Path, states: list[Path], rounds: int, steps: int) -> list[str]:
+def steps_for(state: Path, work: float) -> int:
+    """Steps of about ``work`` particle-steps from ``state`` (a snapshot holds ~200 B per sphere)."""
+    return max(200, int(work / (state.stat().st_size / 200)))
+
+
+def isa_table(exe: Path, states: list[Path], rounds: int, work: float) -> list[str]:
     from granfault import instruction_sets
 
-    lines = [f"## Instruction sets, 1 thread, {steps} steps, {rounds} rounds alternated",
+    lines = [f"## Instruction sets, 1 thread, about {work:.0e} particle-steps per run, {rounds} rounds alternated",
              "", "| state | spheres | version | wall particle-steps/s: median (min–max) | per CPU-second: median | "
                  "ratio to avx2 (median of the rounds' ratios) | fingerprint |", "|---|---|---|---|---|---|---|"]
     versions = [*instruction_sets(), None]
@@ -88,7 +93,7 @@ def isa_table(exe: Path, states: list[Path], rounds: int, steps: int) -> list[st
         n = 0
         for _ in range(rounds):
             for v in versions:
-                out = run(exe, st, steps, 1, v)
+                out = run(exe, st, steps_for(st, work), 1, v)
                 m = PS_RE.search(out)
                 assert m, out
                 n = int(m.group(1))
@@ -139,7 +144,7 @@ def cachegrind(exe: Path, states: list[Path], n1: int, n2: int, ll_bytes: int, i
     return lines
 
 
-def cpu_clock(exe: Path, states: list[Path], steps_for, rounds: int) -> list[str]:
+def cpu_clock(exe: Path, states: list[Path], work: float, rounds: int) -> list[str]:
     lines = ["## CPU clocks: 1 and 2 threads (the best isa), per step", "",
              "| state | spheres | 1 thread: CPU ns per particle-step | 2 threads: serial µs | shares µs (both threads) "
              "| critical path µs | 1-thread CPU / critical path | split overhead (shares + serial) / 1-thread | "
@@ -149,7 +154,7 @@ def cpu_clock(exe: Path, states: list[Path], steps_for, rounds: int) -> list[str
         n = 0
         for _ in range(rounds):
             for t in (1, 2):
-                out = run(exe, st, steps_for(st), t, None)
+                out = run(exe, st, steps_for(st, work), t, None)
                 m, c = PS_RE.search(out), CLOCK_RE.search(out)
                 assert m and c, out
                 n = int(m.group(1))
@@ -168,7 +173,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--states", required=True, type=Path)
     ap.add_argument("--isa-rounds", type=int, default=5)
-    ap.add_argument("--isa-steps", type=int, default=10000)
+    ap.add_argument("--work", type=float, default=2e7, help="particle-steps per timed run (default 2e7)")
     ap.add_argument("--no-isa", action="store_true", help="skip the ISA table")
     ap.add_argument("--cachegrind", action="store_true")
     ap.add_argument("--ll-bytes", type=int, default=32 * 2**20,
@@ -184,12 +189,11 @@ def main() -> None:
     exe = build()
     lines = [f"# counters.py on {host()}", ""]
     if not a.no_isa:
-        lines += isa_table(exe, states, a.isa_rounds, a.isa_steps) + [""]
+        lines += isa_table(exe, states, a.isa_rounds, a.work) + [""]
     if a.cachegrind:
         lines += cachegrind(exe, states, 40, 140, a.ll_bytes, a.cg_isas) + [""]
     if a.cpu_clock:
-        # about 3·10⁷ particle-steps per run
-        lines += cpu_clock(exe, states, lambda st: max(200, int(3e7 / (st.stat().st_size / 200))), a.clock_rounds)
+        lines += cpu_clock(exe, states, a.work, a.clock_rounds)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text("\n".join(lines) + "\n")
     print(f"written {a.out}")
