@@ -87,13 +87,16 @@ def isa_table(exe: Path, states: list[Path], rounds: int, work: float) -> list[s
              "", "| state | spheres | version | wall particle-steps/s: median (min–max) | per CPU-second: median | "
                  "ratio to avx2 (median of the rounds' ratios) | fingerprint |", "|---|---|---|---|---|---|---|"]
     versions = [*instruction_sets(), None]
+    # the engine's own choice times its first 600 steps in the warm-up (profile_step adds them):
+    # the forced versions warm up as long, so that every run ends on the same step and state
+    trial = 4 * 50 * len(instruction_sets()) if len(instruction_sets()) > 1 else 0
     for st in states:
         rec: dict[str | None, list[tuple[float, float, str]]] = {v: [] for v in versions}
         picked: list[str] = []
         n = 0
         for _ in range(rounds):
             for v in versions:
-                out = run(exe, st, steps_for(st, work), 1, v)
+                out = run(exe, st, steps_for(st, work), 1, v, warm=300 if v is None else 300 + trial)
                 m = PS_RE.search(out)
                 assert m, out
                 n = int(m.group(1))
