@@ -7,7 +7,7 @@
 //! LAMMPS on the same system and the same (loaded) machine. GRANFAULT_PROFILE_STATE=file starts
 //! from a saved state instead (a fault run's `state/<generation>.gfs`; GRANFAULT_PROFILE_SAVE=file saves the
 //! prepared one and stops, so that runs to compare skip the preparation); GRANFAULT_PROFILE_SKIN sets the skin.
-//! GRANFAULT_ISA=base|avx2|avx512 forces the version of the force pass (default: the engine's
+//! GRANFAULT_ISA=base|avx2 forces the version of the force pass (default: the engine's
 //! measurement, done within the warm-up steps, which then cover the trial too);
 //! GRANFAULT_PROFILE_WARM=n warm-up steps before the timed ones (300).
 //! GRANFAULT_PROFILE_SORT=b renumbers the grains by columns of b × b diameters (b = 0: keeps

@@ -14,7 +14,7 @@ from conftest import lattice
 import granfault as gf
 from granfault.cli.main import version_text
 
-NAMES = ("base", "avx2", "avx512")
+NAMES = ("base", "avx2")
 #: Steps of the measurement: 4 rounds of 50-step blocks over the candidates.
 TRIAL = 4 * 50 * len(gf.instruction_sets())
 
@@ -69,6 +69,8 @@ def test_a_set_the_cpu_lacks_or_an_unknown_name_is_refused():
     s = _gas()
     with pytest.raises(gf.InvalidParameterError, match=r"isa.*no instruction set"):
         s.use_instruction_set("avx1024")
+    with pytest.raises(gf.InvalidParameterError, match="AVX-512 version was dropped"):
+        s.use_instruction_set("avx512")
     for name in NAMES:
         if name not in gf.instruction_sets():
             with pytest.raises(gf.InvalidParameterError, match=f"{name}: this CPU lacks it"):
@@ -89,11 +91,11 @@ def test_the_environment_forces_a_set_and_a_bad_value_is_named():
     assert json.loads(out.stdout) == {"isa": "base", "how": "forced", "trial_ns_per_particle_step": {}}
     bad = _child("sse9", code)
     assert bad.returncode != 0
-    assert "GRANFAULT_ISA" in bad.stderr and "give auto, base, avx2 or avx512" in bad.stderr
+    assert "GRANFAULT_ISA" in bad.stderr and "give auto, base or avx2" in bad.stderr
     assert "Traceback" in bad.stderr and "InvalidParameterError" in bad.stderr  # an exception, not a panic
-    if "avx512" not in gf.instruction_sets():
-        lacks = _child("avx512", code)
-        assert lacks.returncode != 0 and "avx512: this CPU lacks it" in lacks.stderr
+    if "avx2" not in gf.instruction_sets():
+        lacks = _child("avx2", code)
+        assert lacks.returncode != 0 and "avx2: this CPU lacks it" in lacks.stderr
 
 
 def test_a_fault_run_records_its_instruction_set(tmp_path, tiny_preset):

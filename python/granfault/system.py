@@ -286,8 +286,8 @@ class System:
 
     @property
     def instruction_set(self) -> dict[str, Any]:
-        """The force pass's instruction set: ``isa`` (``base``, ``avx2``, ``avx512``), ``how``
-        it was chosen (``measured``: the fastest on this system over the first 600 steps, timed
+        """The force pass's instruction set: ``isa`` (``base``, ``avx2``), ``how`` it was
+        chosen (``measured``: the fastest on this system over the first 400 steps, timed
         in alternating blocks; ``measuring``: that trial is still running; ``forced``: by
         :meth:`use_instruction_set` or the environment variable ``GRANFAULT_ISA``; ``only``:
         the CPU runs one) and ``trial_ns_per_particle_step`` (each candidate's fastest trial
@@ -580,7 +580,7 @@ def _split_envelope(data: bytes) -> tuple[dict[str, Any] | None, bytes, bytes]:
 
 def instruction_sets() -> list[str]:
     """The instruction sets this CPU runs the force pass with, narrowest first (``base``,
-    ``avx2``, ``avx512``). Each system measures which is fastest for it on its first steps
+    ``avx2``). Each system measures which is fastest for it on its first steps
     (:attr:`System.instruction_set`); every one gives the same bits."""
     return _core.instruction_sets()
 

@@ -1,6 +1,6 @@
 //! Body placement: the spheres of a rigid body placed from it each step — position (wrapped
 //! into the box), velocity and spin — with their largest displacement since the last list
-//! build. Compiled for AVX2 and AVX-512 besides the baseline ([`crate::simd::dispatch`]):
+//! build. Compiled for AVX2 besides the baseline ([`crate::simd::dispatch`]):
 //! there `floor` is one instruction instead of a libm call, which was most of the placement's
 //! cost. Same bits.
 

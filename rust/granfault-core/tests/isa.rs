@@ -1,5 +1,5 @@
-//! Every compiled version of the force pass (baseline, AVX2, AVX-512 with its gather and
-//! compress loops) computes the same bits, for every variant of the pass; the engine's own
+//! Every compiled version of the force pass (baseline, AVX2 with its load, transpose and
+//! permute loops) computes the same bits, for every variant of the pass; the engine's own
 //! choice by measurement gives them too, and a forced version is the one that runs.
 
 mod common;
@@ -89,7 +89,7 @@ fn every_instruction_set_gives_the_same_bits() {
     for (name, s) in variants() {
         let mut runs = Vec::new();
         // each version forced, then the engine's measured choice (None)
-        for want in [Some(Isa::Base), Some(Isa::Avx2), Some(Isa::Avx512), None] {
+        for want in [Some(Isa::Base), Some(Isa::Avx2), None] {
             if want.is_some_and(|w| !w.available()) {
                 eprintln!("this CPU lacks {want:?}: not compared");
                 continue;

@@ -24,7 +24,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-/// The instruction sets this CPU runs the force pass with, narrowest first (base, avx2, avx512).
+/// The instruction sets this CPU runs the force pass with, narrowest first (base, avx2).
 #[pyfunction]
 fn instruction_sets() -> Vec<&'static str> {
     granfault_core::available_isas()

@@ -620,7 +620,7 @@ impl Simulation {
         dt_warnings(self.engine.state())
     }
 
-    /// The force pass's instruction set: isa (base, avx2, avx512), how (measured, measuring,
+    /// The force pass's instruction set: isa (base, avx2), how (measured, measuring,
     /// forced, only) and trial_ns_per_particle_step {isa: ns} (the fastest trial block of each
     /// candidate; empty unless measured).
     fn instruction_set<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -637,20 +637,15 @@ impl Simulation {
         Ok(d)
     }
 
-    /// Force the instruction set `name` (base, avx2, avx512), or with `auto` measure it again
+    /// Force the instruction set `name` (base, avx2), or with `auto` measure it again
     /// on the next steps. The bits do not change.
     fn set_instruction_set(&mut self, py: Python<'_>, name: &str) -> PyResult<()> {
         if name == "auto" {
             self.engine.measure_isa();
             return Ok(());
         }
-        let isa = granfault_core::Isa::from_name(name).ok_or_else(|| {
-            bad_value(
-                py,
-                "isa",
-                &format!("{name:?} is no instruction set; give auto, base, avx2 or avx512"),
-            )
-        })?;
+        let isa = granfault_core::Isa::from_name(name)
+            .ok_or_else(|| bad_value(py, "isa", &granfault_core::engine::unknown_isa(name)))?;
         self.engine.force_isa(isa).map_err(|e| to_py(py, e))
     }
 

@@ -2,8 +2,7 @@
 //! reads — pair geometry (separation, |d|², radii), relative velocity, spins, springs and the
 //! effective mass, filled by the force pass's screens and gathers — and what it writes (forces,
 //! torques, springs, the overlap statistic, the sliding flags). One straight loop over them
-//! without branches is turned into SIMD by the compiler (4 or 8 pairs per instruction with
-//! AVX2 or AVX-512).
+//! without branches is turned into SIMD by the compiler (4 pairs per instruction with AVX2).
 
 use super::PairOut;
 use crate::math::Vec3;
@@ -145,8 +144,11 @@ impl Lanes {
     }
 }
 
+/// The width of the lane forms' vectors in the force pass: 4 f64, one AVX2 register.
+pub(crate) const LANE_WIDTH: usize = 4;
+
 /// The lanes a lane form evaluates for `n` touching pairs: up to a whole number of vectors of
-/// `width` lanes (8 with AVX-512, else 4), so that the loop needs no scalar remainder (which
+/// `width` lanes ([`LANE_WIDTH`] in the force pass), so that the loop needs no scalar remainder (which
 /// cost as much per lane as the vector body per four lanes: 15 % of the law). The lanes past
 /// `n` hold what an earlier block left there (or zeros): they give junk that nothing reads.
 #[inline(always)]

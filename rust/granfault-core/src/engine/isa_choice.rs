@@ -6,9 +6,12 @@
 //! The measurement uses the run's own first steps: they go in blocks of [`TRIAL_BLOCK`] steps,
 //! each block with one candidate, the candidates in turn for [`TRIAL_ROUNDS`] rounds; then the
 //! engine keeps the candidate whose fastest block was fastest (the minimum: another job on the
-//! machine only ever adds time). No step is run twice, so the trial costs only what the slower
+//! machine only ever adds time). A block's time leaves out its neighbour-list builds: they do
+//! not depend on the instruction set, and a block that happened to hold one more would lose by
+//! it (a build of a sticking fault takes tens of steps' worth of a block's time). No step is
+//! run twice, so the trial costs only what the slower
 //! versions lose against the kept one, over at most `TRIAL_ROUNDS × TRIAL_BLOCK ×
-//! (candidates − 1)` = 400 steps with three versions: 0.05 % of the quick fault's 8·10⁵ steps.
+//! (candidates − 1)` = 200 steps with the two versions: 0.03 % of the quick fault's 8·10⁵ steps.
 //! A block spans `steps` calls (only the time inside them counts), a clone keeps its original's
 //! choice, and a restored snapshot measures again.
 
@@ -58,6 +61,8 @@ pub struct IsaChoice {
     block: usize,
     block_steps: u64,
     block_ns: u128,
+    /// Time of the neighbour-list builds since the last booking (left out of the blocks).
+    list_ns: u128,
 }
 
 impl IsaChoice {
@@ -80,6 +85,7 @@ impl IsaChoice {
             block: 0,
             block_steps: 0,
             block_ns: 0,
+            list_ns: 0,
         }
     }
 
@@ -103,21 +109,20 @@ impl IsaChoice {
             block: 0,
             block_steps: 0,
             block_ns: 0,
+            list_ns: 0,
         })
     }
 
     /// What `GRANFAULT_ISA` asks for: unset, empty or `auto`: [`IsaChoice::measured`]; `base`,
-    /// `avx2`, `avx512`: that version ([`IsaChoice::forced`]); anything else is refused.
+    /// `avx2`: that version ([`IsaChoice::forced`]); anything else is refused (`avx512` with
+    /// the reason it was dropped).
     pub fn from_env() -> Result<IsaChoice> {
         match std::env::var("GRANFAULT_ISA") {
             Err(_) => Ok(IsaChoice::measured()),
             Ok(v) if v.is_empty() || v == "auto" => Ok(IsaChoice::measured()),
             Ok(v) => match Isa::from_name(&v) {
                 Some(isa) => IsaChoice::forced(isa, "GRANFAULT_ISA"),
-                None => Err(invalid(
-                    "GRANFAULT_ISA",
-                    format!("{v:?} is no instruction set; give auto, base, avx2 or avx512"),
-                )),
+                None => Err(invalid("GRANFAULT_ISA", unknown_isa(&v))),
             },
         }
     }
@@ -136,16 +141,27 @@ impl IsaChoice {
         &self.timings
     }
 
+    /// Whether the trial is running (the list builds are then timed).
+    pub(super) fn measuring(&self) -> bool {
+        self.how == IsaHow::Measuring
+    }
+
+    /// A neighbour-list build took `ns` (it is left out of the block's time).
+    pub(super) fn list_build_took(&mut self, ns: u128) {
+        self.list_ns += ns;
+    }
+
     /// Steps left in the trial block under way, None when no trial is running.
     fn block_left(&self) -> Option<u64> {
         (self.how == IsaHow::Measuring).then(|| TRIAL_BLOCK - self.block_steps)
     }
 
-    /// Book `steps` steps that took `ns` with the current candidate; at the end of a block move
-    /// to the next candidate, after the last round keep the fastest.
+    /// Book `steps` steps that took `ns` with the current candidate (less the list builds among
+    /// them); at the end of a block move to the next candidate, after the last round keep the
+    /// fastest.
     fn book(&mut self, steps: u64, ns: u128) {
         self.block_steps += steps;
-        self.block_ns += ns;
+        self.block_ns += ns.saturating_sub(std::mem::take(&mut self.list_ns));
         if self.block_steps < TRIAL_BLOCK {
             return;
         }
@@ -167,6 +183,17 @@ impl IsaChoice {
         self.current = fastest.0;
         self.how = IsaHow::Measured;
     }
+}
+
+/// Why `name` names no version, and which do.
+pub fn unknown_isa(name: &str) -> String {
+    let dropped = if name == "avx512" {
+        " (the AVX-512 version was dropped: AVX2 was faster on every AVX-512 CPU measured, \
+         docs/performance.md)"
+    } else {
+        ""
+    };
+    format!("{name:?} is no instruction set{dropped}; give auto, base or avx2")
 }
 
 impl Engine {

@@ -30,7 +30,11 @@ impl Engine {
             friction: self.work.friction,
         };
         let mut nl = std::mem::take(&mut self.work.nl);
+        let timed = self.work.isa.measuring().then(std::time::Instant::now);
         nl.rebuild(&inp);
+        if let Some(t) = timed {
+            self.work.isa.list_build_took(t.elapsed().as_nanos());
+        }
         self.work.nl = nl;
         self.partition();
     }

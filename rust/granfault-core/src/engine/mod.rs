@@ -48,7 +48,7 @@ use crate::state::{ContactRecord, State};
 use crate::validate::{validate_state, ClassRef};
 use energy::BodyBooks;
 use fallback::BACKOFF_MIN;
-pub use isa_choice::{IsaChoice, IsaHow, TRIAL_BLOCK, TRIAL_ROUNDS};
+pub use isa_choice::{unknown_isa, IsaChoice, IsaHow, TRIAL_BLOCK, TRIAL_ROUNDS};
 
 /// Scratch and derived data: rebuilt from the state, never saved.
 #[derive(Clone)]

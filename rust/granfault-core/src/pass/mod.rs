@@ -21,8 +21,8 @@
 //!
 //! Evaluation. A range takes its rows in blocks of at most [`CAP`] listed pairs: the listed
 //! pairs of a block are screened without branches, the touching grain–grain and grain–body
-//! ones gathered into two sets of structure-of-arrays lanes ([`Lanes`]; with AVX-512 or
-//! AVX2 by the loops of [`crate::simd`]) and each set evaluated by the law's lane form
+//! ones gathered into two sets of structure-of-arrays lanes ([`Lanes`]; with AVX2 by the
+//! loops of [`crate::simd`]) and each set evaluated by the law's lane form
 //! ([`Law::lanes`]) with its contact constants (the velocities it reads are those before any
 //! kick: a row only pairs with higher grains); then the block's rows are walked in order to
 //! add the results — local pairs, foreign pairs (from their buffer), grain–body pairs — and

@@ -7,7 +7,7 @@ use std::marker::PhantomData;
 
 use super::stats::StepStats;
 use super::{PairConsts, PassInput};
-use crate::contact::lanes::{Lanes, CAP};
+use crate::contact::lanes::{Lanes, CAP, LANE_WIDTH};
 use crate::contact::{ContactConsts, Law, PairGeom, PairOut};
 use crate::math::{min_image, Vec3};
 use crate::simd::{self, Isa, Kernel, SpanInput};
@@ -76,8 +76,7 @@ pub(super) struct Shared<'s, L> {
     pub mass: &'s [f64],
     pub cuts: &'s [(u32, u32)],
     pub foreign_at: &'s [u32],
-    /// The loops that fill the lanes: AVX-512 or AVX2 ([`crate::simd`]), or `Base`, the scalar
-    /// ones here.
+    /// The loops that fill the lanes: AVX2 ([`crate::simd`]), or `Base`, the scalar ones here.
     pub fill: Isa,
     /// The contact law (a type: the pass is monomorphised over it).
     pub law: PhantomData<fn() -> L>,
@@ -408,11 +407,9 @@ pub(super) fn screen_span<L: Law, const F: bool>(
             lx: k.lx,
             ly: k.ly,
         };
-        // `fill` names an instruction set only when the CPU has it and the indices fit; the room
-        // is the caller's, and every index comes from the list. AVX-512 leaves the grain–body
-        // lanes to the scalar screen below.
-        if simd::screen_span::<F>(
-            sh.fill,
+        // `fill` is AVX2 only when the CPU has it and the indices fit; the room is the
+        // caller's, and every index comes from the list
+        simd::screen_span::<F>(
             &span,
             (p0, p1),
             limit as u32,
@@ -420,9 +417,8 @@ pub(super) fn screen_span<L: Law, const F: bool>(
             xi,
             base,
             l,
-        ) {
-            return;
-        }
+        );
+        return;
     }
     for i in r0..r1 {
         // the pairs of the span in row i, up to the first whose second member is not below `limit`
@@ -430,10 +426,8 @@ pub(super) fn screen_span<L: Law, const F: bool>(
             (sh.start[i] as usize).max(p0),
             (sh.start[i + 1] as usize).min(p1),
         );
-        if sh.fill == Isa::Base {
-            let end = lo + sh.nbr[lo..hi].partition_point(|&j| (j as usize) < limit);
-            sh.screen_lanes::<F>(i, lo, end, xi, base, l);
-        }
+        let end = lo + sh.nbr[lo..hi].partition_point(|&j| (j as usize) < limit);
+        sh.screen_lanes::<F>(i, lo, end, xi, base, l);
         if let Some(bl) = body.as_deref_mut() {
             sh.screen_lanes::<F>(i, sh.cuts[i].1 as usize, hi, xi, base, bl);
         }
@@ -452,7 +446,6 @@ pub(super) fn gather_lanes<L: Law, const F: bool, const R: bool>(
     if sh.fill != Isa::Base {
         // as in `screen_span`; the lanes' indices come from the list
         simd::gather::<F, R>(
-            sh.fill,
             l,
             (v, o, xi),
             a,
@@ -483,7 +476,6 @@ pub(super) fn law_lanes_isa<L: Law, const F: bool, const R: bool, const E: bool>
         simd::dispatch(
             isa,
             LawJob::<L, F, R, E, true> {
-                isa,
                 c,
                 l,
                 dt,
@@ -494,7 +486,6 @@ pub(super) fn law_lanes_isa<L: Law, const F: bool, const R: bool, const E: bool>
         simd::dispatch(
             isa,
             LawJob::<L, F, R, E, false> {
-                isa,
                 c,
                 l,
                 dt,
@@ -506,7 +497,6 @@ pub(super) fn law_lanes_isa<L: Law, const F: bool, const R: bool, const E: bool>
 
 /// One evaluation of the lanes by the law's lane form, for [`simd::dispatch`].
 struct LawJob<'a, L, const F: bool, const R: bool, const E: bool, const C: bool> {
-    isa: Isa,
     c: &'a ContactConsts,
     l: &'a mut Lanes,
     dt: f64,
@@ -520,7 +510,6 @@ impl<L: Law, const F: bool, const R: bool, const E: bool, const C: bool> Kernel
 
     #[inline(always)]
     fn run(self) {
-        let width = if self.isa == Isa::Avx512 { 8 } else { 4 };
-        L::lanes::<F, R, E, C>(self.c, self.l, self.dt, width)
+        L::lanes::<F, R, E, C>(self.c, self.l, self.dt, LANE_WIDTH)
     }
 }

@@ -1,5 +1,6 @@
-//! AVX2 versions of [`super::avx512`]'s two lane-filling loops, for CPUs without AVX-512: four
-//! pairs at a time. AVX2 has no compress-store and its gathers are slow on the AMD cores this
+//! AVX2 versions of the force pass's two lane-filling loops, four pairs at a time: screening a
+//! span of listed pairs into the contact lanes, and gathering the touching pairs' velocities,
+//! spins and springs. AVX2 has no compress-store and its gathers are slow on the AMD cores this
 //! runs on, so each sphere's `Vec3` is loaded as one register (x, y, z, 0), four of them are
 //! transposed into x, y and z registers, and the touching pairs are moved to the front of each
 //! register by a permute looked up from the 4-bit mask, then stored whole (the lanes beyond
@@ -121,8 +122,9 @@ unsafe fn lanes4(x: __m128i) -> [i32; 4] {
     a
 }
 
-/// [`super::avx512::screen_span`] four pairs at a time: append the touching pairs of `p0..p1`
-/// (whole rows) whose second member is below `limit` to `out`, with `body = (first body
+/// Screen the listed pairs `p0..p1` (whole rows), four at a time: append the touching ones whose
+/// second member is below `limit` (the range's own grains) to `out` — pair id, members,
+/// separation, |d|², radii — with `body = (first body
 /// sphere, lanes)` the touching pairs with a body sphere to those lanes, and clear the springs
 /// (`xi` from pair `base`; untouched without friction `F`) of the pairs that do not touch.
 ///
@@ -273,9 +275,10 @@ pub(crate) unsafe fn screen_span<const F: bool, const ONE_R: bool>(
     }
 }
 
-/// [`super::avx512::gather`] four lanes at a time: the lanes' velocities v_i − v_j, spins (with
-/// rotations `R`), springs (with friction `F`, `xi` from pair `base`) and effective masses;
-/// `v`, `o` hold the spheres from index `a`.
+/// Four lanes at a time, the lanes' velocities v_i − v_j, spins (with rotations `R`), springs
+/// (with friction `F`, `xi` from pair `base`) and effective masses, as the force pass's scalar
+/// gather sets them; `v`, `o` hold the spheres from index `a`. `uniform`: the m_eff of every
+/// pair, else 1/(1/m_i + 1/m_j) from `inv_m`.
 ///
 /// # Safety
 /// The CPU has AVX2; every index of lanes 0..n is in bounds and fits an `i32` times 3.

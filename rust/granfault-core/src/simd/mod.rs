@@ -1,8 +1,12 @@
 //! Everything that depends on the instruction set, and every `unsafe` of the hot loops: which
-//! instruction set they run with ([`Isa`], chosen at run time per engine: wheels stay portable), the
-//! dispatch that compiles a loop for AVX-512 and AVX2 besides baseline x86-64 ([`Kernel`],
-//! [`dispatch`]), the hand-written AVX-512 and AVX2 loops that fill the contact lanes and drift
-//! the grains ([`avx512`], [`avx2`]), and the few unchecked accesses of the force pass.
+//! instruction set they run with ([`Isa`], chosen at run time per engine: wheels stay portable),
+//! the dispatch that compiles a loop for AVX2 besides baseline x86-64 ([`Kernel`],
+//! [`dispatch`]), the hand-written AVX2 loops that fill the contact lanes and drift the grains
+//! ([`avx2`]), and the few unchecked accesses of the force pass.
+//!
+//! An AVX-512 version (8 lanes, gathers and compress-stores) was dropped: it was slower than the
+//! AVX2 one on both AVX-512 hosts measured (a Xeon by 20–35 %, an AMD EPYC Zen 5 by 5–10 %;
+//! docs/performance.md).
 //!
 //! Contract: every version computes the bits of the scalar code it replaces (the same IEEE
 //! operations in the same order; Rust never contracts a product and a sum into an FMA), so the
@@ -10,7 +14,6 @@
 //! [`avx2`] against the scalar definitions).
 
 pub(crate) mod avx2;
-pub(crate) mod avx512;
 
 use std::sync::atomic::{AtomicU8, Ordering};
 
@@ -23,10 +26,8 @@ use crate::math::Vec3;
 /// (`tests/isa.rs`). Each engine holds its own (`Engine::isa`): by default the fastest on its
 /// system, measured on its first steps (`crate::engine::IsaChoice`).
 ///
-/// With AVX-512 the lanes are filled by the gather and compress loops of [`avx512`] and the law
-/// runs 8 lanes wide; with AVX2 by the load, transpose and table-permute loops of [`avx2`], 4
-/// wide (the same bits again). The grains are drifted by [`avx2`] with either (a few per cent
-/// of a step). Which one is faster depends on the CPU and the system: docs/performance.md.
+/// With AVX2 the lanes are filled by the load, transpose and table-permute loops of [`avx2`],
+/// the law runs 4 lanes wide and the grains are drifted four at a time (the same bits again).
 #[derive(Clone, Copy, PartialEq, Eq, Debug, PartialOrd, Ord)]
 #[repr(u8)]
 pub enum Isa {
@@ -34,20 +35,17 @@ pub enum Isa {
     Base = 1,
     /// AVX2 and FMA: 4 lanes of f64.
     Avx2 = 2,
-    /// AVX-512 F/VL/DQ: 8 lanes of f64 and 32 vector registers.
-    Avx512 = 3,
 }
 
 impl Isa {
     /// Every version, narrowest first.
-    pub const ALL: [Isa; 3] = [Isa::Base, Isa::Avx2, Isa::Avx512];
+    pub const ALL: [Isa; 2] = [Isa::Base, Isa::Avx2];
 
-    /// The name `GRANFAULT_ISA` and the bindings use: `base`, `avx2`, `avx512`.
+    /// The name `GRANFAULT_ISA` and the bindings use: `base`, `avx2`.
     pub fn name(self) -> &'static str {
         match self {
             Isa::Base => "base",
             Isa::Avx2 => "avx2",
-            Isa::Avx512 => "avx512",
         }
     }
 
@@ -64,12 +62,11 @@ impl Isa {
 
 static BEST: AtomicU8 = AtomicU8::new(0);
 
-/// The widest version this CPU runs (each version needs the ones before it).
+/// The widest version this CPU runs.
 pub fn best_isa() -> Isa {
     match BEST.load(Ordering::Relaxed) {
         1 => Isa::Base,
         2 => Isa::Avx2,
-        3 => Isa::Avx512,
         _ => {
             let best = detect();
             BEST.store(best as u8, Ordering::Relaxed);
@@ -86,14 +83,7 @@ pub fn available_isas() -> Vec<Isa> {
 fn detect() -> Isa {
     #[cfg(target_arch = "x86_64")]
     {
-        let avx2 = is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
-        let avx512 = is_x86_feature_detected!("avx512f")
-            && is_x86_feature_detected!("avx512vl")
-            && is_x86_feature_detected!("avx512dq");
-        if avx2 && avx512 {
-            return Isa::Avx512;
-        }
-        if avx2 {
+        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
             return Isa::Avx2;
         }
     }
@@ -114,17 +104,9 @@ pub(crate) fn dispatch<K: Kernel>(isa: Isa, k: K) -> K::Out {
     match isa {
         // SAFETY: the CPU has the features (the engine holds no other version)
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { run_avx512(k) },
-        #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe { run_avx2(k) },
         _ => k.run(),
     }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
-unsafe fn run_avx512<K: Kernel>(k: K) -> K::Out {
-    k.run()
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -150,20 +132,16 @@ pub(crate) fn fits(n_spheres: usize, n_pairs: usize) -> bool {
     n_spheres.max(n_pairs) < (i32::MAX as usize) / 3
 }
 
-/// The vector screen of the listed pairs `p0..p1` (whole rows) with `fill` (AVX2 or AVX-512,
-/// not `Base`): the touching pairs whose second member is below `limit` appended to `out`,
-/// with AVX2 and `body = Some((first body sphere, lanes))` the touching grain–body pairs to
-/// those lanes (with AVX-512 the caller screens those), the springs (`xi` from pair `base`;
-/// untouched without friction `F`) of the others cleared. Returns whether the body lanes were
-/// filled.
+/// The AVX2 screen of the listed pairs `p0..p1` (whole rows): the touching pairs whose second
+/// member is below `limit` appended to `out`, with `body = Some((first body sphere, lanes))`
+/// the touching grain–body pairs to those lanes, the springs (`xi` from pair `base`; untouched
+/// without friction `F`) of the others cleared.
 ///
-/// Relies on what the force pass guarantees (debug builds check the room): `fill` is what
-/// [`isa`] allows and the indices [`fits`]; the list's indices are in bounds of `s`; `out`
+/// Relies on what the force pass guarantees (debug builds check the room): the CPU has AVX2
+/// (the pass's `fill`) and the indices [`fits`]; the list's indices are in bounds of `s`; `out`
 /// and the body lanes have room for `p1 − p0` rounded up to 4 more lanes.
-#[allow(clippy::too_many_arguments)] // the hot screen's inputs, each used every block
 #[inline(always)]
 pub(crate) fn screen_span<const F: bool>(
-    fill: Isa,
     s: &SpanInput,
     (p0, p1): (usize, usize),
     limit: u32,
@@ -171,32 +149,27 @@ pub(crate) fn screen_span<const F: bool>(
     xi: &mut [Vec3],
     base: usize,
     out: &mut Lanes,
-) -> bool {
-    debug_assert!(fill != Isa::Base && fill.available());
+) {
+    debug_assert!(Isa::Avx2.available());
     debug_assert!(out.n + (p1 - p0).next_multiple_of(4) <= CAP && (!F || p1 - base <= xi.len()));
     #[cfg(target_arch = "x86_64")]
-    // SAFETY: the CPU has `fill` and the indices are in bounds (see above)
+    // SAFETY: the CPU has AVX2 and the indices are in bounds (see above)
     unsafe {
-        if fill == Isa::Avx2 {
-            match s.uniform_radius {
-                Some(_) => avx2::screen_span::<F, true>(s, (p0, p1), limit, body, xi, base, out),
-                None => avx2::screen_span::<F, false>(s, (p0, p1), limit, body, xi, base, out),
-            }
-            return true;
+        match s.uniform_radius {
+            Some(_) => avx2::screen_span::<F, true>(s, (p0, p1), limit, body, xi, base, out),
+            None => avx2::screen_span::<F, false>(s, (p0, p1), limit, body, xi, base, out),
         }
-        avx512::screen_span::<F>(s, (p0, p1), limit, xi, base, out);
     }
-    let _ = (fill, s, p0, p1, limit, body, xi, base, out);
-    false
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (s, p0, p1, limit, body, xi, base, out);
 }
 
-/// The vector gather of the lanes' velocities v_i − v_j, spins (with rotations `R`), springs
+/// The AVX2 gather of the lanes' velocities v_i − v_j, spins (with rotations `R`), springs
 /// (with friction `F`, `xi` from pair `base`) and effective masses (`uniform`: every pair's,
-/// else from `inv_m`), with `fill` as in [`screen_span`]; `v`, `o` hold the spheres from `a`.
-/// Relies on the lanes' indices being in bounds (they come from the list).
+/// else from `inv_m`); `v`, `o` hold the spheres from `a`. Relies on the CPU having AVX2 (as in
+/// [`screen_span`]) and on the lanes' indices being in bounds (they come from the list).
 #[inline(always)]
 pub(crate) fn gather<const F: bool, const R: bool>(
-    fill: Isa,
     l: &mut Lanes,
     vox: (&[Vec3], &[Vec3], &[Vec3]),
     a: usize,
@@ -204,22 +177,18 @@ pub(crate) fn gather<const F: bool, const R: bool>(
     uniform: Option<f64>,
     inv_m: &[f64],
 ) {
-    debug_assert!(fill != Isa::Base && fill.available());
+    debug_assert!(Isa::Avx2.available());
     #[cfg(target_arch = "x86_64")]
-    // SAFETY: the CPU has `fill`; the indices are in bounds (see above)
+    // SAFETY: the CPU has AVX2; the indices are in bounds (see above)
     unsafe {
-        if fill == Isa::Avx512 {
-            avx512::gather::<F, R>(l, vox, a, base, uniform, inv_m);
-        } else {
-            avx2::gather::<F, R>(l, vox, a, base, uniform, inv_m);
-        }
+        avx2::gather::<F, R>(l, vox, a, base, uniform, inv_m);
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = (fill, l, vox, a, base, uniform, inv_m);
+    let _ = (l, vox, a, base, uniform, inv_m);
 }
 
-/// The grains' kick and drift of `share` ([`DriftJob`]), four at a time with `isa` AVX2 or
-/// AVX-512 (which takes the AVX2 loop: the drift is a few per cent of a step), else one by one.
+/// The grains' kick and drift of `share` ([`DriftJob`]), four at a time with `isa` AVX2, else
+/// one by one.
 pub(crate) fn drift<const R: bool>(isa: Isa, k: &DriftConsts, share: DriftJob) -> (f64, Bad) {
     #[cfg(target_arch = "x86_64")]
     if isa != Isa::Base {
