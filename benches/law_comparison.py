@@ -142,7 +142,7 @@ def main() -> None:
     pl.DataFrame(tests).write_csv(a.out / "tests.csv")
 
     fig = figure_or_new(size=(13, 4))
-    axes = fig.subplots(1, 3)
+    axes = fig.subplots(1, 3, gridspec_kw={"wspace": 0.32})
     colors = {"hooke": "C0", "hertz": "C3"}
     for law in ("hooke", "hertz"):
         lg = large.filter(pl.col("law") == law)
