@@ -16,7 +16,8 @@ from granfault.accuracy.integrator import _packing
 
 
 def test_collision_error_falls_with_resolution():
-    t = accuracy.collisions([7, 14, 50], phases=8)
+    both = accuracy.collisions([7, 14, 50], phases=8)
+    t = both.filter(pl.col("scheme") == "verlet")
     spread = t["e_spread"].to_numpy()
     assert spread[0] > spread[1] > spread[2]
     # velocity Verlet at t_c/dt = 14: e within ±3.5 % over onset phases (measured 3.0 %), t_c within 1.5 %
@@ -24,10 +25,24 @@ def test_collision_error_falls_with_resolution():
     # averaging over the onset phase cancels most of the error: the mean is below the spread
     assert abs(t["e_mean_error"][1]) < t["e_spread"][1]
     assert (t["wall_per_collision"] > 0).all()
+    # the onset scheme removes the onset-phase spread: at t_c/dt = 14 a tenth of Verlet's
+    # (measured 2.2e-4 against 1.1e-2 over 16 phases)
+    o = both.filter(pl.col("scheme") == "onset")
+    assert o["e_spread"][1] < 0.1 * t["e_spread"][1]
+
+
+def test_equal_error_ratio_reads_the_curves():
+    t = pl.DataFrame({"scheme": ["verlet"] * 3 + ["onset"] * 3, "steps_per_contact": [5.0, 10.0, 20.0] * 2,
+                      "err": [1e-1, 1e-2, 1e-3, 1e-2, 1e-4, 1e-6], "wall": [1.0, 2.0, 4.0] * 2})
+    # onset reaches 1e-2 at t_c/dt = 5, where it costs half of Verlet's at 10
+    assert accuracy.equal_error_ratio(t, "err", "wall") == pytest.approx(0.5)
+    # an onset curve that never comes down to Verlet's error gives no ratio
+    worse = t.with_columns(pl.when(pl.col("scheme") == "onset").then(pl.col("err") * 1e5).otherwise(pl.col("err")))
+    assert np.isnan(accuracy.equal_error_ratio(worse, "err", "wall"))
 
 
 def test_elastic_packing_energy_error_shrinks_with_dt():
-    d = accuracy.elastic_drift([7, 20], t_end=2.0, n_side=4)
+    d = accuracy.elastic_drift([7, 20], t_end=2.0, n_side=4, schemes=("verlet",))
     err = d["max_error"].to_numpy()
     assert err[1] < err[0] / 3 and err[1] < 5e-3
 

@@ -31,10 +31,11 @@ from granfault.errors import (
 )
 from granfault.fault.scene import Fault, FaultParams
 from granfault.laws import Fixed, Free, Pulse, Spring, Vibration
-from granfault.system import Body, System, instruction_sets, run_many
+from granfault.system import SCHEMES, Body, System, instruction_sets, run_many
 from granfault.vibration.bed import BedParams, ShakenBed
 
 __all__ = [
+    "SCHEMES",
     "BedParams",
     "Body",
     "Contact",

@@ -36,7 +36,10 @@ from granfault.errors import InvalidParameterError, InvalidTypeError
 from granfault.laws import Fixed, Free, Law, Vibration, law_from_dict
 from granfault.state import BodyState, ContactScale, ContactStats, EnergyBooks
 
-__all__ = ["AXES", "Axis", "Body", "CoarseTimeStepWarning", "Scene", "System", "run_many"]
+__all__ = ["AXES", "SCHEMES", "Axis", "Body", "CoarseTimeStepWarning", "Scene", "System", "run_many"]
+
+#: The integration schemes (see :class:`System`).
+SCHEMES = ("verlet", "onset")
 
 #: The degrees of freedom of a body (translations and the rotation about z).
 AXES = ("x", "y", "z", "rotation")
@@ -132,6 +135,10 @@ class System:
     damping : viscous damping rate η of the grains (1/time, default 0): each grain feels −m η v,
         v its lab-frame velocity (Capozza et al.'s bath, review §3b). Bodies are not damped.
     seed : integer recorded with the system (scene builders draw from it).
+    scheme : integration scheme, ``"verlet"`` (default: velocity Verlet, the dashpot at the
+        half-step velocity, as LAMMPS) or ``"onset"`` (the same, with the impulse of the linear
+        law's spring and dashpot integrated from the onset and to the end of each contact in the
+        step where it begins or ends; Hooke law only; see docs/accuracy.md). Snapshots keep it.
     threads : worker threads (default 1; at most the cores are used, the threads spin between the
         sections of a step, so give each run its own cores); results are bitwise identical for
         any count.
@@ -143,7 +150,8 @@ class System:
                  dt: float | None = None, skin: float = 0.15, rotation: bool = True,
                  z_bounds: tuple[float, float] | None = None, max_overlap: float = 0.2,
                  z_relative_to: tuple[int, int] | None = None, track_energy: bool = False,
-                 min_contact_steps: float = 5.0, damping: float = 0.0, seed: int = 0, threads: int = 1):
+                 min_contact_steps: float = 5.0, damping: float = 0.0, seed: int = 0, threads: int = 1,
+                 scheme: str = "verlet"):
         pos = _as_float_array(positions, "positions")
         if pos.ndim != 2 or pos.shape[1] != 3:
             raise InvalidTypeError(f"invalid argument `positions`: expected shape (n, 3), got {pos.shape}")
@@ -189,6 +197,7 @@ class System:
             "dt": dt, "skin": skin, "rotation": bool(rotation), "z_min": zmin, "z_max": zmax,
             "z_relative_to": z_relative_to, "max_overlap": max_overlap, "track_energy": bool(track_energy),
             "min_contact_steps": min_contact_steps, "damping": float(damping), "seed": int(seed),
+            "scheme": scheme,
         }
         bodies_d = [b.to_dict(k) for k, b in enumerate(bodies)]
         self._sim = _core.Simulation.build(config, pos, radii, masses, velocities=velocities, omegas=omegas,
@@ -260,6 +269,17 @@ class System:
     @dt.setter
     def dt(self, value: float) -> None:
         self._sim.dt = value
+
+    @property
+    def scheme(self) -> str:
+        """Integration scheme (``"verlet"`` or ``"onset"``); assigning switches it from the next
+        step on (the state holds nothing scheme-specific: the forces of the current step stay
+        those the old scheme computed)."""
+        return self._sim.scheme
+
+    @scheme.setter
+    def scheme(self, value: str) -> None:
+        self._sim.scheme = value
 
     @property
     def n_particles(self) -> int:

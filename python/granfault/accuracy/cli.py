@@ -40,14 +40,26 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     coll = acc.collisions()
     write_parquet(coll, out / "collisions.parquet", kind="accuracy_collisions",
                   metadata={"restitution": 0.8, "kn": 2000.0, "phases": 16})
+    coll_wall = acc.collisions(wall=True)
+    write_parquet(coll_wall, out / "collisions_wall.parquet", kind="accuracy_collisions",
+                  metadata={"restitution": 0.8, "kn": 2000.0, "phases": 16, "wall": True})
+    elastic = acc.collisions(restitution=1.0)
+    write_parquet(elastic, out / "collisions_elastic.parquet", kind="accuracy_collisions",
+                  metadata={"restitution": 1.0, "kn": 2000.0, "phases": 16})
     drift = acc.elastic_drift()
     write_parquet(drift, out / "elastic_drift.parquet", kind="accuracy_elastic_drift", metadata={"t_end": 20.0})
     save_figure(plot_work_precision(coll, drift), out / "work_precision.png", dpi=110)
+    ratios = _ratios(acc, {"collision, e = 0.8": coll, "collision with a wall, e = 0.8": coll_wall,
+                           "collision, e = 1": elastic}, drift)
     report = ["# Error against run time", "", "![work-precision](work_precision.png)", "",
+              "## Wall time of onset over Verlet at Verlet's error at t_c/dt = 10", "", to_markdown(ratios), "",
               "## Binary collisions (e = 0.8, 16 onset phases)", "", to_markdown(coll), "",
+              "## Grain-wall collisions (e = 0.8, 16 onset phases)", "", to_markdown(coll_wall), "",
+              "## Elastic binary collisions (e = 1, 16 onset phases)", "", to_markdown(elastic), "",
               "## Elastic frictionless packing (216 grains, 20 time units)", "", to_markdown(drift)]
     print(coll)
     print(drift)
+    print(ratios)
     if not args.quick:
         obs = acc.fault_observables(threads=args.threads)
         write_parquet(obs, out / "fault_observables.parquet", kind="accuracy_fault", metadata={"until": 1500.0})
@@ -65,6 +77,22 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     (out / "accuracy.md").write_text("\n".join(report) + "\n")
     print(f"granfault: accuracy tables in {out} ({time.perf_counter() - t0:.0f} s)")
     return 0
+
+
+def _ratios(acc, collisions: dict, drift):
+    """The ratio of wall time at equal error (onset over Verlet, at Verlet's error at t_c/dt =
+    10) per observable: collisions costed by the packing's wall time per unit time."""
+    import polars as pl
+
+    rows = []
+    for name, c in collisions.items():
+        costed = c.join(drift.select("scheme", "steps_per_contact", "wall"), on=["scheme", "steps_per_contact"])
+        costed = costed.with_columns(pl.col("tc_mean_error").abs())
+        for col in ("e_spread", "e_max_error", "tc_mean_error"):
+            rows.append({"observable": f"{name}: {col}", "ratio": acc.equal_error_ratio(costed, col, "wall")})
+    for col in ("max_error", "drift_per_time"):
+        rows.append({"observable": f"elastic packing: {col}", "ratio": acc.equal_error_ratio(drift, col, "wall")})
+    return pl.DataFrame(rows)
 
 
 def _check_stability_args(args: argparse.Namespace) -> None:

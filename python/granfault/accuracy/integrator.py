@@ -11,8 +11,11 @@ the wall time it cost, so a user sees what accuracy a time step buys:
 4. :func:`divergence` — how fast two clones separate after a 1e-12 nudge (how long
    trajectories stay comparable at all).
 
-The integrator is velocity Verlet with half-step velocities in the dashpots (LAMMPS's scheme).
-No second scheme is offered yet: the note of the accuracy issue says why.
+Each study runs every scheme of :data:`SCHEMES` (column ``scheme``): velocity Verlet with
+half-step velocities in the dashpots (LAMMPS's scheme) and ``onset`` (the same, with the first
+and last step of each linear contact integrated from its onset and to its end). Wall times are
+taken with the schemes alternated within one run (A B A B), so that their ratio is fair on a
+shared machine; :func:`equal_error_ratio` reads the ratio of wall time at equal error.
 """
 
 from __future__ import annotations
@@ -28,10 +31,12 @@ from granfault import _core
 from granfault.contact import contact_time
 
 __all__ = [
+    "SCHEMES",
     "STEPS_PER_CONTACT",
     "collisions",
     "divergence",
     "elastic_drift",
+    "equal_error_ratio",
     "expected_first_order",
     "fault_observables",
     "lyapunov_rate",
@@ -40,33 +45,40 @@ __all__ = [
 #: Default resolutions t_c/dt of the studies.
 STEPS_PER_CONTACT = (5, 7, 10, 14, 20, 35, 50, 100)
 
+#: The schemes every study compares, in the order they alternate.
+SCHEMES = gf.SCHEMES
+
 
 def collisions(steps_per_contact: Sequence[float] = STEPS_PER_CONTACT, *, restitution: float = 0.8,
-               kn: float = 2000.0, wall: bool = False, phases: int = 16, v0: float = 1.0) -> pl.DataFrame:
-    """Head-on collisions (μ = 0) at each t_c/dt over ``phases`` onset phases.
+               kn: float = 2000.0, wall: bool = False, phases: int = 16, v0: float = 1.0,
+               schemes: Sequence[str] = SCHEMES) -> pl.DataFrame:
+    """Head-on collisions (μ = 0) at each t_c/dt over ``phases`` onset phases (k + 1/2)/phases
+    (midpoints: a contact beginning exactly on a step is a case of measure zero), each scheme.
 
-    Columns: steps_per_contact, dt, e_mean_error, e_spread (std of the relative error of e over
-    phases), e_max_error, tc_mean_error, tc_spread, wall_per_collision [s].
+    Columns: scheme, steps_per_contact, dt, e_mean_error, e_spread (std of the relative error of
+    e over phases), e_max_error, tc_mean_error, tc_spread, wall_per_collision [s].
     """
     meff = 1.0 if wall else 0.5
     tc = contact_time(kn, meff, restitution)
     rows = []
     for s in steps_per_contact:
         dt = tc / s
-        t0 = time.perf_counter()
-        res = [_core.collision(kn=kn, restitution=restitution, mu=0.0, wall=wall, v0=v0, dt=dt,
-                               phase=k / phases) for k in range(phases)]
-        wall_t = (time.perf_counter() - t0) / phases
-        de = np.array([r["restitution"] / restitution - 1 for r in res])
-        dtc = np.array([r["duration"] / tc - 1 for r in res])
-        rows.append({"steps_per_contact": float(s), "dt": dt, "e_mean_error": float(de.mean()),
-                     "e_spread": float(de.std()), "e_max_error": float(np.abs(de).max()),
-                     "tc_mean_error": float(dtc.mean()), "tc_spread": float(dtc.std()),
-                     "wall_per_collision": wall_t})
+        for scheme in schemes:
+            t0 = time.perf_counter()
+            res = [_core.collision(kn=kn, restitution=restitution, mu=0.0, wall=wall, v0=v0, dt=dt,
+                                   phase=(k + 0.5) / phases, scheme=scheme) for k in range(phases)]
+            wall_t = (time.perf_counter() - t0) / phases
+            de = np.array([r["restitution"] / restitution - 1 for r in res])
+            dtc = np.array([r["duration"] / tc - 1 for r in res])
+            rows.append({"scheme": scheme, "steps_per_contact": float(s), "dt": dt, "e_mean_error": float(de.mean()),
+                         "e_spread": float(de.std()), "e_max_error": float(np.abs(de).max()),
+                         "tc_mean_error": float(dtc.mean()), "tc_spread": float(dtc.std()),
+                         "wall_per_collision": wall_t})
     return pl.DataFrame(rows)
 
 
-def _packing(n_side: int = 6, seed: int = 0, *, contact: gf.Contact | None = None, dt: float = 1e-3) -> gf.System:
+def _packing(n_side: int = 6, seed: int = 0, *, contact: gf.Contact | None = None, dt: float = 1e-3,
+             scheme: str = "verlet") -> gf.System:
     """A dense elastic frictionless periodic packing (jittered lattice at spacing 0.98 d) between
     two walls, with ``min_contact_steps=1`` (``contact``: default e = 1, μ = 0, k_n = 2000)."""
     rng = np.random.default_rng(seed)
@@ -79,44 +91,70 @@ def _packing(n_side: int = 6, seed: int = 0, *, contact: gf.Contact | None = Non
              for z in (pos[:, 2].min() - 1.0, pos[:, 2].max() + 1.0)]
     c = gf.Contact(restitution=1.0, mu=0.0) if contact is None else contact
     return gf.System(pos, lx=n_side * a, ly=n_side * a, velocities=vel, bodies=walls, grain_grain=c, dt=dt,
-                     track_energy=True, min_contact_steps=1)
+                     track_energy=True, min_contact_steps=1, scheme=scheme)
 
 
 def elastic_drift(steps_per_contact: Sequence[float] = STEPS_PER_CONTACT, *, t_end: float = 20.0,
-                  n_side: int = 6) -> pl.DataFrame:
-    """Energy error of an elastic, frictionless packing between fixed walls (e = 1, μ = 0).
+                  n_side: int = 6, schemes: Sequence[str] = SCHEMES) -> pl.DataFrame:
+    """Energy error of an elastic, frictionless packing between fixed walls (e = 1, μ = 0), each
+    scheme from the same state, the schemes alternated at each resolution.
 
-    Columns: steps_per_contact, dt, drift_per_time (|E(t_end) − E(0)| / (E(0) t_end)),
+    Columns: scheme, steps_per_contact, dt, drift_per_time (|E(t_end) − E(0)| / (E(0) t_end)),
     max_error (max over samples of |E − E0|/E0), wall [s].
     """
     base = _packing(n_side)
     t0c = base.contact_scales()[0].t_0
     rows = []
     for s in steps_per_contact:
-        sim = gf.System.from_bytes(base.to_bytes())
-        sim.dt = t0c / s
-        e0 = sim.energy_books().energy
-        worst = 0.0
-        t0 = time.perf_counter()
-        for k in range(1, 11):
-            sim.run(until=t_end * k / 10)
-            worst = max(worst, abs(sim.energy_books().energy / e0 - 1))
-        wall = time.perf_counter() - t0
-        drift = abs(sim.energy_books().energy / e0 - 1) / t_end
-        rows.append({"steps_per_contact": float(s), "dt": sim.dt, "drift_per_time": drift, "max_error": worst,
-                     "wall": wall})
+        for scheme in schemes:
+            sim = gf.System.from_bytes(base.to_bytes())
+            sim.dt = t0c / s
+            sim.scheme = scheme
+            e0 = sim.energy_books().energy
+            worst = 0.0
+            t0 = time.perf_counter()
+            for k in range(1, 11):
+                sim.run(until=t_end * k / 10)
+                worst = max(worst, abs(sim.energy_books().energy / e0 - 1))
+            wall = time.perf_counter() - t0
+            drift = abs(sim.energy_books().energy / e0 - 1) / t_end
+            rows.append({"scheme": scheme, "steps_per_contact": float(s), "dt": sim.dt, "drift_per_time": drift,
+                         "max_error": worst, "wall": wall})
     return pl.DataFrame(rows)
 
 
+def equal_error_ratio(table: pl.DataFrame, error: str, wall: str, *, at: float = 10.0,
+                      reference: str = "verlet", other: str = "onset") -> float:
+    """Wall time of ``other`` over that of ``reference`` at the error ``reference`` has at
+    t_c/dt = ``at``: ``other``'s log wall time interpolated linearly in log |error| between its
+    two points that bracket it (NaN when its curve does not reach that error). Below 1: ``other``
+    is cheaper at equal error."""
+    ref = table.filter((pl.col("scheme") == reference) & (pl.col("steps_per_contact") == at))
+    if ref.height != 1:
+        return float("nan")
+    target, cost = abs(ref[error][0]), ref[wall][0]
+    o = table.filter(pl.col("scheme") == other).sort("steps_per_contact")
+    e, w = np.log(np.abs(o[error].to_numpy())), np.log(o[wall].to_numpy())
+    lt = np.log(target)
+    for k in range(len(e) - 1):
+        lo, hi = sorted((e[k], e[k + 1]))
+        if lo <= lt <= hi and e[k] != e[k + 1]:
+            f = (lt - e[k]) / (e[k + 1] - e[k])
+            return float(np.exp(w[k] + f * (w[k + 1] - w[k])) / cost)
+    return float("nan")
+
+
 def fault_observables(dts: Sequence[float] = (5e-3, 2.5e-3, 1.25e-3), *, seeds: Sequence[int] = (0, 1),
-                      until: float = 1500.0, fault: dict | None = None, threads: int = 2) -> pl.DataFrame:
+                      until: float = 1500.0, fault: dict | None = None, threads: int = 2,
+                      schemes: Sequence[str] = SCHEMES) -> pl.DataFrame:
     """The fault's observables against the smallest dt, seed by seed.
 
-    Each seed's fault is prepared once (at the paper dt) and then driven with each dt from the
-    same state. Observables: friction during stick (mean σ/P over samples with plate speed
-    below V/10), mean slip size and mean recurrence time of slips larger than 0.1 d.
-    Columns: dt, steps_per_contact, seed, stick_friction, mean_slip, recurrence, n_slips, wall,
-    and for each observable its relative error against the reference dt of the same seed.
+    Each seed's fault is prepared once (at the paper dt, Verlet) and then driven with each dt
+    and each scheme (alternated) from the same state. Observables: friction during stick (mean
+    σ/P over samples with plate speed below V/10), mean slip size and mean recurrence time of
+    slips larger than 0.1 d. Columns: scheme, dt, steps_per_contact, seed, stick_friction,
+    mean_slip, recurrence, n_slips, wall, and for each observable its relative error against
+    the reference: the smallest dt of the same seed with Verlet.
     """
     # the review's geometry, loaded to its threshold so that slips come within ``until``
     # (thinner gouges lock up between these rough plates)
@@ -125,22 +163,26 @@ def fault_observables(dts: Sequence[float] = (5e-3, 2.5e-3, 1.25e-3), *, seeds: 
     for seed in seeds:
         f0 = gf.Fault(**fault, seed=seed, threads=threads)
         for dt in dts:
-            f = f0.clone()
-            f.dt = dt
-            t0 = time.perf_counter()
-            f.run(until=until)
-            wall = time.perf_counter() - t0
-            ts = f.timeseries()
-            v = f.params.v_drive
-            stick = ts.filter(pl.col("plate_vx").abs() < 0.1 * v)["friction"].mean()
-            sl = f.slips(min_size=0.1).filter(pl.col("complete"))
-            rows.append({"dt": dt, "steps_per_contact": f.contact_scales()[0].t_0 / dt, "seed": seed,
-                         "stick_friction": stick, "mean_slip": sl["size"].mean() if len(sl) else float("nan"),
-                         "recurrence": float(np.diff(sl["t_start"].to_numpy()).mean()) if len(sl) > 1 else float("nan"),
-                         "n_slips": len(sl), "wall": wall})
+            for scheme in schemes:
+                f = f0.clone()
+                f.dt = dt
+                f.scheme = scheme
+                t0 = time.perf_counter()
+                f.run(until=until)
+                wall = time.perf_counter() - t0
+                ts = f.timeseries()
+                v = f.params.v_drive
+                stick = ts.filter(pl.col("plate_vx").abs() < 0.1 * v)["friction"].mean()
+                sl = f.slips(min_size=0.1).filter(pl.col("complete"))
+                rows.append({"scheme": scheme, "dt": dt, "steps_per_contact": f.contact_scales()[0].t_0 / dt,
+                             "seed": seed, "stick_friction": stick,
+                             "mean_slip": sl["size"].mean() if len(sl) else float("nan"),
+                             "recurrence": float(np.diff(sl["t_start"].to_numpy()).mean()) if len(sl) > 1
+                             else float("nan"),
+                             "n_slips": len(sl), "wall": wall})
     df = pl.DataFrame(rows)
-    ref = df.filter(pl.col("dt") == min(dts)).select("seed", *[pl.col(c).alias(c + "_ref") for c in
-                                                                 ("stick_friction", "mean_slip", "recurrence")])
+    ref = df.filter((pl.col("dt") == min(dts)) & (pl.col("scheme") == "verlet")).select(
+        "seed", *[pl.col(c).alias(c + "_ref") for c in ("stick_friction", "mean_slip", "recurrence")])
     df = df.join(ref, on="seed")
     for c in ("stick_friction", "mean_slip", "recurrence"):
         df = df.with_columns(((pl.col(c) / pl.col(c + "_ref")) - 1).alias(c + "_error")).drop(c + "_ref")
@@ -190,7 +232,7 @@ def lyapunov_rate(div: pl.DataFrame, *, floor: float = 1e-10, ceiling: float = 1
 
 
 def expected_first_order(coll: pl.DataFrame) -> float:
-    """Slope of log|mean e error| against log(t_c/dt) (about −1: first order)."""
+    """Slope of log|mean e error| against log(t_c/dt) (about −1: first order); one scheme's rows."""
     x = np.log(coll["steps_per_contact"].to_numpy())
     y = np.log(np.abs(coll["e_mean_error"].to_numpy()))
     return float(np.polyfit(x, y, 1)[0])

@@ -41,7 +41,7 @@ from granfault import checks
 from granfault.contact import LAWS, Contact
 from granfault.errors import InvalidParameterError
 from granfault.laws import Fixed, Free, Spring
-from granfault.system import Body, Scene, System
+from granfault.system import SCHEMES, Body, Scene, System
 
 __all__ = ["BOTTOM", "RECORD_GROUPS", "TOP", "ErrorIndicators", "Fault", "FaultParams", "params_from_dict"]
 
@@ -90,6 +90,8 @@ class FaultParams:
         undamped), as in Capozza et al.'s vibrated layer (§3b, Eq. 3.9).
     record : recorder groups (default all of ``plate``, ``energy``, ``contacts``, ``guard``).
     seed : random seed of the preparation.
+    scheme : integration scheme of the preparation and the drive, ``"verlet"`` (default) or
+        ``"onset"`` (Hooke law only; see :class:`granfault.System` and docs/accuracy.md).
     """
 
     lx: float = 10.0
@@ -117,6 +119,7 @@ class FaultParams:
     damping: float = 0.0
     record: tuple[str, ...] = ("plate", "energy", "contacts", "guard")
     seed: int = 0
+    scheme: str = "verlet"
 
     def validate(self) -> None:
         """Check every field (finite, in range, consistent); raise InvalidParameterError naming
@@ -163,6 +166,9 @@ class FaultParams:
         checks.integer("record_every", self.record_every, ge=1)
         num("damping", self.damping, ge=0, fix="the grains' viscous damping rate η, 0 for none")
         checks.integer("seed", self.seed, ge=0)
+        need(self.scheme in SCHEMES, "scheme", f"the integration scheme: one of {SCHEMES}")
+        need(self.scheme == "verlet" or self.law == "hooke", "scheme",
+             "onset is defined for the linear law only (law='hooke'); use scheme='verlet' with Hertz")
         need(isinstance(self.record, (tuple, list)) and all(isinstance(g, str) for g in self.record), "record",
              f"a tuple of group names from {sorted(RECORD_GROUPS)}")
         unknown = set(self.record) - set(RECORD_GROUPS)
@@ -274,7 +280,7 @@ class Fault(Scene):
         zhi = float(plates[TOP][:, 2].max() - plates[TOP][:, 2].mean()) + 0.5
         return System(grains, lx=p.lx, ly=p.ly, velocities=vel, bodies=[bottom, top], grain_grain=self._contact(),
                       dt=p.dt, z_bounds=(zlo, zhi), z_relative_to=(BOTTOM, TOP), seed=p.seed, threads=threads,
-                      track_energy=track_energy, damping=damping)
+                      track_energy=track_energy, damping=damping, scheme=p.scheme)
 
     def _prepare(self, params: FaultParams, threads: int) -> None:
         params.validate()

@@ -5,6 +5,7 @@ use crate::contact::ContactParams;
 use crate::engine::Engine;
 use crate::error::Result;
 use crate::math::Vec3;
+use crate::scheme::Scheme;
 use crate::state::Config;
 
 /// What a binary collision measured.
@@ -23,9 +24,10 @@ pub struct Collision {
 /// Collide grain 0 (radius 1/2, mass 1) with a second grain (`wall = false`) or with an
 /// immovable sphere of a fixed body (`wall = true`). The approach speed is `v0`; the impact
 /// angle `angle_deg` is measured from the normal (0 = head on). `phase` in [0, 1) shifts the
-/// contact onset within a time step.
+/// contact onset within a time step; `scheme` integrates it.
 pub fn binary_collision(
     params: ContactParams,
+    scheme: Scheme,
     wall: bool,
     v0: f64,
     angle_deg: f64,
@@ -36,6 +38,7 @@ pub fn binary_collision(
     cfg.grain_grain = params;
     cfg.grain_body = params;
     cfg.dt = dt;
+    cfg.scheme = scheme;
     cfg.min_contact_steps = 1.0;
     cfg.skin = 0.5;
     let a = angle_deg.to_radians();

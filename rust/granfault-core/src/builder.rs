@@ -4,6 +4,7 @@ use crate::body::{Body, Dof};
 use crate::contact::ContactParams;
 use crate::error::{invalid, Result};
 use crate::math::{wrap_far, Vec3};
+use crate::scheme::Scheme;
 use crate::state::{Config, State};
 use crate::validate::{auto_dt, MIN_CONTACT_STEPS};
 
@@ -27,6 +28,7 @@ impl Config {
             min_contact_steps: MIN_CONTACT_STEPS,
             damping: 0.0,
             seed: 0,
+            scheme: Scheme::Verlet,
         }
     }
 }

@@ -5,7 +5,8 @@
 //! Modules by pipeline stage (`docs/architecture.md` describes the step and its contracts):
 //!
 //! - [`state`]: the state that fixes the future; [`engine`]: velocity Verlet over it (the step
-//!   pipeline, the bodies, the energy books, the guard and recovery);
+//!   pipeline, the bodies, the energy books, the guard and recovery); [`scheme`]: the
+//!   integration schemes a system can choose;
 //! - [`contact`]: the contact laws, each in a scalar and a lane form (the one seam of the
 //!   contact physics); [`body`]: rigid bodies and their motion laws;
 //! - `kick_drift` (private): the grains' kick and drift; `body_place` (private): body spheres
@@ -38,6 +39,7 @@ pub mod neighbor;
 pub mod parallel;
 mod pass;
 pub mod record;
+pub mod scheme;
 #[allow(unsafe_code)]
 mod simd;
 pub mod snapshot;

@@ -7,17 +7,19 @@
 //! Format 2 adds to format 1 the contact law's tag (after the two contact classes), each class's
 //! impact speed `v_ref` (after its five numbers), the grains' damping rate (after
 //! `min_contact_steps`) and each body's own contact class (a tag, then its parameters, after the
-//! body's contact torque). Format 1 snapshots are still read: Hooke–Silbert, no damping, no body
-//! classes.
+//! body's contact torque). Format 3 adds the integration scheme's tag (after the damping rate).
+//! Older snapshots are still read: format 1 as Hooke–Silbert, no damping, no body classes; both
+//! as velocity Verlet (the only scheme there was).
 
 use crate::body::{Body, Dof, ForceLaw, Motion, Pulse, PulseShape, Spring};
 use crate::contact::{ContactParams, LawKind};
 use crate::error::{Error, Result};
 use crate::math::Vec3;
+use crate::scheme::Scheme;
 use crate::state::{Config, ContactRecord, State};
 
 const MAGIC: &[u8; 8] = b"GRANFLT1";
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf29ce484222325;
@@ -239,6 +241,7 @@ pub fn to_bytes(s: &State) -> Vec<u8> {
     ] {
         w.f64(v);
     }
+    w.u8(c.scheme.tag());
     match c.z_relative_to {
         None => w.u8(0),
         Some((a, b)) => {
@@ -364,6 +367,17 @@ pub fn from_bytes(bytes: &[u8]) -> Result<State> {
     let max_overlap = r.f64()?;
     let min_contact_steps = r.f64()?;
     let damping = if v2 { r.f64()? } else { 0.0 };
+    let scheme = if version >= 3 {
+        let tag = r.u8()?;
+        Scheme::from_tag(tag).ok_or_else(|| {
+            Error::Snapshot(format!(
+                "unknown integration scheme tag {tag}: this granfault knows verlet (0) and \
+                 onset (1); read it with the granfault that wrote it"
+            ))
+        })?
+    } else {
+        Scheme::Verlet
+    };
     let z_relative_to = match r.u8()? {
         0 => None,
         1 => Some((r.u64()? as usize, r.u64()? as usize)),
@@ -387,6 +401,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<State> {
         min_contact_steps,
         damping,
         seed,
+        scheme,
     };
     let n_grains = r.u64()? as usize;
     let pos = r.v3s()?;
@@ -489,4 +504,56 @@ pub fn from_bytes(bytes: &[u8]) -> Result<State> {
         ));
     }
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::builder::Builder;
+
+    /// A small state with the onset scheme (its books opened, so that it equals itself: no NaN).
+    fn state() -> State {
+        let mut cfg = Config::new(4.0, 4.0);
+        cfg.dt = 1e-3;
+        cfg.scheme = Scheme::Onset;
+        let mut b = Builder::new(cfg);
+        b.grain(Vec3::new(1.0, 1.0, 1.0), Vec3::new(0.1, 0.0, 0.0), 0.5, 1.0);
+        b.grain(Vec3::new(2.2, 1.0, 1.0), Vec3::ZERO, 0.5, 1.0);
+        let mut s = b.build().unwrap();
+        s.energy_start = 0.0;
+        s
+    }
+
+    /// Format 3 keeps the scheme; a format 2 snapshot (the same payload without the scheme's
+    /// tag) reads as velocity Verlet and otherwise the same state; an unknown tag is refused.
+    #[test]
+    fn the_scheme_is_kept_and_older_formats_read_as_verlet() {
+        let s = state();
+        let bytes = to_bytes(&s);
+        assert_eq!(from_bytes(&bytes).unwrap(), s);
+        // the tag's offset in the payload: lx, ly, gravity, two classes of six numbers, the law's
+        // tag, dt, skin, two flags, five numbers
+        let at = 8 * 2 + 24 + 2 * 48 + 1 + 16 + 2 + 40;
+        let payload = &bytes[20..bytes.len() - 8];
+        assert_eq!(payload[at], Scheme::Onset.tag());
+        let with = |version: u32, payload: &[u8]| {
+            let mut out = MAGIC.to_vec();
+            out.extend_from_slice(&version.to_le_bytes());
+            out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+            out.extend_from_slice(payload);
+            out.extend_from_slice(&fnv1a(payload).to_le_bytes());
+            out
+        };
+        let mut v2 = payload.to_vec();
+        v2.remove(at);
+        let old = from_bytes(&with(2, &v2)).unwrap();
+        assert_eq!(old.config.scheme, Scheme::Verlet);
+        let mut back = old.clone();
+        back.config.scheme = Scheme::Onset;
+        assert_eq!(back, s);
+        let mut unknown = payload.to_vec();
+        unknown[at] = 9;
+        let err = from_bytes(&with(3, &unknown)).unwrap_err().to_string();
+        assert!(err.contains("scheme tag 9"), "{err}");
+    }
 }

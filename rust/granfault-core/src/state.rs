@@ -8,6 +8,7 @@
 use crate::body::Body;
 use crate::contact::ContactParams;
 use crate::math::Vec3;
+use crate::scheme::Scheme;
 
 /// One tangential spring of a contact that has history: spheres i < j and ξ.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,6 +58,8 @@ pub struct Config {
     pub damping: f64,
     /// Seed of the system (used by scene builders; the engine itself draws no random numbers).
     pub seed: u64,
+    /// The integration scheme (default velocity Verlet; see [`crate::scheme`]).
+    pub scheme: Scheme,
 }
 
 /// The full state of a system. Spheres are stored grains first (`0 .. n_grains`), then the

@@ -181,6 +181,16 @@ pub fn validate_config(c: &Config, s: &State) -> Result<()> {
             ));
         }
     }
+    if c.scheme == crate::scheme::Scheme::Onset && law != LawKind::HookeSilbert {
+        return Err(invalid(
+            "scheme",
+            format!(
+                "onset is defined for the linear law (hooke) only, not for {}: the Hertzian force \
+                 and dashpot vanish at the onset of a contact (use scheme verlet)",
+                law.name()
+            ),
+        ));
+    }
     if !(c.damping.is_finite() && c.damping >= 0.0) {
         return Err(invalid(
             "damping",

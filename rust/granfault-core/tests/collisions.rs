@@ -5,6 +5,7 @@ mod common;
 use common::frictionless;
 use granfault_core::accuracy::binary_collision;
 use granfault_core::contact::contact_time;
+use granfault_core::scheme::Scheme;
 
 /// Mean and worst relative error over 8 onset phases.
 fn errors(wall: bool, steps_per_contact: f64) -> (f64, f64, f64, f64) {
@@ -15,7 +16,8 @@ fn errors(wall: bool, steps_per_contact: f64) -> (f64, f64, f64, f64) {
     let (mut me, mut we, mut mt, mut wt) = (0.0, 0.0f64, 0.0, 0.0f64);
     let n = 8;
     for k in 0..n {
-        let c = binary_collision(p, wall, 1.0, 0.0, dt, k as f64 / n as f64).unwrap();
+        let c =
+            binary_collision(p, Scheme::Verlet, wall, 1.0, 0.0, dt, k as f64 / n as f64).unwrap();
         let ee = (c.restitution - 0.8).abs() / 0.8;
         let et = (c.duration - tc).abs() / tc;
         me += ee / n as f64;
@@ -57,4 +59,85 @@ fn head_on_restitution_and_duration_converge() {
             last = me;
         }
     }
+}
+
+/// Relative errors of e over `n` onset phases (k + 1/2)/n, grain–grain, with `scheme`:
+/// (mean, standard deviation, worst |error|).
+fn phase_errors(scheme: Scheme, e: f64, steps_per_contact: f64, n: usize) -> (f64, f64, f64) {
+    let p = frictionless(e);
+    let dt = contact_time(p.kn, 0.5, e) / steps_per_contact;
+    let errs: Vec<f64> = (0..n)
+        .map(|k| {
+            let phase = (k as f64 + 0.5) / n as f64;
+            let c = binary_collision(p, scheme, false, 1.0, 0.0, dt, phase).unwrap();
+            c.restitution / e - 1.0
+        })
+        .collect();
+    let mean = errs.iter().sum::<f64>() / n as f64;
+    let var = errs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n as f64;
+    let worst = errs.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    (mean, var.sqrt(), worst)
+}
+
+/// Order of convergence log2(err(s)/err(2s)) over two halvings of dt.
+fn orders(err: impl Fn(f64) -> f64, s0: f64) -> (f64, f64) {
+    let (a, b, c) = (err(s0), err(2.0 * s0), err(4.0 * s0));
+    println!(
+        "  errors at t_c/dt = {s0}, {}, {}: {a:.3e} {b:.3e} {c:.3e}",
+        2.0 * s0,
+        4.0 * s0
+    );
+    ((a / b).log2(), (b / c).log2())
+}
+
+/// Each scheme's order on the analytic binary collision (the restitution, over 16 onset
+/// phases, at t_c/dt = 10, 20, 40 unless said), asserted within the stated bands:
+/// - Verlet: the spread of e over onset phases (e = 0.8) is first order (the dashpot's jump at
+///   the onset, an impulse error γ_n v dt of random phase): order in [0.8, 1.3] (measured
+///   1.24, 1.03);
+/// - onset: the same spread (at t_c/dt = 20, 40, 80) is about second order (measured 2.65 and
+///   1.73; band [1.5, 3]; at 10 one phase in 16 misjudges the last step of the contact, see
+///   `onset_normal`); the elastic collision's worst error
+///   (e = 1) is fourth order, against Verlet's third (both orders ≥ 3.5 and ≥ 2.5); the mean
+///   error of e = 0.8 stays first order in both (the dashpot reads the half-step velocity).
+///   Measured: elastic worst orders 2.93, 3.02 (Verlet) and 4.02, 4.01 (onset); mean orders
+///   1.16, 1.08 and 0.75, 0.91.
+#[test]
+fn each_scheme_converges_at_its_order() {
+    let spread = |s: Scheme| move |spc: f64| phase_errors(s, 0.8, spc, 16).1;
+    let worst_elastic = |s: Scheme| move |spc: f64| phase_errors(s, 1.0, spc, 16).2;
+    let mean = |s: Scheme| move |spc: f64| phase_errors(s, 0.8, spc, 16).0.abs();
+    let check = |name: &str, (p1, p2): (f64, f64), lo: f64, hi: f64| {
+        println!("{name}: orders {p1:.2} {p2:.2}");
+        assert!(
+            p1 >= lo && p1 <= hi && p2 >= lo && p2 <= hi,
+            "{name}: orders {p1:.2}, {p2:.2} outside [{lo}, {hi}]"
+        );
+    };
+    check(
+        "verlet spread",
+        orders(spread(Scheme::Verlet), 10.0),
+        0.8,
+        1.3,
+    );
+    check(
+        "onset spread",
+        orders(spread(Scheme::Onset), 20.0),
+        1.5,
+        3.0,
+    );
+    check(
+        "verlet elastic worst",
+        orders(worst_elastic(Scheme::Verlet), 10.0),
+        2.5,
+        4.5,
+    );
+    check(
+        "onset elastic worst",
+        orders(worst_elastic(Scheme::Onset), 10.0),
+        3.5,
+        5.0,
+    );
+    check("verlet mean", orders(mean(Scheme::Verlet), 20.0), 0.5, 1.5);
+    check("onset mean", orders(mean(Scheme::Onset), 20.0), 0.7, 1.3);
 }

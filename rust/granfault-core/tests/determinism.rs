@@ -3,11 +3,29 @@
 mod common;
 use common::*;
 use granfault_core::math::min_image;
+use granfault_core::scheme::Scheme;
 use granfault_core::snapshot::{from_bytes, to_bytes};
+
+/// The slab with each integration scheme.
+fn slabs(seed: u64) -> Vec<granfault_core::State> {
+    Scheme::ALL
+        .iter()
+        .map(|&scheme| {
+            let mut s = slab(10.0, 6, seed);
+            s.config.scheme = scheme;
+            s
+        })
+        .collect()
+}
 
 #[test]
 fn threads_1_2_4_are_bitwise_equal_over_10k_steps() {
-    let s = slab(10.0, 6, 42);
+    for s in slabs(42) {
+        threads_agree(s);
+    }
+}
+
+fn threads_agree(s: granfault_core::State) {
     let mut runs: Vec<_> = [1, 2, 4].iter().map(|&t| engine(s.clone(), t)).collect();
     for e in runs.iter_mut() {
         e.steps(10_000).unwrap();
@@ -24,8 +42,9 @@ fn threads_1_2_4_are_bitwise_equal_over_10k_steps() {
     for e in &runs[1..] {
         assert!(
             same_bits(&base, &e.export_state()),
-            "thread count {} differs",
-            e.threads()
+            "thread count {} differs ({})",
+            e.threads(),
+            s.config.scheme.name()
         );
         assert_eq!(base.contacts, e.export_state().contacts);
     }
@@ -56,7 +75,31 @@ fn the_skin_changes_no_bit() {
 
 #[test]
 fn clone_and_restored_snapshot_continue_bitwise() {
-    let mut a = engine(slab(10.0, 6, 5), 2);
+    for s in slabs(5) {
+        copies_continue(s);
+    }
+}
+
+/// The schemes differ (so the tests above see each), and only by the first and last step of
+/// contacts: after 2000 steps of the slab they have drifted apart.
+#[test]
+fn the_schemes_give_different_trajectories() {
+    let runs: Vec<_> = slabs(3)
+        .into_iter()
+        .map(|s| {
+            let mut e = engine(s, 1);
+            e.steps(2000).unwrap();
+            e.export_state()
+        })
+        .collect();
+    let mut a = runs[0].clone();
+    a.config.scheme = runs[1].config.scheme;
+    assert!(!same_bits(&a, &runs[1]), "onset ran as verlet");
+}
+
+fn copies_continue(s: granfault_core::State) {
+    let scheme = s.config.scheme;
+    let mut a = engine(s, 2);
     a.steps(1500).unwrap();
     let mut b = a.clone();
     let mut c =
@@ -70,6 +113,7 @@ fn clone_and_restored_snapshot_continue_bitwise() {
         b.steps(700).unwrap();
         c.steps(700).unwrap();
         let (sa, sb, sc) = (a.export_state(), b.export_state(), c.export_state());
+        assert_eq!(sc.config.scheme, scheme, "the snapshot keeps the scheme");
         assert!(same_bits(&sa, &sb), "clone diverged at step {}", sa.step);
         assert!(
             same_bits(&sa, &sc),

@@ -4,6 +4,7 @@ mod common;
 use common::*;
 use granfault_core::accuracy::binary_collision;
 use granfault_core::contact::{ContactParams, LawKind};
+use granfault_core::scheme::Scheme;
 
 /// Oblique impacts (0–89°) of both contact laws: the Coulomb cap holds and kinetic energy never
 /// grows.
@@ -23,7 +24,9 @@ fn oblique_impacts_respect_cap_and_never_gain_energy() {
                 };
                 for deg in (0..90).step_by(3).chain([89]) {
                     for phase in [0.0, 0.37, 0.71] {
-                        let c = binary_collision(p, wall, 1.0, deg as f64, dt, phase).unwrap();
+                        let c =
+                            binary_collision(p, Scheme::Verlet, wall, 1.0, deg as f64, dt, phase)
+                                .unwrap();
                         assert!(
                             c.cap_ratio <= 1.0 + 1e-12,
                             "cap exceeded {} at {deg}° ({law:?})",

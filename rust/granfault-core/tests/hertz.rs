@@ -7,6 +7,7 @@ use common::{engine, gas, same_bits, slab};
 use granfault_core::accuracy::binary_collision;
 use granfault_core::contact::hertz::{collision, gamma_n, t_star};
 use granfault_core::contact::{ContactParams, LawKind};
+use granfault_core::scheme::Scheme;
 
 /// The review's stiffness, frictionless, e = 0.8 at v_ref = 1.
 fn hertz(mu: f64) -> ContactParams {
@@ -45,7 +46,8 @@ fn binary_collision_follows_the_hertzian_closed_form() {
             let dt = tc / 50.0;
             let (mut me, mut mt) = (0.0, 0.0);
             for k in 0..8 {
-                let c = binary_collision(p, wall, v, 0.0, dt, k as f64 / 8.0).unwrap();
+                let c =
+                    binary_collision(p, Scheme::Verlet, wall, v, 0.0, dt, k as f64 / 8.0).unwrap();
                 me += (c.restitution - e).abs() / e / 8.0;
                 mt += (c.duration - tc).abs() / tc / 8.0;
             }
@@ -132,7 +134,16 @@ fn hertzian_collision_error_against_steps_per_contact() {
     for steps in [10.0, 20.0, 50.0] {
         let (mut me, mut mt) = (0.0, 0.0);
         for k in 0..8 {
-            let c = binary_collision(p, false, 1.0, 0.0, tc / steps, k as f64 / 8.0).unwrap();
+            let c = binary_collision(
+                p,
+                Scheme::Verlet,
+                false,
+                1.0,
+                0.0,
+                tc / steps,
+                k as f64 / 8.0,
+            )
+            .unwrap();
             me += (c.restitution - e).abs() / e / 8.0;
             mt += (c.duration - tc).abs() / tc / 8.0;
         }

@@ -33,12 +33,20 @@ fn variants() -> Vec<(&'static str, State)> {
         c.law = granfault_core::contact::LawKind::HertzMindlin;
     }
     hertz.config.dt = granfault_core::validate::auto_dt(&hertz).unwrap();
+    // the onset scheme (its force in the first and last step of a contact), with friction and
+    // polydisperse, and frictionless
+    let mut onset = poly.clone();
+    onset.config.scheme = granfault_core::scheme::Scheme::Onset;
+    let mut onset_frictionless = frictionless.clone();
+    onset_frictionless.config.scheme = granfault_core::scheme::Scheme::Onset;
     vec![
         ("monodisperse", s),
         ("polydisperse", poly),
         ("hertz", hertz),
         ("no rotation", norot),
         ("frictionless", frictionless),
+        ("onset", onset),
+        ("onset frictionless", onset_frictionless),
         ("big grain", big_grain()),
     ]
 }

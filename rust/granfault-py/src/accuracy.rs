@@ -8,10 +8,10 @@ use pyo3::types::PyDict;
 
 /// One binary collision (see `granfault_core::accuracy::binary_collision`): a grain (d = m = 1)
 /// hits a second grain or (`wall=True`) an immovable sphere at speed `v0` and impact angle
-/// `angle_deg`; `phase` ∈ [0, 1) shifts the contact onset within a step. Returns restitution,
-/// duration, energy_ratio, cap_ratio.
+/// `angle_deg`; `phase` ∈ [0, 1) shifts the contact onset within a step; `scheme` integrates
+/// it ("verlet" or "onset"). Returns restitution, duration, energy_ratio, cap_ratio.
 #[pyfunction]
-#[pyo3(signature = (*, kn=2000.0, kt=None, restitution=0.8, gamma_t=0.0, mu=0.0, wall=false, v0=1.0, angle_deg=0.0, dt, phase=0.0))]
+#[pyo3(signature = (*, kn=2000.0, kt=None, restitution=0.8, gamma_t=0.0, mu=0.0, wall=false, v0=1.0, angle_deg=0.0, dt, phase=0.0, scheme=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn collision<'py>(
     py: Python<'py>,
@@ -25,7 +25,9 @@ pub fn collision<'py>(
     angle_deg: f64,
     dt: f64,
     phase: f64,
+    scheme: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let scheme = crate::conv::scheme_of(py, scheme)?;
     let p = ContactParams {
         kn,
         kt: kt.unwrap_or(kn * 2.0 / 7.0),
@@ -50,7 +52,7 @@ pub fn collision<'py>(
         ));
     }
     let c = py
-        .detach(|| binary_collision(p, wall, v0, angle_deg, dt, phase))
+        .detach(|| binary_collision(p, scheme, wall, v0, angle_deg, dt, phase))
         .map_err(|e| to_py(py, e))?;
     let d = PyDict::new(py);
     d.set_item("restitution", c.restitution)?;

@@ -3,6 +3,7 @@
 use crate::errors::{bad_type, bad_value};
 use granfault_core::body::{Dof, ForceLaw, Motion, Pulse, PulseShape, Spring};
 use granfault_core::contact::{ContactParams, LawKind};
+use granfault_core::scheme::Scheme;
 use granfault_core::Vec3;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -320,6 +321,30 @@ pub fn axis_index(py: Python<'_>, axis: &str) -> PyResult<usize> {
             py,
             "axis",
             &format!("`{axis}` is not one of x, y, z, rotation"),
+        )
+    })
+}
+
+/// The integration scheme named by `v` ("verlet" or "onset"; None or absent: Verlet).
+pub fn scheme_of(py: Python<'_>, v: Option<Bound<'_, PyAny>>) -> PyResult<Scheme> {
+    let Some(v) = v.filter(|v| !v.is_none()) else {
+        return Ok(Scheme::Verlet);
+    };
+    let known = || {
+        Scheme::ALL
+            .iter()
+            .map(|s| format!("\"{}\"", s.name()))
+            .collect::<Vec<_>>()
+            .join(" or ")
+    };
+    let name: String = v
+        .extract()
+        .map_err(|_| bad_type(py, "scheme", &format!("expected {}", known())))?;
+    Scheme::from_name(&name).ok_or_else(|| {
+        bad_value(
+            py,
+            "scheme",
+            &format!("unknown integration scheme {name:?}: expected {}", known()),
         )
     })
 }

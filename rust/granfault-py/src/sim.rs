@@ -56,6 +56,7 @@ fn config_from(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<Config> {
     c.max_overlap = f64_or(d, "max_overlap", c.max_overlap)?;
     c.min_contact_steps = f64_or(d, "min_contact_steps", c.min_contact_steps)?;
     c.damping = f64_or(d, "damping", c.damping)?;
+    c.scheme = scheme_of(py, d.get_item("scheme")?)?;
     if let Some(s) = d.get_item("seed")? {
         c.seed = s
             .extract()
@@ -234,6 +235,16 @@ impl Simulation {
     #[setter]
     fn set_dt(&mut self, py: Python<'_>, dt: f64) -> PyResult<()> {
         self.engine.set_dt(dt).map_err(|e| to_py(py, e))
+    }
+    /// The integration scheme's name ("verlet" or "onset").
+    #[getter]
+    fn scheme(&self) -> &'static str {
+        self.engine.state().config.scheme.name()
+    }
+    #[setter]
+    fn set_scheme(&mut self, py: Python<'_>, scheme: Bound<'_, PyAny>) -> PyResult<()> {
+        let s = scheme_of(py, Some(scheme))?;
+        self.engine.set_scheme(s).map_err(|e| to_py(py, e))
     }
     #[getter]
     fn n_grains(&self) -> usize {
@@ -596,6 +607,7 @@ impl Simulation {
         d.set_item("min_contact_steps", c.min_contact_steps)?;
         d.set_item("damping", c.damping)?;
         d.set_item("seed", c.seed)?;
+        d.set_item("scheme", c.scheme.name())?;
         Ok(d)
     }
 

@@ -48,7 +48,7 @@ impl Law for HertzMindlin {
         dt: f64,
         width: usize,
     ) {
-        law_lanes::<F, R, E, CAP_HERE, true>(c, l, dt, width)
+        law_lanes::<F, R, E, CAP_HERE, true, false>(c, l, dt, width)
     }
 
     /// (2/5) k_n sqrt(R* δ) δ² + ½ k_t sqrt(R* δ) |ξ|².
@@ -95,7 +95,7 @@ pub fn hertz_mindlin<const FRICTION: bool, const ENERGY: bool>(
     xi: &mut Vec3,
     dt: f64,
 ) -> (PairOut, bool) {
-    spring_dashpot::<FRICTION, ENERGY, true>(c, g, xi, dt)
+    spring_dashpot::<FRICTION, ENERGY, true, false>(c, g, xi, dt)
 }
 
 /// A binary Hertzian collision in the units of the module docstring.

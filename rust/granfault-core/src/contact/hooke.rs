@@ -30,10 +30,11 @@ use super::{
 };
 use crate::math::Vec3;
 
-/// The Hooke–Silbert law as a [`Law`].
-pub(crate) struct HookeSilbert;
+/// The Hooke–Silbert law as a [`Law`]; `ONSET`: with the onset scheme's normal force in the
+/// first and last step of a contact ([`onset_normal`], [`crate::scheme::Scheme::Onset`]).
+pub(crate) struct HookeSilbert<const ONSET: bool>;
 
-impl Law for HookeSilbert {
+impl<const ONSET: bool> Law for HookeSilbert<ONSET> {
     #[inline(always)]
     fn pair<const FRICTION: bool, const ENERGY: bool>(
         c: &ContactConsts,
@@ -41,7 +42,7 @@ impl Law for HookeSilbert {
         xi: &mut Vec3,
         dt: f64,
     ) -> (PairOut, bool) {
-        spring_dashpot::<FRICTION, ENERGY, false>(c, g, xi, dt)
+        spring_dashpot::<FRICTION, ENERGY, false, ONSET>(c, g, xi, dt)
     }
 
     #[inline(always)]
@@ -51,7 +52,7 @@ impl Law for HookeSilbert {
         dt: f64,
         width: usize,
     ) {
-        law_lanes::<F, R, E, CAP_HERE, false>(c, l, dt, width)
+        law_lanes::<F, R, E, CAP_HERE, false, ONSET>(c, l, dt, width)
     }
 
     /// ½ k_n δ² + ½ k_t |ξ|².
@@ -97,7 +98,7 @@ pub fn hooke_silbert<const FRICTION: bool, const ENERGY: bool>(
     xi: &mut Vec3,
     dt: f64,
 ) -> (PairOut, bool) {
-    spring_dashpot::<FRICTION, ENERGY, false>(c, g, xi, dt)
+    spring_dashpot::<FRICTION, ENERGY, false, false>(c, g, xi, dt)
 }
 
 /// The Hertzian factor sqrt(δ R*) with R* = R_i R_j/(R_i + R_j) (1 for the linear law), and the
@@ -128,6 +129,56 @@ pub(crate) fn normal_force<const HERTZ: bool>(f: f64) -> f64 {
     }
 }
 
+/// The onset scheme's normal force ([`crate::scheme::Scheme::Onset`]) of a linear contact with
+/// overlap `delta` > 0, normal velocity `vn_s` = (v_i − v_j)·n (the half-step velocity: the
+/// mean over the last step, negative while the grains approach), dashpot `dashpot` = m_eff γ_n,
+/// effective mass `meff`, and Verlet's force `f` = k_n δ − m_eff γ_n v_n; returns the force and
+/// the weight φ of its dashpot term (what the energy books multiply the dashpot's loss by).
+///
+/// The kick of step n stands for the force over [t_n − dt/2, t_n + dt/2]. With the overlap
+/// linear in time, δ(t) = δ + v (t − t_n):
+/// - first step of a contact (approaching, δ < w dt with w = −v_n: the pair did not touch at
+///   the last step, exactly so along the normal): the contact began δ/w before t_n, and the kick
+///   carries the impulse since then, k_n δ²/(2w) + m_eff γ_n δ, plus Verlet's for the half
+///   step after t_n;
+/// - last step (separating; w = v_n + dt f/m_eff, the pair's own next half-step speed, and the
+///   pair does not touch at the next step, δ < w dt, also after this step's kick): the contact
+///   ends δ/w after t_n; the kick carries Verlet's impulse for the half step before t_n plus the
+///   impulse until the end, k_n δ²/(2w) − m_eff γ_n δ (the dashpot pulls at the end, as in
+///   LAMMPS).
+///
+/// So F = k_n δ (½ + ½τ) − m_eff γ_n v_n (½ + τ), τ = δ/(w dt) < 1, and Verlet's f otherwise.
+/// A last step whose next overlap the pair's own speed cannot tell (the other contacts of the
+/// grains change it) is the one approximation: when it is misjudged, the impulse of half a
+/// step of the end is missed or counted twice (as every step in Verlet).
+#[inline(always)]
+pub(crate) fn onset_normal(
+    kn: f64,
+    (dashpot, meff): (f64, f64),
+    delta: f64,
+    vn_s: f64,
+    dt: f64,
+    f: f64,
+) -> (f64, f64) {
+    let approach = vn_s < 0.0;
+    let w = if approach {
+        -vn_s
+    } else {
+        vn_s + dt * f / meff
+    };
+    let tau = delta / (w * dt);
+    let phi = 0.5 + tau;
+    let edge_f = kn * (delta * (0.5 + 0.5 * tau)) - dashpot * vn_s * phi;
+    // a last step only if the pair still does not touch after the kick by this force
+    let ends = delta < (vn_s + dt * edge_f / meff) * dt;
+    let edge = w > 0.0 && tau < 1.0 && (approach || ends);
+    if edge {
+        (edge_f, phi)
+    } else {
+        (f, 1.0)
+    }
+}
+
 /// Energy the normal force dissipated this step: the linear law's dashpot m_eff γ_n v_n² dt;
 /// for the Hertzian law (F_elastic − F_n) v_n dt with F_elastic = sqrt(δR*) k_n δ, which is its
 /// dashpot's loss while the force pushes and the released elastic energy while it is clamped.
@@ -147,9 +198,15 @@ pub(crate) fn normal_loss<const HERTZ: bool>(
 }
 
 /// The kernel of both laws on one pair (see the module docstring): [`hooke_silbert`] with
-/// `HERTZ = false`, [`super::hertz::hertz_mindlin`] with `HERTZ = true`.
+/// `HERTZ = false`, [`super::hertz::hertz_mindlin`] with `HERTZ = true`; `ONSET` (linear law
+/// only): the normal force of [`onset_normal`].
 #[inline(always)]
-pub(crate) fn spring_dashpot<const FRICTION: bool, const ENERGY: bool, const HERTZ: bool>(
+pub(crate) fn spring_dashpot<
+    const FRICTION: bool,
+    const ENERGY: bool,
+    const HERTZ: bool,
+    const ONSET: bool,
+>(
     c: &ContactConsts,
     g: &PairGeom,
     xi: &mut Vec3,
@@ -157,10 +214,20 @@ pub(crate) fn spring_dashpot<const FRICTION: bool, const ENERGY: bool, const HER
 ) -> (PairOut, bool) {
     let vn_s = g.vr.dot(g.n);
     let (poly, dashpot) = factor_and_dashpot::<HERTZ>(c, g.delta, (g.ri, g.rj), g.meff);
-    let fn_mag = normal_force::<HERTZ>((c.kn * g.delta - dashpot * vn_s) * poly);
+    let verlet = normal_force::<HERTZ>((c.kn * g.delta - dashpot * vn_s) * poly);
+    let (fn_mag, phi) = if ONSET {
+        onset_normal(c.kn, (dashpot, g.meff), g.delta, vn_s, dt, verlet)
+    } else {
+        (verlet, 1.0)
+    };
     let f_normal = g.n * fn_mag;
     let diss_n = if ENERGY {
-        normal_loss::<HERTZ>(c, g.delta, poly, (dashpot, vn_s, fn_mag), dt)
+        let d = normal_loss::<HERTZ>(c, g.delta, poly, (dashpot, vn_s, fn_mag), dt);
+        if ONSET {
+            d * phi
+        } else {
+            d
+        }
     } else {
         0.0
     };
@@ -235,6 +302,7 @@ pub(crate) fn law_lanes<
     const E: bool,
     const CAP_HERE: bool,
     const HERTZ: bool,
+    const ONSET: bool,
 >(
     c: &ContactConsts,
     l: &mut Lanes,
@@ -280,10 +348,20 @@ pub(crate) fn law_lanes<
         let (wx, wy, wz) = (vx[k], vy[k], vz[k]);
         let vn_s = wx * nx + wy * ny + wz * nz;
         let (poly, dashpot) = factor_and_dashpot::<HERTZ>(c, delta, (ri, rj), meff[k]);
-        let fn_mag = normal_force::<HERTZ>((kn * delta - dashpot * vn_s) * poly);
+        let verlet = normal_force::<HERTZ>((kn * delta - dashpot * vn_s) * poly);
+        let (fn_mag, phi) = if ONSET {
+            onset_normal(kn, (dashpot, meff[k]), delta, vn_s, dt, verlet)
+        } else {
+            (verlet, 1.0)
+        };
         let (fnx, fny, fnz) = (nx * fn_mag, ny * fn_mag, nz * fn_mag);
         let diss_n = if E {
-            normal_loss::<HERTZ>(c, delta, poly, (dashpot, vn_s, fn_mag), dt)
+            let d = normal_loss::<HERTZ>(c, delta, poly, (dashpot, vn_s, fn_mag), dt);
+            if ONSET {
+                d * phi
+            } else {
+                d
+            }
         } else {
             0.0
         };
@@ -415,9 +493,18 @@ mod tests {
     }
 
     /// Lanes against the scalar geometry + kernel, bit for bit, for one variant (`H`: the
-    /// Hertzian law); returns how many lanes slide.
-    fn compare<const F: bool, const R: bool, const E: bool, const C: bool, const H: bool>(
+    /// Hertzian law, `O`: the onset scheme's normal force) with time step `dt`; returns how
+    /// many lanes slide.
+    fn compare<
+        const F: bool,
+        const R: bool,
+        const E: bool,
+        const C: bool,
+        const H: bool,
+        const O: bool,
+    >(
         seed: u64,
+        dt: f64,
     ) -> usize {
         let law = if H {
             LawKind::HertzMindlin
@@ -430,7 +517,6 @@ mod tests {
             ..Default::default()
         };
         let c = ContactConsts::new(&p, 0.5, 0.25);
-        let dt = 1e-3;
         let mut l = random_lanes(seed);
         let inputs: Vec<_> = (0..CAP)
             .map(|k| {
@@ -457,13 +543,13 @@ mod tests {
                 (g, Vec3::new(l.sx[k], l.sy[k], l.sz[k]))
             })
             .collect();
-        law_lanes::<F, R, E, C, H>(&c, &mut l, dt, 4);
+        law_lanes::<F, R, E, C, H, O>(&c, &mut l, dt, 4);
         let same =
             |a: Vec3, b: Vec3| a.to_array().map(f64::to_bits) == b.to_array().map(f64::to_bits);
         let mut sliding = 0;
         for (k, (g, xi0)) in inputs.into_iter().enumerate() {
             let mut xi = xi0;
-            let (o, slides) = spring_dashpot::<F, E, H>(&c, &g, &mut xi, dt);
+            let (o, slides) = spring_dashpot::<F, E, H, O>(&c, &g, &mut xi, dt);
             assert_eq!(slides, l.sliding[k] > 0.5, "lane {k}");
             // the overlap statistic (what the force pass reports, of every lane: δ · max(0.5/R_i, 0.5/R_j))
             let (ri, rj) = (l.ri[k], l.rj[k]);
@@ -511,33 +597,66 @@ mod tests {
         sliding
     }
 
-    fn compare_all<const H: bool>() {
+    /// `dt`: 1e-3 makes every lane a contact's middle; 0.05 makes many its first or last step
+    /// (δ < |v_n| dt), where the onset scheme's force differs.
+    fn compare_all<const H: bool, const O: bool>(dt: f64) {
         for seed in [5, 6, 7] {
-            let sliding = compare::<true, true, true, true, H>(seed);
+            let sliding = compare::<true, true, true, true, H, O>(seed, dt);
             assert!(
                 sliding > 0 && sliding < CAP,
                 "both kinds of lanes should be tested ({sliding} slide)"
             );
-            compare::<true, true, true, false, H>(seed);
-            compare::<true, true, false, true, H>(seed);
-            compare::<true, false, true, true, H>(seed);
-            compare::<true, false, false, false, H>(seed);
+            compare::<true, true, true, false, H, O>(seed, dt);
+            compare::<true, true, false, true, H, O>(seed, dt);
+            compare::<true, false, true, true, H, O>(seed, dt);
+            compare::<true, false, false, false, H, O>(seed, dt);
             assert_eq!(
-                compare::<false, false, true, true, H>(seed),
+                compare::<false, false, true, true, H, O>(seed, dt),
                 0,
                 "no friction, no sliding"
             );
-            compare::<false, false, false, false, H>(seed);
+            compare::<false, false, false, false, H, O>(seed, dt);
         }
     }
 
     #[test]
     fn lanes_give_the_bits_of_the_scalar_law() {
-        compare_all::<false>();
+        compare_all::<false, false>(1e-3);
     }
 
     #[test]
     fn hertzian_lanes_give_the_bits_of_the_scalar_law() {
-        compare_all::<true>();
+        compare_all::<true, false>(1e-3);
+    }
+
+    #[test]
+    fn onset_lanes_give_the_bits_of_the_scalar_law() {
+        compare_all::<false, true>(1e-3);
+        compare_all::<false, true>(0.05);
+    }
+
+    /// The onset force on a pair that began to touch a fraction s of a step before t_n (δ =
+    /// w s dt): the impulse since the onset plus Verlet's half step, k δ²/(2w) + m_eff γ_n δ +
+    /// ½ dt (k δ − m_eff γ_n v_n), over dt; in the middle of a contact Verlet's force.
+    #[test]
+    fn onset_force_is_the_impulse_since_the_onset() {
+        let (kn, dashpot, meff, dt, w) = (2000.0, 4.48, 0.5, 0.005, 1.0);
+        for s in [0.1, 0.5, 0.9] {
+            let delta = w * s * dt;
+            let f = kn * delta + dashpot * w;
+            let (got, phi) = onset_normal(kn, (dashpot, meff), delta, -w, dt, f);
+            let want = (kn * delta * delta / (2.0 * w) + dashpot * delta + 0.5 * dt * f) / dt;
+            assert!(
+                (got - want).abs() < 1e-12 * want,
+                "s = {s}: {got} vs {want}"
+            );
+            assert!((phi - (0.5 + s)).abs() < 1e-12);
+        }
+        let delta = 2.0 * w * dt;
+        let f = kn * delta + dashpot * w;
+        assert_eq!(
+            onset_normal(kn, (dashpot, meff), delta, -w, dt, f),
+            (f, 1.0)
+        );
     }
 }

@@ -327,12 +327,13 @@ impl LawKind {
 }
 
 /// `with_law!(kind, L => expr)`: `expr` with the type `L` standing for the [`Law`] of `kind`
-/// (a `match`: each arm monomorphises `expr` for its law). Adding a law adds an arm here.
+/// (a `match`: each arm monomorphises `expr` for its law), for what does not depend on the
+/// scheme. Adding a law adds an arm here and in [`with_kernel!`].
 macro_rules! with_law {
     ($kind:expr, $law:ident => $body:expr) => {
         match $kind {
             $crate::contact::LawKind::HookeSilbert => {
-                type $law = $crate::contact::hooke::HookeSilbert;
+                type $law = $crate::contact::hooke::HookeSilbert<false>;
                 $body
             }
             $crate::contact::LawKind::HertzMindlin => {
@@ -343,6 +344,30 @@ macro_rules! with_law {
     };
 }
 pub(crate) use with_law;
+
+/// `with_kernel!(kind, scheme, L => expr)`: as [`with_law!`], `L` the law of `kind` as the
+/// `scheme` integrates it (the force pass's kernel). The onset scheme exists for the linear law
+/// only ([`crate::validate`] refuses it with the Hertzian one, whose force and dashpot vanish
+/// at the onset anyway).
+macro_rules! with_kernel {
+    ($kind:expr, $scheme:expr, $law:ident => $body:expr) => {
+        match ($kind, $scheme) {
+            ($crate::contact::LawKind::HookeSilbert, $crate::scheme::Scheme::Verlet) => {
+                type $law = $crate::contact::hooke::HookeSilbert<false>;
+                $body
+            }
+            ($crate::contact::LawKind::HookeSilbert, $crate::scheme::Scheme::Onset) => {
+                type $law = $crate::contact::hooke::HookeSilbert<true>;
+                $body
+            }
+            ($crate::contact::LawKind::HertzMindlin, _) => {
+                type $law = $crate::contact::hertz::HertzMindlin;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_kernel;
 
 #[cfg(test)]
 mod tests {

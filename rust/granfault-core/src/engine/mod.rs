@@ -378,6 +378,17 @@ impl Engine {
         Ok(())
     }
 
+    /// Integrate the next steps with `scheme` (checked against the law; the state carries no
+    /// scheme-specific data, so a switch is exact from the current step on).
+    pub fn set_scheme(&mut self, scheme: crate::scheme::Scheme) -> Result<()> {
+        self.checkpoint = None;
+        let mut s = self.state.config.clone();
+        s.scheme = scheme;
+        crate::validate::validate_config(&s, &self.state)?;
+        self.state.config.scheme = scheme;
+        Ok(())
+    }
+
     pub fn set_recorder(&mut self, rec: Option<Recorder>) {
         self.recorder = rec;
     }

@@ -7,7 +7,7 @@
 use super::fallback::PROBE_STEPS;
 use super::list::REPLAN_EVERY;
 use super::Engine;
-use crate::contact::{with_law, Law};
+use crate::contact::{with_kernel, Law};
 use crate::error::Result;
 use crate::kick_drift::{DriftConsts, DriftJob};
 use crate::math::{rotate_z, Vec3};
@@ -116,7 +116,7 @@ impl Engine {
             self.work.rotation,
             self.state.config.track_energy,
         );
-        with_law!(self.work.law, L => match switches {
+        with_kernel!(self.work.law, self.state.config.scheme, L => match switches {
             (false, _, false) => self.step_generic::<L, false, false, false>(exec, drifted, fuse),
             (false, _, true) => self.step_generic::<L, false, false, true>(exec, drifted, fuse),
             (true, false, false) => self.step_generic::<L, true, false, false>(exec, drifted, fuse),
@@ -212,7 +212,7 @@ impl Engine {
     /// Evaluate forces and torques at the current positions (updates the tangential history).
     pub(super) fn compute_forces(&mut self) {
         let switches = (self.work.friction, self.work.rotation);
-        with_law!(self.work.law, L => match switches {
+        with_kernel!(self.work.law, self.state.config.scheme, L => match switches {
             (false, _) => {
                 self.forces_generic::<L, false, false, false>(None, false, Exec::Serial);
             }
