@@ -35,10 +35,19 @@ def test_equal_error_ratio_reads_the_curves():
     t = pl.DataFrame({"scheme": ["verlet"] * 3 + ["onset"] * 3, "steps_per_contact": [5.0, 10.0, 20.0] * 2,
                       "err": [1e-1, 1e-2, 1e-3, 1e-2, 1e-4, 1e-6], "wall": [1.0, 2.0, 4.0] * 2})
     # onset reaches 1e-2 at t_c/dt = 5, where it costs half of Verlet's at 10
-    assert accuracy.equal_error_ratio(t, "err", "wall") == pytest.approx(0.5)
+    ratio, relation = accuracy.equal_error_ratio(t, "err", "wall")
+    assert ratio == pytest.approx(0.5) and relation == "="
+    # better everywhere: bounded by its cheapest point
+    better = t.with_columns(pl.when(pl.col("scheme") == "onset").then(pl.col("err") * 1e-3).otherwise(pl.col("err")))
+    assert accuracy.equal_error_ratio(better, "err", "wall") == (pytest.approx(0.5), "<=")
     # an onset curve that never comes down to Verlet's error gives no ratio
     worse = t.with_columns(pl.when(pl.col("scheme") == "onset").then(pl.col("err") * 1e5).otherwise(pl.col("err")))
-    assert np.isnan(accuracy.equal_error_ratio(worse, "err", "wall"))
+    assert np.isnan(accuracy.equal_error_ratio(worse, "err", "wall")[0])
+
+
+def test_step_cost_alternates_the_schemes():
+    c = accuracy.step_cost(n_side=3, steps=50, rounds=3)
+    assert c["scheme"].to_list() == list(gf.SCHEMES) and (c["wall_per_step"] > 0).all() and c["ratio"][0] == 1.0
 
 
 def test_elastic_packing_energy_error_shrinks_with_dt():

@@ -48,10 +48,13 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
                   metadata={"restitution": 1.0, "kn": 2000.0, "phases": 16})
     drift = acc.elastic_drift()
     write_parquet(drift, out / "elastic_drift.parquet", kind="accuracy_elastic_drift", metadata={"t_end": 20.0})
-    save_figure(plot_work_precision(coll, drift), out / "work_precision.png", dpi=110)
+    cost = acc.step_cost()
+    write_parquet(cost, out / "step_cost.parquet", kind="accuracy_step_cost", metadata={"steps_per_contact": 10.0})
+    save_figure(plot_work_precision(coll, drift, cost=cost), out / "work_precision.png", dpi=110)
     ratios = _ratios(acc, {"collision, e = 0.8": coll, "collision with a wall, e = 0.8": coll_wall,
-                           "collision, e = 1": elastic}, drift)
+                           "collision, e = 1": elastic}, drift, cost)
     report = ["# Error against run time", "", "![work-precision](work_precision.png)", "",
+              "## Cost per step (elastic packing, schemes alternated, median of 7 blocks)", "", to_markdown(cost), "",
               "## Wall time of onset over Verlet at Verlet's error at t_c/dt = 10", "", to_markdown(ratios), "",
               "## Binary collisions (e = 0.8, 16 onset phases)", "", to_markdown(coll), "",
               "## Grain-wall collisions (e = 0.8, 16 onset phases)", "", to_markdown(coll_wall), "",
@@ -79,19 +82,23 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     return 0
 
 
-def _ratios(acc, collisions: dict, drift):
+def _ratios(acc, collisions: dict, drift, cost):
     """The ratio of wall time at equal error (onset over Verlet, at Verlet's error at t_c/dt =
-    10) per observable: collisions costed by the packing's wall time per unit time."""
+    10) per observable. The wall time of a point is its number of steps per unit time (1/dt)
+    times the scheme's cost per step (``cost``, measured alternated): the same cost model for
+    the collisions and the packing, free of the noise of single timings."""
     import polars as pl
 
+    per_step = dict(zip(cost["scheme"].to_list(), cost["wall_per_step"].to_list()))
+    wall = pl.col("scheme").replace_strict(per_step, return_dtype=pl.Float64) / pl.col("dt")
     rows = []
-    for name, c in collisions.items():
-        costed = c.join(drift.select("scheme", "steps_per_contact", "wall"), on=["scheme", "steps_per_contact"])
-        costed = costed.with_columns(pl.col("tc_mean_error").abs())
-        for col in ("e_spread", "e_max_error", "tc_mean_error"):
-            rows.append({"observable": f"{name}: {col}", "ratio": acc.equal_error_ratio(costed, col, "wall")})
-    for col in ("max_error", "drift_per_time"):
-        rows.append({"observable": f"elastic packing: {col}", "ratio": acc.equal_error_ratio(drift, col, "wall")})
+    tables = {**collisions, "elastic packing": drift}
+    cols = {"elastic packing": ("max_error", "drift_per_time")}
+    for name, t in tables.items():
+        costed = t.with_columns(wall.alias("cost"), *[pl.col(c).abs() for c in ("tc_mean_error",) if c in t.columns])
+        for col in cols.get(name, ("e_spread", "e_max_error", "tc_mean_error")):
+            ratio, relation = acc.equal_error_ratio(costed, col, "cost")
+            rows.append({"observable": f"{name}: {col}", "relation": relation, "ratio": ratio})
     return pl.DataFrame(rows)
 
 

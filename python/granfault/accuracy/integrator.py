@@ -40,6 +40,7 @@ __all__ = [
     "expected_first_order",
     "fault_observables",
     "lyapunov_rate",
+    "step_cost",
 ]
 
 #: Default resolutions t_c/dt of the studies.
@@ -110,6 +111,7 @@ def elastic_drift(steps_per_contact: Sequence[float] = STEPS_PER_CONTACT, *, t_e
             sim = gf.System.from_bytes(base.to_bytes())
             sim.dt = t0c / s
             sim.scheme = scheme
+            sim.energy_guard = None  # the energy error is what is measured here, to the end
             e0 = sim.energy_books().energy
             worst = 0.0
             t0 = time.perf_counter()
@@ -123,15 +125,43 @@ def elastic_drift(steps_per_contact: Sequence[float] = STEPS_PER_CONTACT, *, t_e
     return pl.DataFrame(rows)
 
 
+def step_cost(*, schemes: Sequence[str] = SCHEMES, n_side: int = 6, steps: int = 2000, rounds: int = 7,
+              dt_steps_per_contact: float = 10.0) -> pl.DataFrame:
+    """Wall time per step of the elastic packing with each scheme: ``rounds`` blocks of
+    ``steps`` steps per scheme, the schemes alternated block by block (A B A B ...) from the
+    same state, the median block kept (the machine is shared: one block can be slowed).
+
+    Columns: scheme, wall_per_step [s], ratio (over the first scheme's)."""
+    base = _packing(n_side)
+    base.dt = base.contact_scales()[0].t_0 / dt_steps_per_contact
+    sims = {}
+    for scheme in schemes:
+        sims[scheme] = gf.System.from_bytes(base.to_bytes())
+        sims[scheme].scheme = scheme
+        sims[scheme].energy_guard = None
+        sims[scheme].steps(600)  # past the engine's measured choice of instruction set
+    times: dict[str, list[float]] = {s: [] for s in schemes}
+    for _ in range(rounds):
+        for scheme in schemes:
+            t0 = time.perf_counter()
+            sims[scheme].steps(steps)
+            times[scheme].append((time.perf_counter() - t0) / steps)
+    med = {s: float(np.median(v)) for s, v in times.items()}
+    first = med[schemes[0]]
+    return pl.DataFrame([{"scheme": s, "wall_per_step": med[s], "ratio": med[s] / first} for s in schemes])
+
+
 def equal_error_ratio(table: pl.DataFrame, error: str, wall: str, *, at: float = 10.0,
-                      reference: str = "verlet", other: str = "onset") -> float:
+                      reference: str = "verlet", other: str = "onset") -> tuple[float, str]:
     """Wall time of ``other`` over that of ``reference`` at the error ``reference`` has at
     t_c/dt = ``at``: ``other``'s log wall time interpolated linearly in log |error| between its
-    two points that bracket it (NaN when its curve does not reach that error). Below 1: ``other``
-    is cheaper at equal error."""
+    two points that bracket it. Returns (ratio, relation): ``"="`` when bracketed; ``"<="`` when
+    even ``other``'s cheapest point is more accurate (the ratio at that point bounds it); ``""``
+    and NaN when ``other``'s curve never comes down to that error. Below 1: ``other`` is cheaper
+    at equal error."""
     ref = table.filter((pl.col("scheme") == reference) & (pl.col("steps_per_contact") == at))
     if ref.height != 1:
-        return float("nan")
+        return float("nan"), ""
     target, cost = abs(ref[error][0]), ref[wall][0]
     o = table.filter(pl.col("scheme") == other).sort("steps_per_contact")
     e, w = np.log(np.abs(o[error].to_numpy())), np.log(o[wall].to_numpy())
@@ -140,8 +170,10 @@ def equal_error_ratio(table: pl.DataFrame, error: str, wall: str, *, at: float =
         lo, hi = sorted((e[k], e[k + 1]))
         if lo <= lt <= hi and e[k] != e[k + 1]:
             f = (lt - e[k]) / (e[k + 1] - e[k])
-            return float(np.exp(w[k] + f * (w[k + 1] - w[k])) / cost)
-    return float("nan")
+            return float(np.exp(w[k] + f * (w[k + 1] - w[k])) / cost), "="
+    if len(e) and e[0] <= lt:
+        return float(np.exp(w[0]) / cost), "<="
+    return float("nan"), ""
 
 
 def fault_observables(dts: Sequence[float] = (5e-3, 2.5e-3, 1.25e-3), *, seeds: Sequence[int] = (0, 1),
@@ -152,9 +184,11 @@ def fault_observables(dts: Sequence[float] = (5e-3, 2.5e-3, 1.25e-3), *, seeds: 
     Each seed's fault is prepared once (at the paper dt, Verlet) and then driven with each dt
     and each scheme (alternated) from the same state. Observables: friction during stick (mean
     σ/P over samples with plate speed below V/10), mean slip size and mean recurrence time of
-    slips larger than 0.1 d. Columns: scheme, dt, steps_per_contact, seed, stick_friction,
-    mean_slip, recurrence, n_slips, wall, and for each observable its relative error against
-    the reference: the smallest dt of the same seed with Verlet.
+    slips larger than 0.1 d; and the energy-balance residual (E − E0 − W + D)/max(|W|, D, |E0|)
+    of the books since the drive began (a dense frictional packing's error indicator).
+    Columns: scheme, dt, steps_per_contact, seed, stick_friction, energy_residual, mean_slip,
+    recurrence, n_slips, wall, and for each observable its relative error against the
+    reference: the smallest dt of the same seed with Verlet.
     """
     # the review's geometry, loaded to its threshold so that slips come within ``until``
     # (thinner gouges lock up between these rough plates)
@@ -174,8 +208,9 @@ def fault_observables(dts: Sequence[float] = (5e-3, 2.5e-3, 1.25e-3), *, seeds: 
                 v = f.params.v_drive
                 stick = ts.filter(pl.col("plate_vx").abs() < 0.1 * v)["friction"].mean()
                 sl = f.slips(min_size=0.1).filter(pl.col("complete"))
+                books = f.energy_books()
                 rows.append({"scheme": scheme, "dt": dt, "steps_per_contact": f.contact_scales()[0].t_0 / dt,
-                             "seed": seed, "stick_friction": stick,
+                             "seed": seed, "stick_friction": stick, "energy_residual": books.residual / books.scale,
                              "mean_slip": sl["size"].mean() if len(sl) else float("nan"),
                              "recurrence": float(np.diff(sl["t_start"].to_numpy()).mean()) if len(sl) > 1
                              else float("nan"),
