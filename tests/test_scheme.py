@@ -67,3 +67,12 @@ def test_the_schemes_differ_and_a_switch_is_exact():
         s.steps(300)
     assert np.array_equal(b.velocities(), c.velocities())
     assert not np.array_equal(b.velocities(), d.velocities())
+
+
+def test_the_fault_takes_its_scheme_from_the_command_line():
+    from granfault.cli.options import parse_overrides
+
+    over = parse_overrides(["scheme=onset"], FaultParams)
+    assert over == {"scheme": "onset"}
+    FaultParams(**over).validate()
+    assert FaultParams().scheme == "verlet"
