@@ -30,6 +30,8 @@ def test_unknown_scheme_is_refused_with_the_choices():
 def test_onset_needs_the_linear_law():
     with pytest.raises(InvalidParameterError, match="onset is defined for the linear law"):
         _gas("onset", grain_grain=gf.Contact(law="hertz"))
+    with pytest.raises(InvalidParameterError, match="onset is defined for the linear law"):
+        gf._core.collision(dt=1e-3, law="hertz", scheme="onset")
     with pytest.raises(InvalidParameterError, match="scheme"):
         FaultParams(law="hertz", scheme="onset").validate()
     with pytest.raises(InvalidParameterError, match="scheme"):

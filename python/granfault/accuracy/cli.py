@@ -46,6 +46,9 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     elastic = acc.collisions(restitution=1.0)
     write_parquet(elastic, out / "collisions_elastic.parquet", kind="accuracy_collisions",
                   metadata={"restitution": 1.0, "kn": 2000.0, "phases": 16})
+    hertz = acc.collisions(law="hertz", v0=0.1, schemes=("verlet",))
+    write_parquet(hertz, out / "collisions_hertz.parquet", kind="accuracy_collisions",
+                  metadata={"restitution": 0.8, "kn": 2000.0, "phases": 16, "law": "hertz", "v0": 0.1})
     drift = acc.elastic_drift()
     write_parquet(drift, out / "elastic_drift.parquet", kind="accuracy_elastic_drift", metadata={"t_end": 20.0})
     cost = acc.step_cost()
@@ -59,6 +62,7 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
               "## Binary collisions (e = 0.8, 16 onset phases)", "", to_markdown(coll), "",
               "## Grain-wall collisions (e = 0.8, 16 onset phases)", "", to_markdown(coll_wall), "",
               "## Elastic binary collisions (e = 1, 16 onset phases)", "", to_markdown(elastic), "",
+              "## Hertz–Mindlin collisions (Verlet; e = 0.8 at v0 = v_ref = 0.1)", "", to_markdown(hertz), "",
               "## Elastic frictionless packing (216 grains, 20 time units)", "", to_markdown(drift)]
     print(coll)
     print(drift)

@@ -28,7 +28,7 @@ import polars as pl
 
 import granfault as gf
 from granfault import _core
-from granfault.contact import contact_time
+from granfault.contact import contact_time, hertz_contact_time
 
 __all__ = [
     "SCHEMES",
@@ -52,22 +52,26 @@ SCHEMES = gf.SCHEMES
 
 def collisions(steps_per_contact: Sequence[float] = STEPS_PER_CONTACT, *, restitution: float = 0.8,
                kn: float = 2000.0, wall: bool = False, phases: int = 16, v0: float = 1.0,
-               schemes: Sequence[str] = SCHEMES) -> pl.DataFrame:
+               schemes: Sequence[str] = SCHEMES, law: str = "hooke") -> pl.DataFrame:
     """Head-on collisions (μ = 0) at each t_c/dt over ``phases`` onset phases (k + 1/2)/phases
     (midpoints: a contact beginning exactly on a step is a case of measure zero), each scheme.
+    ``law="hertz"``: the Hertz–Mindlin law with its e given at the impact speed (v_ref = v0),
+    so that e and its closed-form t_c are the exact answers.
 
     Columns: scheme, steps_per_contact, dt, e_mean_error, e_spread (std of the relative error of
     e over phases), e_max_error, tc_mean_error, tc_spread, wall_per_collision [s].
     """
     meff = 1.0 if wall else 0.5
-    tc = contact_time(kn, meff, restitution)
+    tc = (contact_time(kn, meff, restitution) if law == "hooke"
+          else hertz_contact_time(kn, meff, 0.25, restitution, v0))
     rows = []
     for s in steps_per_contact:
         dt = tc / s
         for scheme in schemes:
             t0 = time.perf_counter()
             res = [_core.collision(kn=kn, restitution=restitution, mu=0.0, wall=wall, v0=v0, dt=dt,
-                                   phase=(k + 0.5) / phases, scheme=scheme) for k in range(phases)]
+                                   phase=(k + 0.5) / phases, scheme=scheme, law=law, v_ref=v0)
+                   for k in range(phases)]
             wall_t = (time.perf_counter() - t0) / phases
             de = np.array([r["restitution"] / restitution - 1 for r in res])
             dtc = np.array([r["duration"] / tc - 1 for r in res])

@@ -2,16 +2,17 @@
 
 use crate::errors::to_py;
 use granfault_core::accuracy::binary_collision;
-use granfault_core::contact::ContactParams;
+use granfault_core::contact::{ContactParams, LawKind};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 /// One binary collision (see `granfault_core::accuracy::binary_collision`): a grain (d = m = 1)
 /// hits a second grain or (`wall=True`) an immovable sphere at speed `v0` and impact angle
 /// `angle_deg`; `phase` ∈ [0, 1) shifts the contact onset within a step; `scheme` integrates
-/// it ("verlet" or "onset"). Returns restitution, duration, energy_ratio, cap_ratio.
+/// it ("verlet" or "onset"); `law` "hooke" or "hertz" (whose e holds at impact speed `v_ref`).
+/// Returns restitution, duration, energy_ratio, cap_ratio.
 #[pyfunction]
-#[pyo3(signature = (*, kn=2000.0, kt=None, restitution=0.8, gamma_t=0.0, mu=0.0, wall=false, v0=1.0, angle_deg=0.0, dt, phase=0.0, scheme=None))]
+#[pyo3(signature = (*, kn=2000.0, kt=None, restitution=0.8, gamma_t=0.0, mu=0.0, wall=false, v0=1.0, angle_deg=0.0, dt, phase=0.0, scheme=None, law="hooke", v_ref=1.0))]
 #[allow(clippy::too_many_arguments)]
 pub fn collision<'py>(
     py: Python<'py>,
@@ -26,17 +27,32 @@ pub fn collision<'py>(
     dt: f64,
     phase: f64,
     scheme: Option<Bound<'py, PyAny>>,
+    law: &str,
+    v_ref: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let scheme = crate::conv::scheme_of(py, scheme)?;
+    let law = match law {
+        "hooke" => LawKind::HookeSilbert,
+        "hertz" => LawKind::HertzMindlin,
+        other => {
+            return Err(crate::errors::bad_value(
+                py,
+                "law",
+                &format!("expected \"hooke\" or \"hertz\", got {other:?}"),
+            ))
+        }
+    };
     let p = ContactParams {
         kn,
         kt: kt.unwrap_or(kn * 2.0 / 7.0),
         restitution,
         gamma_t,
         mu,
-        ..Default::default()
+        law,
+        v_ref,
     };
     p.validate("contact").map_err(|e| to_py(py, e))?;
+
     if !(v0.is_finite() && v0 > 0.0) {
         return Err(crate::errors::bad_value(
             py,
