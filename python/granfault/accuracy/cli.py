@@ -7,7 +7,11 @@ import time
 
 from granfault.cli import rundir
 
-__all__ = ["cmd_accuracy", "cmd_stability", "register_cli"]
+__all__ = ["PHASES", "cmd_accuracy", "cmd_stability", "register_cli"]
+
+#: Onset phases per collision in the report: enough to sample the band of contacts whose end
+#: the onset scheme cannot judge (a few percent of the phases at t_c/dt = 10).
+PHASES = 64
 
 
 def register_cli(sub: argparse._SubParsersAction) -> None:
@@ -37,18 +41,18 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
 
     out = rundir.create(args.out)
     t0 = time.perf_counter()
-    coll = acc.collisions()
+    coll = acc.collisions(phases=PHASES)
     write_parquet(coll, out / "collisions.parquet", kind="accuracy_collisions",
-                  metadata={"restitution": 0.8, "kn": 2000.0, "phases": 16})
-    coll_wall = acc.collisions(wall=True)
+                  metadata={"restitution": 0.8, "kn": 2000.0, "phases": PHASES})
+    coll_wall = acc.collisions(wall=True, phases=PHASES)
     write_parquet(coll_wall, out / "collisions_wall.parquet", kind="accuracy_collisions",
-                  metadata={"restitution": 0.8, "kn": 2000.0, "phases": 16, "wall": True})
-    elastic = acc.collisions(restitution=1.0)
+                  metadata={"restitution": 0.8, "kn": 2000.0, "phases": PHASES, "wall": True})
+    elastic = acc.collisions(restitution=1.0, phases=PHASES)
     write_parquet(elastic, out / "collisions_elastic.parquet", kind="accuracy_collisions",
-                  metadata={"restitution": 1.0, "kn": 2000.0, "phases": 16})
-    hertz = acc.collisions(law="hertz", v0=0.1, schemes=("verlet",))
+                  metadata={"restitution": 1.0, "kn": 2000.0, "phases": PHASES})
+    hertz = acc.collisions(law="hertz", v0=0.1, schemes=("verlet",), phases=PHASES)
     write_parquet(hertz, out / "collisions_hertz.parquet", kind="accuracy_collisions",
-                  metadata={"restitution": 0.8, "kn": 2000.0, "phases": 16, "law": "hertz", "v0": 0.1})
+                  metadata={"restitution": 0.8, "kn": 2000.0, "phases": PHASES, "law": "hertz", "v0": 0.1})
     drift = acc.elastic_drift()
     write_parquet(drift, out / "elastic_drift.parquet", kind="accuracy_elastic_drift", metadata={"t_end": 20.0})
     cost = acc.step_cost()
@@ -59,9 +63,9 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     report = ["# Error against run time", "", "![work-precision](work_precision.png)", "",
               "## Cost per step (elastic packing, schemes alternated, median of 7 blocks)", "", to_markdown(cost), "",
               "## Wall time of onset over Verlet at Verlet's error at t_c/dt = 10", "", to_markdown(ratios), "",
-              "## Binary collisions (e = 0.8, 16 onset phases)", "", to_markdown(coll), "",
-              "## Grain-wall collisions (e = 0.8, 16 onset phases)", "", to_markdown(coll_wall), "",
-              "## Elastic binary collisions (e = 1, 16 onset phases)", "", to_markdown(elastic), "",
+              f"## Binary collisions (e = 0.8, {PHASES} onset phases)", "", to_markdown(coll), "",
+              f"## Grain-wall collisions (e = 0.8, {PHASES} onset phases)", "", to_markdown(coll_wall), "",
+              f"## Elastic binary collisions (e = 1, {PHASES} onset phases)", "", to_markdown(elastic), "",
               "## Hertz–Mindlin collisions (Verlet; e = 0.8 at v0 = v_ref = 0.1)", "", to_markdown(hertz), "",
               "## Elastic frictionless packing (216 grains, 20 time units)", "", to_markdown(drift)]
     print(coll)

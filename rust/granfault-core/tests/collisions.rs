@@ -90,21 +90,26 @@ fn orders(err: impl Fn(f64) -> f64, s0: f64) -> (f64, f64) {
     ((a / b).log2(), (b / c).log2())
 }
 
-/// Each scheme's order on the analytic binary collision (the restitution, over 16 onset
-/// phases, at t_c/dt = 10, 20, 40 unless said), asserted within the stated bands:
-/// - Verlet: the spread of e over onset phases (e = 0.8) is first order (the dashpot's jump at
-///   the onset, an impulse error γ_n v dt of random phase): order in [0.8, 1.3] (measured
+/// Each scheme's order on the analytic binary collision (the restitution over onset phases,
+/// at t_c/dt = 10, 20, 40 unless said), asserted within the stated bands:
+/// - Verlet: the spread of e over 16 onset phases (e = 0.8) is first order (the dashpot's jump
+///   at the onset, an impulse error γ_n v dt of random phase): order in [0.8, 1.3] (measured
 ///   1.24, 1.03);
-/// - onset: the same spread (at t_c/dt = 20, 40, 80) is about second order (measured 2.65 and
-///   1.73; band [1.5, 3]; at 10 one phase in 16 misjudges the last step of the contact, see
-///   `onset_normal`); the elastic collision's worst error
-///   (e = 1) is fourth order, against Verlet's third (both orders ≥ 3.5 and ≥ 2.5); the mean
-///   error of e = 0.8 stays first order in both (the dashpot reads the half-step velocity).
-///   Measured: elastic worst orders 2.93, 3.02 (Verlet) and 4.02, 4.01 (onset); mean orders
-///   1.16, 1.08 and 0.75, 0.91.
+/// - onset: the spread over 256 phases is of order 1.5–2 (band [1.3, 2.2], measured 1.55,
+///   1.80): what is left are the few phases whose last step lies in the band where the end of
+///   the contact cannot be judged (see `onset_normal`), a band of width ~γ_n dt/m_eff whose
+///   error is itself first order — so onset's worst error over the phases is first order too
+///   (band [0.8, 1.2], measured 1.09, 1.04) and at most 0.6 of Verlet's (measured 0.50, 0.52,
+///   0.52);
+/// - the elastic collision's worst error (e = 1, 16 phases) is fourth order with onset, against
+///   Verlet's third (bands [3.5, 5] and [2.5, 4.5]; measured 4.02, 4.01 and 2.93, 3.02);
+/// - the mean error of e = 0.8 (16 phases, t_c/dt = 20, 40, 80) stays first order in both (the
+///   dashpot reads the half-step velocity; bands [0.5, 1.5] and [0.7, 1.3], measured 1.16,
+///   1.08 and 0.75, 0.91).
 #[test]
 fn each_scheme_converges_at_its_order() {
-    let spread = |s: Scheme| move |spc: f64| phase_errors(s, 0.8, spc, 16).1;
+    let spread = |s: Scheme, n: usize| move |spc: f64| phase_errors(s, 0.8, spc, n).1;
+    let worst = |s: Scheme| move |spc: f64| phase_errors(s, 0.8, spc, 256).2;
     let worst_elastic = |s: Scheme| move |spc: f64| phase_errors(s, 1.0, spc, 16).2;
     let mean = |s: Scheme| move |spc: f64| phase_errors(s, 0.8, spc, 16).0.abs();
     let check = |name: &str, (p1, p2): (f64, f64), lo: f64, hi: f64| {
@@ -116,16 +121,25 @@ fn each_scheme_converges_at_its_order() {
     };
     check(
         "verlet spread",
-        orders(spread(Scheme::Verlet), 10.0),
+        orders(spread(Scheme::Verlet, 16), 10.0),
         0.8,
         1.3,
     );
     check(
         "onset spread",
-        orders(spread(Scheme::Onset), 20.0),
-        1.5,
-        3.0,
+        orders(spread(Scheme::Onset, 256), 10.0),
+        1.3,
+        2.2,
     );
+    check("onset worst", orders(worst(Scheme::Onset), 10.0), 0.8, 1.2);
+    for spc in [10.0, 20.0, 40.0] {
+        let (o, v) = (worst(Scheme::Onset)(spc), worst(Scheme::Verlet)(spc));
+        println!("worst error at t_c/dt = {spc}: onset {o:.3e}, verlet {v:.3e}");
+        assert!(
+            o < 0.6 * v,
+            "onset's worst error {o} against Verlet's {v} at {spc}"
+        );
+    }
     check(
         "verlet elastic worst",
         orders(worst_elastic(Scheme::Verlet), 10.0),
