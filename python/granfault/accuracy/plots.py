@@ -50,7 +50,10 @@ def plot_work_precision(coll: pl.DataFrame, drift: pl.DataFrame, *, t_end: float
         for ax, xs, ys in ((ax1, x, c["e_spread"]), (ax3, d["per_time"], d["max_error"])):
             for xi, y, s in zip(xs, ys, c["steps_per_contact"] if ax is ax1 else d["steps_per_contact"]):
                 ax.annotate(f"{s:.0f}", (xi, y), fontsize=6, color=colour, xytext=(3, 3), textcoords="offset points")
+    from matplotlib.ticker import NullFormatter
+
     for ax in (ax1, ax2, ax3):
+        ax.xaxis.set_minor_formatter(NullFormatter())  # the decade labels only: no overlaps
         ax.set_xlabel("wall time per unit simulated time [s]")
         ax.set_ylabel("relative error")
         ax.legend(fontsize=6)
