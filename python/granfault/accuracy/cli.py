@@ -7,7 +7,11 @@ import time
 
 from granfault.cli import rundir
 
-__all__ = ["cmd_accuracy", "cmd_stability", "register_cli"]
+__all__ = ["PHASES", "cmd_accuracy", "cmd_stability", "register_cli"]
+
+#: Onset phases per collision in the report: enough to sample the band of contacts whose end
+#: the onset scheme cannot judge (a few percent of the phases at t_c/dt = 10).
+PHASES = 64
 
 
 def register_cli(sub: argparse._SubParsersAction) -> None:
@@ -37,17 +41,36 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
 
     out = rundir.create(args.out)
     t0 = time.perf_counter()
-    coll = acc.collisions()
+    coll = acc.collisions(phases=PHASES)
     write_parquet(coll, out / "collisions.parquet", kind="accuracy_collisions",
-                  metadata={"restitution": 0.8, "kn": 2000.0, "phases": 16})
+                  metadata={"restitution": 0.8, "kn": 2000.0, "phases": PHASES})
+    coll_wall = acc.collisions(wall=True, phases=PHASES)
+    write_parquet(coll_wall, out / "collisions_wall.parquet", kind="accuracy_collisions",
+                  metadata={"restitution": 0.8, "kn": 2000.0, "phases": PHASES, "wall": True})
+    elastic = acc.collisions(restitution=1.0, phases=PHASES)
+    write_parquet(elastic, out / "collisions_elastic.parquet", kind="accuracy_collisions",
+                  metadata={"restitution": 1.0, "kn": 2000.0, "phases": PHASES})
+    hertz = acc.collisions(law="hertz", v0=0.1, schemes=("verlet",), phases=PHASES)
+    write_parquet(hertz, out / "collisions_hertz.parquet", kind="accuracy_collisions",
+                  metadata={"restitution": 0.8, "kn": 2000.0, "phases": PHASES, "law": "hertz", "v0": 0.1})
     drift = acc.elastic_drift()
     write_parquet(drift, out / "elastic_drift.parquet", kind="accuracy_elastic_drift", metadata={"t_end": 20.0})
-    save_figure(plot_work_precision(coll, drift), out / "work_precision.png", dpi=110)
+    cost = acc.step_cost()
+    write_parquet(cost, out / "step_cost.parquet", kind="accuracy_step_cost", metadata={"steps_per_contact": 10.0})
+    save_figure(plot_work_precision(coll, drift, cost=cost), out / "work_precision.png", dpi=110)
+    ratios = _ratios(acc, {"collision, e = 0.8": coll, "collision with a wall, e = 0.8": coll_wall,
+                           "collision, e = 1": elastic}, drift, cost)
     report = ["# Error against run time", "", "![work-precision](work_precision.png)", "",
-              "## Binary collisions (e = 0.8, 16 onset phases)", "", to_markdown(coll), "",
+              "## Cost per step (elastic packing, schemes alternated, median of 7 blocks)", "", to_markdown(cost), "",
+              "## Wall time of onset over Verlet at Verlet's error at t_c/dt = 10", "", to_markdown(ratios), "",
+              f"## Binary collisions (e = 0.8, {PHASES} onset phases)", "", to_markdown(coll), "",
+              f"## Grain-wall collisions (e = 0.8, {PHASES} onset phases)", "", to_markdown(coll_wall), "",
+              f"## Elastic binary collisions (e = 1, {PHASES} onset phases)", "", to_markdown(elastic), "",
+              "## Hertz–Mindlin collisions (Verlet; e = 0.8 at v0 = v_ref = 0.1)", "", to_markdown(hertz), "",
               "## Elastic frictionless packing (216 grains, 20 time units)", "", to_markdown(drift)]
     print(coll)
     print(drift)
+    print(ratios)
     if not args.quick:
         obs = acc.fault_observables(threads=args.threads)
         write_parquet(obs, out / "fault_observables.parquet", kind="accuracy_fault", metadata={"until": 1500.0})
@@ -65,6 +88,26 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     (out / "accuracy.md").write_text("\n".join(report) + "\n")
     print(f"granfault: accuracy tables in {out} ({time.perf_counter() - t0:.0f} s)")
     return 0
+
+
+def _ratios(acc, collisions: dict, drift, cost):
+    """The ratio of wall time at equal error (onset over Verlet, at Verlet's error at t_c/dt =
+    10) per observable. The wall time of a point is its number of steps per unit time (1/dt)
+    times the scheme's cost per step (``cost``, measured alternated): the same cost model for
+    the collisions and the packing, free of the noise of single timings."""
+    import polars as pl
+
+    per_step = dict(zip(cost["scheme"].to_list(), cost["wall_per_step"].to_list()))
+    wall = pl.col("scheme").replace_strict(per_step, return_dtype=pl.Float64) / pl.col("dt")
+    rows = []
+    tables = {**collisions, "elastic packing": drift}
+    cols = {"elastic packing": ("max_error", "drift_per_time")}
+    for name, t in tables.items():
+        costed = t.with_columns(wall.alias("cost"), *[pl.col(c).abs() for c in ("tc_mean_error",) if c in t.columns])
+        for col in cols.get(name, ("e_spread", "e_max_error", "tc_mean_error")):
+            ratio, relation = acc.equal_error_ratio(costed, col, "cost")
+            rows.append({"observable": f"{name}: {col}", "relation": relation, "ratio": ratio})
+    return pl.DataFrame(rows)
 
 
 def _check_stability_args(args: argparse.Namespace) -> None:
