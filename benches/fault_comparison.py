@@ -1,11 +1,15 @@
 #!/usr/bin/env python
-"""The fault with Hooke and with Hertz–Mindlin contacts, seed by seed (issue 28).
+"""Two groups of fault runs compared seed by seed: Hooke against Hertz–Mindlin contacts (issue
+28), Verlet against the onset scheme (issue 30), or any two settings.
 
 Usage::
 
-    python benches/law_comparison.py --hooke DIR [DIR ...] --hertz DIR [DIR ...] --out OUTDIR [--bootstrap N]
+    python benches/fault_comparison.py --group A DIR [DIR ...] --group B DIR [DIR ...] --out OUTDIR
+                                       [--until T] [--bootstrap N]
 
-Each DIR is a run directory of ``granfault run fault`` (one seed). Nothing is written into them.
+Each DIR is a run directory of ``granfault run fault`` (one seed); each ``--group`` gives a
+label and its runs. ``--until T`` keeps only the slips that end by T (runs of different length
+compared over the same time). Nothing is written into the run directories.
 Every number is over the complete slips of each run's catalogue
 (:func:`granfault.fault.stats_cli.run_catalogue`; the first event, the release of the
 pre-stretch, and a slip open at the end are left out, as in
@@ -13,14 +17,14 @@ pre-stretch, and a slip open at the end are left out, as in
 
 Writes to OUTDIR:
 
-- ``seeds.csv``: one row per run: law, seed, k_n, dt, time covered, complete slips (micro and
+- ``seeds.csv``: one row per run: group, seed, k_n, dt, time covered, complete slips (micro and
   large), large slips per 10³ time units, and over its large slips the mean friction before
   (the peak static level) and after (the dynamic floor), the mean and median size, the mean
   stress drop, the mean interval between large slips, and the wall time per time unit;
-- ``laws.csv``: per law, each of those quantities as the mean over seeds ± its standard error
+- ``groups.csv``: per group, each of those quantities as the mean over seeds ± its standard error
   (n seeds), and the pooled bump (:func:`granfault.fault.statistics.large_slip_bump`, bootstrap
   error);
-- ``tests.csv``: Hertz against Hooke, per quantity: the difference of the seed means with its
+- ``tests.csv``: the second group against the first, per quantity: the difference of the seed means with its
   standard error (errors added in quadrature), Welch's t and p on the seed means, and the
   two-sample Kolmogorov–Smirnov p on the pooled large slips (for the per-slip quantities);
 - ``runs.json``: every run's run.json;
@@ -55,18 +59,24 @@ def _complete(cat: pl.DataFrame) -> pl.DataFrame:
     return cat.filter(pl.col("complete") & (pl.col("size") > 0))
 
 
-def seed_row(law: str, path: Path) -> tuple[dict, pl.DataFrame, dict]:
-    """One run's row of ``seeds.csv``, its complete slips (tagged with law and seed), its run.json."""
+def seed_row(group: str, path: Path, until: float | None) -> tuple[dict, pl.DataFrame, dict]:
+    """One run's row of ``seeds.csv``, its complete slips (ending by ``until`` if given; tagged
+    with group and seed), its run.json."""
     cat, _ = run_catalogue(path)
     _, info = rundir.read_run(path)
     done = _complete(cat)
-    large = done.filter(pl.col("size") >= LARGE)
     t_end = float(info["time"])
+    if until is not None:
+        if until > t_end + 1e-6:
+            raise SystemExit(f"{path} ends at t = {t_end:g}, before --until {until:g}")
+        done, t_end = done.filter(pl.col("t_end") <= until), until
+    large = done.filter(pl.col("size") >= LARGE)
     starts = large["t_start"].to_numpy()
     p = info["params"]
     dt = p.get("dt") or System.from_bytes(rundir.open_checkpoint(path).state).dt  # the automatic dt: the state's
     row = {
-        "law": law, "seed": int(p["seed"]), "kn": float(p["kn"]), "dt": float(dt),
+        "group": group, "seed": int(p["seed"]), "kn": float(p["kn"]), "dt": float(dt),
+        "scheme": p.get("scheme", "verlet"), "law": p.get("law", "hooke"),
         "t_end": t_end, "slips": done.height, "micro": done.height - large.height, "large": large.height,
         "large_per_1000": 1e3 * large.height / t_end,
         "friction_before": float(large["friction_before"].mean()),
@@ -74,9 +84,11 @@ def seed_row(law: str, path: Path) -> tuple[dict, pl.DataFrame, dict]:
         "size": float(large["size"].mean()), "size_median": float(large["size"].median()),
         "stress_drop": float(large["stress_drop"].mean()),
         "interval": float(np.diff(starts).mean()) if len(starts) > 1 else math.nan,
-        "wall_per_time": float(info.get("wall_seconds_last_leg", math.nan)) / t_end,
+        # the whole run's wall time per time unit (NaN when cut by --until or resumed)
+        "wall_per_time": (float(info.get("wall_seconds_last_leg", math.nan)) / t_end
+                          if until is None else math.nan),
     }
-    tag = [pl.lit(law).alias("law"), pl.lit(row["seed"]).alias("seed")]
+    tag = [pl.lit(group).alias("group"), pl.lit(row["seed"]).alias("seed")]
     return row, done.with_columns(*tag), info
 
 
@@ -85,25 +97,31 @@ QUANTITIES = ("large_per_1000", "friction_before", "friction_after", "size", "si
 
 
 def mean_se(x: np.ndarray) -> tuple[float, float]:
-    """The mean of the finite values of ``x`` and its standard error (NaN with one value)."""
+    """The mean of the finite values of ``x`` and its standard error (NaN with fewer than two)."""
     x = x[np.isfinite(x)]
+    if len(x) == 0:
+        return math.nan, math.nan
     return float(x.mean()), float(x.std(ddof=1) / math.sqrt(len(x))) if len(x) > 1 else math.nan
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--hooke", nargs="+", type=Path, required=True)
-    ap.add_argument("--hertz", nargs="+", type=Path, required=True)
+    ap.add_argument("--group", nargs="+", action="append", required=True, metavar=("LABEL", "DIR"),
+                    help="a label and its run directories; give exactly two groups")
     ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--until", type=float, default=None, help="compare the slips that end by this time")
     ap.add_argument("--bootstrap", type=int, default=2000)
     a = ap.parse_args()
+    if len(a.group) != 2 or any(len(g) < 2 for g in a.group):
+        ap.error("give --group LABEL DIR [DIR ...] exactly twice")
+    labels = [g[0] for g in a.group]
     rows, cats, infos = [], [], {}
-    for law, dirs in (("hooke", a.hooke), ("hertz", a.hertz)):
-        for d in dirs:
-            r, cat, info = seed_row(law, d)
+    for label, *dirs in a.group:
+        for d in map(Path, dirs):
+            r, cat, info = seed_row(label, d, a.until)
             rows.append(r)
             cats.append(cat)
-            infos[f"{law}/{d.name}"] = info
+            infos[f"{label}/{d.name}"] = info
     seeds = pl.DataFrame(rows)
     slips = pl.concat(cats, how="vertical_relaxed")
     large = slips.filter(pl.col("size") >= LARGE)
@@ -111,46 +129,45 @@ def main() -> None:
     seeds.write_csv(a.out / "seeds.csv")
     (a.out / "runs.json").write_text(json.dumps(infos, indent=1, default=str))
 
-    laws = []
-    for law in ("hooke", "hertz"):
-        s = seeds.filter(pl.col("law") == law)
-        row: dict = {"law": law, "seeds": s.height, "time": float(s["t_end"].sum()),
+    groups = []
+    for label in labels:
+        s = seeds.filter(pl.col("group") == label)
+        row: dict = {"group": label, "seeds": s.height, "time": float(s["t_end"].sum()),
                      "large_slips": int(s["large"].sum()), "micro_slips": int(s["micro"].sum())}
         for q in QUANTITIES:
             row[q], row[q + "_se"] = mean_se(s[q].to_numpy())
-        bump = large_slip_bump(slips.filter(pl.col("law") == law)["size"].to_numpy(), large_size=LARGE,
+        bump = large_slip_bump(slips.filter(pl.col("group") == label)["size"].to_numpy(), large_size=LARGE,
                                n_bootstrap=a.bootstrap)
         row["bump"], row["bump_err"] = bump.position, bump.position_err
-        laws.append(row)
-    pl.DataFrame(laws).write_csv(a.out / "laws.csv")
+        groups.append(row)
+    pl.DataFrame(groups).write_csv(a.out / "groups.csv")
 
     tests = []
-    ho, he = (seeds.filter(pl.col("law") == law) for law in ("hooke", "hertz"))
+    first, second = (seeds.filter(pl.col("group") == label) for label in labels)
     for q in QUANTITIES:
-        x, y = ho[q].to_numpy(), he[q].to_numpy()
+        x, y = first[q].to_numpy(), second[q].to_numpy()
         (mx, ex), (my, ey) = mean_se(x), mean_se(y)
-        t = stats.ttest_ind(y, x, equal_var=False)
-        row = {"quantity": q, "hooke": mx, "hooke_se": ex, "hertz": my, "hertz_se": ey, "difference": my - mx,
-               "difference_se": math.hypot(ex, ey), "welch_t": float(t.statistic), "welch_p": float(t.pvalue),
-               "ks_p_pooled_slips": math.nan}
+        t = stats.ttest_ind(y, x, equal_var=False, nan_policy="omit")
+        row = {"quantity": q, labels[0]: mx, f"{labels[0]}_se": ex, labels[1]: my, f"{labels[1]}_se": ey,
+               "difference": my - mx, "difference_se": math.hypot(ex, ey), "welch_t": float(t.statistic),
+               "welch_p": float(t.pvalue), "ks_p_pooled_slips": math.nan}
         col = "size" if q == "size_median" else q
         if col in PER_SLIP:
-            ks = stats.ks_2samp(large.filter(pl.col("law") == "hertz")[col].to_numpy(),
-                                large.filter(pl.col("law") == "hooke")[col].to_numpy())
+            ks = stats.ks_2samp(large.filter(pl.col("group") == labels[1])[col].to_numpy(),
+                                large.filter(pl.col("group") == labels[0])[col].to_numpy())
             row["ks_p_pooled_slips"] = float(ks.pvalue)
         tests.append(row)
     pl.DataFrame(tests).write_csv(a.out / "tests.csv")
 
     fig = figure_or_new(size=(13, 4))
     axes = fig.subplots(1, 3, gridspec_kw={"wspace": 0.32})
-    colors = {"hooke": "C0", "hertz": "C3"}
-    for law in ("hooke", "hertz"):
-        lg = large.filter(pl.col("law") == law)
-        axes[0].scatter(lg["size"], lg["friction_before"], s=10, color=colors[law], label=f"{law}: before")
-        axes[1].scatter(lg["size"], lg["friction_after"], s=10, color=colors[law], label=f"{law}: after")
+    for label, color in zip(labels, ("C0", "C3")):
+        lg = large.filter(pl.col("group") == label)
+        axes[0].scatter(lg["size"], lg["friction_before"], s=10, color=color, label=f"{label}: before")
+        axes[1].scatter(lg["size"], lg["friction_after"], s=10, color=color, label=f"{label}: after")
         sz = np.sort(lg["size"].to_numpy())
-        axes[2].step(sz, 1.0 - np.arange(len(sz)) / len(sz), where="post", color=colors[law],
-                     label=f"{law} ({len(sz)} large slips)")
+        axes[2].step(sz, 1.0 - np.arange(len(sz)) / len(sz), where="post", color=color,
+                     label=f"{label} ({len(sz)} large slips)")
     axes[0].set(xlabel="large-slip size [d]", ylabel="friction before the slip")
     axes[1].set(xlabel="large-slip size [d]", ylabel="friction after the slip")
     axes[2].set(xlabel="size s [d]", ylabel="fraction of large slips ≥ s", yscale="log")
@@ -159,7 +176,7 @@ def main() -> None:
     save_figure(fig, a.out / "comparison.png", bbox_inches="tight")
     with pl.Config(tbl_cols=-1, tbl_width_chars=250, float_precision=4):
         print(seeds)
-        print(pl.DataFrame(laws))
+        print(pl.DataFrame(groups))
         print(pl.DataFrame(tests))
 
 
