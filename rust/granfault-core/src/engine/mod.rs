@@ -370,22 +370,22 @@ impl Engine {
     }
 
     pub fn set_dt(&mut self, dt: f64) -> Result<()> {
-        self.checkpoint = None;
-        let mut s = self.state.config.clone();
-        s.dt = dt;
-        crate::validate::validate_config(&s, &self.state)?;
-        self.state.config.dt = dt;
-        Ok(())
+        self.change_config(|c| c.dt = dt)
     }
 
     /// Integrate the next steps with `scheme` (checked against the law; the state carries no
     /// scheme-specific data, so a switch is exact from the current step on).
     pub fn set_scheme(&mut self, scheme: crate::scheme::Scheme) -> Result<()> {
+        self.change_config(|c| c.scheme = scheme)
+    }
+
+    /// Apply `change` to the configuration if the result is valid (else leave it as it is).
+    fn change_config(&mut self, change: impl Fn(&mut crate::state::Config)) -> Result<()> {
         self.checkpoint = None;
-        let mut s = self.state.config.clone();
-        s.scheme = scheme;
-        crate::validate::validate_config(&s, &self.state)?;
-        self.state.config.scheme = scheme;
+        let mut c = self.state.config.clone();
+        change(&mut c);
+        crate::validate::validate_config(&c, &self.state)?;
+        self.state.config = c;
         Ok(())
     }
 
