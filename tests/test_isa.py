@@ -105,3 +105,14 @@ def test_a_fault_run_records_its_instruction_set(tmp_path, tiny_preset):
     assert main(["run", "fault", "--preset", "tiny", "--until", "10", "--out", str(out), "--quiet"]) == 0
     rec = json.loads((out / "run.json").read_text())["instruction_set"]
     assert rec["isa"] in gf.instruction_sets() and rec["how"] in ("measured", "only")
+
+
+def test_the_version_names_the_instruction_sets(capsys):
+    from granfault.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["--version"])
+    assert stop.value.code == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == f"granfault {gf.__version__}"
+    assert out[1].startswith(f"instruction sets on this CPU: {', '.join(gf.instruction_sets())} (")

@@ -36,12 +36,21 @@ def version_text() -> str:
     return f"granfault {__version__}\ninstruction sets on this CPU: {', '.join(instruction_sets())} ({how})"
 
 
+class _PrintVersion(argparse.Action):
+    """``--version``: :func:`version_text` as written (argparse's own action would rewrap it)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_text())
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="granfault",
         description="Discrete-element simulations of granular faults and vibrated granular media.",
     )
-    parser.add_argument("--version", action="version", version=version_text())
+    parser.add_argument("--version", action=_PrintVersion, nargs=0, help="show the version and the instruction sets "
+                                                                         "this CPU runs, and exit")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMAND_MODULES:
         importlib.import_module(name).register_cli(sub)
