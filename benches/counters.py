@@ -28,12 +28,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import re
 import statistics
 import subprocess
 import sys
 from pathlib import Path
+
+from fault_vs_lammps import cpu_description
 
 ROOT = Path(__file__).resolve().parents[1]
 PS_RE = re.compile(r"(\d+) spheres, (\d+) steps, (\d+) thr, \S+: ([\d.e+]+) particle-steps/s wall, ([\d.e+]+) per CPU")
@@ -69,10 +70,7 @@ def fingerprint(text: str) -> str:
 
 
 def host() -> str:
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")), platform.processor())
-    flags = Path("/proc/cpuinfo").read_text()
-    return f"{cpu}, {os.cpu_count()} cores, AVX-512 {'yes' if 'avx512f' in flags else 'no'}"
+    return f"{cpu_description()}, {os.cpu_count()} cores"
 
 
 def steps_for(state: Path, work: float) -> int:
@@ -81,15 +79,15 @@ def steps_for(state: Path, work: float) -> int:
 
 
 def isa_table(exe: Path, states: list[Path], rounds: int, work: float) -> list[str]:
-    from granfault import instruction_sets
+    from granfault import _core, instruction_sets
 
     lines = [f"## Instruction sets, 1 thread, about {work:.0e} particle-steps per run, {rounds} rounds alternated",
              "", "| state | spheres | version | wall particle-steps/s: median (min–max) | per CPU-second: median | "
                  "ratio to avx2 (median of the rounds' ratios) | fingerprint |", "|---|---|---|---|---|---|---|"]
     versions = [*instruction_sets(), None]
-    # the engine's own choice times its first 600 steps in the warm-up (profile_step adds them):
+    # the engine's own choice times its first steps in the warm-up (profile_step adds them):
     # the forced versions warm up as long, so that every run ends on the same step and state
-    trial = 4 * 50 * len(instruction_sets()) if len(instruction_sets()) > 1 else 0
+    trial = _core.instruction_set_trial_steps()
     for st in states:
         rec: dict[str | None, list[tuple[float, float, str]]] = {v: [] for v in versions}
         picked: list[str] = []

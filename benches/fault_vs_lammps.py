@@ -72,7 +72,7 @@ def _bodies(sim: gf.System) -> list[gf.Body]:
     return bodies
 
 
-def _cpu() -> str:
+def cpu_description() -> str:
     """The CPU's model name and whether it has AVX-512 (from /proc/cpuinfo where there is one)."""
     try:
         info = Path("/proc/cpuinfo").read_text()
@@ -168,7 +168,7 @@ def main(argv=None) -> int:
         with tempfile.TemporaryDirectory() as tmp:
             rows.append({"L": L, **compare(fault, bare, gamma, args.steps, Path(tmp), every=100)})
     lines = [f"# fault at the paper defaults, {args.law} contacts, {args.steps} steps, "
-             f"{_cpu()}, "
+             f"{cpu_description()}, "
              f"{time.strftime('%Y-%m-%d %H:%M')}",
              "# particle-steps/s (all spheres); gf: energy books on, bare: off (like LAMMPS); ratios to LAMMPS "
              "with as many ranks as threads; steal%: share of the machine's CPU time the hypervisor took during "

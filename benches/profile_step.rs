@@ -83,9 +83,7 @@ fn main() {
     // the warm-up: GRANFAULT_PROFILE_WARM steps (300), and the instruction-set trial if one runs
     let trial = match e.isa_choice().how() {
         granfault_core::engine::IsaHow::Measuring => {
-            granfault_core::engine::TRIAL_ROUNDS as u64
-                * granfault_core::engine::TRIAL_BLOCK
-                * granfault_core::available_isas().len() as u64
+            granfault_core::engine::IsaChoice::trial_steps()
         }
         _ => 0,
     };

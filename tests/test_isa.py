@@ -12,11 +12,12 @@ import pytest
 from conftest import lattice
 
 import granfault as gf
+from granfault import _core
 from granfault.cli.main import version_text
 
 NAMES = ("base", "avx2")
 #: Steps of the measurement: 4 rounds of 50-step blocks over the candidates.
-TRIAL = 4 * 50 * len(gf.instruction_sets())
+TRIAL = _core.instruction_set_trial_steps()
 
 
 def _gas() -> gf.System:

@@ -20,6 +20,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         granfault_core::snapshot::FORMAT_VERSION,
     )?;
     m.add_function(wrap_pyfunction!(instruction_sets, m)?)?;
+    m.add_function(wrap_pyfunction!(instruction_set_trial_steps, m)?)?;
     block::register(m)?;
     Ok(())
 }
@@ -31,4 +32,10 @@ fn instruction_sets() -> Vec<&'static str> {
         .into_iter()
         .map(|i| i.name())
         .collect()
+}
+
+/// Steps an engine's measurement of the instruction set takes on this CPU (0 with one version).
+#[pyfunction]
+fn instruction_set_trial_steps() -> u64 {
+    granfault_core::engine::IsaChoice::trial_steps()
 }

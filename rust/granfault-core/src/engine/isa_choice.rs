@@ -66,26 +66,33 @@ pub struct IsaChoice {
 }
 
 impl IsaChoice {
-    /// Measure among every version the CPU runs (one version: use it).
-    pub fn measured() -> IsaChoice {
-        let cands = available_isas();
-        let only = cands.len() == 1;
+    fn new(current: Isa, how: IsaHow, timings: Vec<(Isa, f64)>) -> IsaChoice {
         IsaChoice {
-            current: cands[0],
-            how: if only {
-                IsaHow::Only
-            } else {
-                IsaHow::Measuring
-            },
-            timings: if only {
-                Vec::new()
-            } else {
-                cands.into_iter().map(|i| (i, f64::NAN)).collect()
-            },
+            current,
+            how,
+            timings,
             block: 0,
             block_steps: 0,
             block_ns: 0,
             list_ns: 0,
+        }
+    }
+
+    /// Measure among every version the CPU runs (one version: use it).
+    pub fn measured() -> IsaChoice {
+        let cands = available_isas();
+        if cands.len() == 1 {
+            return IsaChoice::new(cands[0], IsaHow::Only, Vec::new());
+        }
+        let timings = cands.iter().map(|&i| (i, f64::NAN)).collect();
+        IsaChoice::new(cands[0], IsaHow::Measuring, timings)
+    }
+
+    /// Steps the measurement takes on this CPU (0 with one version): the blocks of every round.
+    pub fn trial_steps() -> u64 {
+        match available_isas().len() {
+            1 => 0,
+            n => TRIAL_ROUNDS as u64 * TRIAL_BLOCK * n as u64,
         }
     }
 
@@ -102,15 +109,7 @@ impl IsaChoice {
                 ),
             ));
         }
-        Ok(IsaChoice {
-            current: isa,
-            how: IsaHow::Forced,
-            timings: Vec::new(),
-            block: 0,
-            block_steps: 0,
-            block_ns: 0,
-            list_ns: 0,
-        })
+        Ok(IsaChoice::new(isa, IsaHow::Forced, Vec::new()))
     }
 
     /// What `GRANFAULT_ISA` asks for: unset, empty or `auto`: [`IsaChoice::measured`]; `base`,
@@ -153,7 +152,7 @@ impl IsaChoice {
 
     /// Steps left in the trial block under way, None when no trial is running.
     fn block_left(&self) -> Option<u64> {
-        (self.how == IsaHow::Measuring).then(|| TRIAL_BLOCK - self.block_steps)
+        self.measuring().then(|| TRIAL_BLOCK - self.block_steps)
     }
 
     /// Book `steps` steps that took `ns` with the current candidate (less the list builds among
@@ -261,6 +260,10 @@ mod tests {
         assert_eq!(c.current(), *available_isas().last().unwrap());
         assert_eq!(c.timings()[n - 1].1, 10.0);
         assert_eq!(c.block_left(), None);
+        assert_eq!(
+            IsaChoice::trial_steps(),
+            (TRIAL_ROUNDS * n) as u64 * TRIAL_BLOCK
+        );
     }
 
     #[test]

@@ -61,6 +61,15 @@ pub(crate) fn book_section(caller: u64, shares: impl Iterator<Item = u64>) {
     p.longest_shares += max;
 }
 
+/// [`thread_cpu_ns`] while the profile is on (`on`, read once per section), else 0.
+pub(crate) fn stamp(on: bool) -> u64 {
+    if on {
+        thread_cpu_ns()
+    } else {
+        0
+    }
+}
+
 /// This thread's CPU time, ns (0 where the clock is unavailable).
 pub fn thread_cpu_ns() -> u64 {
     #[cfg(all(target_os = "linux", target_pointer_width = "64"))]

@@ -129,11 +129,7 @@ pub(crate) fn with_team<R>(threads: usize, body: impl FnOnce(&Team) -> R) -> R {
                     seen = sh.epoch.load(Ordering::Acquire);
                     let job = sh.job.lock().expect("team job").expect("a job is posted");
                     let profiled = cpu_clock::profiling();
-                    let cpu0 = if profiled {
-                        cpu_clock::thread_cpu_ns()
-                    } else {
-                        0
-                    };
+                    let cpu0 = cpu_clock::stamp(profiled);
                     let start = Instant::now();
                     if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(tid))).is_err()
                     {
@@ -216,19 +212,11 @@ impl Team<'_> {
         }
         // the workers must be done with `job` before this returns, even if it panics here
         let profiled = cpu_clock::profiling();
-        let cpu0 = if profiled {
-            cpu_clock::thread_cpu_ns()
-        } else {
-            0
-        };
+        let cpu0 = cpu_clock::stamp(profiled);
         let start = Instant::now();
         let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(0)));
         let worked = start.elapsed();
-        let cpu_share = if profiled {
-            cpu_clock::thread_cpu_ns()
-        } else {
-            0
-        };
+        let cpu_share = cpu_clock::stamp(profiled);
         wait_until(
             || sh.done.load(Ordering::SeqCst) == self.threads - 1,
             &sh.main_parked,

@@ -23,7 +23,7 @@ use crate::math::Vec3;
 
 /// An instruction set the passes can run with. The code writes no fused multiply-add and Rust
 /// never lets LLVM contract a product and a sum, so every version computes the same bits
-/// (`tests/isa.rs`). Each engine holds its own (`Engine::isa`): by default the fastest on its
+/// (`tests/isa.rs`). Each engine holds its own (`Engine::isa_choice`): by default the fastest on its
 /// system, measured on its first steps (`crate::engine::IsaChoice`).
 ///
 /// With AVX2 the lanes are filled by the load, transpose and table-permute loops of [`avx2`],
