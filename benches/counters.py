@@ -34,7 +34,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from fault_vs_lammps import cpu_description
+from granfault.host import host_description
 
 ROOT = Path(__file__).resolve().parents[1]
 PS_RE = re.compile(r"(\d+) spheres, (\d+) steps, (\d+) thr, \S+: ([\d.e+]+) particle-steps/s wall, ([\d.e+]+) per CPU")
@@ -67,10 +67,6 @@ def run(exe: Path, state: Path, steps: int, threads: int, isa: str | None, *, wa
 def fingerprint(text: str) -> str:
     m = re.search(r"state fingerprint ([0-9a-f]+)", text)
     return m.group(1) if m else "?"
-
-
-def host() -> str:
-    return f"{cpu_description()}, {os.cpu_count()} cores"
 
 
 def steps_for(state: Path, work: float) -> int:
@@ -188,7 +184,7 @@ def main() -> None:
     if not states:
         sys.exit(f"no *.gfs in {a.states}")
     exe = build()
-    lines = [f"# counters.py on {host()}", ""]
+    lines = [f"# counters.py on {host_description()}", ""]
     if not a.no_isa:
         lines += isa_table(exe, states, a.isa_rounds, a.work) + [""]
     if a.cachegrind:

@@ -21,7 +21,6 @@ the fault's defaults (granfault.contact.hertz_confined_speed).
 from __future__ import annotations
 
 import argparse
-import platform
 import sys
 import tempfile
 import time
@@ -33,6 +32,7 @@ from lammps_runner import run_lammps
 import granfault as gf
 from granfault.contact import LAWS, gamma_n, hertz_gamma_n, hertz_restitution, restitution_for
 from granfault.fault.scene import TOP, FaultParams
+from granfault.host import cpu_description
 from granfault.interop import lammps
 
 
@@ -70,16 +70,6 @@ def _bodies(sim: gf.System) -> list[gf.Body]:
         laws = {ax: sim.law(b, ax) for ax in ("x", "y", "z")}
         bodies.append(gf.Body(pos[sph == b], mass=sim.body(b).mass, **laws))
     return bodies
-
-
-def cpu_description() -> str:
-    """The CPU's model name and whether it has AVX-512 (from /proc/cpuinfo where there is one)."""
-    try:
-        info = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return platform.processor() or platform.machine()
-    name = next((ln.split(":", 1)[1].strip() for ln in info.splitlines() if ln.startswith("model name")), "?")
-    return f"{name} ({'with' if 'avx512f' in info else 'without'} AVX-512; instruction sets {gf.instruction_sets()})"
 
 
 def _ticks() -> tuple[float, float]:

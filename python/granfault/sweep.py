@@ -32,7 +32,7 @@ T = TypeVar("T")
 
 
 def sweep(task: Callable[..., T], argsets: Sequence[Sequence[Any]], *, workers: int = 1, client: Any = None,
-          progress: bool = False, label: str = "points", weights: Sequence[float] | None = None) -> list[T]:
+          progress: Any = False, label: str = "points", weights: Sequence[float] | None = None) -> list[T]:
     """``[task(*args) for args in argsets]``, run in this process, a process pool or on Dask.
 
     Parameters
@@ -45,8 +45,9 @@ def sweep(task: Callable[..., T], argsets: Sequence[Sequence[Any]], *, workers: 
         Local worker processes (default 1: run in this process, in order).
     client : distributed.Client, optional
         Run on this Dask client instead (``workers`` must then be 1).
-    progress : bool
-        Show a progress line on stderr (default False).
+    progress : bool or granfault.cli.progress.Progress
+        Show a progress line on stderr (default False); a ``Progress`` given here is advanced by
+        the weight of each finished call and left open (one line over several sweeps).
     label : str
         What a unit of work is called on the progress line (default ``"points"``).
     weights : sequence of float, optional
@@ -75,14 +76,12 @@ def sweep(task: Callable[..., T], argsets: Sequence[Sequence[Any]], *, workers: 
     if len(units) != len(calls):
         raise InvalidParameterError(f"invalid parameter `weights`: {len(units)} weights for {len(calls)} calls")
     results: list[Any] = [None] * len(calls)
-    bar = Progress(sum(units), label=label, enabled=bool(progress))
-    done = 0.0
+    shared = isinstance(progress, Progress)
+    bar = progress if shared else Progress(sum(units), label=label, enabled=bool(progress))
 
     def finish(k: int, value: Any) -> None:
-        nonlocal done
         results[k] = value
-        done += units[k]
-        bar.update(done)
+        bar.advance(units[k])
 
     if client is not None:
         from distributed import as_completed
@@ -106,7 +105,8 @@ def sweep(task: Callable[..., T], argsets: Sequence[Sequence[Any]], *, workers: 
                 finish(pending[fut], fut.result())
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
-    bar.close()
+    if not shared:
+        bar.close()
     return results
 
 

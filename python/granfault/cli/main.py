@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "granfault.vibration.cli",
     "granfault.block.cli",
     "granfault.accuracy.cli",
+    "granfault.reproduce.cli",
 )
 
 

@@ -31,11 +31,18 @@ class Progress:
         self.stream = stream or sys.stderr
         self.enabled = enabled
         self.start = time.perf_counter()
+        self.done = start_at
         self._last_len = 0
+
+    def advance(self, amount: float, *, extra: str = "") -> None:
+        """Add ``amount`` to the work done and show it (for work finished piece by piece, e.g. the
+        tasks of a plan spread over several sweeps sharing one line)."""
+        self.update(self.done + amount, extra=extra)
 
     def update(self, done: float, *, steps: int | None = None, particles: int = 0, extra: str = "") -> None:
         """Show ``done`` out of the total; ``steps`` taken so far and the ``particles`` they move
         give the rates (omitted when ``steps`` is None); ``extra`` is appended."""
+        self.done = done
         if not self.enabled:
             return
         el = time.perf_counter() - self.start

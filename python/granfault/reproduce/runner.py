@@ -1,0 +1,123 @@
+"""Running a plan's tasks so that a kill at any moment loses at most the tasks in flight.
+
+Layout of the reproduction directory ``DIR``::
+
+    <task name>/              a finished task (e.g. ``fault/seed1``): its tables, and
+    <task name>/done.json     its spec (function, parameters, inputs), wall time and host
+    <task name>.partial/      a task in flight or killed; a resumable task (a fault run)
+                              continues from it, any other starts again in it, emptied
+    <study>/report/           the figures and figure tables of the report
+    report.md, report.html, report.json
+
+A task runs in ``<name>.partial/`` and becomes ``<name>/`` by one rename after ``done.json`` is
+written there, so ``<name>/`` exists only complete. A finished directory whose spec differs from
+the plan's (other parameters, another level) is stale: it is moved aside to
+``<name>.stale/`` and the task runs again. The tasks are deterministic, so a plan run in pieces
+over several kills gives the same bits as a plan run in one go.
+
+The tasks whose inputs are finished run together on :func:`granfault.sweep.sweep` (local worker
+processes, or a Dask client), longest first; one progress line covers the whole plan, in
+estimated CPU seconds (each task's ``cost``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from granfault.reproduce.plan import Task
+
+__all__ = ["DONE", "finished", "run_tasks"]
+
+#: The marker of a finished task directory.
+DONE = "done.json"
+
+
+def _partial(root: Path, name: str) -> Path:
+    return root / f"{name}.partial"
+
+
+def finished(root: Path, task: Task) -> dict[str, Any] | None:
+    """The ``done.json`` record of ``task`` in ``root`` if it finished with the plan's spec."""
+    marker = root / task.name / DONE
+    if not marker.is_file():
+        return None
+    record = json.loads(marker.read_text())
+    return record if record.get("spec") == task.spec() else None
+
+
+def _execute(task: dict[str, Any], root: str, threads: int) -> float:
+    """Run one task (given as a dict, to be shipped to a worker) and return its wall seconds."""
+    from granfault.host import host_description
+
+    t = Task(**{**task, "needs": tuple(task["needs"])})
+    base = Path(root)
+    out = _partial(base, t.name)
+    if out.exists() and not t.resumable:
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+    inputs = {n: base / n for n in t.needs}
+    start = time.perf_counter()
+    t.call(out, inputs, threads)
+    wall = time.perf_counter() - start
+    record = {"spec": t.spec(), "wall_seconds": wall, "threads": threads, "host": host_description()}
+    tmp = out / (DONE + ".tmp")
+    tmp.write_text(json.dumps(record, indent=1))
+    os.replace(tmp, out / DONE)
+    os.replace(out, base / t.name)
+    return wall
+
+
+def _as_dict(t: Task) -> dict[str, Any]:
+    return {"name": t.name, "func": t.func, "params": dict(t.params), "needs": list(t.needs), "cost": t.cost,
+            "resumable": t.resumable}
+
+
+def run_tasks(root: Path, tasks: Sequence[Task], *, workers: int = 2, client: Any = None,
+              progress: bool = True, say=print) -> dict[str, dict[str, Any]]:
+    """Run the ``tasks`` (in dependency order) that ``root`` does not hold finished; return the
+    ``done.json`` record of every task by name. ``say`` prints what is reused and what is stale."""
+    from granfault.cli.progress import Progress
+    from granfault.sweep import sweep
+
+    root.mkdir(parents=True, exist_ok=True)
+    records: dict[str, dict[str, Any]] = {}
+    todo: list[Task] = []
+    for t in tasks:
+        rec = finished(root, t)
+        if rec is not None:
+            records[t.name] = rec
+            continue
+        if (root / t.name).exists():
+            stale = root / f"{t.name}.stale"
+            if stale.exists():
+                shutil.rmtree(stale)
+            os.replace(root / t.name, stale)
+            say(f"granfault: {t.name} was made with another spec: moved to {stale.name}, running it again")
+        todo.append(t)
+    if records:
+        say(f"granfault: reusing {len(records)} finished task(s) in {root}")
+    threads = 1 if (client is not None or workers > 1) else 2
+    total = sum(t.cost for t in tasks)
+    bar = Progress(total, label="work [est. CPU s]", start_at=total - sum(t.cost for t in todo),
+                   enabled=progress and bool(todo))
+    while todo:
+        ready = [t for t in todo if all(n in records for n in t.needs)]
+        if not ready:  # build_plan orders the tasks, so only a broken plan gets here
+            raise RuntimeError(f"tasks {[t.name for t in todo]} wait on inputs no task makes")
+        ready.sort(key=lambda t: -t.cost)
+        sweep(_execute, [(_as_dict(t), str(root), threads) for t in ready], workers=workers, client=client,
+              progress=bar, weights=[t.cost for t in ready])
+        for t in ready:
+            rec = finished(root, t)
+            if rec is None:
+                raise RuntimeError(f"task {t.name} returned without leaving {root / t.name / DONE}")
+            records[t.name] = rec
+        todo = [t for t in todo if t.name not in records]
+    bar.close()
+    return records
