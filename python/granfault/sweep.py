@@ -98,7 +98,7 @@ def sweep(task: Callable[..., T], argsets: Sequence[Sequence[Any]], *, workers: 
             finish(k, task(*args))
     else:
         pool = ProcessPoolExecutor(max_workers=min(workers, len(calls)),
-                                   mp_context=multiprocessing.get_context("spawn"))
+                                   mp_context=multiprocessing.get_context("spawn"), initializer=_die_with_parent)
         try:
             pending = {pool.submit(task, *args): k for k, args in enumerate(calls)}
             for fut in pool_completed(pending):
@@ -108,6 +108,20 @@ def sweep(task: Callable[..., T], argsets: Sequence[Sequence[Any]], *, workers: 
     if not shared:
         bar.close()
     return results
+
+
+def _die_with_parent() -> None:
+    """In a pool worker: get SIGTERM when the parent process dies (Linux), so a killed sweep leaves no
+    worker behind still writing its outputs; a granfault run stops at its next chunk with a checkpoint."""
+    import ctypes
+    import signal
+    import sys
+
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+        except OSError:  # pragma: no cover - no glibc
+            pass
 
 
 def dask_client(address: str | None = None, *, n_workers: int = 2) -> Any:

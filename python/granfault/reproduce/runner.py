@@ -22,11 +22,12 @@ estimated CPU seconds (each task's ``cost``).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -78,14 +79,37 @@ def _as_dict(t: Task) -> dict[str, Any]:
             "resumable": t.resumable}
 
 
+@contextlib.contextmanager
+def _exclusive(root: Path) -> Iterator[None]:
+    """Hold ``root/.lock`` for the run: a second reproduction in the same directory is refused
+    (the lock goes with the process, however it dies)."""
+    import fcntl
+
+    from granfault.errors import RunDirectoryError
+
+    with open(root / ".lock", "w") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise RunDirectoryError(f"{root} is in use by another `granfault reproduce`; wait for it to finish or "
+                                    f"stop it, then run again (finished tasks are kept)") from None
+        yield
+
+
 def run_tasks(root: Path, tasks: Sequence[Task], *, workers: int = 2, client: Any = None,
               progress: bool = True, say=print) -> dict[str, dict[str, Any]]:
     """Run the ``tasks`` (in dependency order) that ``root`` does not hold finished; return the
     ``done.json`` record of every task by name. ``say`` prints what is reused and what is stale."""
+    root.mkdir(parents=True, exist_ok=True)
+    with _exclusive(root):
+        return _run(root, tasks, workers=workers, client=client, progress=progress, say=say)
+
+
+def _run(root: Path, tasks: Sequence[Task], *, workers: int, client: Any, progress: bool,
+         say) -> dict[str, dict[str, Any]]:
     from granfault.cli.progress import Progress
     from granfault.sweep import sweep
 
-    root.mkdir(parents=True, exist_ok=True)
     records: dict[str, dict[str, Any]] = {}
     todo: list[Task] = []
     for t in tasks:

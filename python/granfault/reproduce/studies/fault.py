@@ -101,6 +101,14 @@ def _run_info(ctx, name: str) -> dict:
     return {k: info.get(k) for k in ("params", "until", "overrides", "preparation", "instruction_set")}
 
 
+def _series(ctx, name: str):
+    """The plate position of run ``name`` against time, at most ~20 000 rows (for the staircase)."""
+    from granfault.cli import rundir
+
+    ts = rundir.read_timeseries(ctx.path(name)).select("t", "plate_x")
+    return ts.gather_every(max(1, ts.height // 20000))
+
+
 def _stats(cats, s_min: float | None = FIT_RANGE[0]):
     from granfault.fault.statistics import slip_statistics
 
@@ -123,7 +131,6 @@ def _f1(ctx, names: list[str], cats) -> Verdict:
     import numpy as np
     import polars as pl
 
-    from granfault.cli import rundir
     from granfault.fault.plots import plot_staircase
     from granfault.fault.slips import inter_event_times
 
@@ -141,8 +148,7 @@ def _f1(ctx, names: list[str], cats) -> Verdict:
     numbers = [Number("complete large slips per run", float(np.mean(per_run)), None, "", len(per_run)),
                Number("fraction of time stuck (outside slips), lowest run", min(stick)),
                Number(f"slips < {SMALL_SIZE} d per run", float(np.mean(n_small)), None, "", len(n_small))]
-    ts = rundir.read_timeseries(ctx.path(names[0])).select("t", "plate_x")
-    ts = ts.gather_every(max(1, ts.height // 20000))
+    ts = _series(ctx, names[0])
     fig = plot_staircase(ts, cats[0])
     figs = (ctx.figure(fig, "F1_staircase", ts, f"plate position against time, {names[0]}, slips marked",
                        {"run": _run_info(ctx, names[0])}),)
@@ -177,6 +183,22 @@ def _f1(ctx, names: list[str], cats) -> Verdict:
 def _fit_numbers(stats) -> tuple[float | None, float | None, int]:
     fit = stats.sizes.fit
     return (None, None, 0) if fit is None or fit.n_tail < MIN_FIT else (fit.tau, fit.tau_err, fit.n_tail)
+
+
+def _micro_fit(cats) -> tuple[float | None, float | None, int]:
+    """τ ± error of the microslips of ``cats`` (pooled) on :data:`FIT_RANGE` (None with fewer than
+    :data:`MIN_FIT` there): the exponent the varied sets compare, without the bootstrap."""
+    import numpy as np
+    import polars as pl
+
+    from granfault.fault.gutenberg import fit_power_law
+
+    s = pl.concat([c.filter(pl.col("complete") & (pl.col("size") > 0)) for c in cats])["size"].to_numpy()
+    s = s[(s >= FIT_RANGE[0]) & (s < FIT_RANGE[1])]
+    if len(s) < MIN_FIT:
+        return None, None, int(len(s))
+    fit = fit_power_law(np.sort(s), s_min=FIT_RANGE[0], s_max=FIT_RANGE[1])
+    return fit.tau, fit.tau_err, fit.n_tail
 
 
 def _power_law_shown(stats, micro_sizes) -> tuple[bool, str]:
@@ -228,7 +250,7 @@ def _f2(ctx, cats, variants: dict) -> Verdict:
     bump = b.n_large >= 10
     taus = {}
     for name, vcats in variants.items():
-        t, e, n = _fit_numbers(_stats(vcats))
+        t, e, n = _micro_fit(vcats)
         if t is not None:
             taus[name] = (t, e)
             numbers.append(Number(f"τ, {name}", t, e, "", n))
