@@ -22,6 +22,7 @@ from typing import Any
 from granfault.reproduce.claims import CLAIMS, Claim
 from granfault.reproduce.plan import LEVELS, VERDICTS, Context, Number, Study, Task, Verdict, build_plan
 from granfault.reproduce.report import Report, write_report
+from granfault.reproduce.report import publish as publish_pages
 
 __all__ = ["CLAIMS", "LEVELS", "VERDICTS", "Claim", "Number", "Report", "Study", "Task", "Verdict", "provenance",
            "reproduce"]
@@ -48,7 +49,8 @@ def provenance() -> dict[str, str]:
 
 
 def reproduce(out: str | os.PathLike, *, level: str = "quick", only: Sequence[str] | None = None,
-              workers: int = 2, client: Any = None, progress: bool = True, say=print) -> Report:
+              workers: int = 2, client: Any = None, progress: bool = True, publish: str | os.PathLike | None = None,
+              say=print) -> Report:
     """Run the studies of ``level`` into ``out`` and write its report; return the :class:`Report`.
 
     Parameters
@@ -68,6 +70,9 @@ def reproduce(out: str | os.PathLike, *, level: str = "quick", only: Sequence[st
         Run the tasks on Dask instead.
     progress : bool
         One progress line on stderr for the whole plan (default True).
+    publish : path, optional
+        Also write the report as results pages into this directory (``docs/results``: an index
+        and one page per study, :func:`granfault.reproduce.report.publish`).
     """
     from granfault.checks import writable_dir
     from granfault.reproduce.runner import run_tasks
@@ -89,4 +94,6 @@ def reproduce(out: str | os.PathLike, *, level: str = "quick", only: Sequence[st
     prov = {**provenance(), "wall": f"{time.perf_counter() - start:.0f} s"}
     report = Report(level, verdicts, studies, records, prov)
     write_report(root, report)
+    if publish is not None:
+        publish_pages(root, report, writable_dir(publish, "publish"))
     return report

@@ -23,6 +23,9 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
                    help="local worker processes, one task and one engine thread each (default 2)")
     p.add_argument("--client", default=None, metavar="ADDRESS",
                    help="run the tasks on Dask: a scheduler address, or `local` for a LocalCluster of --workers")
+    p.add_argument("--publish", default=None, metavar="DOCS",
+                   help="also write the report as results pages into DOCS (docs/results: index.md and one page "
+                        "per study, figures copied beside them)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=cmd_reproduce)
 
@@ -34,7 +37,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     client = dask_client(args.client, n_workers=args.workers) if args.client else None
     try:
         report = reproduce(args.out, level=args.level, only=args.only, workers=1 if client else args.workers,
-                           client=client, progress=not args.quiet)
+                           client=client, progress=not args.quiet, publish=args.publish)
     finally:
         close_client(client)
     counts: dict[str, int] = {}

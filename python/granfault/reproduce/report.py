@@ -24,7 +24,7 @@ from typing import Any
 from granfault.reproduce.claims import CLAIMS, claim
 from granfault.reproduce.plan import Study, Verdict
 
-__all__ = ["Report", "write_report"]
+__all__ = ["Report", "publish", "write_report"]
 
 
 @dataclass
@@ -44,35 +44,50 @@ class Report:
         return {"level": self.level, "verdicts": [self.verdicts[c.id].as_dict() for c in CLAIMS]}
 
     # --- markdown -------------------------------------------------------------------------
-    def markdown(self, *, title: str = "Reproduction of the review") -> str:
+    def header(self) -> list[str]:
+        """Where the report comes from and what the verdict words mean."""
         p = self.provenance
-        lines = [f"# {title}", "",
-                 f"Made by `granfault reproduce --level {self.level}` (granfault {p.get('version', '?')}, "
-                 f"commit {p.get('commit', '?')}) on {p.get('host', '?')}. Every verdict and number below is "
-                 "computed from the tables of this run by `granfault.reproduce`; the claims are those of "
-                 "`review-claims.md`.", "",
-                 "Verdicts: **reproduced** (the data show the claim beyond their scatter), **partly** (part of "
-                 "it holds, or it holds within the scatter only), **not reproduced** (the data contradict it or "
-                 "do not show it), **undecided** (too few data to decide: the summary says which), **not "
-                 "attempted** (no task of this level tests it).", "",
-                 "| id | where | verdict | summary |", "|---|---|---|---|"]
+        return [f"Made by `granfault reproduce --level {self.level}` (granfault {p.get('version', '?')}, "
+                f"commit {p.get('commit', '?')}) on {p.get('host', '?')}; wall time {p.get('wall', '?')}. Every "
+                "verdict and number is computed from the tables of that run by `granfault.reproduce`; the claims "
+                "are those of `review-claims.md`.", "",
+                "Verdicts: **reproduced** (the data show the claim beyond their scatter), **partly** (part of "
+                "it holds, or it holds within the scatter only), **not reproduced** (the data contradict it or "
+                "do not show it), **undecided** (too few data to decide: the summary says which), **not "
+                "attempted** (no task of this level tests it).", ""]
+
+    def table(self, link=lambda c: f"#{c.lower()}") -> list[str]:
+        """The verdict of every claim, one row each; ``link(id)`` is the target of its id."""
+        lines = ["| id | where | verdict | summary |", "|---|---|---|---|"]
         for c in CLAIMS:
             v = self.verdicts[c.id]
-            lines.append(f"| [{c.id}](#{c.id.lower()}) | {c.where} | {v.verdict} | {_cell(v.summary)} |")
-        lines.append("")
-        for study in self.studies:
-            lines += [f"## {study.title}", ""]
-            for cid in study.claims:
-                lines += _claim_md(self.verdicts[cid])
-        skipped = [c.id for c in CLAIMS if not any(c.id in s.claims for s in self.studies)]
-        if skipped:
-            lines += ["## Not run here", "", f"{', '.join(skipped)}: their studies were not selected.", ""]
-        lines += ["## Tasks", "", "| task | wall [s] | threads |", "|---|---|---|"]
+            lines.append(f"| [{c.id}]({link(c.id)}) | {c.where} | {v.verdict} | {_cell(v.summary)} |")
+        return [*lines, ""]
+
+    def study_section(self, study: Study, *, level: int = 2, prefix: str = "") -> list[str]:
+        """The claims of ``study``: statement, verdict, numbers, rule and figures (paths prefixed
+        by ``prefix``)."""
+        lines = [f"{'#' * level} {study.title}", ""]
+        for cid in study.claims:
+            lines += _claim_md(self.verdicts[cid], level + 1, prefix)
+        return lines
+
+    def tasks(self) -> list[str]:
+        """The tasks with their wall times."""
+        lines = ["| task | wall [s] | threads |", "|---|---|---|"]
         for name, rec in sorted(self.records.items()):
             lines.append(f"| {name} | {rec.get('wall_seconds', float('nan')):.0f} | {rec.get('threads', '?')} |")
         total = sum(float(r.get("wall_seconds", 0)) for r in self.records.values())
-        lines += ["", f"Sum of the task wall times: {total:.0f} s. Wall time of the command: "
-                      f"{p.get('wall', '?')}.", ""]
+        return [*lines, "", f"Sum of the task wall times: {total:.0f} s (2 tasks run at a time on 2 workers).", ""]
+
+    def markdown(self, *, title: str = "Reproduction of the review") -> str:
+        lines = [f"# {title}", "", *self.header(), *self.table()]
+        for study in self.studies:
+            lines += self.study_section(study)
+        skipped = [c.id for c in CLAIMS if not any(c.id in s.claims for s in self.studies)]
+        if skipped:
+            lines += ["## Not run here", "", f"{', '.join(skipped)}: their studies were not selected.", ""]
+        lines += ["## Tasks", "", *self.tasks()]
         return "\n".join(lines)
 
     # --- html -----------------------------------------------------------------------------
@@ -89,9 +104,9 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
-def _claim_md(v: Verdict) -> list[str]:
+def _claim_md(v: Verdict, level: int = 3, prefix: str = "") -> list[str]:
     c = claim(v.claim)
-    lines = [f"### {c.id}", "", f"> {c.text} ({c.where})", "", f"**{v.verdict}**: {v.summary}", ""]
+    lines = [f"{'#' * level} {c.id}", "", f"> {c.text} ({c.where})", "", f"**{v.verdict}**: {v.summary}", ""]
     if v.numbers:
         lines += ["| quantity | value | n |", "|---|---|---|"]
         lines += [f"| {_cell(n.name)} | {n.text()} | {'' if n.n is None else n.n} |" for n in v.numbers]
@@ -99,7 +114,7 @@ def _claim_md(v: Verdict) -> list[str]:
     for d in v.details:
         lines += [d, ""]
     for f in v.figures:
-        lines += [f"![{f.caption}]({f.png})", "", f"*{f.caption}* (table: `{f.table}`)", ""]
+        lines += [f"![{f.caption}]({prefix}{f.png})", "", f"*{f.caption}* (table: `{prefix}{f.table}`)", ""]
     return lines
 
 
@@ -163,3 +178,33 @@ def write_report(root: Path, report: Report) -> list[Path]:
     page.write_text(report.html(root))
     data.write_text(json.dumps(report.data(), indent=1, ensure_ascii=False) + "\n")
     return [md, page, data]
+
+
+#: The sentence at the top of every published page (docs/results): what made it.
+GENERATED = "This page is generated by `granfault reproduce --level {level} --publish {docs}`; do not edit it by hand."
+
+
+def publish(root: Path, report: Report, docs: Path) -> list[Path]:
+    """The report as results pages: ``docs/index.md`` (the verdict table, linking each claim to
+    its study's page) and one ``docs/<study>.md`` per study, with the study's figures and figure
+    tables copied to ``docs/<study>/report/``. Returns the pages written."""
+    import shutil
+
+    docs.mkdir(parents=True, exist_ok=True)
+    page_of = {cid: f"{s.name}.md#{cid.lower()}" for s in report.studies for cid in s.claims}
+    note = GENERATED.format(level=report.level, docs=docs.name)
+    index = ["# Results against the review", "", note, "", *report.header(),
+             *report.table(lambda cid: page_of.get(cid, "#")), "## Tasks", "", *report.tasks()]
+    pages = [docs / "index.md"]
+    pages[0].write_text("\n".join(index))
+    for study in report.studies:
+        src, dst = root / study.name / "report", docs / study.name / "report"
+        if dst.exists():
+            shutil.rmtree(dst)
+        if src.is_dir():
+            shutil.copytree(src, dst)
+        page = docs / f"{study.name}.md"
+        page.write_text("\n".join([f"# {study.title}", "", note, "", *report.header(),
+                                   *report.study_section(study, level=1)[2:]]))
+        pages.append(page)
+    return pages

@@ -14,7 +14,7 @@ from typing import Any
 __all__ = ["command", "fault_run", "fault_task"]
 
 
-def command(argv: Sequence[str]) -> None:
+def command(argv: Sequence[Any]) -> None:
     """Run ``granfault ARGV...`` in this process; a non-zero exit raises :class:`RuntimeError`."""
     from granfault.cli.main import main
 

@@ -196,7 +196,7 @@ def _micro_fit(cats) -> tuple[float | None, float | None, int]:
     s = pl.concat([c.filter(pl.col("complete") & (pl.col("size") > 0)) for c in cats])["size"].to_numpy()
     s = s[(s >= FIT_RANGE[0]) & (s < FIT_RANGE[1])]
     if len(s) < MIN_FIT:
-        return None, None, int(len(s))
+        return None, None, len(s)
     fit = fit_power_law(np.sort(s), s_min=FIT_RANGE[0], s_max=FIT_RANGE[1])
     return fit.tau, fit.tau_err, fit.n_tail
 
@@ -248,15 +248,16 @@ def _f2(ctx, cats, variants: dict) -> Verdict:
                        f"{b.n_large} large, {len(micro)} micro)", tuple(numbers), (rule,), figs)
     shown, why = _power_law_shown(stats, micro)
     bump = b.n_large >= 10
-    taus = {}
+    taus: dict[str, tuple[float, float]] = {}
     for name, vcats in variants.items():
         t, e, n = _micro_fit(vcats)
-        if t is not None:
+        if t is not None and e is not None:
             taus[name] = (t, e)
             numbers.append(Number(f"τ, {name}", t, e, "", n))
     decided = bool(taus) and tau_err is not None and tau_err <= TAU_ERROR_DECIDES \
         and all(e <= TAU_ERROR_DECIDES for _, e in taus.values())
-    dev = {k: (t - tau) / np.hypot(e, tau_err) for k, (t, e) in taus.items()} if tau is not None else {}
+    dev = ({k: (t - tau) / np.hypot(e, tau_err) for k, (t, e) in taus.items()}
+           if tau is not None and tau_err is not None else {})
     independent = decided and all(abs(d) < 2 for d in dev.values())
     indep_text = ("exponent independent of the parameters" if independent else
                   "exponent moves with the parameters" if decided else
