@@ -244,3 +244,24 @@ def test_publish_writes_an_index_and_a_page_per_study(tmp_path, monkeypatch):
     page = (docs / "fault.md").read_text()
     assert page.startswith("# The fault\n") and "## F1" in page and "](fault/report/F1_x.png)" in page
     assert (docs / "fault/report/F1_x.png").is_file() and (docs / "fault/report/F1_x.parquet").is_file()
+
+
+def test_a_fault_run_can_run_outside_the_main_thread():
+    """A Dask worker runs tasks in threads: the run's signal guard must not need the main thread."""
+    import threading
+
+    from granfault.cli.rundir import SignalGuard
+
+    errors = []
+
+    def body():
+        try:
+            with SignalGuard() as guard, guard.critical():
+                pass
+        except Exception as exc:  # noqa: BLE001 - the test reports whatever it is
+            errors.append(exc)
+
+    th = threading.Thread(target=body)
+    th.start()
+    th.join()
+    assert errors == []

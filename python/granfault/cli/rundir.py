@@ -410,7 +410,8 @@ class SignalGuard:
     """SIGINT and SIGTERM raise :class:`KeyboardInterrupt` (the engine turns it into
     :class:`~granfault.errors.Interrupted` between chunks), except inside :meth:`critical`
     sections (a checkpoint), where the signal waits until the section ends. ``received`` is the
-    last signal's name. Use as a context manager; the previous handlers come back on exit."""
+    last signal's name. Use as a context manager; the previous handlers come back on exit.
+    Outside the main thread (a Dask worker) no handler is installed."""
 
     def __init__(self) -> None:
         self.received: str | None = None
@@ -435,8 +436,13 @@ class SignalGuard:
             raise KeyboardInterrupt(self.received)
 
     def __enter__(self) -> SignalGuard:
-        for s in (signal.SIGINT, signal.SIGTERM):
-            self._old[s] = signal.signal(s, self._handler)
+        import threading
+
+        # only the main thread may set handlers; elsewhere (a Dask worker's thread) the host
+        # process handles the signals and the run is stopped with it
+        if threading.current_thread() is threading.main_thread():
+            for s in (signal.SIGINT, signal.SIGTERM):
+                self._old[s] = signal.signal(s, self._handler)
         return self
 
     def __exit__(self, *exc: Any) -> None:

@@ -135,7 +135,8 @@ def _run(root: Path, tasks: Sequence[Task], *, workers: int, client: Any, progre
         if not ready:  # build_plan orders the tasks, so only a broken plan gets here
             raise RuntimeError(f"tasks {[t.name for t in todo]} wait on inputs no task makes")
         ready.sort(key=lambda t: -t.cost)
-        sweep(_execute, [(_as_dict(t), str(root), threads) for t in ready], workers=workers, client=client,
+        sweep(_execute, [(_as_dict(t), str(root), threads) for t in ready], workers=1 if client else workers,
+              client=client,
               progress=bar, weights=[t.cost for t in ready])
         for t in ready:
             rec = finished(root, t)
