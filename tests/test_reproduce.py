@@ -258,7 +258,7 @@ def test_a_fault_run_can_run_outside_the_main_thread():
         try:
             with SignalGuard() as guard, guard.critical():
                 pass
-        except Exception as exc:  # noqa: BLE001 - the test reports whatever it is
+        except Exception as exc:  # the test reports whatever it is
             errors.append(exc)
 
     th = threading.Thread(target=body)
