@@ -87,7 +87,7 @@ def _fsync_file(path: Path) -> None:
         os.fsync(fh.fileno())
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
+def write_atomic(path: Path, data: bytes) -> None:
     """Write ``data`` to a temporary name beside ``path``, fsync it, rename it over ``path``."""
     tmp = path.with_name(path.name + ".tmp")
     try:
@@ -134,7 +134,7 @@ def _finite_json(value: Any) -> Any:
 def write_json(path: Path, data: dict[str, Any]) -> None:
     """Write ``data`` as JSON atomically (fsynced); non-finite floats become null, so the file is
     valid JSON (the run's numbers themselves are checked where they enter)."""
-    _write_atomic(path, json.dumps(_finite_json(data), indent=2, sort_keys=True, allow_nan=False).encode())
+    write_atomic(path, json.dumps(_finite_json(data), indent=2, sort_keys=True, allow_nan=False).encode())
 
 
 def read_run(path: str | os.PathLike) -> tuple[Path, dict[str, Any]]:
@@ -227,7 +227,7 @@ class RunDir:
         slip_parts = self.slip_parts + self._parts("slips", g, slips, ("t_start", "t_end"), metadata)
         state_name = f"state/{g:06d}.gfs"
         (self.path / "state").mkdir(exist_ok=True)
-        _write_atomic(self.path / state_name, state)
+        write_atomic(self.path / state_name, state)
         n = self.rows + rows.height
         manifest: dict[str, Any] = {
             "format": FORMAT, "generation": g, "time": time, "step": step, "rows": n,

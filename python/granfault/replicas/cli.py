@@ -38,7 +38,7 @@ from granfault.errors import InvalidParameterError
 
 __all__ = [
     "cmd_figure_omega_max", "cmd_figure_response", "cmd_figure_susceptibility", "cmd_scan_response",
-    "cmd_scan_susceptibility", "parse_values", "register_cli",
+    "cmd_scan_susceptibility", "parse_values", "register_cli", "slips_of",
 ]
 
 
@@ -167,9 +167,9 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
 
     register_statistics(figs)
 
-
-
-def _slips_of(out_dir: Path, info: dict):
+def slips_of(out_dir: Path, info: dict):
+    """The slip catalogue of fault run ``out_dir`` (run.json ``info``): its slips.parquet, or
+    detected from its time series when the run wrote none."""
     from granfault.tables import read_parquet
 
     slips_path = out_dir / "slips.parquet"
@@ -199,7 +199,7 @@ def _jobs(args, scan: str) -> tuple[list[dict], Path]:
     jobs = []
     for d in args.dirs:
         out_dir, info = rundir.read_run(d)
-        slips = _slips_of(out_dir, info)
+        slips = slips_of(out_dir, info)
         if args.slip is not None:
             chosen = [slip_info(slips, args.slip)["slip"]]
         else:

@@ -355,7 +355,7 @@ def states_from_run(run_dir: str | Path, times: Sequence[float], *, threads: int
             points[t] = bp
             if cache:
                 cdir.mkdir(parents=True, exist_ok=True)
-                key[t].write_bytes(bp.state)
+                rundir.write_atomic(key[t], bp.state)  # a kill mid-write leaves no truncated state
     return [points[t] for t in sorted(points)], info
 
 

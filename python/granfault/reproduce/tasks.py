@@ -43,7 +43,7 @@ def fault_run(out: Path, inputs: Mapping[str, Path], threads: int, *, seed: int,
 def fault_task(name: str, *, seed: int, until: float, overrides: Mapping[str, Any] | None = None,
                preset: str = "quick", needs: tuple[str, ...] = ()) -> Any:
     """The :class:`~granfault.reproduce.plan.Task` of one fault run, its cost estimated from the
-    quick fault's throughput on the reference host (1546 spheres at dt = 5e-3: ~1 CPU s per 28
+    quick fault's throughput on the reference host (1546 spheres at dt = 5e-3: ~1 CPU s per 45
     time units; scaled by the box area, the gouge width and 1/dt of the overrides)."""
     from granfault.reproduce.plan import Task
 
@@ -52,4 +52,4 @@ def fault_task(name: str, *, seed: int, until: float, overrides: Mapping[str, An
         * (5e-3 / float(o.get("dt", 5e-3)))
     return Task(name, "granfault.reproduce.tasks:fault_run",
                 {"seed": seed, "until": until, "preset": preset, "overrides": o},
-                needs=needs, cost=until / 28 * scale, resumable=True)
+                needs=needs, cost=until / 45 * scale, resumable=True)
