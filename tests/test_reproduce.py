@@ -29,6 +29,7 @@ def toy_task(out: Path, inputs: dict, threads: int, *, value: int, log: str, fai
     """A task for the tests: writes ``value`` (+ the inputs' values) to out/value.txt and logs the call."""
     with open(log, "a") as fh:
         fh.write(f"{out.name}\n")
+    print(f"toy task {out.name} runs")
     if fail:
         raise ValueError("toy failure")
     total = value + sum(int((p / "value.txt").read_text()) for p in inputs.values())
@@ -50,6 +51,7 @@ def test_runner_reuses_finished_tasks_and_feeds_inputs(tmp_path):
     recs = runner.run_tasks(tmp_path / "r", tasks, workers=1, progress=False, say=lambda m: None)
     assert set(recs) == {"a/one", "b/two"}
     assert (tmp_path / "r/b/two/value.txt").read_text() == "3"
+    assert (tmp_path / "r/b/two/task.log").read_text() == "toy task two.partial runs\n"
     assert json.loads((tmp_path / "r/b/two/done.json").read_text())["spec"] == tasks[1].spec()
     runner.run_tasks(tmp_path / "r", tasks, workers=1, progress=False, say=lambda m: None)
     assert calls(log) == ["one.partial", "two.partial"]  # the second run reused both
@@ -80,7 +82,7 @@ def test_runner_empties_a_killed_task_unless_it_resumes(tmp_path):
 def test_runner_keeps_finished_tasks_when_one_fails(tmp_path):
     log = tmp_path / CALLS
     root = tmp_path / "r"
-    with pytest.raises(ValueError, match="toy failure"):
+    with pytest.raises(RuntimeError, match=r"task a/bad failed \(ValueError: toy failure\).*task.log"):
         runner.run_tasks(root, [toy("a/good", 1, log), toy("a/bad", 1, log, fail=True)], workers=1,
                          progress=False, say=lambda m: None)
     assert (root / "a/good/done.json").is_file() and not (root / "a/bad").exists()

@@ -4,6 +4,7 @@ Layout of the reproduction directory ``DIR``::
 
     <task name>/              a finished task (e.g. ``fault/seed1``): its tables, and
     <task name>/done.json     its spec (function, parameters, inputs), wall time and host
+    <task name>/task.log      what the task printed
     <task name>.partial/      a task in flight or killed; a resumable task (a fault run)
                               continues from it, any other starts again in it, emptied
     <study>/report/           the figures and figure tables of the report
@@ -37,6 +38,8 @@ __all__ = ["DONE", "finished", "run_tasks"]
 
 #: The marker of a finished task directory.
 DONE = "done.json"
+#: What a task printed (the commands' progress lines and messages), in its directory.
+LOG = "task.log"
 
 
 def _partial(root: Path, name: str) -> Path:
@@ -64,7 +67,14 @@ def _execute(task: dict[str, Any], root: str, threads: int) -> float:
     out.mkdir(parents=True, exist_ok=True)
     inputs = {n: base / n for n in t.needs}
     start = time.perf_counter()
-    t.call(out, inputs, threads)
+    # the task's own output (progress lines of the commands it calls) goes to its log, so the
+    # plan's progress line is the only one on the terminal
+    with open(out / LOG, "a") as log, contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
+        try:
+            t.call(out, inputs, threads)
+        except Exception as exc:
+            raise RuntimeError(f"task {t.name} failed ({type(exc).__name__}: {exc}); its output is in "
+                               f"{out / LOG}; run the reproduction again to retry it") from exc
     wall = time.perf_counter() - start
     record = {"spec": t.spec(), "wall_seconds": wall, "threads": threads, "host": host_description()}
     tmp = out / (DONE + ".tmp")
