@@ -79,13 +79,18 @@ def test_runner_empties_a_killed_task_unless_it_resumes(tmp_path):
     assert (root / "a/resumable/debris").exists()  # a resumable task gets its unfinished directory back
 
 
-def test_runner_keeps_finished_tasks_when_one_fails(tmp_path):
+def test_runner_goes_on_past_a_failed_task_and_names_it(tmp_path):
     log = tmp_path / CALLS
     root = tmp_path / "r"
-    with pytest.raises(RuntimeError, match=r"task a/bad failed \(ValueError: toy failure\).*task.log"):
-        runner.run_tasks(root, [toy("a/good", 1, log), toy("a/bad", 1, log, fail=True)], workers=1,
-                         progress=False, say=lambda m: None)
+    tasks = [toy("a/bad", 1, log, fail=True), toy("a/good", 1, log), toy("b/after-bad", 1, log, needs=("a/bad",)),
+             toy("c/after-that", 1, log, needs=("b/after-bad",))]
+    with pytest.raises(RuntimeError, match=r"1 task\(s\) failed: a/bad \(ValueError: toy failure; its output is in "
+                                           r".*task.log\)\. Not run, as they need a failed task: b/after-bad, "
+                                           r"c/after-that\. The 1 finished tasks are kept"):
+        runner.run_tasks(root, tasks, workers=1, progress=False, say=lambda m: None)
     assert (root / "a/good/done.json").is_file() and not (root / "a/bad").exists()
+    assert "ValueError: toy failure" in (root / "a/bad.partial/task.log").read_text()  # the traceback
+    assert calls(log) == ["bad.partial", "good.partial"]
 
 
 def test_runner_refuses_a_directory_in_use(tmp_path):
@@ -179,7 +184,7 @@ def quick(tmp_path_factory):
     """`granfault reproduce --level quick` into a fresh directory (one run for the module)."""
     out = tmp_path_factory.mktemp("quick")
     start = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "granfault", "reproduce", "--level", "quick", "--out", str(out),
+    proc = subprocess.run([sys.executable, "-m", "granfault.cli", "reproduce", "--level", "quick", "--out", str(out),
                            "--quiet"], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out, time.perf_counter() - start
@@ -206,7 +211,7 @@ def test_killed_reproduction_finishes_with_the_same_report(quick, tmp_path):
     was never stopped."""
     out, _ = quick
     killed = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "granfault", "reproduce", "--level", "quick", "--only", "fault", "--out",
+    cmd = [sys.executable, "-m", "granfault.cli", "reproduce", "--level", "quick", "--only", "fault", "--out",
            str(killed), "--quiet"]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True)

@@ -55,8 +55,11 @@ def finished(root: Path, task: Task) -> dict[str, Any] | None:
     return record if record.get("spec") == task.spec() else None
 
 
-def _execute(task: dict[str, Any], root: str, threads: int) -> float:
-    """Run one task (given as a dict, to be shipped to a worker) and return its wall seconds."""
+def _execute(task: dict[str, Any], root: str, threads: int) -> str | None:
+    """Run one task (given as a dict, to be shipped to a worker); None when it finished, else
+    what went wrong (the traceback is in its log)."""
+    import traceback
+
     from granfault.host import host_description
 
     t = Task(**{**task, "needs": tuple(task["needs"])})
@@ -73,15 +76,15 @@ def _execute(task: dict[str, Any], root: str, threads: int) -> float:
         try:
             t.call(out, inputs, threads)
         except Exception as exc:
-            raise RuntimeError(f"task {t.name} failed ({type(exc).__name__}: {exc}); its output is in "
-                               f"{out / LOG}; run the reproduction again to retry it") from exc
+            traceback.print_exc(file=log)
+            return f"{t.name} ({type(exc).__name__}: {exc}; its output is in {out / LOG})"
     wall = time.perf_counter() - start
     record = {"spec": t.spec(), "wall_seconds": wall, "threads": threads, "host": host_description()}
     tmp = out / (DONE + ".tmp")
     tmp.write_text(json.dumps(record, indent=1))
     os.replace(tmp, out / DONE)
     os.replace(out, base / t.name)
-    return wall
+    return None
 
 
 def _as_dict(t: Task) -> dict[str, Any]:
@@ -140,19 +143,30 @@ def _run(root: Path, tasks: Sequence[Task], *, workers: int, client: Any, progre
     total = sum(t.cost for t in tasks)
     bar = Progress(total, label="work [est. CPU s]", start_at=total - sum(t.cost for t in todo),
                    enabled=progress and bool(todo))
+    failed: list[str] = []
+    blocked: set[str] = set()
     while todo:
         ready = [t for t in todo if all(n in records for n in t.needs)]
-        if not ready:  # build_plan orders the tasks, so only a broken plan gets here
-            raise RuntimeError(f"tasks {[t.name for t in todo]} wait on inputs no task makes")
+        if not ready:
+            break
         ready.sort(key=lambda t: -t.cost)
-        sweep(_execute, [(_as_dict(t), str(root), threads) for t in ready], workers=1 if client else workers,
-              client=client,
-              progress=bar, weights=[t.cost for t in ready])
-        for t in ready:
-            rec = finished(root, t)
+        errors = sweep(_execute, [(_as_dict(t), str(root), threads) for t in ready],
+                       workers=1 if client else workers, client=client, progress=bar,
+                       weights=[t.cost for t in ready])
+        for t, err in zip(ready, errors):
+            rec = finished(root, t) if err is None else None
             if rec is None:
-                raise RuntimeError(f"task {t.name} returned without leaving {root / t.name / DONE}")
-            records[t.name] = rec
-        todo = [t for t in todo if t.name not in records]
+                failed.append(err or f"{t.name} (returned without leaving {DONE})")
+                blocked.add(t.name)
+            else:
+                records[t.name] = rec
+        # a task whose input failed cannot run; the others go on (a long plan loses only what depends on it)
+        blocked |= {t.name for t in todo if any(n in blocked for n in t.needs)}
+        todo = [t for t in todo if t.name not in records and t.name not in blocked]
     bar.close()
+    if failed or todo:
+        waiting = sorted(blocked - {f.split(" ", 1)[0] for f in failed}) + [t.name for t in todo]
+        raise RuntimeError(f"{len(failed)} task(s) failed: {'; '.join(failed)}"
+                           + (f". Not run, as they need a failed task: {', '.join(waiting)}" if waiting else "")
+                           + f". The {len(records)} finished tasks are kept; run the reproduction again to retry.")
     return records
