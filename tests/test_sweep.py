@@ -49,3 +49,46 @@ def test_vibrated_fault_scan_is_the_same_in_a_pool_and_on_dask():
     with distributed.Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as client:
         remote = scan_fault(params, [0.3, 0.6], client=client, **kw)
     assert isinstance(remote, pl.DataFrame) and remote.equals(here)
+
+
+def test_pool_workers_do_not_outlive_a_killed_parent(tmp_path):
+    """SIGKILL to a sweeping process: its workers get SIGTERM at once (PR_SET_PDEATHSIG) and exit
+    at the latest ORPHAN_GRACE seconds later, so nothing keeps writing into its outputs."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from granfault.sweep import ORPHAN_GRACE
+
+    script = tmp_path / "sweeper.py"
+    script.write_text(
+        "import os, sys, time\n"
+        "from granfault.sweep import sweep\n"
+        "def task(path):\n"
+        "    open(path, 'w').write(str(os.getpid()))\n"
+        "    time.sleep(600)\n"
+        "if __name__ == '__main__':\n"
+        f"    sweep(task, [(r'{tmp_path}/w1',), (r'{tmp_path}/w2',)], workers=2)\n")
+    proc = subprocess.Popen([sys.executable, str(script)])
+    deadline = time.time() + 120
+    while not all((tmp_path / w).exists() and (tmp_path / w).read_text() for w in ("w1", "w2")):
+        assert time.time() < deadline, "the workers did not start"
+        time.sleep(0.2)
+    pids = [int((tmp_path / w).read_text()) for w in ("w1", "w2")]
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+
+    def alive(pid: int) -> bool:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        with open(f"/proc/{pid}/stat") as fh:  # a zombie waits only for its reaper
+            return fh.read().split(")")[-1].split()[0] != "Z"
+
+    deadline = time.time() + ORPHAN_GRACE + 20
+    while any(alive(p) for p in pids):
+        assert time.time() < deadline, "a worker outlived its parent"
+        time.sleep(0.5)

@@ -110,18 +110,36 @@ def sweep(task: Callable[..., T], argsets: Sequence[Sequence[Any]], *, workers: 
     return results
 
 
+#: Seconds a pool worker outlives its parent: time for a run stopped by the parent's death to
+#: write its final checkpoint before the worker exits.
+ORPHAN_GRACE = 30.0
+
+
 def _die_with_parent() -> None:
-    """In a pool worker: get SIGTERM when the parent process dies (Linux), so a killed sweep leaves no
-    worker behind still writing its outputs; a granfault run stops at its next chunk with a checkpoint."""
+    """In a pool worker: get SIGTERM when the parent process dies (Linux: a granfault run then stops
+    at its next chunk with a checkpoint), and exit :data:`ORPHAN_GRACE` seconds after that
+    whatever it is doing, so a killed sweep leaves no worker behind."""
     import ctypes
+    import os
     import signal
     import sys
+    import threading
+    import time
 
+    parent = os.getppid()
     if sys.platform.startswith("linux"):
         try:
             ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
         except OSError:  # pragma: no cover - no glibc
             pass
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        time.sleep(ORPHAN_GRACE)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="granfault-orphan-watch", daemon=True).start()
 
 
 def dask_client(address: str | None = None, *, n_workers: int = 2) -> Any:
