@@ -219,7 +219,7 @@ def _power_law_shown(stats, micro_sizes) -> tuple[bool, str]:
     return shown, "; ".join(clauses)
 
 
-def _f2(ctx, cats, variants: dict) -> Verdict:
+def _f2(ctx, cats, variants: dict, meta: dict) -> Verdict:
     import numpy as np
     import polars as pl
 
@@ -237,7 +237,7 @@ def _f2(ctx, cats, variants: dict) -> Verdict:
         numbers.append(Number(f"τ on {FIT_RANGE[0]}–{FIT_RANGE[1]} d", tau, tau_err, "", n_fit))
     figs = (ctx.figure(plot_slip_statistics(stats), "F2_statistics",
                        pl.DataFrame({"size": sizes}), "sizes, inter-event times and stress drops of the base runs "
-                       "pooled, with the microslip fit and the bump", {}),)
+                       "pooled, with the microslip fit and the bump", meta),)
     rule = (f"Rule: the bump is shown with ≥ 10 large slips; the power law is shown when the microslips span ≥ 1 "
             f"decade, the bootstrap does not rule it out (p > 0.1) and it beats an exponential (R > 0, p < 0.1); "
             f"fitted on {FIT_RANGE[0]}–{FIT_RANGE[1]} d with ≥ {MIN_FIT} slips. The exponent's independence is "
@@ -284,7 +284,7 @@ def _no_variants(claim: str, what: str) -> Verdict:
     return Verdict(claim, "undecided", f"this level runs no varied sets ({what}): run --level standard")
 
 
-def _f3(ctx, base, variants: dict, geometry: dict) -> Verdict:
+def _f3(ctx, base, variants: dict, geometry: dict, meta: dict) -> Verdict:
     import math
 
     import matplotlib.pyplot as plt
@@ -331,7 +331,8 @@ def _f3(ctx, base, variants: dict, geometry: dict) -> Verdict:
     ax2.axhline(1, color="k", lw=0.8, label="∝ Lx·Ly/k_d")
     ax2.set(xlabel="L at Lx·Ly/k_d = 100", ylabel="bump / default")
     ax2.legend()
-    figs = (ctx.figure(fig, "F3_bump", t, "bump position against k_d, and the collapse test of the larger boxes"),)
+    figs = (ctx.figure(fig, "F3_bump", t, "bump position against k_d, and the collapse test of the larger boxes",
+                       meta),)
     follows = slope + 2 * slope_err < 0
     collapses = max(p_area, p_length) > 0.05
     rule = ("Rule: the bump follows k_d if its log-log slope against k_d (three sets at L = 10) is negative by > 2σ; "
@@ -346,7 +347,7 @@ def _f3(ctx, base, variants: dict, geometry: dict) -> Verdict:
     return Verdict("F3", verdict, summary, tuple(numbers), (rule,), figs)
 
 
-def _fraction_bar(ctx, name: str, groups: dict, caption: str):
+def _fraction_bar(ctx, name: str, groups: dict, caption: str, meta: dict):
     """A figure of the large-slip event fraction and the bump position per group of catalogues."""
     import matplotlib.pyplot as plt
     import polars as pl
@@ -366,7 +367,7 @@ def _fraction_bar(ctx, name: str, groups: dict, caption: str):
     ax2.set(ylabel="bump position [d]")
     for ax in (ax1, ax2):
         ax.set_xticks(list(x), t["set"].to_list(), rotation=30)
-    return ctx.figure(fig, name, t, caption), {r["set"]: r for r in rows}
+    return ctx.figure(fig, name, t, caption, meta), {r["set"]: r for r in rows}
 
 
 def _sigma(a: dict, b: dict, key: str) -> float:
@@ -375,13 +376,14 @@ def _sigma(a: dict, b: dict, key: str) -> float:
     return (a[key] - b[key]) / math.hypot(a[f"{key}_err"], b[f"{key}_err"])
 
 
-def _f4(ctx, base, variants: dict) -> Verdict:
+def _f4(ctx, base, variants: dict, meta: dict) -> Verdict:
 
     if not all(k in variants for k in ("kd3", "w5")):
         return _no_variants("F4", "k_d × 3 and W = 5")
     fig, r = _fraction_bar(ctx, "F4_large_fraction", {"default": base, "k_d × 3": variants["kd3"],
                                                       "W = 5": variants["w5"]},
-                           "large-slip fraction of events and bump position: default, stiffer drive, thinner gouge")
+                           "large-slip fraction of events and bump position: default, stiffer drive, thinner gouge",
+                           meta)
     d, kd3, w5 = r["default"], r["k_d × 3"], r["W = 5"]
     s_kd3, s_w5 = _sigma(kd3, d, "large_fraction"), _sigma(w5, d, "large_fraction")
     numbers = tuple(Number(f"large slips / events, {k}", v["large_fraction"], v["large_fraction_err"], "",
@@ -399,13 +401,13 @@ def _f4(ctx, base, variants: dict) -> Verdict:
     return Verdict("F4", "partly" if disappear or thinner else "not reproduced", summary, numbers, (rule,), (fig,))
 
 
-def _f5(ctx, base, variants: dict) -> Verdict:
+def _f5(ctx, base, variants: dict, meta: dict) -> Verdict:
 
     if "mu0" not in variants:
         return _no_variants("F5", "μ = 0")
     groups = {"μ = 0.2": base, **{k: variants[k] for k in ("mu0", "mu0-seed2", "mu0-dt-half") if k in variants}}
     fig, r = _fraction_bar(ctx, "F5_friction", groups, "large-slip fraction and bump position, μ = 0.2 against "
-                                                       "μ = 0 (a second seed and dt / 2 as checks)")
+                                                       "μ = 0 (a second seed and dt / 2 as checks)", meta)
     d, m = r["μ = 0.2"], r["mu0"]
     s_pos, s_frac = _sigma(m, d, "position"), _sigma(m, d, "large_fraction")
     numbers = tuple(Number(f"{q}, {k}", v[key], v[f"{key}_err"], unit, v["n_events"]) for k, v in r.items()
@@ -436,8 +438,9 @@ def verdicts(ctx) -> list:
         variants.setdefault(group, []).append(_catalogue(ctx, t.name))
         o = t.params["overrides"]
         geometry[group] = (float(o.get("lx", 10)), float(o.get("k_drive", 1)))
-    return [_f1(ctx, base_names, base), _f2(ctx, base, {k: v for k, v in variants.items() if k in VARIANTS}),
-            _f3(ctx, base, variants, geometry), _f4(ctx, base, variants), _f5(ctx, base, variants)]
+    meta = {"runs": {t.name: _run_info(ctx, t.name) for t in tasks(ctx.level)}}  # beside every figure table
+    return [_f1(ctx, base_names, base), _f2(ctx, base, {k: v for k, v in variants.items() if k in VARIANTS}, meta),
+            _f3(ctx, base, variants, geometry, meta), _f4(ctx, base, variants, meta), _f5(ctx, base, variants, meta)]
 
 
 STUDY = Study("fault", "The granular fault: stick-slip and slip statistics (§2a–b)",
