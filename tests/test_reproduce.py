@@ -85,12 +85,24 @@ def test_runner_goes_on_past_a_failed_task_and_names_it(tmp_path):
     tasks = [toy("a/bad", 1, log, fail=True), toy("a/good", 1, log), toy("b/after-bad", 1, log, needs=("a/bad",)),
              toy("c/after-that", 1, log, needs=("b/after-bad",))]
     with pytest.raises(RuntimeError, match=r"1 task\(s\) failed: a/bad \(ValueError: toy failure; its output is in "
-                                           r".*task.log\)\. Not run, as they need a failed task: b/after-bad, "
+                                           r".*a/bad.log\)\. Not run, as they need a failed task: b/after-bad, "
                                            r"c/after-that\. The 1 finished tasks are kept"):
         runner.run_tasks(root, tasks, workers=1, progress=False, say=lambda m: None)
     assert (root / "a/good/done.json").is_file() and not (root / "a/bad").exists()
-    assert "ValueError: toy failure" in (root / "a/bad.partial/task.log").read_text()  # the traceback
+    assert "ValueError: toy failure" in (root / "a/bad.log").read_text()  # the traceback
     assert calls(log) == ["bad.partial", "good.partial"]
+
+
+def test_runner_runs_a_real_command_into_an_empty_directory(tmp_path, tiny_preset):
+    """A command that refuses a non-empty --out (here a fault run) gets its directory empty: the
+    task's log waits beside it and moves in at the end."""
+    from granfault.reproduce.tasks import fault_task
+
+    task = fault_task("fault/tiny", seed=0, until=30.0, preset="tiny")
+    runner.run_tasks(tmp_path, [task], workers=1, progress=False, say=lambda m: None)
+    assert (tmp_path / "fault/tiny/slips.parquet").is_file()
+    assert "granfault: t = 30.0" in (tmp_path / "fault/tiny/task.log").read_text()
+    assert not (tmp_path / "fault/tiny.log").exists()
 
 
 def test_runner_refuses_a_directory_in_use(tmp_path):

@@ -7,6 +7,7 @@ Layout of the reproduction directory ``DIR``::
     <task name>/task.log      what the task printed
     <task name>.partial/      a task in flight or killed; a resumable task (a fault run)
                               continues from it, any other starts again in it, emptied
+    <task name>.log           what a task in flight or failed printed (with the traceback)
     <study>/report/           the figures and figure tables of the report
     report.md, report.html, report.json
 
@@ -71,19 +72,22 @@ def _execute(task: dict[str, Any], root: str, threads: int) -> str | None:
     inputs = {n: base / n for n in t.needs}
     start = time.perf_counter()
     # the task's own output (progress lines of the commands it calls) goes to its log, so the
-    # plan's progress line is the only one on the terminal
-    with open(out / LOG, "a") as log, contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
+    # plan's progress line is the only one on the terminal; the log sits beside the directory
+    # while the task runs (commands want their output directory empty) and moves into it at the end
+    log_path = base / f"{t.name}.log"
+    with open(log_path, "a") as log, contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
         try:
             t.call(out, inputs, threads)
         except Exception as exc:
             traceback.print_exc(file=log)
-            return f"{t.name} ({type(exc).__name__}: {exc}; its output is in {out / LOG})"
+            return f"{t.name} ({type(exc).__name__}: {exc}; its output is in {log_path})"
     wall = time.perf_counter() - start
     record = {"spec": t.spec(), "wall_seconds": wall, "threads": threads, "host": host_description()}
     tmp = out / (DONE + ".tmp")
     tmp.write_text(json.dumps(record, indent=1))
     os.replace(tmp, out / DONE)
     os.replace(out, base / t.name)
+    os.replace(log_path, base / t.name / LOG)
     return None
 
 
