@@ -34,8 +34,11 @@ def provenance() -> dict[str, str]:
     from granfault import __version__
     from granfault.host import host_description
 
-    src = Path(__file__).resolve().parents[3]
+    package = Path(__file__).resolve().parents[1]
+    src = package.parents[1]  # the checkout, when the package runs from its source tree (editable)
     commit = "?"
+    if (src / "python" / "granfault").resolve() != package:  # an installed wheel: no checkout to ask
+        return {"version": __version__, "commit": commit, "host": host_description()}
     try:
         rev = subprocess.run(["git", "-C", str(src), "rev-parse", "--short", "HEAD"], capture_output=True,
                              text=True, timeout=10)
