@@ -34,10 +34,10 @@ class Progress:
         self.done = start_at
         self._last_len = 0
 
-    def advance(self, amount: float, *, extra: str = "") -> None:
+    def advance(self, amount: float) -> None:
         """Add ``amount`` to the work done and show it (for work finished piece by piece, e.g. the
         tasks of a plan spread over several sweeps sharing one line)."""
-        self.update(self.done + amount, extra=extra)
+        self.update(self.done + amount)
 
     def update(self, done: float, *, steps: int | None = None, particles: int = 0, extra: str = "") -> None:
         """Show ``done`` out of the total; ``steps`` taken so far and the ``particles`` they move

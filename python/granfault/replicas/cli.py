@@ -167,6 +167,7 @@ def register_cli(sub: argparse._SubParsersAction) -> None:
 
     register_statistics(figs)
 
+
 def slips_of(out_dir: Path, info: dict):
     """The slip catalogue of fault run ``out_dir`` (run.json ``info``): its slips.parquet, or
     detected from its time series when the run wrote none."""

@@ -30,6 +30,7 @@ import os
 import shutil
 import time
 from collections.abc import Iterator, Sequence
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +62,7 @@ def _execute(task: dict[str, Any], root: str, threads: int) -> str | None:
     what went wrong (the traceback is in its log)."""
     import traceback
 
+    from granfault.cli.rundir import write_atomic
     from granfault.host import host_description
 
     t = Task(**{**task, "needs": tuple(task["needs"])})
@@ -83,17 +85,10 @@ def _execute(task: dict[str, Any], root: str, threads: int) -> str | None:
             return f"{t.name} ({type(exc).__name__}: {exc}; its output is in {log_path})"
     wall = time.perf_counter() - start
     record = {"spec": t.spec(), "wall_seconds": wall, "threads": threads, "host": host_description()}
-    tmp = out / (DONE + ".tmp")
-    tmp.write_text(json.dumps(record, indent=1))
-    os.replace(tmp, out / DONE)
+    write_atomic(out / DONE, json.dumps(record, indent=1).encode())
     os.replace(out, base / t.name)
     os.replace(log_path, base / t.name / LOG)
     return None
-
-
-def _as_dict(t: Task) -> dict[str, Any]:
-    return {"name": t.name, "func": t.func, "params": dict(t.params), "needs": list(t.needs), "cost": t.cost,
-            "resumable": t.resumable}
 
 
 @contextlib.contextmanager
@@ -154,7 +149,7 @@ def _run(root: Path, tasks: Sequence[Task], *, workers: int, client: Any, progre
         if not ready:
             break
         ready.sort(key=lambda t: -t.cost)
-        errors = sweep(_execute, [(_as_dict(t), str(root), threads) for t in ready],
+        errors = sweep(_execute, [(asdict(t), str(root), threads) for t in ready],
                        workers=1 if client else workers, client=client, progress=bar,
                        weights=[t.cost for t in ready])
         for t, err in zip(ready, errors):

@@ -101,6 +101,13 @@ def _run_info(ctx, name: str) -> dict:
     return {k: info.get(k) for k in ("params", "until", "overrides", "preparation", "instruction_set")}
 
 
+def _sizes(cats):
+    """The sizes (d) of the complete slips of the catalogues ``cats``, pooled."""
+    import polars as pl
+
+    return pl.concat([c.filter(pl.col("complete") & (pl.col("size") > 0)) for c in cats])["size"].to_numpy()
+
+
 def _series(ctx, name: str):
     """The plate position of run ``name`` against time, at most ~20 000 rows (for the staircase)."""
     from granfault.cli import rundir
@@ -127,7 +134,7 @@ def _bootstrap_cv(intervals, n: int = N_BOOTSTRAP) -> tuple[float, float]:
     return cv, float(np.std(boot, ddof=1))
 
 
-def _f1(ctx, names: list[str], cats) -> Verdict:
+def _f1(ctx, names: list[str], cats, meta: dict) -> Verdict:
     import numpy as np
     import polars as pl
 
@@ -137,7 +144,7 @@ def _f1(ctx, names: list[str], cats) -> Verdict:
     per_run, intervals, n_small, stick = [], [], [], []
     for name, cat in zip(names, cats):
         done = cat.filter(pl.col("complete"))
-        until = float(_run_info(ctx, name)["until"])
+        until = float(meta["runs"][name]["until"])
         n_large = int((done["kind"] == "large").sum())
         per_run.append(n_large)
         intervals.append(inter_event_times(done, large_size=0.5))
@@ -151,7 +158,7 @@ def _f1(ctx, names: list[str], cats) -> Verdict:
     ts = _series(ctx, names[0])
     fig = plot_staircase(ts, cats[0])
     figs = (ctx.figure(fig, "F1_staircase", ts, f"plate position against time, {names[0]}, slips marked",
-                       {"run": _run_info(ctx, names[0])}),)
+                       meta),)
     rule = (f"Rule: stick-slip means ≥ {MIN_LARGE_PER_RUN} complete large slips (≥ 0.5 d) in every run and ≥ "
             f"{MIN_STICK_FRACTION:.0%} of the time outside slips; 'nearly periodic' means a CV of the intervals "
             f"between large slips ≤ {CV_PERIODIC} (decided when CV ± 2σ lies on one side, with ≥ {MIN_INTERVALS} "
@@ -189,11 +196,10 @@ def _micro_fit(cats) -> tuple[float | None, float | None, int]:
     """τ ± error of the microslips of ``cats`` (pooled) on :data:`FIT_RANGE` (None with fewer than
     :data:`MIN_FIT` there): the exponent the varied sets compare, without the bootstrap."""
     import numpy as np
-    import polars as pl
 
     from granfault.fault.gutenberg import fit_power_law
 
-    s = pl.concat([c.filter(pl.col("complete") & (pl.col("size") > 0)) for c in cats])["size"].to_numpy()
+    s = _sizes(cats)
     s = s[(s >= FIT_RANGE[0]) & (s < FIT_RANGE[1])]
     if len(s) < MIN_FIT:
         return None, None, len(s)
@@ -226,7 +232,7 @@ def _f2(ctx, cats, variants: dict, meta: dict) -> Verdict:
     from granfault.fault.plots import plot_slip_statistics
 
     stats = _stats(cats)
-    sizes = pl.concat([c.filter(pl.col("complete") & (pl.col("size") > 0)) for c in cats])["size"].to_numpy()
+    sizes = _sizes(cats)
     micro = sizes[sizes < 0.5]
     b = stats.bump
     tau, tau_err, n_fit = _fit_numbers(stats)
@@ -271,11 +277,10 @@ def _f2(ctx, cats, variants: dict, meta: dict) -> Verdict:
 
 
 def _bump(cats):
-    import polars as pl
 
     from granfault.fault.statistics import large_slip_bump
 
-    sizes = pl.concat([c.filter(pl.col("complete") & (pl.col("size") > 0)) for c in cats])["size"].to_numpy()
+    sizes = _sizes(cats)
     return large_slip_bump(sizes, n_bootstrap=N_BOOTSTRAP)
 
 
@@ -439,7 +444,8 @@ def verdicts(ctx) -> list:
         o = t.params["overrides"]
         geometry[group] = (float(o.get("lx", 10)), float(o.get("k_drive", 1)))
     meta = {"runs": {t.name: _run_info(ctx, t.name) for t in tasks(ctx.level)}}  # beside every figure table
-    return [_f1(ctx, base_names, base), _f2(ctx, base, {k: v for k, v in variants.items() if k in VARIANTS}, meta),
+    measured = {k: v for k, v in variants.items() if k in VARIANTS}
+    return [_f1(ctx, base_names, base, meta), _f2(ctx, base, measured, meta),
             _f3(ctx, base, variants, geometry, meta), _f4(ctx, base, variants, meta), _f5(ctx, base, variants, meta)]
 
 
