@@ -117,5 +117,6 @@ def test_every_task_is_a_valid_command_line():
     parser = build_parser()
     for level in ("quick", "standard", "full"):
         for t in block.tasks(level):
-            quiet = ["--quiet"] if t.params["action"] == "phase-diagram" else []
-            parser.parse_args(["block", t.params["action"], *t.params["args"], "--threads", "1", "--out", "x", *quiet])
+            quiet = ["--quiet"] if t.params["quiet"] else []
+            assert t.params["quiet"] == (t.params["words"] == ["block", "phase-diagram"])
+            parser.parse_args([*t.params["words"], *t.params["args"], "--threads", "1", "--out", "x", *quiet])

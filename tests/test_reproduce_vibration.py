@@ -144,5 +144,6 @@ def test_every_task_is_a_valid_command_line():
     parser = build_parser()
     for level in ("quick", "standard", "full"):
         for t in vib.tasks(level):
-            cmd = ["bed", "scan"] if t.func.endswith(":bed_scan") else ["vibrated-fault", "scan"]
+            cmd = ["vibrated-fault", "scan"] if t.name.startswith("vibration/fault-") else ["bed", "scan"]
+            assert t.params["words"] == cmd
             parser.parse_args([*cmd, *t.params["args"], "--out", "x", "--threads", "1", "--quiet"])

@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["command", "fault_run", "fault_task"]
+__all__ = ["command", "fault_run", "fault_task", "study_command"]
 
 
 def command(argv: Sequence[Any]) -> None:
@@ -21,6 +21,14 @@ def command(argv: Sequence[Any]) -> None:
     rc = main([str(a) for a in argv])
     if rc:
         raise RuntimeError(f"`granfault {' '.join(map(str, argv))}` exited with {rc}")
+
+
+def study_command(out: Path, inputs: Mapping[str, Path], threads: int, *, words: Sequence[str],
+                  args: Sequence[str], quiet: bool = True) -> None:
+    """``granfault WORDS... ARGS... --out OUT --threads THREADS [--quiet]``: a study command that
+    writes its tables into ``out`` (e.g. ``words = ["bed", "scan"]``; ``quiet`` for the commands
+    that have a progress line to silence)."""
+    command([*words, *args, "--out", out, "--threads", threads, *(["--quiet"] if quiet else [])])
 
 
 def fault_run(out: Path, inputs: Mapping[str, Path], threads: int, *, seed: int, until: float,

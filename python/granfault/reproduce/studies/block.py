@@ -24,16 +24,14 @@ and are not run here.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import polars as pl
 
 from granfault.reproduce.plan import Context, Number, Study, Task, Verdict
-from granfault.reproduce.tasks import command
 
-__all__ = ["STUDY", "block_command", "column_status", "tasks", "verdicts"]
+__all__ = ["STUDY", "column_status", "tasks", "verdicts"]
 
 CLAIMS = ("B1", "B2", "B3")
 
@@ -104,17 +102,12 @@ _C_PAIRS = (("phase-C", "phase-A", "printed Eqs. 3.6–3.7, k_n = 1e3"),
             ("phase-C-friction-kn1e5", "phase-A-kn1e5", "plate tangential motion `friction`, k_n = 1e5"))
 
 
-def block_command(out: Path, inputs: dict[str, Path], threads: int, *, action: str, args: Sequence[str]) -> None:
-    """``granfault block ACTION ARGS --threads THREADS --out OUT`` (its Parquet table and PNG in
-    ``out``)."""
-    quiet = ["--quiet"] if action == "phase-diagram" else []
-    command(["block", action, *args, "--threads", threads, "--out", out, *quiet])
-
-
 def tasks(level: str) -> list[Task]:
-    """The tasks of ``level`` (see the module docstring)."""
-    return [Task(f"block/{name}", "granfault.reproduce.studies.block:block_command",
-                 {"action": action, "args": args}, cost=cost)
+    """The tasks of ``level`` (see the module docstring): each is ``granfault block ACTION ARGS``
+    (:func:`granfault.reproduce.tasks.study_command`; only ``phase-diagram`` has a progress line to
+    silence), writing its Parquet table and PNG."""
+    return [Task(f"block/{name}", "granfault.reproduce.tasks:study_command",
+                 {"words": ["block", action], "args": args, "quiet": action == "phase-diagram"}, cost=cost)
             for name, (action, args, _file, cost) in SPECS[level].items()]
 
 

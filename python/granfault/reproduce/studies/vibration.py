@@ -45,9 +45,8 @@ import numpy as np
 import polars as pl
 
 from granfault.reproduce.plan import Context, Number, Study, Task, Verdict
-from granfault.reproduce.tasks import command
 
-__all__ = ["STUDY", "bed_scan", "fault_scan", "tasks", "verdicts"]
+__all__ = ["STUDY", "tasks", "verdicts"]
 
 CLAIMS = ("V1", "V2", "V3", "V4", "V5")
 
@@ -90,25 +89,20 @@ _STIFF_2E6 = ["--seeds", "1", "--window", "100", "--transient", "20", "--ratios"
 _FORCE_RATIOS = "0.5,0.6,0.7,0.77,0.85,0.92,1,1.1,1.2,1.5,2,3,5"
 
 
-def bed_scan(out: Path, inputs: dict[str, Path], threads: int, *, args: Sequence[str]) -> None:
-    """``granfault bed scan ARGS --out OUT --threads THREADS --quiet`` (scan.parquet,
-    transitions.parquet, run.json in ``out``)."""
-    command(["bed", "scan", *args, "--out", out, "--threads", threads, "--quiet"])
-
-
-def fault_scan(out: Path, inputs: dict[str, Path], threads: int, *, args: Sequence[str]) -> None:
-    """``granfault vibrated-fault scan ARGS --out OUT --threads THREADS --quiet`` (mu_scan.parquet,
-    run.json in ``out``)."""
-    command(["vibrated-fault", "scan", *args, "--out", out, "--threads", threads, "--quiet"])
+#: Both kinds of task are a `granfault` command (:func:`granfault.reproduce.tasks.study_command`):
+#: ``bed scan`` writes scan.parquet, transitions.parquet and run.json, ``vibrated-fault scan``
+#: mu_scan.parquet and run.json.
+_COMMAND = "granfault.reproduce.tasks:study_command"
 
 
 def _bed(name: str, args: list[str], cost: float) -> Task:
-    return Task(f"vibration/{name}", "granfault.reproduce.studies.vibration:bed_scan", {"args": args}, cost=cost)
+    return Task(f"vibration/{name}", _COMMAND, {"words": ["bed", "scan"], "args": args}, cost=cost)
 
 
 def _fault(eta: float, seed: int, args: list[str], cost: float) -> Task:
-    return Task(f"vibration/fault-eta{eta:g}-s{seed}", "granfault.reproduce.studies.vibration:fault_scan",
-                {"args": [*args, "--seed", str(seed), "--damping", f"{eta:g}"]}, cost=cost)
+    return Task(f"vibration/fault-eta{eta:g}-s{seed}", _COMMAND,
+                {"words": ["vibrated-fault", "scan"], "args": [*args, "--seed", str(seed), "--damping", f"{eta:g}"]},
+                cost=cost)
 
 
 def _quick_tasks() -> list[Task]:
